@@ -1,0 +1,282 @@
+"""Every parameter of reach in one place: dataclasses with defaults, TOML loading, CLI overrides.
+
+Sections follow the services and the paper:
+- ``robot``:  the MuJoCo arm (physics step, actuator gains).
+- ``task``:   the babbling geometry (paper Fig. 6b): the arc, the start poses, timing.
+- ``babble``: the babbling curriculum and the oracle's random variation.
+- ``ae``:     pass 1, the autoencoder (paper IV-A, Table I).
+- ``map``:    pass 2, the neural map (eq. 4, eq. 5, medRes).
+- ``bundle``: pass 3, trajectory bundles (eq. 1, Alg. 1): phi, lnr/fix/par, eta_D, tau_D.
+- ``plan``:   planning (eq. 3, Alg. 2): eta_B, tau_B, lambda, max_step, mode.
+- ``eval``:   the evaluator (section VI).
+- ``zenoh``, ``paths``: deployment.
+
+Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+
+@dataclass
+class ZenohConf:
+    """Loopback by default: one router listens, every service connects (no multicast)."""
+
+    router: str = "tcp/127.0.0.1:7447"
+    # -1: a client started before the router waits and retries instead of failing.
+    connect_timeout_ms: int = -1
+    # Short lease so a hung service is noticed within ~2 s (STACK-NOTES).
+    lease_ms: int = 2000
+    query_timeout_s: float = 30.0
+
+
+@dataclass
+class RobotConf:
+    """MuJoCo body of the Meka-A2-like left arm (shared/robot.py builds the MJCF)."""
+
+    timestep: float = 0.002  # physics step, s
+    control_substeps: int = 5  # physics steps per control update (10 ms control at 2 ms)
+    # Position gain (Nm/rad) and velocity gain (Nm s/rad) per actuated joint J0..J4.
+    kp: tuple[float, ...] = (400.0, 400.0, 200.0, 200.0, 40.0)
+    kv: tuple[float, ...] = (40.0, 40.0, 20.0, 20.0, 4.0)
+    wrist_kp: float = 40.0
+    settle_s: float = 0.5  # hold of the last command after an execute, before the final state
+
+
+@dataclass
+class TaskConf:
+    """The babbling arc in the chest (robot) frame: x forward, y left, z up.
+
+    Goals lie on a horizontal circular arc of ``arc_radius`` around ``arc_centre``, at angles
+    ``arc_deg_min``..``arc_deg_max`` measured from +x towards +y (the robot's left).
+    """
+
+    arc_centre: tuple[float, float, float] = (0.0, 0.185, 0.084)
+    arc_radius: float = 0.50
+    arc_deg_min: float = -40.0
+    arc_deg_max: float = 45.0
+    # The one fixed start (outstretched arm on the arc) and the eight starts (on the arc).
+    fixed_start_deg: float = 45.0
+    n_starts: int = 8
+    dt: float = 0.05  # sampling interval of motor-sensory trajectories, s (20 Hz)
+    min_duration_s: float = 2.0  # a reach lasts at least this; longer if velocity limits ask
+    on_arc_tol_m: float = 0.01  # a trajectory "starts and ends on the arc" within this
+
+
+@dataclass
+class BabbleConf:
+    episodes: int = 700
+    starts: int = 1  # 1: the fixed start; 8: the eight starts
+    seed: int = 1
+    test_seed: int = 1001
+    via_points: int = 1  # random intermediate joint-space via points per episode
+    via_sigma: float = 0.25  # rad, spread of the random via-point offsets
+    test_goals_one_start: int = 300
+    test_goals_per_start: int = 150
+    retries: int = 5
+
+
+@dataclass
+class AutoencoderConf:
+    """Pass 1 (paper IV-A): tanh deep autoencoder A -> A' -> A."""
+
+    latent_dim: int = 6  # |A'|
+    hidden: tuple[int, ...] = (64, 32)
+    epochs: int = 400
+    batch_size: int = 512
+    lr: float = 3e-3  # one-cycle peak learning rate (Adam); the paper's 0.1 x 1e6 is historical
+    patience: int = 40  # early stopping on the validation split, in epochs
+    val_fraction: float = 0.1
+    test_fraction: float = 0.1
+    seed: int = 0
+    threads: int = 1  # torch threads; 1 on this 2-core machine (STACK-NOTES)
+
+
+@dataclass
+class MapConf:
+    """Pass 2 (paper V-B, eq. 4 and 5)."""
+
+    resolution: str = "medRes"  # the Resolution function of eq. 5
+    resolution_factor: float = 1.0  # 1, 2, 3: medRes, 2x medRes, 3x medRes
+    neighbours: int = 1  # +-cells on each axis added around every babbled point
+    ball_margin: float = 0.95  # scaled centres lie within this radius of the unit ball
+
+
+@dataclass
+class BundleConf:
+    """Pass 3 (paper V-C, eq. 1, Alg. 1)."""
+
+    phi: int = 3  # bundle width: top-phi firing neurons per point
+    variant: str = "lnr"  # lnr | fix | par
+    eta_D: float = 1.0  # eq. 1 learning rate per co-activation (1.0: fix gives exactly 1.0)
+    tau_D: float = 1.0e6  # eq. 1 decay time constant, seconds of babbling time
+
+
+@dataclass
+class PlanConf:
+    """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
+
+    mode: str = "default"  # default | faithful
+    eta_B: float = 0.1
+    tau_B: float = 1.0e3
+    lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
+    max_step: int = 80
+    spread_per_step: int = 1  # eq. 3 updates per planning step (faithful mode)
+    goal_radius: float = 0.02  # m, image-of-completion group radius for Cartesian targets
+    goal_seed_waves: int = 3  # default mode: latency spread of the graded goal group
+    max_waves: int = 400  # default mode: cap on spreading waves
+    smooth: bool = True  # default mode: smooth the decoded command path
+
+
+@dataclass
+class EvalConf:
+    quick: bool = False
+    success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
+    off_arc_offsets: tuple[float, ...] = (0.03, -0.03)  # E6: m above/below, inside/outside
+    seed: int = 7
+
+
+@dataclass
+class PathsConf:
+    home: str = "var"  # run folder for data, models, logs, supervisord sockets (repo-relative)
+
+
+@dataclass
+class Config:
+    zenoh: ZenohConf = field(default_factory=ZenohConf)
+    robot: RobotConf = field(default_factory=RobotConf)
+    task: TaskConf = field(default_factory=TaskConf)
+    babble: BabbleConf = field(default_factory=BabbleConf)
+    ae: AutoencoderConf = field(default_factory=AutoencoderConf)
+    map: MapConf = field(default_factory=MapConf)
+    bundle: BundleConf = field(default_factory=BundleConf)
+    plan: PlanConf = field(default_factory=PlanConf)
+    eval: EvalConf = field(default_factory=EvalConf)
+    paths: PathsConf = field(default_factory=PathsConf)
+
+
+class ConfigError(ValueError):
+    """A configuration key or value that does not fit the schema."""
+
+
+def _coerce(value: Any, like: Any, where: str) -> Any:
+    """Convert ``value`` to the type of the default ``like``; raise ConfigError naming ``where``."""
+    if isinstance(like, bool):
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "false", "1", "0"):
+            return value.lower() in ("true", "1")
+        raise ConfigError(f"{where}: expected a bool, got {value!r}")
+    if isinstance(like, int):
+        try:
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError
+            return int(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}") from None
+    if isinstance(like, float):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}: expected a number, got {value!r}") from None
+    if isinstance(like, tuple):
+        if isinstance(value, str):
+            value = json.loads(value) if value.strip().startswith("[") else value.split(",")
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r}")
+        item = like[0] if like else 0.0
+        return tuple(_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value))
+    if isinstance(like, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    return value
+
+
+def merge(cfg: Config, data: dict[str, Any], source: str = "config") -> Config:
+    """Return a copy of ``cfg`` with the nested ``data`` (section -> key -> value) applied."""
+    out = dataclasses.replace(cfg)
+    for section, values in data.items():
+        if section not in {f.name for f in fields(Config)}:
+            raise ConfigError(f"{source}: unknown section {section!r}")
+        if not isinstance(values, dict):
+            raise ConfigError(f"{source}: section {section!r} must be a table")
+        sub = getattr(out, section)
+        names = {f.name for f in fields(sub)}
+        changes = {}
+        for key, value in values.items():
+            if key not in names:
+                raise ConfigError(f"{source}: unknown key {section}.{key}")
+            changes[key] = _coerce(value, getattr(sub, key), f"{section}.{key}")
+        setattr(out, section, dataclasses.replace(sub, **changes))
+    validate(out)
+    return out
+
+
+def override(cfg: Config, assignments: list[str]) -> Config:
+    """Apply CLI overrides like ``["plan.eta_B=0.2", "bundle.variant=fix"]``."""
+    data: dict[str, dict[str, Any]] = {}
+    for a in assignments:
+        if "=" not in a or "." not in a.split("=", 1)[0]:
+            raise ConfigError(f"override {a!r}: expected section.key=value")
+        key, value = a.split("=", 1)
+        section, name = key.split(".", 1)
+        data.setdefault(section, {})[name] = value
+    return merge(cfg, data, "override")
+
+
+def load(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
+    """Defaults, then the TOML file at ``path`` (if any), then ``overrides``."""
+    cfg = Config()
+    if path is not None:
+        with open(path, "rb") as f:
+            cfg = merge(cfg, tomllib.load(f), str(path))
+    if overrides:
+        cfg = override(cfg, overrides)
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: Config) -> None:
+    """Raise ConfigError on values that cannot work."""
+    if cfg.bundle.variant not in ("lnr", "fix", "par"):
+        raise ConfigError(f"bundle.variant: unknown variant {cfg.bundle.variant!r} (lnr|fix|par)")
+    if cfg.plan.mode not in ("default", "faithful"):
+        raise ConfigError(f"plan.mode: unknown mode {cfg.plan.mode!r} (default|faithful)")
+    if not 2 <= cfg.ae.latent_dim <= 10:
+        raise ConfigError("ae.latent_dim: |A'| must lie in 2..10")
+    if cfg.bundle.phi < 1:
+        raise ConfigError("bundle.phi: must be >= 1")
+    if cfg.map.resolution != "medRes":
+        raise ConfigError(f"map.resolution: unknown Resolution function {cfg.map.resolution!r}")
+    if cfg.map.resolution_factor <= 0:
+        raise ConfigError("map.resolution_factor: must be > 0")
+    if len(cfg.robot.kp) != 5 or len(cfg.robot.kv) != 5:
+        raise ConfigError("robot.kp/kv: need 5 gains (J0..J4)")
+    if cfg.babble.starts not in (1, cfg.task.n_starts):
+        raise ConfigError(f"babble.starts: 1 or {cfg.task.n_starts}")
+    if cfg.task.dt <= 0 or cfg.robot.timestep <= 0:
+        raise ConfigError("task.dt and robot.timestep must be > 0")
+
+
+def to_dict(cfg: Config) -> dict[str, Any]:
+    """Plain nested dict (tuples as lists), JSON- and msgpack-ready."""
+
+    def conv(v: Any) -> Any:
+        if isinstance(v, tuple):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
+        return v
+
+    return conv(dataclasses.asdict(cfg))
+
+
+def from_dict(data: dict[str, Any]) -> Config:
+    return merge(Config(), data, "dict")
