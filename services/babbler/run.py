@@ -1,0 +1,196 @@
+"""One babble run: plan every episode, execute it on whichever sim is free, store, announce.
+
+Executors are plain callables ``execute(cmd, start) -> dict`` (the sim's reply), so the same run
+drives sims over Zenoh (the service) or a Sim object in this process (the evaluator's fast path).
+A failed execution (a sim killed mid-episode, a timeout) puts the episode back in the queue for
+another sim or for the same sim once supervisord has restarted it; a stored episode is never
+redone, and episodes are a pure function of (seed, id), so the dataset stays consistent.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from services.common.store import DatasetStore
+from shared import babble, task
+from shared.config import Config, to_dict
+
+log = logging.getLogger("reach.babbler")
+
+Executor = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
+
+
+@dataclass
+class RunParams:
+    kind: str  # train | test | general
+    episodes: int
+    starts: int
+    seed: int
+
+    def name(self) -> str:
+        return f"{self.kind}-s{self.starts}-n{self.episodes}-seed{self.seed}"
+
+
+@dataclass
+class RunSummary:
+    dataset: str
+    episodes: int
+    new: int
+    seconds: float
+    retried: int
+    max_arc_error_m: float
+    manifest: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def eps_per_s(self) -> float:
+        return self.new / self.seconds if self.seconds > 0 else 0.0
+
+
+def starts_for(cfg: Config, p: RunParams) -> np.ndarray:
+    return babble.general_starts(cfg, p.starts) if p.kind == "general" else babble.start_poses(cfg, p.starts)
+
+
+def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any]) -> dict[str, Any]:
+    return dict(samples=np.asarray(reply["samples"]), hand=np.asarray(reply["hand"]), start_id=spec.start_id,
+                goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
+
+
+def arc_error(cfg: Config, hand: np.ndarray) -> float:
+    """Largest distance (m) of the first and last hand position from the arc."""
+    return float(np.max(task.distance_to_arc(cfg, hand[[0, -1]])))
+
+
+class WorkerPool:
+    """Threads that execute episodes; new executors can join while the run goes on."""
+
+    def __init__(self, run: "BabbleRun"):
+        self.run = run
+        self.threads: dict[str, threading.Thread] = {}
+
+    def add(self, name: str, execute: Executor) -> None:
+        t = self.threads.get(name)
+        if t is not None and t.is_alive():
+            return
+        t = threading.Thread(target=self.run.worker, args=(name, execute), daemon=True, name=f"babble-{name}")
+        self.threads[name] = t
+        t.start()
+
+    def alive(self) -> int:
+        return sum(t.is_alive() for t in self.threads.values())
+
+
+class BabbleRun:
+    def __init__(self, cfg: Config, home, params: RunParams, progress: Callable[[int, int], None] | None = None,
+                 announce: Callable[[dict[str, Any]], None] | None = None, rerun_log: Callable | None = None):
+        self.cfg, self.params = cfg, params
+        self.store = DatasetStore(home, params.name())
+        self.progress, self.announce, self.rerun_log = progress, announce, rerun_log
+        self.q_starts = starts_for(cfg, params)
+        self.todo: queue.Queue[int] = queue.Queue()
+        self.lock = threading.Lock()
+        self.done: set[int] = set()
+        self.attempts: dict[int, int] = {}
+        self.retried = 0
+        self.max_arc_error = 0.0
+        self.error: str | None = None
+        self.stop = threading.Event()
+
+    def prepare(self) -> int:
+        """Record parameters, find what is already stored, queue the rest; returns #todo."""
+        self.store.write_params(dict(kind=self.params.kind, episodes=self.params.episodes, starts=self.params.starts,
+                                     seed=self.params.seed, task=to_dict(self.cfg)["task"],
+                                     babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
+                                             if k in ("via_points", "via_sigma")}))
+        self.done = self.store.done_ids() & set(range(self.params.episodes))
+        for i in range(self.params.episodes):
+            if i not in self.done:
+                self.todo.put(i)
+        return self.todo.qsize()
+
+    def worker(self, name: str, execute: Executor) -> None:
+        """Pull episodes until none are left; give an episode back if its execution fails."""
+        while not self.stop.is_set():
+            try:
+                i = self.todo.get(timeout=0.2)
+            except queue.Empty:
+                if self.finished():
+                    return
+                continue
+            spec = babble.episode_spec(self.cfg, self.params.seed, i, self.q_starts, self.params.kind)
+            try:
+                reply = execute(spec.plan.cmd, spec.q_start)
+            except Exception as e:  # a sim died or timed out: retry elsewhere / later
+                with self.lock:
+                    self.attempts[i] = self.attempts.get(i, 0) + 1
+                    self.retried += 1
+                    too_many = self.attempts[i] > self.cfg.babble.retries
+                if too_many:
+                    self.error = f"episode {i} failed {self.attempts[i]} times: {e}"
+                    self.stop.set()
+                    return
+                log.warning("%s: episode %d failed (%s); requeued", name, i, e)
+                self.todo.put(i)
+                return  # this executor is suspect: the pool re-adds it once its sim is back
+            rec = episode_record(self.cfg, spec, reply)
+            err = arc_error(self.cfg, rec["hand"])
+            self.store.write_episode(rec)  # on disk first ...
+            with self.lock:
+                self.done.add(i)
+                self.max_arc_error = max(self.max_arc_error, err)
+                n = len(self.done)
+            if self.announce:  # ... then announced
+                self.announce(dict(dataset=self.store.name, **rec))
+            if self.rerun_log:
+                self.rerun_log(rec)
+            if self.progress:
+                self.progress(n, self.params.episodes)
+
+    def finished(self) -> bool:
+        with self.lock:
+            return len(self.done) >= self.params.episodes
+
+    def wait(self, pool: WorkerPool, rediscover: Callable[[WorkerPool], None] | None = None,
+             timeout: float = 3600.0) -> None:
+        deadline = time.monotonic() + timeout
+        while not self.finished() and not self.stop.is_set():
+            if rediscover:
+                rediscover(pool)
+            elif pool.alive() == 0:
+                raise RuntimeError("no executor left")
+            if time.monotonic() > deadline:
+                raise TimeoutError("babble run timed out")
+            time.sleep(0.2)
+        self.stop.set()
+        if self.error:
+            raise RuntimeError(self.error)
+
+    def finish(self, t0: float, new: int) -> RunSummary:
+        manifest = self.store.pack(self.cfg.task.dt)
+        return RunSummary(self.store.name, manifest["n_episodes"], new, time.monotonic() - t0, self.retried,
+                          self.max_arc_error, manifest)
+
+
+def run_local(cfg: Config, home, params: RunParams, n_sims: int = 1, progress=None) -> RunSummary:
+    """Babble in this process with ``n_sims`` Sim objects (MuJoCo releases the GIL while stepping)."""
+    from shared.sim import Sim
+    run = BabbleRun(cfg, home, params, progress=progress)
+    t0 = time.monotonic()
+    new = run.prepare()
+    pool = WorkerPool(run)
+    for k in range(n_sims):
+        sim = Sim(cfg)
+
+        def execute(cmd, start, sim=sim):
+            ex = sim.execute(cmd, start=start)
+            return dict(samples=ex.samples, hand=ex.hand, final_hand=ex.final_hand, final_q=ex.final_q)
+
+        pool.add(f"local-{k}", execute)
+    run.wait(pool)
+    return run.finish(t0, new)

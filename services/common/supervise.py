@@ -1,0 +1,150 @@
+"""Bring the services up and down under supervisord; status from supervisorctl and liveliness."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from shared import config as config_mod
+from shared.config import Config
+
+from services.common.zenoh_io import DEPLOY
+
+# (program, module, args); sims are added per id. Services whose module is absent are skipped.
+SERVICES = (("babbler", "services.babbler", ""), ("learner", "services.learner", ""),
+            ("planner", "services.planner", ""), ("evaluator", "services.evaluator", ""))
+
+COMMON = """directory={cwd}
+autostart=true
+autorestart=true
+startsecs=1
+startretries=10
+stopasgroup=true
+killasgroup=true
+stopsignal=TERM
+stopwaitsecs=10
+redirect_stderr=true
+stdout_logfile={home}/logs/%(program_name)s.log
+stdout_logfile_maxbytes=20MB
+stdout_logfile_backups=2
+environment=PYTHONUNBUFFERED="1",REACH_HOME="{home}\""""
+
+
+def home_dir(cfg: Config) -> Path:
+    """The run folder (data, models, logs, sockets): $REACH_HOME, else cfg.paths.home."""
+    return Path(os.environ.get("REACH_HOME") or cfg.paths.home).resolve()
+
+
+def conf_path(home: Path) -> Path:
+    return home / "supervisor" / "supervisord.conf"
+
+
+def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | None = None) -> Path:
+    """Write the effective configuration and supervisord.conf under ``home``; return the conf path."""
+    for sub in ("supervisor", "logs"):
+        (home / sub).mkdir(parents=True, exist_ok=True)
+    cfg_file = home / "config.toml"
+    cfg_file.write_text(config_mod.to_toml(cfg))
+    common = COMMON.format(cwd=Path.cwd(), home=home)
+    py = sys.executable
+    args = f"--config {cfg_file}"
+    progs = [f"[program:sim-{i}]\ncommand={py} -m services.sim --id {i} {args}\npriority=20\n{common}\n"
+             for i in range(sims)]
+    for name, module, extra in SERVICES:
+        if services is not None and name not in services:
+            continue
+        if importlib.util.find_spec(module) is None:
+            continue
+        progs.append(f"[program:{name}]\ncommand={py} -m {module} {args} {extra}\npriority=30\n{common}\n")
+    text = (DEPLOY / "supervisord.conf").read_text()
+    text = text.replace("{home}", str(home)).replace("{python}", py).replace("{config_args}", args)
+    text = text.replace("{common}", common).replace("{programs}", "\n".join(progs))
+    path = conf_path(home)
+    path.write_text(text)
+    return path
+
+
+def _pid(home: Path) -> int | None:
+    try:
+        pid = int((home / "supervisor" / "supervisord.pid").read_text().strip())
+        os.kill(pid, 0)
+        return pid
+    except (OSError, ValueError):
+        return None
+
+
+def is_up(home: Path) -> bool:
+    return _pid(home) is not None
+
+
+def expected(home: Path) -> list[tuple[str, str]]:
+    """(service, instance) tokens the rendered configuration will hold."""
+    out = []
+    for line in conf_path(home).read_text().splitlines():
+        if line.startswith("[program:") and not line.startswith("[program:router"):
+            name = line[len("[program:"):-1]
+            out.append(("sim", name.split("-", 1)[1]) if name.startswith("sim-") else (name, "0"))
+    return out
+
+
+def up(cfg: Config, sims: int = 2, services: tuple[str, ...] | None = None, wait: float = 60.0) -> Path:
+    """Start supervisord with the router, ``sims`` sims and the services; wait for liveliness."""
+    home = home_dir(cfg)
+    if is_up(home):
+        raise RuntimeError(f"already up (supervisord pid {_pid(home)}); `reach down` first")
+    path = render(cfg, home, sims, services)
+    subprocess.run([sys.executable, "-m", "supervisor.supervisord", "-c", str(path)], check=True)
+    if wait:
+        from services.common.zenoh_io import open_session, wait_alive
+        with open_session(cfg) as s:
+            wait_alive(s, expected(home), timeout=wait)
+    return path
+
+
+def supervisorctl(home: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "supervisor.supervisorctl", "-c", str(conf_path(home)), *args],
+                          capture_output=True, text=True)
+
+
+def down(cfg: Config, timeout: float = 20.0) -> bool:
+    """Shut supervisord down (it stops every program as a group) and wait until it is gone."""
+    home = home_dir(cfg)
+    pid = _pid(home)
+    if pid is None:
+        return False
+    supervisorctl(home, "shutdown")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and _alive_pid(pid):
+        time.sleep(0.1)
+    if _alive_pid(pid):
+        os.kill(pid, signal.SIGKILL)
+    return True
+
+
+def _alive_pid(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except OSError:
+        return False
+    try:  # a zombie child of ours counts as gone
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def status(cfg: Config) -> tuple[str, list[tuple[str, str]]]:
+    """(supervisorctl status text, live tokens)."""
+    home = home_dir(cfg)
+    if not is_up(home):
+        return "supervisord is not running", []
+    text = supervisorctl(home, "status").stdout
+    from services.common.zenoh_io import alive, open_session
+    with open_session(cfg) as s:
+        tokens = alive(s)
+    return text, tokens

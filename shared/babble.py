@@ -1,0 +1,71 @@
+"""The babbling curriculum as pure functions: which start, which goal, which trajectory.
+
+Episode ``i`` of a run with seed ``s`` depends only on (s, i): its generator is
+``np.random.default_rng([s, i])``. So a resumed or parallel run produces the same episodes in any
+order, and a second run with the same seed reproduces the data (the sim is deterministic).
+Start poses rotate: episode i starts from start ``i % n_starts`` (300 per start for 2400).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared import oracle, task
+from shared.config import Config
+
+KINDS = ("train", "test", "general")
+
+
+@dataclass
+class EpisodeSpec:
+    episode_id: int
+    seed: int
+    start_id: int
+    q_start: np.ndarray  # (5,) rad
+    goal: np.ndarray  # (3,) m, chest frame
+    plan: oracle.OraclePlan
+
+
+def start_poses(cfg: Config, n_starts: int) -> np.ndarray:
+    """(n_starts, 5) joint configurations of the babbled starts (on the arc)."""
+    return task.start_poses(cfg, n_starts)
+
+
+def general_starts(cfg: Config, n_starts: int) -> np.ndarray:
+    """E6: held-out start poses, midway (in arc angle) between the babbled ones."""
+    degs = task.start_degs(cfg, n_starts)
+    mids = (degs[:-1] + degs[1:]) / 2 if len(degs) > 1 else degs + 10.0
+    return oracle.ik_batch(task.arc_points(cfg, mids), np.broadcast_to(task.start_poses(cfg, 1)[0], (len(mids), 5)),
+                           posture=None)[0]
+
+
+def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
+    """E6: a goal a few cm off the arc (above, below, inside or outside it)."""
+    g = task.sample_goals(rng, cfg, 1)[0]
+    off = cfg.eval.off_arc_offsets[rng.integers(len(cfg.eval.off_arc_offsets))]
+    direction = rng.integers(2)  # 0: vertical, 1: radial
+    if direction == 0:
+        return g + np.array([0.0, 0.0, off])
+    radial = g - np.asarray(cfg.task.arc_centre)
+    radial[2] = 0.0
+    return g + off * radial / np.linalg.norm(radial)
+
+
+def episode_spec(cfg: Config, seed: int, episode_id: int, q_starts: np.ndarray, kind: str = "train") -> EpisodeSpec:
+    """The plan of one episode. train: random via points; test/general: the oracle (no variation).
+
+    general: starts from the held-out ``q_starts`` and goals off the arc (E6).
+    """
+    rng = np.random.default_rng([seed, episode_id])
+    start_id = episode_id % len(q_starts)
+    q0 = q_starts[start_id]
+    for _ in range(100):  # redraw the goal until IK reaches it
+        goal = off_arc_goal(cfg, rng) if kind == "general" else task.sample_goals(rng, cfg, 1)[0]
+        try:
+            plan = oracle.babble_plan(rng, cfg, q0, goal) if kind == "train" else oracle.oracle_plan(cfg, q0, goal)
+            return EpisodeSpec(episode_id, seed, start_id, q0, goal, plan)
+        except oracle.Unreachable:
+            continue
+    raise oracle.Unreachable(f"episode {episode_id}: no reachable goal in 100 draws")
