@@ -67,6 +67,59 @@ def cmd_sim_check(args, cfg) -> int:
     return 0
 
 
+def _progress_bar(session, key: str, desc: str):
+    """A tqdm bar fed by a progress key ({done, total} messages); returns (bar, subscriber)."""
+    from tqdm import tqdm
+    from shared import codec
+    bar = tqdm(total=0, desc=desc, unit="ep", dynamic_ncols=True)
+
+    def on(sample):
+        m = codec.decode_raw(sample.payload.to_bytes())
+        bar.total = m.get("total", bar.total)
+        bar.n = m.get("done", bar.n)
+        if "stage" in m:
+            bar.set_postfix_str(m["stage"])
+        bar.refresh()
+
+    return bar, session.declare_subscriber(key, on)
+
+
+def cmd_babble(args, cfg) -> int:
+    kind = "test" if args.test else ("general" if args.general else "train")
+    seed = args.seed if args.seed is not None else (cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
+    episodes = args.episodes or (cfg.babble.episodes if kind == "train" else
+                                 cfg.babble.test_goals_one_start if args.starts == 1 else
+                                 cfg.babble.test_goals_per_start * args.starts)
+    if args.local:
+        from services.babbler.run import RunParams, run_local
+        from services.common.supervise import home_dir
+        from tqdm import tqdm
+        bar = tqdm(total=episodes, desc=f"babble {kind}", unit="ep")
+        s = run_local(cfg, home_dir(cfg), RunParams(kind, episodes, args.starts, seed), n_sims=args.sims,
+                      progress=lambda d, t: (setattr(bar, "n", d), bar.refresh()))
+        bar.close()
+        out = dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
+                   retried=s.retried, max_arc_error_m=s.max_arc_error_m)
+    else:
+        from services.common.zenoh_io import NoReply, call, open_session
+        from shared import keys
+        with open_session(cfg, connect_timeout_ms=5000) as session:
+            bar, sub = _progress_bar(session, keys.BABBLER_PROGRESS, f"babble {kind}")
+            try:
+                out = call(session, keys.BABBLER_RUN, dict(episodes=episodes, starts=args.starts, seed=seed, kind=kind),
+                           timeout=6 * 3600)
+            except NoReply:
+                print("reach: no babbler answers: start the services with `reach up`", file=sys.stderr)
+                return 1
+            finally:
+                sub.undeclare()
+                bar.close()
+    print(f"dataset {out['dataset']}: {out['episodes']} episodes ({out['new']} new) in {out['seconds']:.1f} s "
+          f"= {out['eps_per_s']:.1f} episodes/s, {out['retried']} retried, "
+          f"ends on the arc within {out['max_arc_error_m'] * 1000:.2f} mm")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="reach", description="learned, neurally plausible reaching (Mahoor et al.)")
     add_config_args(p)
@@ -88,6 +141,17 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("sim-check", help="fk and execute against a running sim")
     c.add_argument("--id", type=int, default=0)
     c.set_defaults(fn=cmd_sim_check)
+
+    c = sub.add_parser("babble", help="motor babbling: a training set, or test goals with --test/--general")
+    c.add_argument("--episodes", type=int, help="episodes (default: 700, or the paper's test sizes)")
+    c.add_argument("--starts", type=int, default=1, help="1 (fixed start) or 8")
+    c.add_argument("--seed", type=int)
+    g = c.add_mutually_exclusive_group()
+    g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
+    g.add_argument("--general", action="store_true", help="E6: held-out starts and off-arc goals")
+    c.add_argument("--local", action="store_true", help="run in this process (no services needed)")
+    c.add_argument("--sims", type=int, default=1, help="with --local: sims in this process")
+    c.set_defaults(fn=cmd_babble)
 
     args = p.parse_args(argv)
     try:

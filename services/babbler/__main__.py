@@ -64,7 +64,7 @@ def build(cfg) -> Service:
         svc.log.info("babble %s: %d episodes (%d new) in %.1f s, %d retried", s.dataset, s.episodes, s.new,
                      s.seconds, s.retried)
         return dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
-                    retried=s.retried, max_arc_error_m=s.max_arc_error)
+                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)
 
     svc.handle(keys.BABBLER_RUN, RUN, run)
     return svc

@@ -56,7 +56,7 @@ def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | N
     progs = [f"[program:sim-{i}]\ncommand={py} -m services.sim --id {i} {args}\npriority=20\n{common}\n"
              for i in range(sims)]
     for name, module, extra in SERVICES:
-        if services is not None and name not in services:
+        if services is not None and name not in services:  # ("none",) starts only the sims
             continue
         if importlib.util.find_spec(module) is None:
             continue

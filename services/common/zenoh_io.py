@@ -166,7 +166,7 @@ class Service:
                 query.reply(query.key_expr, codec.encode(reply))
             except codec.MessageError as e:
                 self.log.warning("bad request on %s: %s", h.key, e)
-                query.reply_err(codec.encode_error(e.code, e.message, e.field))
+                query.reply_err(codec.encode_error(e.code, str(e), e.field))
             except ValueError as e:
                 code = getattr(e, "code", "bad_request")
                 self.log.warning("rejected request on %s: %s", h.key, e)

@@ -1,0 +1,36 @@
+# Two commands for a fresh machine: `make demo` (the main job) and `make test` (the test suite).
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test quick-demo bench install clean down
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/reach demo $(ARGS)
+
+quick-demo: $(STAMP)
+	$(BIN)/reach demo --quick $(ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -rs $(ARGS)
+
+bench: $(STAMP)
+	$(BIN)/python tests/bench_sim.py
+	$(BIN)/python tests/bench_babble.py
+	$(BIN)/python tests/bench_learn.py
+	$(BIN)/python tests/bench_plan.py
+
+down: $(STAMP)
+	$(BIN)/reach down
+
+clean:
+	rm -rf $(VENV) var
