@@ -53,19 +53,44 @@ def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
     return g + off * radial / np.linalg.norm(radial)
 
 
-def episode_spec(cfg: Config, seed: int, episode_id: int, q_starts: np.ndarray, kind: str = "train") -> EpisodeSpec:
-    """The plan of one episode. train: random via points; test/general: the oracle (no variation).
+def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
+    return off_arc_goal(cfg, rng) if kind == "general" else task.sample_goals(rng, cfg, 1)[0]
 
-    general: starts from the held-out ``q_starts`` and goals off the arc (E6).
+
+def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
+                  kind: str = "train") -> list[EpisodeSpec]:
+    """The plans of episodes ``ids`` (vectorised IK). train: random via points; test/general: the
+    oracle (no variation); general starts from held-out ``q_starts`` with goals off the arc (E6).
+
+    Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
+    then (train) its via offsets, so the result does not depend on which ids are planned together.
     """
-    rng = np.random.default_rng([seed, episode_id])
-    start_id = episode_id % len(q_starts)
-    q0 = q_starts[start_id]
-    for _ in range(100):  # redraw the goal until IK reaches it
-        goal = off_arc_goal(cfg, rng) if kind == "general" else task.sample_goals(rng, cfg, 1)[0]
-        try:
-            plan = oracle.babble_plan(rng, cfg, q0, goal) if kind == "train" else oracle.oracle_plan(cfg, q0, goal)
-            return EpisodeSpec(episode_id, seed, start_id, q0, goal, plan)
-        except oracle.Unreachable:
-            continue
-    raise oracle.Unreachable(f"episode {episode_id}: no reachable goal in 100 draws")
+    ids = [int(i) for i in ids]
+    rngs = [np.random.default_rng([seed, i]) for i in ids]
+    start_ids = np.array([i % len(q_starts) for i in ids], dtype=int)
+    q0 = q_starts[start_ids]
+    goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
+    q_goal = np.zeros((len(ids), 5))
+    pending = np.arange(len(ids))
+    for _ in range(100):  # redraw unreachable goals
+        q, err = oracle.ik_batch(goals[pending], q0[pending], posture=q0[pending])
+        ok = err < 1e-4
+        q_goal[pending[ok]] = q[ok]
+        pending = pending[~ok]
+        if len(pending) == 0:
+            break
+        for k in pending:
+            goals[k] = _draw_goal(cfg, rngs[k], kind)
+    if len(pending):
+        raise oracle.Unreachable(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws")
+    out = []
+    for k, i in enumerate(ids):
+        via = oracle.draw_via(rngs[k], cfg) if kind == "train" else np.zeros((1, 5))
+        plan = oracle._plan(cfg, q0[k], goals[k], q_goal[k], via)
+        out.append(EpisodeSpec(i, seed, int(start_ids[k]), q0[k], goals[k], plan))
+    return out
+
+
+def episode_spec(cfg: Config, seed: int, episode_id: int, q_starts: np.ndarray, kind: str = "train") -> EpisodeSpec:
+    """The plan of one episode (see :func:`episode_specs`)."""
+    return episode_specs(cfg, seed, [episode_id], q_starts, kind)[0]

@@ -40,8 +40,10 @@ class ZenohConf:
 class RobotConf:
     """MuJoCo body of the Meka-A2-like left arm (shared/robot.py builds the MJCF)."""
 
-    timestep: float = 0.002  # physics step, s
-    control_substeps: int = 5  # physics steps per control update (10 ms control at 2 ms)
+    # physics step, s: 5 ms with implicitfast stays within 1.1 mrad of a 0.5 ms reference and
+    # runs ~2x faster than 2 ms (tests/bench_sim.py); tracking error itself is ~3 mrad.
+    timestep: float = 0.005
+    control_substeps: int = 2  # physics steps per control update (10 ms control)
     # Position gain (Nm/rad) and velocity gain (Nm s/rad) per actuated joint J0..J4.
     kp: tuple[float, ...] = (400.0, 400.0, 200.0, 200.0, 40.0)
     kv: tuple[float, ...] = (40.0, 40.0, 20.0, 20.0, 4.0)

@@ -53,22 +53,22 @@ def test_resume_after_a_crash_loses_and_duplicates_nothing(tmp_path):
     cfg = config.load()
     home = tmp_path / "crash"
     env = {**os.environ, "REACH_HOME": str(home), "RERUN": "off"}
-    p = subprocess.Popen([sys.executable, "-m", "services.cli", "babble", "--local", "--episodes", "60", "--starts", "8",
+    p = subprocess.Popen([sys.executable, "-m", "services.cli", "babble", "--local", "--episodes", "150", "--starts", "8",
                           "--seed", "3"], cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                          start_new_session=True)
-    store = DatasetStore(home, RunParams("train", 60, 8, 3).name())
+    store = DatasetStore(home, RunParams("train", 150, 8, 3).name())
     deadline = time.monotonic() + 60
     while len(store.done_ids()) < 10 and time.monotonic() < deadline:
         time.sleep(0.05)
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     partial = store.done_ids()
-    assert 0 < len(partial) < 60 and not (store.root / "dataset.npz").exists()
-    s = run_local(cfg, home, RunParams("train", 60, 8, 3))
-    assert s.new == 60 - len(partial)
+    assert 0 < len(partial) < 150 and not (store.root / "dataset.npz").exists()
+    s = run_local(cfg, home, RunParams("train", 150, 8, 3))
+    assert s.new == 150 - len(partial)
     resumed = store.load(verify=True)
-    clean = DatasetStore(tmp_path / "clean", run_local(cfg, tmp_path / "clean", RunParams("train", 60, 8, 3)).dataset).load()
-    assert resumed.episode_id.tolist() == list(range(60))
+    clean = DatasetStore(tmp_path / "clean", run_local(cfg, tmp_path / "clean", RunParams("train", 150, 8, 3)).dataset).load()
+    assert resumed.episode_id.tolist() == list(range(150))
     for k, v in clean.arrays().items():
         np.testing.assert_array_equal(v, resumed.arrays()[k])
 

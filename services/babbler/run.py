@@ -109,10 +109,13 @@ class BabbleRun:
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
                                              if k in ("via_points", "via_sigma")}))
         self.done = self.store.done_ids() & set(range(self.params.episodes))
-        for i in range(self.params.episodes):
-            if i not in self.done:
-                self.todo.put(i)
-        return self.todo.qsize()
+        todo = [i for i in range(self.params.episodes) if i not in self.done]
+        # plan everything up front with the vectorised IK (per-episode planning cost 9 ms)
+        self.specs = {s.episode_id: s for s in
+                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind)}
+        for i in todo:
+            self.todo.put(i)
+        return len(todo)
 
     def worker(self, name: str, execute: Executor) -> None:
         """Pull episodes until none are left; give an episode back if its execution fails."""
@@ -123,7 +126,7 @@ class BabbleRun:
                 if self.finished():
                     return
                 continue
-            spec = babble.episode_spec(self.cfg, self.params.seed, i, self.q_starts, self.params.kind)
+            spec = self.specs[i]
             try:
                 reply = execute(spec.plan.cmd, spec.q_start)
             except Exception as e:  # a sim died or timed out: retry elsewhere / later
