@@ -85,7 +85,7 @@ def _progress_bar(session, key: str, desc: str):
 
 
 def cmd_babble(args, cfg) -> int:
-    kind = "test" if args.test else ("general" if args.general else "train")
+    kind = "test" if args.test else (args.kind or "train")
     seed = args.seed if args.seed is not None else (cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
     episodes = args.episodes or (cfg.babble.episodes if kind == "train" else
                                  cfg.babble.test_goals_one_start if args.starts == 1 else
@@ -120,6 +120,189 @@ def cmd_babble(args, cfg) -> int:
     return 0
 
 
+def _learn_overrides(args) -> list[str]:
+    ov = []
+    for flag, key in (("latent_dim", "ae.latent_dim"), ("phi", "bundle.phi"),
+                      ("resolution_factor", "map.resolution_factor"), ("variant", "bundle.variant")):
+        if getattr(args, flag) is not None:
+            ov.append(f"{key}={getattr(args, flag)}")
+    return ov
+
+
+def cmd_learn(args, cfg) -> int:
+    if args.local:
+        from services.common.supervise import home_dir
+        from services.learner.__main__ import learn_and_store
+        from shared import config
+        from tqdm import tqdm
+        bar = tqdm(total=100, desc="learn", unit="%")
+
+        def progress(stage, frac):
+            bar.n = int(frac * 100)
+            bar.set_postfix_str(stage)
+            bar.refresh()
+
+        version, metrics = learn_and_store(config.override(cfg, _learn_overrides(args)), home_dir(cfg), args.dataset,
+                                           progress)
+        bar.close()
+    else:
+        from services.common.zenoh_io import NoReply, call, open_session
+        from shared import keys
+        req = {k: v for k, v in dict(dataset=args.dataset, latent_dim=args.latent_dim, phi=args.phi,
+                                     resolution_factor=args.resolution_factor, variant=args.variant).items()
+               if v is not None}
+        with open_session(cfg, connect_timeout_ms=5000) as session:
+            bar, sub = _progress_bar(session, keys.LEARNER_PROGRESS, "learn")
+            try:
+                out = call(session, keys.LEARNER_TRAIN, req, timeout=3600)
+            except NoReply:
+                print("reach: no learner answers: start the services with `reach up`", file=sys.stderr)
+                return 1
+            finally:
+                sub.undeclare()
+                bar.close()
+        version, metrics = out["version"], out["metrics"]
+    print(f"model {version} (dataset {metrics.get('dataset')}): |A'| = {metrics.get('latent_dim')}, "
+          f"test RMSE {metrics.get('test_rmse', float('nan')):.4f}, explained variance "
+          f"{metrics.get('test_explained_variance', float('nan')):.3f}; {metrics.get('n_neurons')} neurons "
+          f"({metrics.get('n_connected')} connected), {metrics.get('n_synapses')} synapses")
+    return 0
+
+
+def cmd_plan(args, cfg) -> int:
+    import numpy as np
+    from services.common.zenoh_io import NoReply, call, open_session
+    from shared import codec, keys
+    req = {"goal": {"target": list(args.target)}, "execute": bool(args.execute)}
+    if args.start:
+        req["start"] = {"joints": list(args.start)}
+    if args.mode:
+        req["params"] = {"mode": args.mode}
+    with open_session(cfg, connect_timeout_ms=5000) as session:
+        try:
+            out = call(session, keys.PLANNER_PLAN, req, timeout=60)
+        except NoReply:
+            print("reach: no planner answers: start the services with `reach up`", file=sys.stderr)
+            return 1
+        except codec.RemoteError as e:
+            print(f"reach: {e}", file=sys.stderr)
+            return 1
+    if args.json:
+        print(json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items() if k != "v"}))
+        return 0
+    print(f"model {out['model']} ({out['mode']}): reached={out['reached']} ({out['reason']}) in {out['steps']} steps, "
+          f"{len(out['commands'])} commands, planned in {out['timing_ms']['total']:.1f} ms")
+    print(f"predicted final hand {np.round(out['predicted_hand'][-1], 4).tolist()} m")
+    if "distance_m" in out:
+        print(f"executed: final hand {np.round(out['final_hand'], 4).tolist()} m, {out['distance_m'] * 100:.2f} cm from the target")
+    return 0
+
+
+def cmd_experiment(args, cfg) -> int:
+    from pathlib import Path
+    from services.common.supervise import home_dir
+    from services.evaluator import runner
+    names = args.names
+    try:
+        runner.resolve(names, args.quick)
+    except ValueError as e:
+        print(f"reach: {e}", file=sys.stderr)
+        return 2
+    home = home_dir(cfg)
+    out = Path(args.out or runner.default_out(home, names, args.quick)).resolve()
+    if args.local:
+        from services.evaluator.experiments import LocalBackend
+        from tqdm import tqdm
+        bar = tqdm(total=0, desc="experiments", unit="cond")
+
+        def progress(stage, done, total):
+            bar.total, bar.n = total, done
+            bar.set_postfix_str(stage)
+            bar.refresh()
+
+        summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress)
+        bar.close()
+        from services.evaluator.report import main_table
+        table = main_table(summary)
+    else:
+        table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up)
+        if table is None:
+            return 1
+    print(table)
+    print(f"report: {out / 'report.md'}\nrecording: {out / 'recording.rrd'} (open with `reach view {out}`)")
+    return 0
+
+
+def _via_services(cfg, names, out, quick, keep_up=False):
+    """Run experiments through the evaluator service, bringing the services up if needed."""
+    from services.common import supervise
+    from services.common.zenoh_io import call, open_session
+    from shared import keys
+    home = supervise.home_dir(cfg)
+    started = False
+    if not supervise.is_up(home):
+        print("bringing the services up ...", flush=True)
+        supervise.up(cfg, sims=2)
+        started = True
+    try:
+        with open_session(cfg, connect_timeout_ms=5000) as session:
+            bar, sub = _progress_bar(session, keys.EVALUATOR_PROGRESS, "experiments")
+            try:
+                res = call(session, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out)),
+                           timeout=12 * 3600)
+            finally:
+                sub.undeclare()
+                bar.close()
+        return res["table"]
+    finally:
+        if started and not keep_up:
+            supervise.down(cfg)
+            print("services down", flush=True)
+
+
+def cmd_view(args, cfg) -> int:
+    import shutil
+    import subprocess
+    from pathlib import Path
+    exe = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    if args.run:
+        p = Path(args.run)
+        rrd = p / "recording.rrd" if p.is_dir() else p
+        if not rrd.exists():
+            print(f"reach: no recording at {rrd}", file=sys.stderr)
+            return 1
+        return subprocess.call([exe, str(rrd)])
+    return subprocess.call([exe, "--connect", args.proxy])
+
+
+def cmd_demo(args, cfg) -> int:
+    """The main job: services up, babble, learn, plan and evaluate the eight-start configuration."""
+    import time
+    from pathlib import Path
+    from services.common import supervise
+    t0 = time.monotonic()
+    out = Path(args.out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
+    names = ["E6"] if args.quick else ["E3b", "E5", "E6"]
+    print(f"reach demo: {'quick ' if args.quick else ''}eight-start configuration -> {out}", flush=True)
+    home = supervise.home_dir(cfg)
+    if supervise.is_up(home):
+        print("reach: services already up; `reach down` first", file=sys.stderr)
+        return 1
+    print("bringing the services up (router, 2 sims, babbler, learner, planner, evaluator) ...", flush=True)
+    supervise.up(cfg, sims=2)
+    try:
+        rc = cmd_sim_check(argparse.Namespace(id=0), cfg)
+        table = _via_services(cfg, names, out, args.quick, keep_up=True)
+        cmd_plan(argparse.Namespace(target=[0.45, 0.35, 0.084], start=None, mode=None, execute=True, json=False), cfg)
+    finally:
+        supervise.down(cfg)
+        print("services down", flush=True)
+    print(table)
+    print(f"\nreport:    {out / 'report.md'}\nfigures:   {out / 'figures'}\nrecording: {out / 'recording.rrd'}"
+          f"  (reach view {out})\ndone in {time.monotonic() - t0:.0f} s")
+    return rc
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="reach", description="learned, neurally plausible reaching (Mahoor et al.)")
     add_config_args(p)
@@ -148,10 +331,46 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int)
     g = c.add_mutually_exclusive_group()
     g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
-    g.add_argument("--general", action="store_true", help="E6: held-out starts and off-arc goals")
+    g.add_argument("--kind", choices=("train", "test", "heldout", "offarc"),
+                   help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc")
     c.add_argument("--local", action="store_true", help="run in this process (no services needed)")
     c.add_argument("--sims", type=int, default=1, help="with --local: sims in this process")
     c.set_defaults(fn=cmd_babble)
+
+    c = sub.add_parser("learn", help="the three passes on a dataset (default: the newest training set)")
+    c.add_argument("--dataset")
+    c.add_argument("--latent-dim", dest="latent_dim", type=int, help="|A'|")
+    c.add_argument("--phi", type=int, help="bundle width")
+    c.add_argument("--resolution-factor", dest="resolution_factor", type=float, help="1, 2, 3 x medRes")
+    c.add_argument("--variant", choices=("lnr", "fix", "par"))
+    c.add_argument("--local", action="store_true", help="learn in this process (no services needed)")
+    c.set_defaults(fn=cmd_learn)
+
+    c = sub.add_parser("plan", help="plan a reach to a Cartesian target (chest frame, m)")
+    c.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    c.add_argument("--start", type=float, nargs=5, metavar="Q", help="start joints (rad); default: the sim's state")
+    c.add_argument("--mode", choices=("default", "faithful"))
+    c.add_argument("--execute", action="store_true", help="execute on sim 0 and report the distance")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(fn=cmd_plan)
+
+    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
+    c.add_argument("names", nargs="+", metavar="NAME")
+    c.add_argument("--quick", action="store_true", help="small sizes (CI)")
+    c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
+    c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
+    c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
+    c.set_defaults(fn=cmd_experiment)
+
+    c = sub.add_parser("view", help="open a run's recording in the rerun viewer, or the live stream")
+    c.add_argument("run", nargs="?", help="run folder or .rrd file (default: connect to the live proxy)")
+    c.add_argument("--proxy", default="rerun+http://127.0.0.1:9876/proxy")
+    c.set_defaults(fn=cmd_view)
+
+    c = sub.add_parser("demo", help="the main job: up, babble, learn, plan, evaluate, report, down")
+    c.add_argument("--quick", action="store_true", help="small sizes (a few minutes)")
+    c.add_argument("--out", help="run folder (default: runs/demo-<time>)")
+    c.set_defaults(fn=cmd_demo)
 
     args = p.parse_args(argv)
     try:

@@ -15,7 +15,7 @@ import numpy as np
 from shared import oracle, task
 from shared.config import Config
 
-KINDS = ("train", "test", "general")
+KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6 goals
 
 
 @dataclass
@@ -54,13 +54,14 @@ def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
 
 
 def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
-    return off_arc_goal(cfg, rng) if kind == "general" else task.sample_goals(rng, cfg, 1)[0]
+    return off_arc_goal(cfg, rng) if kind == "offarc" else task.sample_goals(rng, cfg, 1)[0]
 
 
 def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
                   kind: str = "train") -> list[EpisodeSpec]:
-    """The plans of episodes ``ids`` (vectorised IK). train: random via points; test/general: the
-    oracle (no variation); general starts from held-out ``q_starts`` with goals off the arc (E6).
+    """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
+    offarc: the oracle (no variation); offarc draws goals a few cm off the arc (E6); the caller
+    passes the held-out ``q_starts`` for heldout.
 
     Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
     then (train) its via offsets, so the result does not depend on which ids are planned together.

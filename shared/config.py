@@ -118,6 +118,8 @@ class BundleConf:
     variant: str = "lnr"  # lnr | fix | par
     eta_D: float = 1.0  # eq. 1 learning rate per co-activation (1.0: fix gives exactly 1.0)
     tau_D: float = 1.0e6  # eq. 1 decay time constant, seconds of babbling time
+    online: bool = True  # learner: update B from babbling episodes announced on Zenoh
+    online_batch: int = 25  # episodes per online update (and new model version)
 
 
 @dataclass
@@ -133,7 +135,8 @@ class PlanConf:
     goal_radius: float = 0.02  # m, image-of-completion group radius for Cartesian targets
     goal_seed_waves: int = 3  # default mode: latency spread of the graded goal group
     max_waves: int = 400  # default mode: cap on spreading waves
-    smooth: bool = True  # default mode: smooth the decoded command path
+    smooth: bool = True  # default mode: smooth the decoded joint path before execution
+    smooth_sigma: float = 2.0  # neurons, Gaussian smoothing width (default mode)
 
 
 @dataclass

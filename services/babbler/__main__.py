@@ -1,6 +1,6 @@
 """The babbler service (python -m services.babbler): babbles on every live sim in parallel.
 
-    reach/babbler/run       {episodes, starts, seed, kind?: train|test|general}
+    reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc}
                             -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
     reach/babbler/progress  {dataset, done, total} while a run goes on
     reach/babbler/episode   every stored episode (after it is on disk): {dataset, episode_id, start_id,

@@ -29,7 +29,7 @@ Executor = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
 
 @dataclass
 class RunParams:
-    kind: str  # train | test | general
+    kind: str  # train | test | heldout | offarc
     episodes: int
     starts: int
     seed: int
@@ -54,7 +54,7 @@ class RunSummary:
 
 
 def starts_for(cfg: Config, p: RunParams) -> np.ndarray:
-    return babble.general_starts(cfg, p.starts) if p.kind == "general" else babble.start_poses(cfg, p.starts)
+    return babble.general_starts(cfg, p.starts) if p.kind == "heldout" else babble.start_poses(cfg, p.starts)
 
 
 def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any]) -> dict[str, Any]:

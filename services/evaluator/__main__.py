@@ -1,0 +1,70 @@
+"""The evaluator service (python -m services.evaluator): the paper's experiments through the services.
+
+    reach/evaluator/run       {experiments: ["E1", ..., "E6" | "E3" | "all"], quick?: bool, out?: dir}
+                              -> {out, seconds, table}   (report.md, report.json, figures/, recording.rrd)
+    reach/evaluator/progress  {stage, done, total}
+    reach/evaluator/metrics/<experiment>/<condition>/<test>   one message per method and test goal
+It drives the babbler (data and test sets), the learner, the planner and sim 0 over Zenoh.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from services.common.cli_args import add_config_args, load_config
+from services.common.supervise import home_dir
+from services.common.zenoh_io import Service, setup_logging
+from services.evaluator import runner
+from services.evaluator.experiments import ServiceBackend
+from services.evaluator.report import main_table
+from shared import codec, keys
+
+RUN = codec.Schema(required={"experiments": codec.Any_()},
+                   optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0)})
+
+
+def build(cfg) -> Service:
+    svc = Service(cfg, "evaluator")
+    home = home_dir(cfg)
+
+    def run(req: dict) -> dict:
+        names = req["experiments"]
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or not names:
+            raise codec.MessageError("experiments", "expected a non-empty list of names (E1..E6, E3, all)")
+        quick = bool(req.get("quick", False))
+        try:
+            runner.resolve(names, quick)
+        except ValueError as e:
+            raise codec.MessageError("experiments", str(e)) from None
+        out = Path(req.get("out") or runner.default_out(home, names, quick)).resolve()
+        backend = ServiceBackend(cfg, home, svc.session, sim=req.get("sim", 0))
+        t0 = time.monotonic()
+
+        def progress(stage: str, done: int, total: int) -> None:
+            svc.publish(keys.EVALUATOR_PROGRESS, dict(stage=stage, done=done, total=total), reliable=False)
+
+        def publish(row: dict) -> None:
+            svc.publish(keys.evaluator_metrics(row["experiment"], row["condition"].replace("|", "").replace("'", ""),
+                                               f"{row['test']}/{row['method']}"), row)
+
+        summary = runner.run(backend, cfg, names, out, quick, progress=progress, publish=publish)
+        return dict(out=str(out), seconds=time.monotonic() - t0, table=main_table(summary))
+
+    svc.handle(keys.EVALUATOR_RUN, RUN, run)
+    return svc
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(prog="python -m services.evaluator", description="run the paper's experiments")
+    add_config_args(p)
+    args = p.parse_args()
+    setup_logging("evaluator")
+    import torch
+    torch.set_num_threads(1)
+    build(load_config(args)).run()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,333 @@
+"""The paper's experiments (section VI) and E6, run through a backend: in this process (fast) or
+through the real services over Zenoh. Both backends call the same functional core with the same
+seeds, so they give the same numbers (tests/test_evaluator.py).
+
+Per test goal and condition, four methods on the same goals:
+  planner   the default planning mode (shared/planning.py plan_default)
+  faithful  Alg. 2 as the paper writes it (plan_faithful)
+  oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
+  replay    nearest-neighbour replay of the babbled trajectory whose end is closest to the target,
+            from the babbled start nearest the test start
+Distances come from executing every method's commands in the sim; norm jerk is computed on the
+planned joint trajectory (planner: the decoded neuron path, one neuron per step, the paper's
+"points along a planned trajectory"; oracle/replay: their commands at dt), normalised with the
+model's min-max of the commanded joint positions, unit step (shared/metrics.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from shared import arm, babble, config, features, goals, metrics
+from shared.config import Config
+from shared.dataset import Dataset
+from shared.planner import time_law
+
+log = logging.getLogger("reach.evaluator")
+
+METHODS = ("planner", "faithful", "oracle", "replay")
+
+
+@dataclass
+class Experiment:
+    name: str
+    title: str
+    starts: int
+    variable: str  # config key that varies (or "train_size", "test_set")
+    conditions: list[Any]
+    fixed: list[str]  # config overrides for every condition
+    trend: str  # the paper's reported trend, in words
+    expect: dict[str, Any] = field(default_factory=dict)
+    train: int = 700
+    test: int = 300
+
+    def label(self, c: Any) -> str:
+        short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
+                 "bundle.variant": "", "train_size": "train"}.get(self.variable, self.variable)
+        if self.variable == "map.resolution_factor":
+            return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
+        return f"{short}={c}" if short else str(c)
+
+
+def experiments(quick: bool = False) -> dict[str, Experiment]:
+    """E1..E6 with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    one = dict(train=150, test=30) if quick else dict(train=700, test=300)
+    eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
+    return {
+        "E1": Experiment("E1", "Varying |A'| (Fig. 7)", 1, "ae.latent_dim", [3, 4, 5], ["bundle.phi=1"],
+                         "jerk and end-effector error decrease as |A'| grows from 3 to 5",
+                         {"distance": "decreasing", "jerk": "decreasing"}, **one),
+        "E2": Experiment("E2", "Varying the training size (Table I, Fig. 8)", 1, "train_size",
+                         [30, 60, 90, 120, 150] if quick else [100, 200, 300, 500, 700],
+                         ["ae.latent_dim=5", "bundle.phi=1"],
+                         "autoencoder accuracy and end-effector error improve with more babbling, little change after 300",
+                         {"distance": "decreasing"}, **one),
+        "E3a": Experiment("E3a", "Varying bundle width phi, one start (Fig. 9)", 1, "bundle.phi", [1, 3, 6, 10],
+                          ["ae.latent_dim=5"], "wider bundles: slightly lower error, slightly higher jerk",
+                          {"distance": "decreasing", "jerk": "increasing"}, **one),
+        "E3b": Experiment("E3b", "Varying bundle width phi, eight starts (Fig. 10)", 8, "bundle.phi", [1, 3, 6],
+                          ["ae.latent_dim=6"], "wider bundles: lower error, higher median jerk",
+                          {"distance": "decreasing", "jerk": "increasing"}, **eight),
+        "E4": Experiment("E4", "Varying the map resolution (Fig. 11)", 8, "map.resolution_factor", [1.0, 2.0, 3.0],
+                         ["ae.latent_dim=6", "bundle.phi=3"], "coarser maps: jerkier, same end-effector error",
+                         {"distance": "flat", "jerk": "increasing"}, **eight),
+        "E5": Experiment("E5", "Varying bundle formation (Fig. 12)", 8, "bundle.variant", ["lnr", "fix", "par"],
+                         ["ae.latent_dim=6", "bundle.phi=3"],
+                         "same error; fix jerkiest, par jerkier than lnr (mean jerk 0.015 lnr, 0.02 par)",
+                         {"distance": "flat", "jerk": {"order": ["lnr", "par", "fix"]}}, **eight),
+        "E6": Experiment("E6", "Generalization: held-out starts, off-arc goals (beyond the paper)", 8, "test_set",
+                         ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
+                         "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "
+                         "segments where replay cannot", {}, **eight),
+    }
+
+
+# --- backends ---------------------------------------------------------------------------------
+
+class LocalBackend:
+    """Everything in this process: run_local babbling, learn(), ReachPlanner, one Sim."""
+
+    name = "local"
+
+    def __init__(self, cfg: Config, home: Path):
+        from shared.sim import Sim
+        self.cfg, self.home = cfg, Path(home)
+        self.sim = Sim(cfg)
+
+    def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
+        from services.babbler.run import RunParams, run_local
+        from services.common.store import DatasetStore
+        p = RunParams(kind, episodes, starts, seed)
+        store = DatasetStore(self.home, p.name())
+        if not (store.root / "dataset.npz").exists():
+            run_local(self.cfg, self.home, p)
+        return p.name(), store.load()
+
+    def learn(self, cfg: Config, dataset: str) -> Any:
+        from services.learner.__main__ import learn_and_store
+        from services.common import store
+        from shared.planner import ReachPlanner
+        version, _ = learn_and_store(cfg, self.home, dataset)
+        return ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
+
+    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> dict[str, Any]:
+        try:
+            rp = handle.plan(conf, target=target, start_joints=q0)
+        except goals.Unreachable as e:
+            return dict(error="unreachable", message=str(e))
+        return dict(reached=rp.reached, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
+                    path_q=rp.path_states[:, features.CMD_Q], path_latent=rp.path_latent, model=handle.model.version)
+
+    def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
+        ex = self.sim.execute(cmd, start=start)
+        return dict(hand=ex.hand, final_hand=ex.final_hand)
+
+    def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
+        m = handle.model
+        return m.norm_lo[features.CMD_Q], m.norm_hi[features.CMD_Q]
+
+    def model_metrics(self, handle: Any) -> dict[str, Any]:
+        return dict(handle.model.metrics)
+
+
+class ServiceBackend:
+    """Through the real services: babbler, learner, planner and a sim, over Zenoh."""
+
+    name = "services"
+
+    def __init__(self, cfg: Config, home: Path, session: Any, sim: int = 0, progress=None):
+        self.cfg, self.home, self.session, self.sim_id = cfg, Path(home), session, sim
+
+    def _call(self, key: str, msg: dict, timeout: float) -> dict:
+        from services.common.zenoh_io import call
+        return call(self.session, key, msg, timeout=timeout)
+
+    def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
+        from services.common.store import DatasetStore
+        from shared import keys
+        out = self._call(keys.BABBLER_RUN, dict(episodes=episodes, starts=starts, seed=seed, kind=kind), 6 * 3600)
+        return out["dataset"], DatasetStore(self.home, out["dataset"]).load()
+
+    def learn(self, cfg: Config, dataset: str) -> Any:
+        from shared import keys
+        base = config.to_dict(self.cfg)
+        mine = config.to_dict(cfg)
+        sets = [f"{s}.{k}={_toml_value(v)}" for s, sec in mine.items() if s in ("ae", "map", "bundle")
+                for k, v in sec.items() if base[s][k] != v]
+        out = self._call(keys.LEARNER_TRAIN, dict(dataset=dataset, set=sets), 3600)
+        from services.common import store
+        return dict(version=out["version"], manifest=store.model_manifest(self.home, out["version"]))
+
+    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> dict[str, Any]:
+        from shared import codec, keys
+        params = {f.name: getattr(conf, f.name) for f in dataclasses.fields(conf)}
+        try:
+            out = self._call(keys.PLANNER_PLAN, dict(goal={"target": target}, start={"joints": q0}, params=params), 60)
+        except codec.RemoteError as e:
+            if e.code == "unreachable":
+                return dict(error="unreachable", message=e.message)
+            raise
+        if out["model"] != handle["version"]:
+            raise RuntimeError(f"planner answered with model {out['model']}, expected {handle['version']}")
+        return dict(reached=out["reached"], steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
+                    predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"])
+
+    def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
+        from shared import keys
+        ex = self._call(keys.sim(self.sim_id, "execute"), dict(cmd=cmd, start=start), 60)
+        return dict(hand=ex["hand"], final_hand=ex["final_hand"])
+
+    def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
+        from services.common import store
+        m = store.load_model(self.home, handle["version"])
+        return m.norm_lo[features.CMD_Q], m.norm_hi[features.CMD_Q]
+
+    def model_metrics(self, handle: Any) -> dict[str, Any]:
+        return dict(handle["manifest"]["metrics"])
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, list):
+        return "[" + ",".join(str(x) for x in v) + "]"
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+# --- the runner -------------------------------------------------------------------------------
+
+def replay_choice(train: Dataset, q_starts_train: np.ndarray, q0: np.ndarray, target: np.ndarray) -> int:
+    """Index of the babbled episode to replay: from the babbled start nearest q0 (joint space),
+    the one whose final hand is closest to the target."""
+    s = int(np.argmin(np.linalg.norm(q_starts_train - q0, axis=1)))
+    cand = np.flatnonzero(train.start_id == s)
+    ends = train.hand[train.offsets[cand + 1] - 1]
+    return int(cand[np.argmin(np.linalg.norm(ends - target, axis=1))])
+
+
+def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,
+          path_q: np.ndarray, cmd: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float, start_hand: np.ndarray,
+          steps: int | None = None, path_latent: np.ndarray | None = None, reached: bool | None = None) -> dict:
+    d = metrics.end_effector_distance(target, ex["final_hand"])
+    return dict(experiment=exp, condition=cond, method=method, test=int(test), goal=[float(x) for x in target],
+                distance_m=float(d), norm_jerk=metrics.norm_jerk(path_q, lo, hi),
+                physical_jerk=metrics.physical_jerk(cmd[:, :5], dt), steps=steps,
+                path_length=None if path_latent is None else metrics.path_length(path_latent),
+                overshoot_m=metrics.overshoot(np.asarray(ex["hand"]), start_hand, target),
+                reached=reached)
+
+
+def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
+                  train: Dataset, q_train_starts: np.ndarray, dataset: str,
+                  emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
+    """All four methods on every test goal of one condition; returns (rows, model metrics)."""
+    from shared import kinematics
+    label = exp.label(cond)
+    if handle is None:
+        ccfg = config.override(cfg, exp.fixed + ([f"{exp.variable}={cond}"] if "." in exp.variable else []))
+        handle = backend.learn(ccfg, dataset)
+    lo, hi = backend.model_norm(handle)
+    dt = cfg.task.dt
+    rows = []
+    for k in range(test.n_episodes):
+        target, q0 = test.goal[k], q_test_starts[test.start_id[k]]
+        start_hand = kinematics.fk_hand(q0)
+        for mode, method in (("default", "planner"), ("faithful", "faithful")):
+            conf = dataclasses.replace(cfg.plan, mode=mode)
+            p = backend.plan(handle, conf, target, q0)
+            if "error" in p:
+                rows.append(dict(experiment=exp.name, condition=label, method=method, test=k, goal=target.tolist(),
+                                 distance_m=None, norm_jerk=None, physical_jerk=None, steps=None, path_length=None,
+                                 overshoot_m=None, reached=False, error=p["message"]))
+                continue
+            ex = backend.execute(p["commands"], p["commands"][0, :5])
+            rows.append(score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi, dt,
+                              start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
+            rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"])
+        # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
+        ocmd = test.episode(k)[:, features.MOTOR]
+        ex = dict(hand=test.episode_hand(k), final_hand=test.episode_hand(k)[-1])
+        rows.append(score("oracle", exp.name, label, k, target, q0, ex, ocmd[:, :5], ocmd, lo, hi, dt, start_hand))
+        rows[-1].update(_executed=ex["hand"])
+        # replay: nearest babbled trajectory, from the test start
+        j = replay_choice(train, q_train_starts, q0, target)
+        q_path = np.vstack([q0[None], train.episode(j)[:, features.CMD_Q]])
+        _, rcmd = time_law(q_path, dt, cfg.task.min_duration_s)
+        ex = backend.execute(rcmd, q0)
+        rows.append(score("replay", exp.name, label, k, target, q0, ex, rcmd[:, :5], rcmd, lo, hi, dt, start_hand))
+        rows[-1].update(_executed=ex["hand"])
+        for r in rows[-4:]:
+            arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
+            if emit:
+                emit(r, arrays)
+    return rows, backend.model_metrics(handle)
+
+
+def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[str, int, int], None] | None = None,
+                   emit: Callable[[dict], None] | None = None) -> tuple[list[dict], dict]:
+    """Every condition of ``exp``; returns (rows, extra: Table I and model figures per condition)."""
+    seed, tseed = cfg.babble.seed, cfg.babble.test_seed
+    tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
+    q_train = babble.start_poses(cfg, exp.starts)
+    tests: dict[str, tuple[Dataset, np.ndarray]] = {}
+    _, t_on = backend.dataset("test", exp.test, exp.starts, tseed)
+    tests["on-arc"] = (t_on, q_train)
+    if exp.variable == "test_set":
+        # held-out starts with goals on the arc, and babbled starts with goals off the arc
+        _, t_held = backend.dataset("heldout", exp.test, exp.starts, tseed)
+        tests["held-out starts"] = (t_held, babble.general_starts(cfg, exp.starts))
+        _, t_off = backend.dataset("offarc", exp.test, exp.starts, tseed)
+        tests["off-arc goals"] = (t_off, q_train)
+    rows, extra = [], {}
+    total = len(exp.conditions)
+    handle = None
+    for i, cond in enumerate(exp.conditions):
+        if progress:
+            progress(f"{exp.name} {exp.label(cond)}", i, total)
+        ds_name = tr_name
+        train_c = train
+        if exp.variable == "train_size":
+            ds_name, train_c = backend.dataset("train", int(cond), exp.starts, seed)
+        if exp.variable == "test_set":
+            test, q_test = tests[cond]
+            if handle is None:
+                ccfg = config.override(cfg, exp.fixed)
+                handle = backend.learn(ccfg, ds_name)
+        else:
+            test, q_test = tests["on-arc"]
+        r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle)
+        rows += r
+        extra[exp.label(cond)] = {k: mm.get(k) for k in ("test_rmse", "test_explained_variance", "n_neurons",
+                                                          "n_connected", "n_synapses", "seconds_total")}
+    if progress:
+        progress(exp.name, total, total)
+    return rows, extra
+
+
+def meta_for(exps: dict[str, Experiment], extras: dict[str, dict], run: dict) -> dict:
+    """The report writer's meta: titles, conditions, the paper's trends, Table I."""
+    out = {"run": run, "experiments": {}}
+    for name, e in exps.items():
+        m = dict(title=e.title, trend=e.trend, variable=e.variable, conditions=[e.label(c) for c in e.conditions],
+                 expect=e.expect, notes=f"{e.starts} start(s), {e.train} training trajectories, {e.test} test goals; "
+                                        f"fixed: {', '.join(e.fixed) or 'defaults'}")
+        ex = extras.get(name, {})
+        if ex:
+            m["tables"] = [dict(caption="Autoencoder and map per condition (Table I for E2; paper: 700 -> RMSE 0.049, "
+                                        "variance 0.97)",
+                                columns=["condition", "test RMSE", "test explained variance", "neurons", "connected",
+                                         "synapses", "learn s"],
+                                rows=[[c, *(_r(v.get(k)) for k in ("test_rmse", "test_explained_variance", "n_neurons",
+                                                                    "n_connected", "n_synapses", "seconds_total"))]
+                                      for c, v in ex.items()])]
+        out["experiments"][name] = m
+    return out
+
+
+def _r(v: Any) -> Any:
+    return round(v, 4) if isinstance(v, float) else v

@@ -1,0 +1,92 @@
+"""Run a list of experiments with a backend, write results, the report and a rerun recording."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from services.evaluator import experiments as X
+from services.evaluator.report import main_table, write_report
+from shared.config import Config, to_dict
+
+COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
+          "replay": (160, 60, 200, 255)}
+
+
+def resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
+    exps = X.experiments(quick)
+    if names == ["all"]:
+        return exps
+    out = {}
+    for n in names:
+        key = n.upper()
+        if key == "E3":
+            out.update({"E3a": exps["E3a"], "E3b": exps["E3b"]})
+        elif key in exps:
+            out[key] = exps[key]
+        else:
+            raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, all")
+    return out
+
+
+def default_out(home: Path, names: list[str], quick: bool) -> Path:
+    return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{'-'.join(names)}{'-quick' if quick else ''}"
+
+
+def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
+        progress: Callable[[str, int, int], None] | None = None,
+        publish: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """Run ``names`` (E1..E6, E3, all); write out/{results.jsonl, report.md, report.json, figures/,
+    recording.rrd}; return the report summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    exps = resolve(names, quick)
+    rec = None
+    if os.environ.get("RERUN", "").lower() != "off":
+        from services.common.viz import Recorder
+        rec = Recorder(f"evaluate-{out.name}", out / "recording.rrd", os.environ.get("REACH_RERUN_PROXY"))
+    t0 = time.monotonic()
+    rows_all: list[dict] = []
+    extras: dict[str, dict] = {}
+    counter = {"i": 0}
+    results = open(out / "results.jsonl", "w")
+
+    def emit(row: dict, arrays: dict) -> None:
+        results.write(json.dumps(row) + "\n")
+        if publish:
+            publish(row)
+        if rec is not None and row.get("distance_m") is not None:
+            if row["method"] == "planner":
+                counter["i"] += 1
+            rec.time("test", counter["i"])
+            base = f"{row['experiment']}/{row['condition']}"
+            m = row["method"]
+            rec.scalar(f"metrics/{base}/{m}/distance_cm", 100 * row["distance_m"])
+            rec.scalar(f"metrics/{base}/{m}/norm_jerk", row["norm_jerk"])
+            ent = f"world/tests/{base}/{row['test']}"
+            rec.point(f"{ent}/target", np.asarray(row["goal"]), (255, 40, 40, 255), 0.006)
+            if "_executed" in arrays:
+                rec.path3d(f"{ent}/{m}/executed", arrays["_executed"], COLORS[m])
+            if "_planned" in arrays:
+                rec.path3d(f"{ent}/{m}/planned", arrays["_planned"], COLORS[m][:3] + (120,), 0.002)
+
+    for name, exp in exps.items():
+        rows, extra = X.run_experiment(backend, cfg, exp, progress=progress, emit=emit)
+        rows_all += rows
+        extras[name] = extra
+    results.close()
+    run_info = dict(started=time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(time.time() - (time.monotonic() - t0))),
+                    seconds=round(time.monotonic() - t0, 1), backend=backend.name, quick=quick,
+                    experiments=list(exps), config=to_dict(cfg))
+    summary = write_report(rows_all, out, X.meta_for(exps, extras, run_info))
+    if rec is not None:
+        rec.close()
+    (out / "summary.txt").write_text(main_table(summary))
+    return summary
+
+

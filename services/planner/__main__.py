@@ -1,0 +1,126 @@
+"""The planner service (python -m services.planner): plans reaches with the current model.
+
+    reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
+                           start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
+                           params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
+                           execute?: bool, sim?: int}
+                          -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
+                              model, timing_ms, start_neuron, n_goal_neurons, mode,
+                              path_q (L, 5) decoded joint path, path_latent (L, d) the path in A'
+                              [, executed_hand (T, 3), final_hand (3,), distance_m]}
+    reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
+Vectors may be plain msgpack arrays. Errors: bad_request, no_model, unreachable, no_sim.
+It reloads the model whenever the learner announces a new one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import numpy as np
+
+from services.common import store
+from services.common.cli_args import add_config_args, load_config
+from services.common.supervise import home_dir
+from services.common.zenoh_io import NoReply, Service, call, setup_logging
+from shared import codec, config, features, goals, keys
+
+_PARAMS = {f.name: f for f in dataclasses.fields(config.PlanConf)}
+PARAMS = codec.Schema(optional={
+    "mode": codec.Scalar(str, ("default", "faithful")), "eta_B": codec.Scalar(float, lo=0.0), "tau_B": codec.Scalar(float, lo=1e-9),
+    "lam": codec.Scalar(float), "max_step": codec.Scalar(int, lo=1, hi=100000), "spread_per_step": codec.Scalar(int, lo=1, hi=10000),
+    "goal_radius": codec.Scalar(float, lo=1e-4, hi=1.0), "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000),
+    "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool), "smooth_sigma": codec.Scalar(float, lo=0.0)})
+GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
+START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
+PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
+                                                       "sim": codec.Scalar(int, lo=0)})
+STATUS = codec.Schema()
+
+
+class PlanError(ValueError):
+    def __init__(self, code: str, message: str, field: str = ""):
+        super().__init__(message)
+        self.code, self.field = code, field
+
+
+def build(cfg: config.Config) -> Service:
+    from shared.planner import ReachPlanner
+    svc = Service(cfg, "planner")
+    home = home_dir(cfg)
+    state = {"planner": None}
+
+    def load(version: str | None = None) -> None:
+        try:
+            m = store.load_model(home, version)
+        except FileNotFoundError:
+            return
+        state["planner"] = ReachPlanner(m, cfg.task.dt)
+        svc.log.info("model %s loaded: %d neurons, %d connected, %d synapses", m.version, m.n_neurons,
+                     len(m.connected), m.n_synapses)
+
+    def planner() -> ReachPlanner:
+        if state["planner"] is None:
+            load()
+        if state["planner"] is None:
+            raise PlanError("no_model", "no model loaded: run `reach learn` first")
+        return state["planner"]
+
+    def plan(req: dict) -> dict:
+        p = planner()
+        conf = dataclasses.replace(cfg.plan, **req.get("params", {}))
+        sim = req.get("sim", 0)
+        start = req.get("start")
+        if start is None:
+            try:
+                st = call(svc.session, keys.sim(sim, "state"), {}, timeout=5.0)
+            except NoReply:
+                raise PlanError("no_sim", f"no start given and sim {sim} does not answer") from None
+            start = {"joints": st["q"]}
+        goal = req["goal"]
+        try:
+            rp = p.plan(conf, target=goal.get("target"), goal_state=goal.get("state"),
+                        start_joints=start.get("joints"), start_state=start.get("state"))
+        except goals.Unreachable as e:
+            raise PlanError("unreachable", str(e), "goal.target") from None
+        out = dict(reached=bool(rp.reached), reason=rp.reason, steps=int(rp.steps), neurons=rp.neurons.astype(np.int64),
+                   commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
+                   timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
+                   mode=rp.mode, path_q=rp.path_states[:, features.CMD_Q], path_latent=rp.path_latent)
+        if req.get("execute"):
+            q0 = rp.commands[0, :5]
+            try:
+                ex = call(svc.session, keys.sim(sim, "execute"), {"cmd": rp.commands, "start": q0}, timeout=60.0)
+            except NoReply:
+                raise PlanError("no_sim", f"sim {sim} does not answer") from None
+            out.update(executed_hand=ex["hand"], final_hand=ex["final_hand"])
+            if "target" in goal:
+                out["distance_m"] = float(np.linalg.norm(ex["final_hand"] - goal["target"]))
+        return out
+
+    def status(req: dict) -> dict:
+        p = state["planner"] or (load() or state["planner"])
+        if p is None:
+            return dict(model=None)
+        m = p.model
+        return dict(model=m.version, n_neurons=m.n_neurons, n_connected=int(len(m.connected)), n_synapses=m.n_synapses)
+
+    svc.handle(keys.PLANNER_PLAN, PLAN, plan)
+    svc.handle(keys.PLANNER_STATUS, STATUS, status)
+    svc.subscribe(keys.LEARNER_ANNOUNCE, lambda m: load(m["version"]))
+    return svc
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(prog="python -m services.planner", description="plan reaches with the current model")
+    add_config_args(p)
+    args = p.parse_args()
+    setup_logging("planner")
+    import torch
+    torch.set_num_threads(1)
+    build(load_config(args)).run()
+
+
+if __name__ == "__main__":
+    main()
