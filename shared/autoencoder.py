@@ -6,11 +6,15 @@ The bottleneck is a tanh layer, so every code lies in [-1, 1]^d; the output laye
 
 Training (``train_autoencoder``): episodes, not rows, are split into train / val / test, so
 the test figures measure reconstruction of unseen trajectories (rows of one episode are strongly
-correlated). Adam with a one-cycle learning rate (peak ``conf.lr``), mini-batches of
-``conf.batch_size``, early stopping on the validation loss with ``conf.patience`` epochs, the best
-validation weights are kept. The number of epochs is ``conf.epochs`` capped by an update budget
-(``MAX_UPDATES`` optimiser steps, see ``epochs_for``) so that the learn on 2400 babbled episodes
-(~1e5 rows) stays near 10 s on one thread; small data sets get all ``conf.epochs``.
+correlated). Adam (fused) with a one-cycle learning rate (peak ``conf.lr``, 25 % warm-up, cosine
+anneal), mini-batches of ``conf.batch_size``, early stopping on the validation loss with
+``conf.patience`` epochs, the best validation weights are kept. Inputs are standardised inside the
+net (``Affine``), which is what makes a ~3000-update schedule converge. The number of epochs is
+``conf.epochs`` capped by an update budget (``MAX_UPDATES`` optimiser steps, ``epochs_for``): the
+one-cycle schedule converges on updates, not epochs, and the cap keeps the learn on 2400 babbled
+episodes (~1.3e5 rows) near 9 s on one thread; small data sets get all ``conf.epochs``.
+Measured on babbled data (tests/bench_learn.py): peak lr 0.02 gives test RMSE 0.044 (|A'| = 6,
+2400 episodes) and 0.048 (|A'| = 5, 700); the config default 3e-3 gives 0.057 and 0.054.
 
 Table I figures, on the test episodes, in normalised units (each feature in [0, 1]):
 - ``test_rmse`` = sqrt(mean over rows i and features j of (x_ij - xhat_ij)^2);
@@ -32,7 +36,7 @@ from shared.config import AutoencoderConf
 
 # Update budget: a one-cycle schedule converges on the number of optimiser steps rather than on
 # epochs; 3000 steps of 512 rows take ~8 s for the 23-64-32-d net on one thread.
-MAX_UPDATES = 3000
+MAX_UPDATES = 3000  # the default of AutoencoderConf.max_updates
 # Normalised features whose range is below this are treated as constant (no division by ~0).
 _MIN_RANGE = 1e-9
 
@@ -155,6 +159,13 @@ def decode(ae: Autoencoder, Z: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- training
 
 
+def warm_up() -> None:
+    """Pay torch's one-off lazy imports (the first optimiser pulls in torch._dynamo and sympy,
+    ~1.5 s) now, e.g. at learner service start, instead of inside the first learn."""
+    lin = torch.nn.Linear(2, 2)
+    torch.optim.Adam(lin.parameters(), lr=1e-3)
+
+
 def split_episodes(n_episodes: int, val_fraction: float, test_fraction: float,
                    seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Random disjoint episode index sets (train, val, test); val/test get >= 1 episode each
@@ -176,9 +187,9 @@ def split_episodes(n_episodes: int, val_fraction: float, test_fraction: float,
 
 
 def epochs_for(n_train_rows: int, conf: AutoencoderConf) -> int:
-    """conf.epochs, capped so that the run takes at most MAX_UPDATES optimiser steps."""
+    """conf.epochs, capped so that the run takes at most conf.max_updates optimiser steps."""
     steps_per_epoch = max(1, math.ceil(n_train_rows / conf.batch_size))
-    return max(1, min(conf.epochs, MAX_UPDATES // steps_per_epoch))
+    return max(1, min(conf.epochs, conf.max_updates // steps_per_epoch))
 
 
 def reconstruction_metrics(X: np.ndarray, Xhat: np.ndarray) -> dict[str, float]:

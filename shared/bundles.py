@@ -41,7 +41,8 @@ def sample_times(n_rows: int, dt: float, t0: float = 0.0) -> tuple[np.ndarray, f
 
 
 def calculate_weight(p: np.ndarray, q: np.ndarray, phi: int, variant: str) -> np.ndarray:
-    """calculate_weight of Alg. 1 (paper VI-E), vectorised over ranks p, q in 0..phi-1.
+    """calculate_weight of Alg. 1 (paper V-C and the bundle-formation experiment of VI), vectorised
+    over ranks p, q in 0..phi-1.
 
     p: rank of the earlier neuron in its top-phi set (0 = most active = the bundle's centre);
     q: rank of the later neuron. Returns w (broadcast shape) float64:

@@ -92,7 +92,8 @@ class AutoencoderConf:
     hidden: tuple[int, ...] = (64, 32)
     epochs: int = 400
     batch_size: int = 512
-    lr: float = 3e-3  # one-cycle peak learning rate (Adam); the paper's 0.1 x 1e6 is historical
+    lr: float = 0.02  # one-cycle peak learning rate (Adam); the paper's 0.1 x 1e6 is historical
+    max_updates: int = 3000  # optimiser-step budget (one-cycle converges on steps, not epochs)
     patience: int = 40  # early stopping on the validation split, in epochs
     val_fraction: float = 0.1
     test_fraction: float = 0.1
@@ -132,8 +133,13 @@ class PlanConf:
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
     max_step: int = 80
     spread_per_step: int = 1  # eq. 3 updates per planning step (faithful mode)
-    goal_radius: float = 0.02  # m, image-of-completion group radius for Cartesian targets
-    goal_seed_waves: int = 3  # default mode: latency spread of the graded goal group
+    # Image of completion for a Cartesian target: the connected neurons whose decoded hand lies
+    # within goal_radius (widened to 1.5 x the nearest one's distance when that is larger);
+    # a target farther than reach_tolerance from every learned hand position is unreachable.
+    # 1 cm / 16 waves: median 0.74 cm vs 1.16 cm at 2 cm / 3 waves (80 eight-start test goals).
+    goal_radius: float = 0.01  # m
+    goal_seed_waves: int = 16  # default mode: latency spread of the graded goal group
+    reach_tolerance: float = 0.03  # m
     max_waves: int = 400  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = 2.0  # neurons, Gaussian smoothing width (default mode)

@@ -8,6 +8,8 @@
    integrate eq. 1 over babbling time into B (post x pre, shared/model.py), F = B^T (eq. 2);
 then decode the connected neurons once for planning.
 
+``warm_up()`` (re-exported from shared.autoencoder) pays torch's ~1.5 s of lazy imports once.
+
 ``online_update(model, ds_new, cfg)`` keeps the neurons and the autoencoder and continues eq. 1
 from ``model.B`` at ``model.clock``. ``encode_states`` and ``decode_neurons`` are the planner's
 way into and out of the map (the torch autoencoder is rebuilt once per model version and cached).
@@ -18,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import threading
 import time
 from collections import OrderedDict
 from typing import Any, Callable
@@ -27,7 +30,7 @@ import torch
 
 from shared import arm, features
 from shared.autoencoder import (Autoencoder, MinMax, ae_from_numpy, decode, encode, epochs_for, fit_minmax,
-                                state_to_numpy, train_autoencoder)
+                                state_to_numpy, train_autoencoder, warm_up)
 from shared.bundles import accumulate, bundle_events, connected_neurons, sample_times
 from shared.config import Config, to_dict
 from shared.dataset import Dataset
@@ -36,6 +39,7 @@ from shared.neural_map import (NeuralMap, augment, centres_of, default_scale, ex
                                med_res, to_unit, unique_rows)
 
 Progress = Callable[[str, float], None]
+__all__ = ["learn", "online_update", "encode_states", "decode_neurons", "neural_map", "warm_up"]
 
 
 def _version(checksum: str, cfg_dict: dict[str, Any], salt: str) -> str:
@@ -164,20 +168,23 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
 # version -> (autoencoder, MinMax, NeuralMap); a few models at most.
 _CACHE: "OrderedDict[str, tuple[Autoencoder, MinMax, NeuralMap]]" = OrderedDict()
 _CACHE_SIZE = 4
+_LOCK = threading.Lock()
 
 
 def _remember(model: Model, ae: Autoencoder, mm: MinMax, nmap: NeuralMap) -> None:
-    _CACHE[model.version] = (ae, mm, nmap)
-    _CACHE.move_to_end(model.version)
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
+    with _LOCK:
+        _CACHE[model.version] = (ae, mm, nmap)
+        _CACHE.move_to_end(model.version)
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
 
 
 def _cached(model: Model) -> tuple[Autoencoder, MinMax, NeuralMap]:
-    hit = _CACHE.get(model.version)
-    if hit is not None and hit[2].n == model.n_neurons:
-        _CACHE.move_to_end(model.version)
-        return hit
+    with _LOCK:
+        hit = _CACHE.get(model.version)
+        if hit is not None and hit[2].n == model.n_neurons:
+            _CACHE.move_to_end(model.version)
+            return hit
     ae = ae_from_numpy(model.ae_arch, model.ae_state)
     entry = (ae, MinMax(np.asarray(model.norm_lo, np.float64), np.asarray(model.norm_hi, np.float64)),
              NeuralMap(model.W))

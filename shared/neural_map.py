@@ -83,21 +83,46 @@ def grid_cells(U: np.ndarray, res: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(U, np.float64) / np.asarray(res, np.float64)).astype(np.int64)
 
 
+def _radix(lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """Row-major mixed-radix weights (d,) packing cells in [lo, hi] into one int64, or None."""
+    span = (hi - lo + 1).astype(np.int64)
+    if float(np.prod(span.astype(np.float64))) >= 2.0 ** 62:
+        return None
+    return np.cumprod(np.concatenate([[1], span[::-1][:-1]]))[::-1].astype(np.int64)
+
+
+def _sorted_unique(keys: np.ndarray) -> np.ndarray:
+    """np.unique for int64 keys by sort + mask (numpy 2.4's np.unique is ~30x slower here)."""
+    k = np.sort(keys)
+    if len(k):
+        k = k[np.concatenate([[True], k[1:] != k[:-1]])]
+    return k
+
+
+def _pack(cells: np.ndarray, lo: np.ndarray, radix: np.ndarray) -> np.ndarray:
+    key = np.zeros(len(cells), np.int64)
+    for a in range(cells.shape[1]):  # loops over the d axes only (int64 matmul is slow in numpy)
+        key += (cells[:, a] - lo[a]) * radix[a]
+    return key
+
+
+def _unpack(keys: np.ndarray, lo: np.ndarray, radix: np.ndarray) -> np.ndarray:
+    out = np.empty((len(keys), len(radix)), np.int64)
+    for a in range(len(radix)):
+        out[:, a], keys = np.divmod(keys, radix[a])
+    return out + lo
+
+
 def unique_rows(cells: np.ndarray) -> np.ndarray:
     """np.unique(cells, axis=0) for integer rows (K, d), via one packed int64 key when it fits."""
     cells = np.asarray(cells, np.int64)
     if len(cells) == 0:
         return cells.reshape(0, cells.shape[1] if cells.ndim == 2 else 0)
-    lo = cells.min(axis=0)
-    span = cells.max(axis=0) - lo + 1
-    if float(np.prod(span.astype(np.float64))) >= 2.0 ** 62:
+    lo, hi = cells.min(axis=0), cells.max(axis=0)
+    radix = _radix(lo, hi)
+    if radix is None:
         return np.unique(cells, axis=0)
-    radix = np.cumprod(np.concatenate([[1], span[::-1][:-1]]))[::-1].astype(np.int64)  # row-major
-    keys = np.unique((cells - lo) @ radix)
-    out = np.empty((len(keys), cells.shape[1]), np.int64)
-    for a in range(cells.shape[1]):  # loops over the d axes only
-        out[:, a], keys = np.divmod(keys, radix[a])
-    return out + lo
+    return _unpack(_sorted_unique(_pack(cells, lo, radix)), lo, radix)
 
 
 def neighbour_offsets(d: int, neighbours: int) -> np.ndarray:
@@ -110,10 +135,20 @@ def neighbour_offsets(d: int, neighbours: int) -> np.ndarray:
 
 
 def expand_cells(occupied: np.ndarray, neighbours: int) -> np.ndarray:
-    """Occupied cells (K, d) plus their +-neighbours cells on each axis, deduplicated (M, d)."""
+    """Occupied cells (K, d) plus their +-neighbours cells on each axis, deduplicated (M, d),
+    sorted row-major. Packs each cell into one int64 key (key(c + o) = key(c) + key(o))."""
     occupied = np.asarray(occupied, np.int64)
-    offs = neighbour_offsets(occupied.shape[1], neighbours)
-    return unique_rows((occupied[:, None, :] + offs[None, :, :]).reshape(-1, occupied.shape[1]))
+    d = occupied.shape[1]
+    offs = neighbour_offsets(d, neighbours)
+    if len(occupied) == 0:
+        return occupied.reshape(0, d)
+    lo, hi = occupied.min(axis=0) - neighbours, occupied.max(axis=0) + neighbours
+    radix = _radix(lo, hi)
+    if radix is None:
+        return unique_rows((occupied[:, None, :] + offs[None, :, :]).reshape(-1, d))
+    base = _pack(occupied, lo, radix)
+    step = offs @ radix  # (1 + 2 d nb,) tiny
+    return _unpack(_sorted_unique((base[:, None] + step[None, :]).ravel()), lo, radix)
 
 
 def centres_of(cells: np.ndarray, res: np.ndarray) -> np.ndarray:

@@ -126,10 +126,16 @@ class ReachPlanner:
         return self.neuron_of_state(rest_state(joints) if joints is not None else state)
 
     def goal_of_target(self, target: np.ndarray, conf: PlanConf) -> tuple[np.ndarray, np.ndarray]:
-        """(idx, seeds) for default mode, (idx, gamma) for faithful; raises goals.Unreachable."""
+        """(idx, seeds) for default mode, (idx, gamma) for faithful; raises goals.Unreachable when
+        no learned hand position lies within conf.reach_tolerance of the target."""
+        target = np.asarray(target, np.float64)
+        d_min, _ = self.tree_hand.query(target)
+        if d_min > conf.reach_tolerance:
+            raise goals.Unreachable(target, conf.reach_tolerance, float(d_min))
+        radius = max(conf.goal_radius, 1.5 * float(d_min))
         if conf.mode == "faithful":
-            return goals.target_gamma(self.model, target, conf.goal_radius, self.tree_hand)
-        return goals.target_goal(self.model, target, conf.goal_radius, conf.goal_seed_waves, self.tree_hand)
+            return goals.target_gamma(self.model, target, radius, self.tree_hand)
+        return goals.target_goal(self.model, target, radius, conf.goal_seed_waves, self.tree_hand)
 
     def row(self, neurons: np.ndarray) -> np.ndarray:
         """Rows of model.connected / decoded / hand for connected neuron indices."""

@@ -15,6 +15,12 @@ Two planners:
     refractory compete with chi_n = lambda beta_n + F[r, n]; the argmax fires and turns
     refractory. It keeps the paper's failure modes (DESIGN section 7): the explicit step is
     unstable where eta_B (B beta + gamma) > 2 (hubs), beta saturates, the first move comes late.
+    K's effect: beta reaches h hops from the goal after h + 1 updates, so the first move comes at
+    step ceil(hops / K) - 1 (a chain of 50: step 48 with K = 1, and the 49 moves no longer fit in
+    80 steps; 24 with K = 2, 9 with K = 5), while a larger K drives the hubs over the stability
+    limit sooner (978k-neuron synthetic map: diverged in 6/20 plans at K = 1, 15/20 at K = 5,
+    20/20 at K = 20). ``scheme="semi_implicit"`` swaps in a stable step with the same fixed point
+    (no divergence, still at most half the goals reached).
 
 ``plan_default``   what works (measurements in the docstring and in tests/bench_plan.py):
     spreading activation as a wavefront from the goal group backwards through B. A neuron's
@@ -30,7 +36,9 @@ paper's properties 3 (the goal changes or disappears) and 4 (perturbations).
 Performance: every plan touches only the part of the map the spreading reaches. Prepare the
 map once with ``PlanGraph(B)`` (it holds B and its transpose for the predecessor look-ups, about
 the cost of one ``B.T.tocsr()``) and pass the graph instead of B when planning repeatedly;
-passing a bare matrix prepares one per call. A PlanGraph keeps scratch arrays: use one per thread.
+passing a bare matrix prepares one per call (42 ms at 1e6 neurons, 1.3 s at 8.6e6). A PlanGraph
+shares B's arrays: build a new one when B changes (online learning). It keeps scratch arrays:
+use one per thread.
 """
 
 from __future__ import annotations
@@ -373,7 +381,11 @@ def plan_faithful(B: PlanGraph | sp.spmatrix, start: int, gamma: tuple[np.ndarra
     K, max_step = int(conf.spread_per_step), int(conf.max_step)
     if K < 1:
         raise ValueError("spread_per_step must be >= 1")
+    if not 0 <= int(start) < g.n:
+        raise ValueError(f"start neuron {start} out of range 0..{g.n - 1}")
     gi, gv = _as_idx(gamma[0]), np.asarray(gamma[1], np.float64).ravel()
+    if gi.size != gv.size or gi.size == 0:
+        raise ValueError("gamma needs as many values as goal neurons, at least one")
     goal_arr = np.unique(_as_idx(list(goal) if isinstance(goal, (set, frozenset)) else goal))
     goal_set = set(goal_arr.tolist())
     src = gi[gv > 0]
@@ -518,17 +530,35 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: int, goal_seeds: tuple[np.nd
     Walk: from r, candidates are the successors with beta > 0 that are not refractory,
     chi = lambda beta + F[r, n], the argmax fires. Every non-goal active neuron has a successor
     one wave earlier (the one that activated it), so beta rises by 1 / (max_waves + 1) per move,
-    the walk takes exactly wave(start) - wave(end) moves, never revisits a neuron and never gets
-    stuck: the step cap is wave(start) + 1 (conf.max_step does not apply: the path length is known
-    from the wave count). With lambda / (max_waves + 1) > max F (1e3 / 401 = 2.5 > 1 with the paper's
-    lambda) the gradient decides and F only breaks ties between equally near successors (it
-    prefers the bundle's centre). The path is thus a shortest one in synapse hops (property 2).
-    It ends at a goal neuron with no successor of higher beta, i.e. where the graded image of
-    completion is nearest its centre along the bundles.
+    and with lambda / (max_waves + 1) > max F (1e3 / 401 = 2.5 > 1 with the paper's lambda) the
+    gradient decides and F only breaks ties between equally near successors (it prefers the
+    bundle's centre): the walk takes exactly wave(start) - wave(end) moves, never revisits a neuron
+    and never gets stuck. The step cap is max(conf.max_step, wave(start) + 1), so the paper's 80
+    steps never cut a path short (the path length is known from the wave count; 43 % of the plans
+    on the 3e5 synthetic map need more than 80 moves). The path is thus a shortest one in synapse
+    hops (property 2). It ends at a goal neuron with no successor of higher beta: where the graded
+    image of completion is nearest its centre along the bundles (a goal neuron whose seed wave is
+    earlier than the wave from the centre would reach it counts as arrival).
 
-    Measured (tests/bench_plan.py, synthetic bundle maps, see the report there): where the literal
-    Alg. 2 reaches its goal neuron in a minority of plans, this reaches it whenever a directed
-    path exists, with median latency of a few ms at 1e6 neurons.
+    Measured (tests/bench_plan.py; synthetic bundle maps shaped like DESIGN section 7's: 8 shared
+    starts, 40-80-sample minimum-jerk babbling with a mid-course excursion, medRes grid, phi = 3,
+    lnr, 25 % of neurons connected, 0.8 synapses per neuron; held-out goals, paper parameters;
+    a 2-core machine shared with other jobs). 978k neurons, hubs with summed weights up to 484:
+      default            200/200 reached (all had a path), 33 moves median (max 100),
+                         4.3 ms median, 13 ms p99 (one bare B @ x over the map: 5.4 ms)
+      faithful explicit  K = 1: 8/20 reached (6 diverged, 4 max_step, 2 stuck), first move at
+                         step 25 (median), 140 ms; K = 5: 5/20 (15 diverged); K = 20: 0/20
+                         (all diverged)
+      semi-implicit      K = 1: 10/20 (no divergence; 9 max_step); K = 5: 8/20; K = 20: 6/20
+    295k neurons: default 196/200 (the other 4 have no path), 43 % of them need more than 80
+    moves, 5.0 ms median, 12 ms p99; faithful K = 1: 6/20 (7 stuck, 7 max_step).
+    Each change answers one of those failures: the latency code cannot diverge or saturate
+    (explicit eq. 3 diverged in 6-20 of 20 plans; the stable semi-implicit step still reaches
+    at most half: beta saturates and the walker wanders until max_step); spreading stops at the
+    start and the walk is not capped at 80 (faithful's first move at step 25-54 of 80); the goal
+    group's local source ends the walk (the walker passing its goal, DESIGN 7 (d), was rare
+    here: 0-1 of 20 failures). Semi-implicit beats explicit (no divergence) but the wavefront
+    beats both. Cost: latency / (waves x one sparse update over the touched part) = 1.8 median.
     """
     t0 = time.perf_counter()
     g = as_graph(B)
@@ -545,7 +575,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: int, goal_seeds: tuple[np.nd
         if status != "reached":
             path, reason = [start], status
         else:
-            cap = int(wf.wave[start]) + 1
+            cap = max(int(conf.max_step), int(wf.wave[start]) + 1)  # binds only if F can outvote beta
             path, reason = _walk(g, start, wf, goal_set, conf.lam, cap)
         waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
     finally:

@@ -3,6 +3,7 @@
     python tests/bench_learn.py                    # synthetic babbling: 700 (1 start), 2400 (8 starts)
     python tests/bench_learn.py data.npz [...]     # a saved Dataset (Dataset.arrays() in an .npz)
     python tests/bench_learn.py --episodes 2400 --starts 8 --latent 6 --set bundle.phi=3
+    python tests/bench_learn.py --babble --episodes 700 2400   # real babbling, in process (MuJoCo)
 
 Prints seconds per pass (normalise + AE, encode + map, firing, bundles, decode), the map sizes,
 Table I figures and peak memory: ru_maxrss of this process (before and after learn()), and with
@@ -90,6 +91,18 @@ def synthetic_dataset(n_episodes: int, n_starts: int = 1, seed: int = 0, dt: flo
                    np.arange(E, dtype=np.int64), dt)
 
 
+def babbled_dataset(n_episodes: int, n_starts: int, seed: int = 1) -> Dataset:
+    """Real babbling (oracle + MuJoCo sim) in this process, into a temporary run folder."""
+    import tempfile
+    from pathlib import Path
+
+    from services.babbler.run import RunParams, run_local
+    from services.common.store import DatasetStore
+    with tempfile.TemporaryDirectory(prefix="bench-learn-") as home:
+        s = run_local(config.load(), Path(home), RunParams("train", n_episodes, n_starts, seed))
+        return DatasetStore(Path(home), s.dataset).load()
+
+
 def _rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -101,14 +114,14 @@ def bench(ds: Dataset, cfg: config.Config, label: str, trace: bool = False) -> N
     model = learn(ds, cfg)
     wall = time.perf_counter() - t
     rss1 = _rss_mib()
+    m = model.metrics
     peak = None
     if trace:
         del model
         tracemalloc.start()
-        model = learn(ds, cfg)
+        learn(ds, cfg)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    m = model.metrics
     print(f"\n== {label}: {ds.n_episodes} episodes, {len(ds.samples)} rows, |A'| = {cfg.ae.latent_dim}, "
           f"phi = {cfg.bundle.phi}, {cfg.bundle.variant}, res x{cfg.map.resolution_factor}")
     for k in sorted(m):
@@ -132,6 +145,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--starts", type=int, default=None, help="1 or 8 (default: 1 for 700, 8 otherwise)")
     p.add_argument("--latent", type=int, default=None, help="|A'| (default 5 for one start, 6 for eight)")
     p.add_argument("--set", action="append", default=[], help="config override section.key=value")
+    p.add_argument("--babble", action="store_true",
+                   help="babble the data in process with the real babbler and sim (services.babbler.run)")
     p.add_argument("--tracemalloc", action="store_true", help="a second, traced learn for the numpy peak")
     a = p.parse_args(argv)
     runs: list[tuple[str, Dataset, int]] = []
@@ -144,10 +159,11 @@ def main(argv: list[str] | None = None) -> None:
         for e in a.episodes or [700, 2400]:
             starts = a.starts or (1 if e <= 700 else 8)
             t = time.perf_counter()
-            ds = synthetic_dataset(e, starts, seed=1)
-            print(f"synthetic {e} episodes x {starts} starts: {len(ds.samples)} rows in "
+            ds = babbled_dataset(e, starts, seed=1) if a.babble else synthetic_dataset(e, starts, seed=1)
+            kind = "babbled" if a.babble else "synthetic"
+            print(f"{kind} {e} episodes x {starts} starts: {len(ds.samples)} rows in "
                   f"{time.perf_counter() - t:.1f} s")
-            runs.append((f"synthetic-{e}", ds, starts))
+            runs.append((f"{kind}-{e}", ds, starts))
     for label, ds, starts in runs:
         latent = a.latent or (5 if starts == 1 else 6)
         cfg = config.load(overrides=[f"ae.latent_dim={latent}", *a.set])

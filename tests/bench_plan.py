@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from synth_maps import sized_map, test_tasks  # noqa: E402
+from synth_maps import held_out_tasks, sized_map  # noqa: E402
 
 from shared.config import PlanConf  # noqa: E402
 from shared.planning import PlanGraph, Wavefront, _submatrix, plan_default, plan_faithful  # noqa: E402
@@ -62,7 +62,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     x = np.random.default_rng(0).uniform(0, 1, m.n).astype(np.float32)
     floor = best_time(lambda: m.B @ x)
     print(f"floor: one B @ x over the whole map {ms(floor)} ms")
-    S, G = test_tasks(m, plans, seed + 1000)
+    S, G = held_out_tasks(m, plans, seed + 1000)
     conf = PlanConf()
     # --- default
     times = np.full((reps, plans), np.nan)
@@ -79,8 +79,10 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     best = times.min(0)
     spread = np.array([r.timing["spread"] for r in res])
     walk = np.array([r.timing["walk"] for r in res])
+    steps = np.array([r.steps for r in res if r.reached])
     print(f"default: reached {reasons['goal']}/{plans} {dict(reasons)}; steps median "
-          f"{np.median([r.steps for r in res]):.0f} max {max(r.steps for r in res)}; waves median {np.median(waves):.0f} "
+          f"{np.median(steps) if steps.size else 0:.0f} max {steps.max() if steps.size else 0} "
+          f"(> 80: {np.mean(steps > 80) if steps.size else 0:.0%} of the reached); waves median {np.median(waves):.0f} "
           f"max {waves.max()}; touched median {np.median(touched):.0f} max {touched.max()}")
     print(f"  latency all runs: median {ms(np.median(times))} p99 {ms(np.percentile(times, 99))} ms;"
           f" best of {reps}: median {ms(np.median(best))} p99 {ms(np.percentile(best, 99))} max {ms(best.max())} ms"
@@ -111,8 +113,10 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
             rs = Counter(r.reason for r in rf)
             fm = [r.first_move_step for r in rf if r.first_move_step >= 0]
             tt = np.array([r.timing["total"] for r in rf])
+            # DESIGN 7 (d): the walker passed its goal (the goal was a successor of a fired neuron)
+            passed = sum(1 for r, q in zip(rf, G) if not r.reached and (m.B[r.neurons, q].toarray() > 0).any())
             print(f"faithful {scheme:13s} K={K:<3d} reached {rs['goal']}/{len(rf)} {dict(rs)}; first move step median "
-                  f"{np.median(fm) if fm else -1:.0f}; touched median {np.median([r.touched for r in rf]):.0f}; "
+                  f"{np.median(fm) if fm else -1:.0f}; passed the goal in {passed}; touched median {np.median([r.touched for r in rf]):.0f}; "
                   f"latency median {ms(np.median(tt))} p99 {ms(np.percentile(tt, 99))} ms")
     return out
 

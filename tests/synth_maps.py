@@ -132,7 +132,7 @@ def bundle_map(n_traj: int, seed: int = 0, d: int = 6, phi: int = 3, pad: float 
                     traj_start=sid, tree=cKDTree(centres / res), intrinsic=intrinsic)
 
 
-def test_tasks(m: SynthMap, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def held_out_tasks(m: SynthMap, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Held-out tasks (paper protocol): start = one of the fixed starts, goal = the end of a new
     babbled trajectory; both mapped to the nearest connected neuron. (start (n,), goal (n,))."""
     rng = np.random.default_rng(seed)

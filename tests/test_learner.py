@@ -287,7 +287,7 @@ def test_autoencoder_learns_three_latent_curves():
     ds = synthetic_dataset(60, seed=0)
     mm = fit_minmax(ds.samples)
     Xn = mm.apply(ds.samples)
-    conf = config.AutoencoderConf(latent_dim=3, epochs=120, batch_size=128, lr=1e-2, patience=30)
+    conf = config.AutoencoderConf(latent_dim=3, epochs=80, batch_size=128, lr=1e-2, patience=30)
     ae, rep = ae_mod.train_autoencoder(Xn, ds.episode_index(), conf)
     assert rep["test_rmse"] < 0.05, rep
     assert rep["test_explained_variance"] > 0.9, rep

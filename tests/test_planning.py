@@ -438,3 +438,26 @@ def test_plan_dispatch():
     B = chain(6)
     assert plan(B, 0, [5], CONF).mode == "default"
     assert plan(B, 0, [5], dataclasses.replace(CONF, mode="faithful")).mode == "faithful/explicit"
+
+
+def test_synthetic_bundle_map_default_reaches_every_reachable_goal():
+    """A small map shaped like the learned one (tests/synth_maps.py): shared-start hubs with
+    summed weights far above 2 / eta_B, held-out goals."""
+    from synth_maps import bundle_map, held_out_tasks
+
+    m = bundle_map(300, seed=2)
+    g = PlanGraph(m.B)
+    assert np.asarray(m.B.sum(1)).max() > 2 / CONF.eta_B
+    S, G = held_out_tasks(m, 25, seed=5)
+    D = shortest_path(m.B, directed=True, unweighted=True, indices=np.unique(S))
+    row = {s: k for k, s in enumerate(np.unique(S))}
+    n_path = 0
+    for s, q in zip(S, G):
+        r = plan_default(g, int(s), single(int(q)), CONF)
+        d = D[row[s], q]
+        assert r.reached == np.isfinite(d)
+        if r.reached:
+            n_path += 1
+            assert r.steps == d
+            assert_follows_synapses(m.B, r.neurons)
+    assert n_path >= 15

@@ -1,6 +1,7 @@
 """The evaluator service (python -m services.evaluator): the paper's experiments through the services.
 
-    reach/evaluator/run       {experiments: ["E1", ..., "E6" | "E3" | "all"], quick?: bool, out?: dir}
+    reach/evaluator/run       {experiments: ["E1", ..., "E6" | "E3" | "all"], quick?: bool, out?: dir,
+                               sizes?: {train, test}, conditions?: [...]}
                               -> {out, seconds, table}   (report.md, report.json, figures/, recording.rrd)
     reach/evaluator/progress  {stage, done, total}
     reach/evaluator/metrics/<experiment>/<condition>/<test>   one message per method and test goal
@@ -22,7 +23,9 @@ from services.evaluator.report import main_table
 from shared import codec, keys
 
 RUN = codec.Schema(required={"experiments": codec.Any_()},
-                   optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0)})
+                   optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0),
+                             "sizes": codec.Schema(optional={"train": codec.Scalar(int, lo=1), "test": codec.Scalar(int, lo=1)}),
+                             "conditions": codec.Any_()})
 
 
 def build(cfg) -> Service:
@@ -49,7 +52,11 @@ def build(cfg) -> Service:
             svc.publish(keys.evaluator_metrics(row["experiment"], row["condition"].replace("|", "").replace("'", ""),
                                                f"{row['test']}/{row['method']}"), row)
 
-        summary = runner.run(backend, cfg, names, out, quick, progress=progress, publish=publish)
+        conditions = req.get("conditions")
+        if conditions is not None and not isinstance(conditions, list):
+            raise codec.MessageError("conditions", "expected a list")
+        summary = runner.run(backend, cfg, names, out, quick, progress=progress, publish=publish,
+                             sizes=req.get("sizes"), conditions=conditions)
         return dict(out=str(out), seconds=time.monotonic() - t0, table=main_table(summary))
 
     svc.handle(keys.EVALUATOR_RUN, RUN, run)

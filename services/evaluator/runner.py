@@ -18,7 +18,18 @@ COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracl
           "replay": (160, 60, 200, 255)}
 
 
-def resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
+def resolve(names: list[str], quick: bool, sizes: dict | None = None,
+            conditions: list | None = None) -> dict[str, X.Experiment]:
+    """The named experiments; ``sizes`` ({train, test}) and ``conditions`` override the defaults."""
+    import dataclasses
+    out = _resolve(names, quick)
+    if sizes or conditions:
+        out = {k: dataclasses.replace(e, **(sizes or {}), **({"conditions": conditions} if conditions else {}))
+               for k, e in out.items()}
+    return out
+
+
+def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
     if names == ["all"]:
         return exps
@@ -40,12 +51,13 @@ def default_out(home: Path, names: list[str], quick: bool) -> Path:
 
 def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
         progress: Callable[[str, int, int], None] | None = None,
-        publish: Callable[[dict], None] | None = None) -> dict[str, Any]:
+        publish: Callable[[dict], None] | None = None, sizes: dict | None = None,
+        conditions: list | None = None) -> dict[str, Any]:
     """Run ``names`` (E1..E6, E3, all); write out/{results.jsonl, report.md, report.json, figures/,
     recording.rrd}; return the report summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    exps = resolve(names, quick)
+    exps = resolve(names, quick, sizes, conditions)
     rec = None
     if os.environ.get("RERUN", "").lower() != "off":
         from services.common.viz import Recorder
