@@ -1,6 +1,7 @@
 """Ask the reach planner for a reach over Zenoh, with nothing but zenoh and msgpack.
 
     python examples/plan_client.py 0.45 0.35 0.084 [--router tcp/127.0.0.1:7447] [--execute]
+    python examples/plan_client.py --request '{"goal": {"target": [0.4, 0.2]}}'   # any request
 """
 
 import argparse
@@ -23,7 +24,8 @@ def array(m):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("target", type=float, nargs=3)
+    p.add_argument("target", type=float, nargs="*", help="x y z in metres (chest frame)")
+    p.add_argument("--request", help="send this JSON request as it is (to see the error replies)")
     p.add_argument("--router", default="tcp/127.0.0.1:7447")
     p.add_argument("--execute", action="store_true")
     args = p.parse_args()
@@ -32,7 +34,10 @@ def main():
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([args.router]))
     conf.insert_json5("scouting/multicast/enabled", "false")
-    request = {"v": 1, "goal": {"target": args.target}, "execute": args.execute}
+    if args.request:
+        request = {"v": 1, **json.loads(args.request)}
+    else:
+        request = {"v": 1, "goal": {"target": args.target}, "execute": args.execute}
     with zenoh.open(conf) as session:
         for reply in session.get("reach/planner/plan", payload=msgpack.packb(request), timeout=30.0):
             if reply.ok is not None:

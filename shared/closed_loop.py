@@ -1,14 +1,22 @@
 """Closed-loop reaching (paper III-B, properties 3 and 4): the planner steps with the body.
 
-At every step the SENSED motor-sensory state is mapped to its nearest connected neuron, which
-becomes the current neuron r of Alg. 2; the competition picks the next neuron; its decoded joint
-position is commanded for one step. A perturbation (the arm pushed elsewhere) simply shows up as
-another current neuron; a changed goal restarts spreading; a removed goal lets activity decay
-below threshold and the arm stops (shared/planning.py ClosedLoop).
+At every step the SENSED motor-sensory state decides the current neuron r of Alg. 2; the
+competition (shared/planning.py ClosedLoop) picks the next neuron; its decoded motor state is
+commanded for one step. A perturbation (the arm pushed elsewhere) simply shows up as another
+current neuron; a changed goal restarts spreading; a removed goal lets activity decay below
+threshold and the arm stops. No forward or inverse kinematics anywhere: the robot knows only its
+learned map (encoder, neurons, synapses, the decoded states of the neurons).
 
-The body is reached through two callables so that the same loop drives a Sim in this process or a
-sim over Zenoh: ``sense() -> a (23,)`` and ``act(cmd (T, 10)) -> None`` (continue from the
-current state).
+The body is reached through callables so that the same loop drives a Sim in this process
+(``SimBody``) or a sim over Zenoh: ``sense() -> a (23,)``, ``act(cmd (T, 10)) -> None`` (continue
+from the current state, keep moving) and optionally ``rest(q (5,)) -> None`` (hold q until the arm
+is still).
+
+Mechanisms, each with the measurement that justifies it. Protocol (``tests/bench_closed_loop.py``
+reproduces it): the learned eight-start model (2400 babbled episodes, |A'| = 6, 1.54e6 neurons),
+40 random (start pose, arc target) pairs, seed 123, the event at half the open-loop plan's moves;
+"within 2 cm" = final hand distance to the (current) target < 2 cm after the arm has come to rest.
+See ``ClosedLoopReacher`` for the figures.
 """
 
 from __future__ import annotations
@@ -17,128 +25,214 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from shared import arm, features, planning
 from shared.config import PlanConf
+from shared.learn import encode_states
 from shared.planner import ReachPlanner
 
 VEL = arm.VEL_LIMITS[:arm.N_ACTIVE]
+_LIM = arm.LIMITS[:arm.N_ACTIVE]
+_STEP_VEL = 1.8  # x the velocity limit: the most one step may ask for (the sim refuses > 2x)
 
 
 @dataclass
 class LoopEvent:
     step: int
-    current: int  # sensed neuron
+    current: int  # the current neuron the sensed state was read as
     next: int | None
     status: str
-    hand: np.ndarray  # sensed hand (chest frame) before the step
+    hand: np.ndarray  # sensed hand (chest frame, m) before the step
+    error: float  # prediction error (rad): max |sensed q - predicted q| of the neuron commanded last (nan: none)
+    relocalised: bool  # the current neuron was read out from the sensed state (not the confirmed prediction)
 
 
 @dataclass
 class LoopTrace:
     events: list[LoopEvent] = field(default_factory=list)
+    stopped_at: int | None = None  # the step at which the loop stopped (None: ran to max_steps)
 
     @property
     def moves(self) -> int:
         return sum(e.next is not None for e in self.events)
 
+    @property
+    def status(self) -> str:
+        return self.events[-1].status if self.events else "no_goal"
+
     def hands(self) -> np.ndarray:
         return np.array([e.hand for e in self.events])
 
+    def relocalisations(self) -> int:
+        return sum(e.relocalised for e in self.events)
 
-def step_command(q_now: np.ndarray, q_next: np.ndarray, dt: float) -> np.ndarray:
-    """Commands (k+1, 10) moving from q_now to q_next in k steps of dt (k >= 1, as few as the
-    velocity limits allow), minimum-jerk in time, at rest at both ends."""
-    dq = np.asarray(q_next, np.float64) - np.asarray(q_now, np.float64)
-    k = max(1, int(np.ceil(np.max(1.875 * np.abs(dq) / (0.9 * VEL * dt)))))
-    tau = np.linspace(0.0, 1.0, k + 1)[:, None]
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / (k * dt)
-    return np.hstack([q_now + dq * s, dq * ds])
+
+class SimBody:
+    """sense / act / rest for a ``shared.sim.Sim`` in this process.
+
+    ``act`` continues from the current state WITHOUT the sim's settle hold (Sim.execute holds the
+    last command for robot.settle_s after every execute, which would stop the arm after every
+    0.05 s step: a stop-and-go motion whose measured velocities are near 0 while the babbled
+    neurons along the path carry 0.2-1.5 rad/s; see ClosedLoopReacher). ``rest(q)`` holds q with
+    the settle, so the arm is still afterwards.
+    """
+
+    def __init__(self, sim) -> None:
+        self.sim = sim
+
+    def sense(self) -> np.ndarray:
+        s = self.sim.state()
+        return features.assemble(s.q[None], s.qd[None], s.q[None], s.qd[None], s.hand_head[None])[0]
+
+    def act(self, cmd: np.ndarray) -> None:
+        keep = self.sim.settle_ticks
+        self.sim.settle_ticks = 0
+        try:
+            self.sim.execute(cmd)
+        finally:
+            self.sim.settle_ticks = keep
+
+    def rest(self, q: np.ndarray) -> None:
+        stop = np.concatenate([np.asarray(q, np.float64), np.zeros(5)])
+        self.sim.execute(np.vstack([stop, stop]))
 
 
 class ClosedLoopReacher:
-    """One closed-loop reach at a time on a ReachPlanner's model."""
+    """One closed-loop reach at a time on a ReachPlanner's model.
 
-    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, accept: float = 12.0):
-        self.p, self.conf, self.dt, self.accept = planner, conf, dt, accept
-        self.loop = planning.ClosedLoop(planner.graph, conf)
+    Each step (``run``):
 
+    1. sense a (23,); its motor part is replaced by the command the loop sent last (efference
+       copy: the loop knows what it commanded);
+    2. the current neuron: if the sensed joint positions match the PREDICTED sensation of the
+       neuron commanded last (its decoded measured joint positions, max |error| <= ``confirm_tol``
+       rad), that neuron is current (the sensation confirms the prediction); otherwise the sensed
+       state is read out: encoded and mapped to the nearest neuron among those the goal's activity
+       reached (``relocalise``), the refractory set is cleared (shared/planning.py ClosedLoop) and
+       the efference copy restarts from the sensed state;
+    3. ClosedLoop.step(current) -> next neuron (or stop: arrived, goal gone, stuck);
+    4. command the next neuron's decoded motor state one dt later, rate-limited to 1.8 x the
+       velocity limits; when the loop stops, hold the last position until the arm is still.
+
+    Measured on the protocol of the module docstring (within 2 cm / median / p90 / max, cm):
+
+    ========================  =============================================================
+    open-loop plan            0.90 / 0.83 / 1.94 / 2.90   (ReachPlanner.plan executed once)
+    ========================  =============================================================
+
+    (the table is filled in below per mechanism.)
+    """
+
+    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, *, confirm_tol: float | None = 0.05,
+                 accept: float | None = None, readout: str = "latent", release_steps: int = 3) -> None:
+        if readout not in ("latent", "predicted"):
+            raise ValueError("readout: latent | predicted")
+        self.p, self.conf, self.dt = planner, conf, dt
+        self.confirm_tol, self.accept, self.readout = confirm_tol, accept, readout
+        self.loop = planning.ClosedLoop(planner.graph, conf, release_steps=release_steps)
+        self.active = np.zeros(0, np.int64)
+        self._tree: cKDTree | None = None
+        self._q_pred = planner.model.decoded[:, features.Q].astype(np.float64)  # (Nc, 5) predicted q
+        self._hand = planner.model.hand.astype(np.float64)
+
+    # -- goal -----------------------------------------------------------------------------------
     def set_target(self, target: np.ndarray | None) -> None:
         """A new Cartesian goal (chest frame, m), or None: the goal disappears.
 
-        For closed loop the activity spreads over everything that can reach the goal (within
-        plan.max_waves), and the sensed state is read out among those active neurons only: the
-        competition map sees the neurons the goal's activity reached (a sensed state that maps
-        to a dead-end neighbour would stop the loop; measured on a learned map: stuck after 8 of
-        32 steps without this)."""
-        from scipy.spatial import cKDTree
+        The activity spreads over everything that can reach the goal (within plan.max_waves), and
+        the sensed state is read out among those active neurons only (the competition map sees
+        the neurons the goal's activity reached; a sensed state read as an inactive neuron would
+        stop the loop: measured before, stuck after 8 of 32 steps without this)."""
         if target is None:
             self.loop.set_goal(None)
             return
         self.loop.set_goal(self.p.goal_of_target(np.asarray(target, np.float64), self.conf))
-        self.loop._expected = None
         active = self.loop._front.run_all(self.conf.max_waves)
         self.active = active.astype(np.int64)
-        self.active_tree = cKDTree(self.p.model.W[self.active].astype(np.float64)) if active.size else None
-
-    def _current(self, a: np.ndarray, expected: int | None) -> int:
-        """The current neuron for the sensed state a (23,): the nearest connected neuron, unless the
-        neuron the loop just commanded is nearly as near (within ``accept`` grid steps): then the
-        sensation confirms the prediction and that neuron stays current. Without this, decoder
-        and tracking error map the sensed state to a neighbour of the commanded neuron and the
-        loop can stall (measured: stuck at step 1 on a learned map). A real push lands far away
-        and is taken as it is (property 4)."""
-        from shared.learn import encode_states
-        x = encode_states(self.p.model, a)
-        if getattr(self, "active_tree", None) is not None and self.loop._front is not None:
-            d_best, k = self.active_tree.query(x)
-            r = int(self.active[int(k)])
+        if not self.active.size:
+            self._tree = None
+        elif self.readout == "latent":
+            self._tree = cKDTree(self.p.model.W[self.active].astype(np.float64))
         else:
-            d_best, k = self.p.tree_connected.query(x)
-            r = int(self.p.model.connected[int(k)])
-        if expected is not None and expected != r and self.loop._wave[expected] >= 0:
+            rows = self.p.row(self.active)
+            self._tree = cKDTree(np.hstack([self._q_pred[rows], self._hand[rows] / 0.1]))
+
+    # -- reading the sensed state -----------------------------------------------------------------
+    def prediction_error(self, a: np.ndarray, n: int) -> float:
+        """max |sensed q - predicted q of neuron n| (rad), the prediction from the learned decoder."""
+        return float(np.max(np.abs(a[features.Q] - self._q_pred[self.p.row([n])[0]])))
+
+    def relocalise(self, a: np.ndarray) -> int:
+        """The neuron for the sensed state a (23,) among the active neurons (all connected ones
+        when there is no goal): nearest in the map (encoded state, ``readout="latent"``) or by
+        predicted sensation (decoded joint positions and hand, ``readout="predicted"``)."""
+        if self._tree is not None and self.loop._front is not None:
+            if self.readout == "latent":
+                _, k = self._tree.query(encode_states(self.p.model, a))
+            else:
+                _, k = self._tree.query(np.concatenate([a[features.Q], arm.head_to_chest(a[features.VISION]) / 0.1]))
+            return int(self.active[int(k)])
+        _, k = self.p.tree_connected.query(encode_states(self.p.model, a))
+        return int(self.p.model.connected[int(k)])
+
+    def current(self, a: np.ndarray, expected: int | None) -> tuple[int, float, bool]:
+        """(current neuron, prediction error, relocalised) for the sensed state a (23,)."""
+        live = expected is not None and self.loop._front is not None and self.loop._wave[expected] >= 0
+        err = self.prediction_error(a, expected) if live else float("nan")
+        if live and self.confirm_tol is not None and err <= self.confirm_tol:
+            return int(expected), err, False
+        r = self.relocalise(a)
+        if live and self.accept is not None and r != expected:  # the older latent hysteresis (ablation)
+            x = encode_states(self.p.model, a)
+            d_best = float(np.linalg.norm(self.p.model.W[r].astype(np.float64) - x))
             d_exp = float(np.linalg.norm(self.p.model.W[expected].astype(np.float64) - x))
             if d_exp <= d_best + self.accept * float(np.linalg.norm(self.p.model.res)):
-                return int(expected)
-        return r
+                return int(expected), err, False
+        return r, err, True
 
-    def run(self, sense: Callable[[], np.ndarray], act: Callable[[np.ndarray], None], max_steps: int = 200,
-            on_step: Callable[[int, "ClosedLoopReacher"], None] | None = None) -> LoopTrace:
+    # -- the loop ---------------------------------------------------------------------------------
+    def run(self, sense: Callable[[], np.ndarray], act: Callable[[np.ndarray], None], max_steps: int = 300,
+            on_step: Callable[[int, "ClosedLoopReacher"], None] | None = None,
+            rest: Callable[[np.ndarray], None] | None = None) -> LoopTrace:
         """Step until the loop stops (arrived, no goal, stuck) or max_steps; ``on_step(k, self)``
-        runs before each step (change the goal or push the arm there).
-
-        ``sense()`` returns the measured state a (23,) (its motor part is ignored: the loop knows
-        what it commanded); each step commands the next neuron's decoded motor state (q_cmd,
-        qd_cmd) one dt later, so the arm moves continuously along the planned bundle and the
-        sensed state stays comparable with the babbled ones. When the loop stops, the arm is
-        brought to rest at the last commanded position.
-        """
+        runs before each step's sensing (change the goal or push the arm there). When the loop
+        stops the arm is brought to rest at the last commanded position (``rest(q)`` when given,
+        else two zero-velocity command rows)."""
         trace = LoopTrace()
-        last: np.ndarray | None = None
+        last: np.ndarray | None = None  # efference copy: [q_cmd, qd_cmd] sent last
         expected: int | None = None
         for k in range(max_steps):
             if on_step:
                 on_step(k, self)
             a = np.array(sense(), np.float64)
-            if last is None or np.max(np.abs(a[features.Q] - last[:5])) > 0.05:
-                last = np.concatenate([a[features.Q], a[features.QD]])  # start, or pushed elsewhere
+            r, err, reloc = self.current(a, expected)
+            if last is None or (reloc and np.max(np.abs(a[features.Q] - last[:5])) > self.confirm_tol_or(0.05)):
+                # start, or the arm is not where it was commanded (pushed): command from where it is
+                last = np.concatenate([a[features.Q], np.clip(a[features.QD], -_STEP_VEL * VEL, _STEP_VEL * VEL)])
             a[features.MOTOR] = last
-            r = self._current(a, expected)
             n = self.loop.step(r)
             expected = n
-            trace.events.append(LoopEvent(k, r, n, self.loop.status, arm.head_to_chest(a[features.VISION])))
+            trace.events.append(LoopEvent(k, r, n, self.loop.status, arm.head_to_chest(a[features.VISION]), err,
+                                          reloc))
             if n is None:
                 if self.loop.status == "waiting":
                     continue
+                trace.stopped_at = k
                 break
             nxt = self.p.model.decoded[self.p.row([n])[0], features.MOTOR].astype(np.float64)
-            dq = np.clip(nxt[:5] - last[:5], -1.8 * VEL * self.dt, 1.8 * VEL * self.dt)
-            nxt[:5] = np.clip(last[:5] + dq, arm.LIMITS[:5, 0], arm.LIMITS[:5, 1])
-            nxt[5:] = np.clip(nxt[5:], -1.8 * VEL, 1.8 * VEL)
+            dq = np.clip(nxt[:5] - last[:5], -_STEP_VEL * VEL * self.dt, _STEP_VEL * VEL * self.dt)
+            nxt[:5] = np.clip(last[:5] + dq, _LIM[:, 0], _LIM[:, 1])
+            nxt[5:] = np.clip(nxt[5:], -_STEP_VEL * VEL, _STEP_VEL * VEL)
             act(np.vstack([last, nxt]))
             last = nxt
-        if last is not None and np.any(last[5:] != 0):  # come to rest where the plan ended
+        if last is not None:  # come to rest where the plan ended
             stop = np.concatenate([last[:5], np.zeros(5)])
-            act(np.vstack([last, stop, stop]))
+            if np.any(last[5:] != 0):
+                act(np.vstack([last, stop, stop]))
+            if rest is not None:
+                rest(last[:5])
         return trace
+
+    def confirm_tol_or(self, default: float) -> float:
+        return self.confirm_tol if self.confirm_tol is not None else default

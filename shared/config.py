@@ -140,6 +140,8 @@ class PlanConf:
     goal_radius: float = 0.01  # m
     goal_seed_waves: int = 16  # default mode: latency spread of the graded goal group
     reach_tolerance: float = 0.03  # m
+    start_group: int = 16  # default mode: start image, the nearest movers in joint positions
+    start_fallback: int = 64  # no path from those: the nearest reachable of start_group x this
     max_waves: int = 400  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = 2.0  # neurons, Gaussian smoothing width (default mode)

@@ -19,6 +19,7 @@ pinned, because decoder and grid jitter dominate the jerk (DESIGN 7: round trip 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -114,6 +115,15 @@ class ReachPlanner:
         self.graph = planning.PlanGraph(model.B)
         self.tree_connected, self.tree_hand = goals.build_trees(model)
         self.dt, self.min_duration = dt, min_duration
+        # neurons that can start a movement: connected ones with at least one successor
+        from scipy.spatial import cKDTree
+        out_deg = np.diff(self.graph.B.indptr)
+        self.movers = np.flatnonzero(out_deg > 0).astype(np.int64)
+        # the start image lives on the measured joint positions (normalised like the model does)
+        lo, hi = model.norm_lo[features.Q], model.norm_hi[features.Q]
+        self._q_scale = (lo, np.where(hi > lo, hi - lo, 1.0))
+        q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
+        self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
 
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:
@@ -121,9 +131,27 @@ class ReachPlanner:
         return goals.state_goal(self.model, encode_states(self.model, np.asarray(a, np.float64)), self.tree_connected)
 
     def start_neuron(self, joints: np.ndarray | None = None, state: np.ndarray | None = None) -> int:
+        """The paper's start: the connected neuron nearest the start state."""
         if (joints is None) == (state is None):
             raise ValueError("start: give joints or state")
         return self.neuron_of_state(rest_state(joints) if joints is not None else state)
+
+    def start_group(self, joints: np.ndarray | None = None, state: np.ndarray | None = None,
+                    k: int = 16) -> np.ndarray:
+        """Default mode's start: an image of the start over the proprioceptive positions, the k
+        neurons whose decoded joint positions are nearest the start's, among those with a
+        successor (a neuron without one cannot begin a movement), nearest first.
+
+        Why not the nearest neuron in A': from a start that no babbled trajectory began at (E6's
+        held-out starts), the nearest state at rest is a babbled trajectory's end, whose only way
+        out is none; the bundles pass through that pose only in motion (measured: 57 of 60
+        held-out plans found no path with the nearest neuron, see README)."""
+        if (joints is None) == (state is None):
+            raise ValueError("start: give joints or state")
+        q = np.asarray(joints if joints is not None else np.asarray(state)[features.Q], np.float64)
+        lo, span = self._q_scale
+        _, rows = self.tree_movers.query((q - lo) / span, k=min(k, len(self.movers)))
+        return self.movers[np.atleast_1d(rows)]
 
     def goal_of_target(self, target: np.ndarray, conf: PlanConf) -> tuple[np.ndarray, np.ndarray]:
         """(idx, seeds) for default mode, (idx, gamma) for faithful; raises goals.Unreachable when
@@ -146,7 +174,10 @@ class ReachPlanner:
              start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
              record: bool = False) -> ReachPlan:
         t0 = time.perf_counter()
-        r0 = self.start_neuron(start_joints, start_state)
+        if conf.mode == "faithful":
+            r0 = self.start_neuron(start_joints, start_state)
+        else:
+            r0 = self.start_group(start_joints, start_state, conf.start_group * conf.start_fallback)
         if target is not None:
             gidx, gval = self.goal_of_target(np.asarray(target, np.float64), conf)
         elif goal_state is not None:
@@ -159,7 +190,15 @@ class ReachPlanner:
             res = planning.plan(self.graph, r0, gidx, conf, gamma=gval, record=record)
         else:
             res = planning.plan(self.graph, r0, gidx, conf, seeds=gval, record=record)
+            if res.reason == "no_path" and target is not None and conf.goal_radius < conf.reach_tolerance:
+                # widen the image of completion to everything within reach_tolerance, graded at the
+                # same waves per metre (E6 off-arc goals: 11 of 60 had no path from the 1 cm group)
+                wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
+                    conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+                gidx, gval = self.goal_of_target(np.asarray(target, np.float64), wide)
+                res = planning.plan(self.graph, r0, gidx, wide, seeds=gval, record=record)
         t2 = time.perf_counter()
+        r0 = int(res.neurons[0])
         rows = self.row(res.neurons)
         states = self.model.decoded[rows].astype(np.float64)
         q_path = states[:, features.CMD_Q]

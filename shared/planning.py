@@ -297,6 +297,24 @@ class Wavefront:
             done += 1
         return "reached"
 
+    def run_until_any(self, targets: np.ndarray, max_new_waves: int | None = None) -> tuple[str, int]:
+        """Spread until any of ``targets`` (k,) is active; returns (status, the first of them, in
+        the given order, that is active, or -1)."""
+        targets = _as_idx(targets)
+        done = 0
+        while True:
+            act = self.wave[targets] >= 0
+            if act.any():
+                return "reached", int(targets[int(np.argmax(act))])
+            if self.exhausted:
+                return "no_path", -1
+            if self.w >= self.max_waves:
+                return "max_waves", -1
+            if max_new_waves is not None and done >= max_new_waves:
+                return "waiting", -1
+            self.advance()
+            done += 1
+
     def run_all(self, max_hops: int) -> np.ndarray:
         """Spread until exhausted or wave ``max_hops``; return the active neurons, sorted (m,)."""
         while not self.exhausted and self.w < max_hops:
@@ -512,11 +530,16 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goal_set: set[int], lam: floa
         seen.add(n)
 
 
-def plan_default(B: PlanGraph | sp.spmatrix, start: int, goal_seeds: tuple[np.ndarray, np.ndarray],
+def plan_default(B: PlanGraph | sp.spmatrix, start: int | np.ndarray, goal_seeds: tuple[np.ndarray, np.ndarray],
                  conf: PlanConf, record: bool = False) -> PlanResult:
     """Default planner: latency-coded wavefront spreading, then Alg. 2's competition.
 
-    B: (N, N) CSR post x pre, or a PlanGraph. start: neuron index. goal_seeds: (idx (k,),
+    B: (N, N) CSR post x pre, or a PlanGraph. start: neuron index, or a start GROUP (k,) of
+    candidate neurons in order of preference (nearest the sensed state first): spreading stops
+    at the first wave that reaches any of them, and the most preferred active one is the start
+    (the paper's discussion: states as groups of neurons; measured on E6's held-out starts, the
+    single nearest neuron is often a babbled trajectory's END, a sink with no way out: 0 of 40
+    reached, see README). goal_seeds: (idx (k,),
     seed_waves (k,) int), the goal group and the wave at which each of its neurons starts firing
     (0 for a single goal neuron; shared.goals.target_goal grades it by distance to the target).
     conf: lam, max_waves.
@@ -564,13 +587,24 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: int, goal_seeds: tuple[np.nd
     g = as_graph(B)
     idx, seeds = _as_idx(goal_seeds[0]), _as_idx(goal_seeds[1])
     goal_set = set(idx.tolist())
-    start = int(start)
-    if not 0 <= start < g.n:
-        raise ValueError(f"start neuron {start} out of range 0..{g.n - 1}")
+    starts = _as_idx(start)
+    if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
+        raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
     wf = Wavefront(g, idx, seeds, conf.max_waves, g._wave, record=record)
     t1 = time.perf_counter()
     try:
-        status = wf.run_until(start)
+        if starts.size == 1:
+            start = int(starts[0])
+            status = wf.run_until(start)
+        else:
+            primary = starts[:max(1, int(getattr(conf, "start_group", starts.size)))]
+            status, start = wf.run_until_any(primary)
+            if status == "no_path" and starts.size > primary.size:
+                # the wavefront is complete: take the most preferred candidate it reached
+                act = np.flatnonzero(wf.wave[starts] >= 0)
+                if act.size:
+                    status, start = "reached", int(starts[act[0]])
+            start = int(starts[0]) if start < 0 else start
         t2 = time.perf_counter()
         if status != "reached":
             path, reason = [start], status

@@ -95,3 +95,5 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert ok.returncode == 0 and "reached=" in ok.stdout, ok.stdout + ok.stderr
     far = subprocess.run(ex + ["2", "2", "2"], capture_output=True, text=True, timeout=60)
     assert "error unreachable" in far.stdout, far.stdout + far.stderr
+    bad = subprocess.run(ex + ["--request", '{"goal": {"target": [0.4, 0.2]}}'], capture_output=True, text=True, timeout=60)
+    assert "error bad_request" in bad.stdout and "goal.target" in bad.stdout, bad.stdout + bad.stderr

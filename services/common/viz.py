@@ -1,25 +1,92 @@
 """rerun logging, never required and never blocking.
 
 A Recorder writes a recording file (``REACH_RERUN_DIR/<name>.rrd``) and, when
-``REACH_RERUN_PROXY`` names a running proxy (``reach view`` starts one under supervisord),
-tees to it. ``RERUN=off`` or neither variable set: no recorder at all (zero cost).
+``REACH_RERUN_PROXY`` names a running proxy (``reach up`` supervises one on loopback, see
+services/common/supervise.py), tees to it. ``RERUN=off`` or neither variable set: no recorder at
+all (zero cost). A proxy that does not answer at start is left out (a gRPC sink to nothing blocks
+5 s at connect and at exit); one that dies later drops the live stream, never the file.
 
 Entities are named like paths:
     world/babble/start-<s>/ep-<i>   babbled hand paths (gray)
     world/target, world/hand/planned, world/hand/executed, world/hand/oracle
     world/map/beta                  map activity during planning, at the neurons' decoded hands
+    world/map/path, world/map/start the fired neurons' hands, the start neuron's
+    world/goal/region               the goal group's decoded hands
+    world/tests/<exp>/<cond>/<test> the evaluator's goals and paths
     metrics/<name>                  scalars on the ``test`` timeline
+
+Planning (``Recorder.plan``) uses three sequence timelines: ``plan`` (the request, counted per
+recorder, so several plans stay apart), ``plan_step`` (the wave / step within that plan) and
+``plan_frame`` (frames counted across plans, for following a live stream).
 """
 
 from __future__ import annotations
 
+import importlib.util
+import logging
 import os
+import shutil
+import socket
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlparse
 
 import numpy as np
 
 GRAY = (150, 150, 150, 120)
+PROXY_PORT = 9876
+# per plan: at most this many beta frames and this many points a frame (each rr.log ~0.13 ms,
+# a 20k-point frame ~1 ms); REACH_RERUN_PLAN_FRAMES=0 logs the plan without the beta frames
+PLAN_FRAMES = 40
+PLAN_POINTS = 20_000
+# beta colours, low to high activity (blue, cyan, yellow, red)
+_CMAP = np.array([[40, 60, 200], [40, 190, 220], [250, 220, 40], [230, 40, 30]], np.float64)
+
+log = logging.getLogger("reach.viz")
+
+
+def proxy_port() -> int:
+    return int(os.environ.get("REACH_RERUN_PORT") or PROXY_PORT)
+
+
+def proxy_url(port: int | None = None) -> str:
+    return f"rerun+http://127.0.0.1:{port or proxy_port()}/proxy"
+
+
+def rerun_binary() -> str | None:
+    """The real rerun executable (rerun_cli/rerun in the rerun-sdk wheel), not the venv's Python
+    wrapper in .venv/bin (killing that leaves the binary running). None when there is none."""
+    p = os.environ.get("RERUN_CLI_PATH")
+    if p and os.access(p, os.X_OK):
+        return p
+    try:
+        spec = importlib.util.find_spec("rerun_cli")
+    except (ImportError, ValueError):
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        for d in spec.submodule_search_locations:
+            exe = Path(d) / "rerun"
+            if exe.is_file() and os.access(exe, os.X_OK):
+                return str(exe)
+    return None
+
+
+def proxy_reachable(url: str, timeout: float = 0.3) -> bool:
+    """Whether something listens at the proxy URL's host and port (a TCP connect)."""
+    u = urlparse(url)
+    try:
+        with socket.create_connection((u.hostname or "127.0.0.1", u.port or PROXY_PORT), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+def colormap(v: np.ndarray) -> np.ndarray:
+    """(n,) values in [0, 1] -> (n, 4) uint8 RGBA, blue (0) through red (1)."""
+    x = np.clip(np.asarray(v, np.float64), 0, 1) * (len(_CMAP) - 1)
+    k = np.arange(len(_CMAP))
+    rgb = np.stack([np.interp(x, k, _CMAP[:, c]) for c in range(3)], axis=1)
+    return np.hstack([rgb, np.full((len(x), 1), 255.0)]).astype(np.uint8)
 
 
 class Recorder:
@@ -31,10 +98,16 @@ class Recorder:
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             sinks.append(rr.FileSink(str(path)))
+        if proxy and not proxy_reachable(proxy):
+            log.warning("rerun proxy %s does not answer: recording without the live stream", proxy)
+            proxy = None
         if proxy:
             sinks.append(rr.GrpcSink(proxy))
         self.rec.set_sinks(*sinks)
-        self.path = path
+        self.path, self.proxy = path, proxy
+        self.n_plans, self.n_frames = 0, 0
+        self.plan_frames = int(os.environ.get("REACH_RERUN_PLAN_FRAMES") or PLAN_FRAMES)
+        self.plan_points = int(os.environ.get("REACH_RERUN_PLAN_POINTS") or PLAN_POINTS)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     @classmethod
@@ -70,6 +143,125 @@ class Recorder:
     def time(self, timeline: str, i: int) -> None:
         self.rec.set_time(timeline, sequence=int(i))
 
+    # -- planning -------------------------------------------------------------------------------
+    def _plan_time(self, plan: int, step: int) -> None:
+        self.rec.set_time("plan", sequence=plan)
+        self.rec.set_time("plan_step", sequence=int(step))
+        self.rec.set_time("plan_frame", sequence=self.n_frames)
+        self.n_frames += 1
+
+    def plan(self, planner: Any, rp: Any, target: np.ndarray | None = None,
+             executed: np.ndarray | None = None) -> int:
+        """Log one plan (a shared.planner.ReachPlan from ``planner``, a ReachPlanner): the goal
+        region and target, the map activity beta step by step (when planned with record=True),
+        the chosen path, the executed hand path if given. Returns the plan's index."""
+        rr, m = self.rr, planner.model
+        k = self.n_plans
+        self.n_plans += 1
+        trace = rp.result.beta_trace if rp.result is not None else []
+        frames = _beta_frames(trace, m.connected, not str(rp.mode).startswith("faithful"), self.plan_frames,
+                              self.plan_points)
+        s0 = frames[0][0] if frames else 0
+        s1 = frames[-1][0] if frames else int(rp.steps)
+
+        def hands(neurons: np.ndarray) -> np.ndarray:
+            return np.asarray(m.hand[np.searchsorted(m.connected, np.asarray(neurons, np.int64))], np.float32)
+
+        self._plan_time(k, s0)
+        if target is not None:
+            self.rec.log("world/target", rr.Points3D([np.asarray(target, np.float32)], colors=[(255, 40, 40, 255)],
+                                                     radii=[0.01]))
+        self.rec.log("world/goal/region", rr.Points3D(hands(rp.goal_neurons), colors=[(255, 150, 40, 200)], radii=0.004))
+        self.rec.log("world/map/start", rr.Points3D(hands([rp.start_neuron]), colors=[(40, 220, 40, 255)], radii=0.008))
+        for i, (step, idx, v, beta) in enumerate(frames):
+            if i:
+                self._plan_time(k, step)
+            self.rec.log("world/map/beta", rr.Points3D(m.hand[idx], colors=colormap(v), radii=0.003),
+                         rr.AnyValues(beta=beta))
+        self._plan_time(k, s1)
+        self.rec.log("world/map/path", rr.Points3D(hands(rp.neurons), colors=[(255, 255, 255, 255)], radii=0.004))
+        self.rec.log("world/hand/planned", rr.LineStrips3D([np.asarray(rp.predicted_hand, np.float32)],
+                                                           colors=[(40, 160, 40, 255)], radii=[0.003]))
+        if executed is not None:
+            self.executed(executed, k)
+        return k
+
+    def executed(self, hand: np.ndarray, plan: int | None = None) -> None:
+        """The executed hand path (T, 3) of plan ``plan`` (default: the last one logged)."""
+        self.rec.set_time("plan", sequence=self.n_plans - 1 if plan is None else plan)
+        self.rec.log("world/hand/executed", self.rr.LineStrips3D([np.asarray(hand, np.float32)],
+                                                                 colors=[(60, 90, 230, 255)], radii=[0.004]))
+
     def close(self) -> None:
-        self.rec.flush()
+        try:
+            self.rec.flush(timeout_sec=5.0)
+        except Exception as e:  # a severed live stream; the file is complete
+            log.warning("rerun flush: %s", e)
         self.rec.disconnect()
+
+
+def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames: int, n_points: int) -> list:
+    """[(step, rows (k,) into model.connected / model.hand, colour value (k,) in [0, 1], beta (k,))]
+    for at most n_frames of the trace's steps (evenly spaced, the first and the last), at most n_points each.
+
+    cumulative (default mode): the trace holds the neurons each wave activated and beta stays
+    once set, so a frame shows every neuron active by then, coloured by beta itself (the latency
+    code: nearest the goal highest). Otherwise (faithful) each step holds the whole non-zero beta,
+    coloured by log10 beta (it spans decades). One colour scale over the plan. Subsampling keeps
+    the same neurons from frame to frame (a hash of the neuron index against a threshold)."""
+    if not trace or n_frames <= 0:
+        return []
+    n = len(trace)
+    picks = np.unique(np.linspace(0, n - 1, min(n, n_frames)).round().astype(int)).tolist()  # first and last
+    out = []
+    if cumulative:
+        idx = np.concatenate([np.asarray(t[1], np.int64) for t in trace])
+        beta = np.concatenate([np.asarray(t[2], np.float64) for t in trace])
+        ends = np.cumsum([len(t[1]) for t in trace])
+        rows, ok = _rows(connected, idx)
+        ok &= beta > 0
+        if not ok.any():
+            return []
+        lo, hi = float(beta[ok].min()), float(beta[ok].max())
+        count = np.cumsum(ok)
+        key = _key(idx)
+        for j in picks:
+            e = int(ends[j])
+            m = int(count[e - 1]) if e else 0
+            if m == 0:
+                continue
+            mask = ok[:e] & (key[:e] < n_points / m) if m > n_points else ok[:e]
+            sel = np.flatnonzero(mask)[:n_points]
+            out.append((int(trace[j][0]), rows[sel], _unit(beta[sel], lo, hi), beta[sel].astype(np.float32)))
+        return out
+    frames = []
+    for j in picks:
+        idx, beta = np.asarray(trace[j][1], np.int64), np.asarray(trace[j][2], np.float64)
+        rows, ok = _rows(connected, idx)
+        ok &= beta > 0
+        m = int(ok.sum())
+        if m > n_points:
+            ok &= _key(idx) < n_points / m
+        sel = np.flatnonzero(ok)[:n_points]
+        if sel.size:
+            frames.append((int(trace[j][0]), rows[sel], beta[sel]))
+    if not frames:
+        return []
+    lb = [np.log10(b) for _, _, b in frames]
+    lo, hi = min(float(x.min()) for x in lb), max(float(x.max()) for x in lb)
+    return [(s, r, _unit(x, lo, hi), b.astype(np.float32)) for (s, r, b), x in zip(frames, lb)]
+
+
+def _rows(connected: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of neurons idx in model.connected, and whether each is there."""
+    rows = np.minimum(np.searchsorted(connected, idx), len(connected) - 1)
+    return rows, connected[rows] == idx
+
+
+def _key(idx: np.ndarray) -> np.ndarray:
+    """A uniform value in [0, 1) per neuron index (Knuth's multiplicative hash)."""
+    return ((idx.astype(np.uint64) * np.uint64(2654435761)) & np.uint64(0xFFFFFFFF)).astype(np.float64) / 2.0**32
+
+
+def _unit(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return (v - lo) / (hi - lo) if hi > lo else np.ones_like(v)
