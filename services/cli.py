@@ -261,18 +261,64 @@ def _via_services(cfg, names, out, quick, keep_up=False):
 
 
 def cmd_view(args, cfg) -> int:
+    """RUN: open RUN/recording.rrd (or an .rrd, or every .rrd in a folder); no RUN: connect a viewer
+    to the live proxy that `reach up` supervises. --web serves the web viewer on loopback instead
+    (for a headless machine: forward the ports over ssh)."""
+    import os
     import shutil
     import subprocess
     from pathlib import Path
-    exe = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    from services.common import supervise, viz
+    exe = viz.rerun_binary() or shutil.which("rerun")
+    if exe is None:
+        print("reach: the rerun viewer is not installed (pip install rerun-sdk)", file=sys.stderr)
+        return 1
     if args.run:
         p = Path(args.run)
-        rrd = p / "recording.rrd" if p.is_dir() else p
-        if not rrd.exists():
-            print(f"reach: no recording at {rrd}", file=sys.stderr)
+        rrds = [p]
+        if p.is_dir():  # a run folder, or a REACH_RERUN_DIR of recordings
+            rrds = [p / "recording.rrd"] if (p / "recording.rrd").exists() else sorted(p.glob("*.rrd"))
+        if not rrds or not all(r.exists() for r in rrds):
+            print(f"reach: no recording at {p / 'recording.rrd' if p.is_dir() else p}", file=sys.stderr)
             return 1
-        return subprocess.call([exe, str(rrd)])
-    return subprocess.call([exe, "--connect", args.proxy])
+        src = [str(r) for r in rrds]
+    else:
+        proxy = args.proxy or os.environ.get("REACH_RERUN_PROXY") or viz.proxy_url()
+        if not viz.proxy_reachable(proxy):
+            print(f"reach: no rerun proxy answers at {proxy}: `reach up` starts one (not with RERUN=off); "
+                  f"or open a run's recording with `reach view RUN`", file=sys.stderr)
+            return 1
+        src = [proxy]
+    env = {**os.environ, **supervise.rerun_env(supervise.home_dir(cfg))}  # analytics off
+    if args.web:
+        from urllib.parse import quote, urlparse
+        if args.run is None:
+            grpc, extra = urlparse(src[0]).port, src
+        else:  # the viewer serves the recording itself: a free loopback port, never the proxy's
+            import socket
+            with socket.socket() as sk:
+                sk.bind(("127.0.0.1", 0))
+                grpc = sk.getsockname()[1]
+            extra = ["--port", str(grpc), *src]
+        cmd = [exe, "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.web_port), *extra]
+        url = quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
+        print(f"reach: web viewer at http://127.0.0.1:{args.web_port}?url={url} (from another machine: "
+              f"ssh -L {args.web_port}:127.0.0.1:{args.web_port} -L {grpc}:127.0.0.1:{grpc} HOST); Ctrl-C stops it",
+              flush=True)
+        try:
+            return subprocess.call(cmd, env=env)
+        except KeyboardInterrupt:
+            return 0
+    if sys.platform.startswith("linux") and not any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY",
+                                                                                 "WAYLAND_SOCKET")):
+        what = "the recording" if args.run else "the live stream"
+        print(f"reach: no display (DISPLAY and WAYLAND_DISPLAY are unset): the rerun viewer needs one. "
+              f"`reach view --web{' ' + args.run if args.run else ''}` serves {what} to a browser instead"
+              f"{'; or copy ' + ' '.join(src) + ' to a machine with a display and run `rerun FILE`' if args.run else ''}.",
+              file=sys.stderr)
+        return 1
+    cmd = [exe, "--bind", "127.0.0.1", "--port", "auto"]  # its own server: loopback, never the proxy's port
+    return subprocess.call(cmd + (src if args.run else ["--connect", src[0]]), env=env)
 
 
 def cmd_demo(args, cfg) -> int:
@@ -282,7 +328,9 @@ def cmd_demo(args, cfg) -> int:
     from services.common import supervise
     t0 = time.monotonic()
     out = Path(args.out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
-    names = ["E6"] if args.quick else ["E3b", "E5", "E6"]
+    # E6 holds the eight-start evaluation (goals on the arc from the babbled starts) and the
+    # generalization tests (held-out starts, off-arc goals), all four methods on each
+    names = ["E6"]
     print(f"reach demo: {'quick ' if args.quick else ''}eight-start configuration -> {out}", flush=True)
     home = supervise.home_dir(cfg)
     if supervise.is_up(home):
@@ -364,7 +412,10 @@ def main(argv: list[str] | None = None) -> int:
 
     c = sub.add_parser("view", help="open a run's recording in the rerun viewer, or the live stream")
     c.add_argument("run", nargs="?", help="run folder or .rrd file (default: connect to the live proxy)")
-    c.add_argument("--proxy", default="rerun+http://127.0.0.1:9876/proxy")
+    c.add_argument("--proxy", help="live proxy URL (default: $REACH_RERUN_PROXY, else "
+                                   "rerun+http://127.0.0.1:$REACH_RERUN_PORT/proxy, port 9876)")
+    c.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 (no display needed)")
+    c.add_argument("--web-port", dest="web_port", type=int, default=9090)
     c.set_defaults(fn=cmd_view)
 
     c = sub.add_parser("demo", help="the main job: up, babble, learn, plan, evaluate, report, down")

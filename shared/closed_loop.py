@@ -46,6 +46,7 @@ class LoopEvent:
     hand: np.ndarray  # sensed hand (chest frame, m) before the step
     error: float  # prediction error (rad): max |sensed q - predicted q| of the neuron commanded last (nan: none)
     relocalised: bool  # the current neuron was read out from the sensed state (not the confirmed prediction)
+    gap: float = float("nan")  # on relocalisation: nearest active minus nearest connected distance
 
 
 @dataclass
@@ -124,17 +125,28 @@ class ClosedLoopReacher:
     (the table is filled in below per mechanism.)
     """
 
-    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, *, confirm_tol: float | None = 0.05,
-                 accept: float | None = None, readout: str = "latent", release_steps: int = 3) -> None:
-        if readout not in ("latent", "predicted"):
-            raise ValueError("readout: latent | predicted")
+    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, *, confirm_tol: float = 0.05,
+                 track_tol: float = 0.05, max_approach: int = 10, readout_k: int = 16,
+                 readout_radius: float | None = 0.05, cover: float | None = 0.1, readout: str = "sensed",
+                 release_steps: int = 3) -> None:
+        if readout not in ("latent", "sensed"):
+            raise ValueError("readout: latent | sensed")
+        self.readout_radius, self.cover = readout_radius, cover
+        self._tree_all: cKDTree | None = None
         self.p, self.conf, self.dt = planner, conf, dt
-        self.confirm_tol, self.accept, self.readout = confirm_tol, accept, readout
+        self.confirm_tol, self.track_tol, self.max_approach = confirm_tol, track_tol, max_approach
+        self.readout, self.readout_k = readout, max(1, int(readout_k))
         self.loop = planning.ClosedLoop(planner.graph, conf, release_steps=release_steps)
         self.active = np.zeros(0, np.int64)
         self._tree: cKDTree | None = None
-        self._q_pred = planner.model.decoded[:, features.Q].astype(np.float64)  # (Nc, 5) predicted q
-        self._hand = planner.model.hand.astype(np.float64)
+        m = planner.model
+        # the positional sensations a neuron predicts: decoded joint positions and hand (head
+        # frame), in the model's own min-max units (what the autoencoder sees)
+        self._pos = np.r_[np.arange(15)[features.Q], np.arange(23)[features.VISION]]
+        lo, hi = m.norm_lo[self._pos].astype(np.float64), m.norm_hi[self._pos].astype(np.float64)
+        self._lo, self._span = lo, np.where(hi > lo, hi - lo, 1.0)
+        self._q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5) predicted measured q
+        self._sens_pred = (m.decoded[:, self._pos].astype(np.float64) - lo) / self._span  # (Nc, 8)
 
     # -- goal -----------------------------------------------------------------------------------
     def set_target(self, target: np.ndarray | None) -> None:
@@ -148,50 +160,86 @@ class ClosedLoopReacher:
             self.loop.set_goal(None)
             return
         self.loop.set_goal(self.p.goal_of_target(np.asarray(target, np.float64), self.conf))
-        active = self.loop._front.run_all(self.conf.max_waves)
-        self.active = active.astype(np.int64)
+        self.active = self.loop._front.run_all(self.conf.max_waves).astype(np.int64)
         if not self.active.size:
             self._tree = None
         elif self.readout == "latent":
             self._tree = cKDTree(self.p.model.W[self.active].astype(np.float64))
         else:
-            rows = self.p.row(self.active)
-            self._tree = cKDTree(np.hstack([self._q_pred[rows], self._hand[rows] / 0.1]))
+            self._tree = cKDTree(self._sens_pred[self.p.row(self.active)])
 
     # -- reading the sensed state -----------------------------------------------------------------
-    def prediction_error(self, a: np.ndarray, n: int) -> float:
+    def prediction_error(self, q: np.ndarray, n: int) -> float:
         """max |sensed q - predicted q of neuron n| (rad), the prediction from the learned decoder."""
-        return float(np.max(np.abs(a[features.Q] - self._q_pred[self.p.row([n])[0]])))
+        return float(np.max(np.abs(q - self._q_pred[self.p.row([n])[0]])))
 
-    def relocalise(self, a: np.ndarray) -> int:
-        """The neuron for the sensed state a (23,) among the active neurons (all connected ones
-        when there is no goal): nearest in the map (encoded state, ``readout="latent"``) or by
-        predicted sensation (decoded joint positions and hand, ``readout="predicted"``)."""
-        if self._tree is not None and self.loop._front is not None:
-            if self.readout == "latent":
-                _, k = self._tree.query(encode_states(self.p.model, a))
-            else:
-                _, k = self._tree.query(np.concatenate([a[features.Q], arm.head_to_chest(a[features.VISION]) / 0.1]))
-            return int(self.active[int(k)])
-        _, k = self.p.tree_connected.query(encode_states(self.p.model, a))
-        return int(self.p.model.connected[int(k)])
+    def _sensed(self, a: np.ndarray) -> np.ndarray:
+        """The sensed state a (23,) in the readout's coordinates."""
+        if self.readout == "latent":
+            return encode_states(self.p.model, a)
+        return (a[self._pos] - self._lo) / self._span
 
-    def current(self, a: np.ndarray, expected: int | None) -> tuple[int, float, bool]:
-        """(current neuron, prediction error, relocalised) for the sensed state a (23,)."""
+    def _connected_tree(self) -> cKDTree:
+        if self._tree_all is None:
+            self._tree_all = (self.p.tree_connected if self.readout == "latent" else cKDTree(self._sens_pred))
+        return self._tree_all
+
+    def relocalise(self, a: np.ndarray) -> tuple[int, float]:
+        """(neuron, gap) for the sensed state a (23,).
+
+        The ``readout_k`` active neurons nearest the sensed state (``readout="sensed"``: by the
+        positional sensations they predict, decoded joint positions and hand, in the model's
+        min-max units; ``"latent"``: the encoded state in the map), those within
+        ``readout_radius`` of the nearest, form its image, and the most goal-activated of them
+        (earliest wave, Alg. 2's lambda beta) becomes current. gap: how much farther the nearest
+        active neuron lies than the nearest connected one; beyond ``cover`` the goal's activity
+        does not cover the sensed state, and the nearest connected neuron (inactive) is returned:
+        the loop then stops with "no_path" instead of believing itself elsewhere. Without a goal:
+        the nearest connected neuron, gap 0."""
+        x = self._sensed(a)
+        d_all, k_all = self._connected_tree().query(x)
+        nearest = int(self.p.model.connected[int(k_all)])
+        if self._tree is None or self.loop._front is None:
+            return nearest, 0.0
+        d, k = self._tree.query(x, k=min(self.readout_k, self.active.size))
+        d, k = np.atleast_1d(d), np.atleast_1d(k)
+        gap = float(d[0] - d_all)
+        if self.cover is not None and gap > self.cover:
+            return nearest, gap
+        if self.readout_radius is not None:
+            k = k[d <= d[0] + self.readout_radius]
+        cand = self.active[k]
+        return int(cand[int(np.argmin(self.loop._wave[cand]))]), gap  # all active: waves >= 0
+
+    def current(self, a: np.ndarray, expected: int | None, last: np.ndarray | None,
+                waited: int) -> tuple[str, int, float, float]:
+        """How the sensed state a (23,) is read: (how, neuron, prediction error, readout gap).
+
+        "confirmed": the sensation matches the prediction of the neuron commanded last;
+        "approach": not yet, but the arm is where the loop commanded it (a rate-limited step on
+        its way; at most max_approach steps, and not while the goal is being released);
+        "relocalised": anything else (start, push, a commanded neuron the goal's activity does
+        not reach, a prediction the arm cannot meet): ``relocalise``."""
+        q = a[features.Q]
         live = expected is not None and self.loop._front is not None and self.loop._wave[expected] >= 0
-        err = self.prediction_error(a, expected) if live else float("nan")
-        if live and self.confirm_tol is not None and err <= self.confirm_tol:
-            return int(expected), err, False
-        r = self.relocalise(a)
-        if live and self.accept is not None and r != expected:  # the older latent hysteresis (ablation)
-            x = encode_states(self.p.model, a)
-            d_best = float(np.linalg.norm(self.p.model.W[r].astype(np.float64) - x))
-            d_exp = float(np.linalg.norm(self.p.model.W[expected].astype(np.float64) - x))
-            if d_exp <= d_best + self.accept * float(np.linalg.norm(self.p.model.res)):
-                return int(expected), err, False
-        return r, err, True
+        err = self.prediction_error(q, expected) if live else float("nan")
+        if live and err <= self.confirm_tol:
+            return "confirmed", int(expected), err, float("nan")
+        if (live and last is not None and waited < self.max_approach and self.loop._release_left < 0
+                and float(np.max(np.abs(q - last[:5]))) <= self.track_tol):
+            return "approach", int(expected), err, float("nan")
+        r, gap = self.relocalise(a)
+        return "relocalised", r, err, gap
 
     # -- the loop ---------------------------------------------------------------------------------
+    def _command(self, n: int, last: np.ndarray) -> np.ndarray:
+        """The next command row [q, qd]: neuron n's decoded motor state, rate-limited from last."""
+        nxt = self.p.model.decoded[self.p.row([n])[0], features.MOTOR].astype(np.float64)
+        dq = np.clip(nxt[:5] - last[:5], -_STEP_VEL * VEL * self.dt, _STEP_VEL * VEL * self.dt)
+        nxt[:5] = np.clip(last[:5] + dq, _LIM[:, 0], _LIM[:, 1])
+        nxt[5:] = np.clip(nxt[5:], -_STEP_VEL * VEL, _STEP_VEL * VEL)
+        return nxt
+
     def run(self, sense: Callable[[], np.ndarray], act: Callable[[np.ndarray], None], max_steps: int = 300,
             on_step: Callable[[int, "ClosedLoopReacher"], None] | None = None,
             rest: Callable[[np.ndarray], None] | None = None) -> LoopTrace:
@@ -202,28 +250,33 @@ class ClosedLoopReacher:
         trace = LoopTrace()
         last: np.ndarray | None = None  # efference copy: [q_cmd, qd_cmd] sent last
         expected: int | None = None
+        waited = 0
         for k in range(max_steps):
             if on_step:
                 on_step(k, self)
             a = np.array(sense(), np.float64)
-            r, err, reloc = self.current(a, expected)
-            if last is None or (reloc and np.max(np.abs(a[features.Q] - last[:5])) > self.confirm_tol_or(0.05)):
+            how, r, err, gap = self.current(a, expected, last, waited)
+            if last is None or float(np.max(np.abs(a[features.Q] - last[:5]))) > self.track_tol:
                 # start, or the arm is not where it was commanded (pushed): command from where it is
                 last = np.concatenate([a[features.Q], np.clip(a[features.QD], -_STEP_VEL * VEL, _STEP_VEL * VEL)])
             a[features.MOTOR] = last
-            n = self.loop.step(r)
-            expected = n
-            trace.events.append(LoopEvent(k, r, n, self.loop.status, arm.head_to_chest(a[features.VISION]), err,
-                                          reloc))
-            if n is None:
-                if self.loop.status == "waiting":
-                    continue
-                trace.stopped_at = k
-                break
-            nxt = self.p.model.decoded[self.p.row([n])[0], features.MOTOR].astype(np.float64)
-            dq = np.clip(nxt[:5] - last[:5], -_STEP_VEL * VEL * self.dt, _STEP_VEL * VEL * self.dt)
-            nxt[:5] = np.clip(last[:5] + dq, _LIM[:, 0], _LIM[:, 1])
-            nxt[5:] = np.clip(nxt[5:], -_STEP_VEL * VEL, _STEP_VEL * VEL)
+            if how == "approach":  # keep the winner firing until the sensation confirms it
+                waited += 1
+                n = r
+                trace.events.append(LoopEvent(k, r, n, "approach", arm.head_to_chest(a[features.VISION]), err, False,
+                                              gap))
+            else:
+                waited = 0
+                n = self.loop.step(r)
+                expected = n
+                trace.events.append(LoopEvent(k, r, n, self.loop.status, arm.head_to_chest(a[features.VISION]), err,
+                                              how == "relocalised", gap))
+                if n is None:
+                    if self.loop.status == "waiting":
+                        continue
+                    trace.stopped_at = k
+                    break
+            nxt = self._command(n, last)
             act(np.vstack([last, nxt]))
             last = nxt
         if last is not None:  # come to rest where the plan ended
@@ -234,5 +287,3 @@ class ClosedLoopReacher:
                 rest(last[:5])
         return trace
 
-    def confirm_tol_or(self, default: float) -> float:
-        return self.confirm_tol if self.confirm_tol is not None else default

@@ -62,7 +62,8 @@ def _group(model: Model, target: np.ndarray, radius: float, tree_hand: cKDTree) 
     if rows.size == 0:
         d, _ = tree_hand.query(target)
         raise Unreachable(target, radius, float(d))
-    d = np.linalg.norm(np.asarray(model.hand, np.float64)[rows] - target, axis=1)
+    # index first: casting the whole hand array to float64 cost ~1 ms per goal on a 360k-neuron map
+    d = np.linalg.norm(np.asarray(model.hand[rows], np.float64) - target, axis=1)
     idx = np.asarray(model.connected, np.int64)[rows]
     order = np.argsort(idx)
     return idx[order], d[order]

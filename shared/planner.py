@@ -42,6 +42,8 @@ class ReachPlan:
     neurons: np.ndarray  # (L,) fired neurons, start first
     path_states: np.ndarray  # (L, 23) decoded states of the path (the plan as the paper has it)
     path_latent: np.ndarray  # (L, d) the path in A' (unit-ball coordinates)
+    planned_q: np.ndarray  # (L or L+1, 5) the joint path the mode commands, one point per neuron
+    #                        (start prefix included; default mode: after smoothing)
     commands: np.ndarray  # (T, 10) [q_cmd, qd_cmd] every dt, ready for the sim
     predicted_hand: np.ndarray  # (T, 3) chest frame, the sensation the plan predicts
     start_neuron: int
@@ -217,6 +219,6 @@ class ReachPlanner:
         pred = np.stack([np.interp(u, k, hand_path[:, j]) for j in range(3)], axis=1)
         t3 = time.perf_counter()
         return ReachPlan(res.reached, res.reason, res.steps, res.neurons, states,
-                         self.model.W[res.neurons, 1:].astype(np.float64), cmd, pred, r0, gidx, conf.mode,
+                         self.model.W[res.neurons, 1:].astype(np.float64), q_exec, cmd, pred, r0, gidx, conf.mode,
                          dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                               total=1e3 * (t3 - t0)), res)

@@ -93,3 +93,15 @@ def sample_goal_degs(rng: np.random.Generator, cfg: Config | TaskConf, n: int) -
 def sample_goals(rng: np.random.Generator, cfg: Config | TaskConf, n: int) -> np.ndarray:
     """n goal points (n, 3) m drawn uniformly (in angle) on the arc."""
     return arc_points(cfg, sample_goal_degs(rng, cfg, n))
+
+
+def describe(cfg: Config | TaskConf) -> dict:
+    """The task geometry as plain data (for `reach config --json`): arc, start angles and poses."""
+    t = _task(cfg)
+    out = dict(frame="chest: x forward, y left, z up (m)", arc_centre=list(t.arc_centre), arc_radius=t.arc_radius,
+               arc_deg=[t.arc_deg_min, t.arc_deg_max], on_arc_tol_m=t.on_arc_tol_m)
+    for n in (1, t.n_starts):
+        degs = start_degs(cfg, n)
+        out[f"starts_{n}"] = dict(deg=[float(d) for d in degs], hand=arc_points(cfg, degs).round(4).tolist(),
+                                  joints_rad=start_poses(cfg, n).round(4).tolist())
+    return out

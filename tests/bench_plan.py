@@ -45,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from synth_maps import held_out_tasks, sized_map  # noqa: E402
 
 from shared.config import PlanConf  # noqa: E402
-from shared.planning import PlanGraph, Wavefront, _submatrix, plan_default, plan_faithful  # noqa: E402
+from shared.planning import PlanGraph, _submatrix, plan_default, plan_faithful  # noqa: E402
 
 # The summary table: one row per map (synthetic size or learned model).
 COLUMNS = ("map", "N", "connected", "synapses", "floor", "core med", "core p99", "full med", "full p99",
@@ -84,15 +84,12 @@ def update_cost(B, T: np.ndarray) -> float:
     return best_time(lambda: sub @ xs, 10)
 
 
-def touched_of(g: PlanGraph, start: int, idx: np.ndarray, seeds: np.ndarray, conf: PlanConf) -> np.ndarray | None:
-    """The neurons the default planner's wavefront activates on its way to start (sorted), or None."""
-    wf = Wavefront(g, idx, seeds, conf.max_waves, g._wave)
-    try:
-        st = wf.run_until(int(start))
-        T = np.sort(np.concatenate(wf.touched)) if wf.touched else np.zeros(0, np.int64)
-    finally:
-        wf.reset()
-    return T if st == "reached" and T.size >= 2 else None
+def touched_of(g: PlanGraph, start, idx: np.ndarray, seeds: np.ndarray, conf: PlanConf) -> np.ndarray | None:
+    """The neurons the default planner's wavefront activates for this plan (sorted), or None when it
+    found no path; from plan_default's own recorded trace, so a start group spreads as it does there."""
+    r = plan_default(g, start, (idx, seeds), conf, record=True)
+    T = np.sort(np.concatenate([t[1] for t in r.beta_trace])) if r.beta_trace else np.zeros(0, np.int64)
+    return T if r.reason != "no_path" and T.size >= 2 else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -216,8 +213,8 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
     conf = config.load().plan
     rows = np.asarray(m.B.sum(1)).ravel()
     nc = len(m.connected)
-    print(f"\n== model {m.version} under {home}: N = {m.n_neurons:,} neurons, {nc:,} connected ({nc / m.n_neurons:.0%}), "
-          f"{m.B.nnz:,} synapses, max summed row weight {rows.max():.0f}; loaded in {t_load:.1f} s, "
+    print(f"\n== model {m.version} under {home}: N = {m.n_neurons:,} neurons, {nc:,} connected "
+          f"({nc / m.n_neurons:.0%}), {m.B.nnz:,} synapses, max summed row weight {rows.max():.0f}; loaded in {t_load:.1f} s, "
           f"ReachPlanner (PlanGraph + k-d trees) {t_prep:.2f} s; torch threads {threads}")
     print(f"test goals: the first {len(G)} of {name}, each with its babbled start's joints")
     x = np.random.default_rng(0).uniform(0, 1, m.n_neurons).astype(np.float32)
@@ -230,10 +227,20 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
             rp.plan(conf, target=G[k], start_joints=Q[k])
         except goals.Unreachable:
             pass
+    # The start as ReachPlanner.plan makes it in the default mode: a start group (the nearest movers
+    # in joint space) where the planner has one, else the connected neuron nearest the encoded state.
+    group_start = hasattr(rp, "start_group")
+    if group_start:
+        k_start = int(conf.start_group * getattr(conf, "start_fallback", 1))
+        start_of = lambda q: rp.start_group(q, None, k_start)  # noqa: E731
+        start_label = f"start group ({k_start} nearest movers, k-d tree on joints)"
+    else:
+        start_of = rp.start_neuron
+        start_label = "start encode (rest state, torch encoder, k-d tree)"
     t_start, t_goal, starts, groups, ok = [], [], [], [], []
     for k in range(len(G)):
         t0 = time.perf_counter()
-        r0 = rp.start_neuron(Q[k])
+        r0 = start_of(Q[k])
         t1 = time.perf_counter()
         try:
             grp = rp.goal_of_target(G[k], conf)
@@ -272,12 +279,16 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
     bf, bc = full.min(0), core.min(0)
     print(f"default: reached the goal group {reasons['goal']}/{n} {dict(reasons)}; path end (decoded hand) to target "
           f"median {100 * np.median(end):.2f} cm; steps median {np.median(steps):.0f} max {steps.max()}; "
-          f"waves median {np.median(waves):.0f} max {waves.max()}; touched median {np.median(touched):.0f} max {touched.max()}")
+          f"waves median {np.median(waves):.0f} max {waves.max()}; touched median {np.median(touched):.0f} "
+          f"max {touched.max()}")
     print(f"  whole ReachPlanner.plan   all {reps} x {n} runs: {med_p99(full)} ms; best of {reps}: {med_p99(bf)} "
           f"max {ms(bf.max())} ms")
     print(f"  plan_default core alone   all {reps} x {n} runs: {med_p99(core)} ms; best of {reps}: {med_p99(bc)} "
           f"max {ms(bc.max())} ms")
-    sec = {"start encode (rest state, torch encoder, k-d tree)": np.array(t_start),
+    if reasons["no_path"]:
+        print(f"  ({reasons['no_path']} core plans found no path from the goal group: ReachPlanner.plan re-plans those "
+              f"with the goal widened to reach_tolerance, so its time includes a second plan)")
+    sec = {start_label: np.array(t_start),
            "goal group (k-d tree ball, seeds)": np.array(t_goal),
            "core setup": np.array([r.timing["setup"] for r in cores]),
            "core spreading (wavefront)": np.array([r.timing["spread"] for r in cores]),
@@ -285,15 +296,15 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
            "decode + time law": np.array([p.timing_ms["decode"] for p in plans]) / 1e3}
     print("  sections (first pass, median / p99 ms):")
     for k, v in sec.items():
-        print(f"    {k:52s} {ms(np.median(v))} {ms(np.percentile(v, 99))}")
+        print(f"    {k:58s} {ms(np.median(v))} {ms(np.percentile(v, 99))}")
     ratios = []
     for j in range(0, n, max(1, n // 30)):
         T = touched_of(g, starts[j], groups[j][0], groups[j][1], conf)
         if T is not None:
             ratios.append(bc[j] / (waves[j] * update_cost(g.B, T)))
     if ratios:
-        print(f"  ratio core latency / (waves x one sparse update over the touched part): median {np.median(ratios):.1f}"
-              f" (range {min(ratios):.1f}-{max(ratios):.1f}, {len(ratios)} plans)")
+        print(f"  ratio core latency / (waves x one sparse update over the touched part): "
+              f"median {np.median(ratios):.1f} (range {min(ratios):.1f}-{max(ratios):.1f}, {len(ratios)} plans)")
     out = {"map": f"model {m.version[-6:]}", "N": m.n_neurons, "connected": nc, "synapses": m.B.nnz, "floor": floor,
            "core med": np.median(bc), "core p99": np.percentile(bc, 99), "full med": np.median(bf),
            "full p99": np.percentile(bf, 99), "waves": np.median(waves), "touched": np.median(touched),
@@ -317,7 +328,8 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
 
 def print_table(rows: list[dict]) -> None:
     print("\nsummary (ms; core = plan_default, best of --reps per plan; full = ReachPlanner.plan; ratio = core / "
-          "(waves x one sparse update over the touched part); faithful = explicit K=1 median: the whole plan on a model, the core on a synthetic map)")
+          "(waves x one sparse update over the touched part); faithful = explicit K=1 median: the whole plan on a "
+          "model, the core on a synthetic map)")
     w = [14, 10, 10, 10, 7, 8, 8, 8, 8, 6, 8, 6, 12]
     print(" ".join(f"{c:>{k}s}" for c, k in zip(COLUMNS, w)))
     for r in rows:

@@ -95,8 +95,8 @@ def main() -> None:
             t0 = time.perf_counter()
             wait_alive(s, [("planner", "0")], timeout=a.timeout)
             st = call(s, keys.PLANNER_STATUS, {}, timeout=a.timeout)  # loads the model
-            print(f"router + planner on port {procs.port}: alive and model loaded after {time.perf_counter() - t0:.1f} s "
-                  f"(service model {st['model']})")
+            print(f"router + planner on port {procs.port}: alive and model loaded after "
+                  f"{time.perf_counter() - t0:.1f} s (service model {st['model']})")
             if st["model"] != m.version:
                 raise SystemExit(f"the service loaded {st['model']}, this process {m.version}: CURRENT changed?")
 

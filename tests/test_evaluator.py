@@ -2,13 +2,12 @@
 
 import json
 
-import numpy as np
 import pytest
 
 from services.common.zenoh_io import call, wait_alive
 from services.evaluator import runner
 from services.evaluator.experiments import LocalBackend
-from shared import codec, config, keys
+from shared import codec, keys
 
 SIZES = {"train": 48, "test": 4}
 

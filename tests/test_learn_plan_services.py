@@ -11,7 +11,7 @@ import pytest
 from conftest import REPO
 from services.common import store
 from services.common.zenoh_io import call, wait_alive
-from shared import codec, config, keys, task
+from shared import codec, keys, task
 
 TINY = ["ae.max_updates=400", "bundle.online_batch=10"]
 

@@ -9,14 +9,13 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 
 from services.babbler.run import BabbleRun, RunParams, WorkerPool
 from services.common import viz
-from services.common.cli_args import add_config_args, load_config
+from services.common.cli_args import service_main
 from services.common.supervise import home_dir
-from services.common.zenoh_io import Service, alive, call, setup_logging
+from services.common.zenoh_io import Service, alive, call
 from shared import babble, codec, keys
 
 RUN = codec.Schema(required={"episodes": codec.Scalar(int, lo=1, hi=100000), "starts": codec.Scalar(int)},
@@ -71,12 +70,7 @@ def build(cfg) -> Service:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.babbler", description="motor babbling on all live sims")
-    add_config_args(p)
-    args = p.parse_args()
-    setup_logging("babbler")
-    build(load_config(args)).run()
-
+    service_main("babbler", "motor babbling on all live sims", build)
 
 if __name__ == "__main__":
     main()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 import signal
 import subprocess
@@ -32,7 +33,9 @@ redirect_stderr=true
 stdout_logfile={home}/logs/%(program_name)s.log
 stdout_logfile_maxbytes=20MB
 stdout_logfile_backups=2
-environment=PYTHONUNBUFFERED="1",REACH_HOME="{home}\""""
+environment=PYTHONUNBUFFERED="1",REACH_HOME="{home}"{env}"""
+
+RERUN_PROXY = "rerun-proxy"  # the supervised rerun gRPC proxy (optional: services run without it)
 
 
 def home_dir(cfg: Config) -> Path:
@@ -50,10 +53,13 @@ def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | N
         (home / sub).mkdir(parents=True, exist_ok=True)
     cfg_file = home / "config.toml"
     cfg_file.write_text(config_mod.to_toml(cfg))
-    common = COMMON.format(cwd=Path.cwd(), home=home)
+    proxy = rerun_proxy(home)
+    env = f',REACH_RERUN_PROXY="{proxy[1]}"' if proxy else ""
+    common = COMMON.format(cwd=Path.cwd(), home=home, env=env)
     py = sys.executable
     args = f"--config {cfg_file}"
-    progs = [f"[program:sim-{i}]\ncommand={py} -m services.sim --id {i} {args}\npriority=20\n{common}\n"
+    progs = [proxy[0]] if proxy else []
+    progs += [f"[program:sim-{i}]\ncommand={py} -m services.sim --id {i} {args}\npriority=20\n{common}\n"
              for i in range(sims)]
     for name, module, extra in SERVICES:
         if services is not None and name not in services:  # ("none",) starts only the sims
@@ -67,6 +73,47 @@ def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | N
     path = conf_path(home)
     path.write_text(text)
     return path
+
+
+def rerun_proxy(home: Path) -> tuple[str, str] | None:
+    """([program:rerun-proxy] block, its URL) for a headless rerun gRPC proxy on loopback, which
+    the services tee their recordings to (REACH_RERUN_PROXY) and ``reach view`` connects a viewer
+    to; None (no proxy, nothing blocks) with RERUN=off, when REACH_RERUN_PROXY is already set (the
+    services inherit it), or when the rerun binary is not installed.
+
+    It runs the real binary from the rerun-sdk wheel (the .venv/bin/rerun wrapper would leave it
+    running when stopped), bound to 127.0.0.1 only, with usage analytics off: its config and data
+    folders point at <home>/rerun, which holds an analytics.json that disables them."""
+    from services.common import viz
+    if os.environ.get("RERUN", "").lower() == "off" or os.environ.get("REACH_RERUN_PROXY"):
+        return None
+    exe = viz.rerun_binary()
+    if exe is None:
+        return None
+    port = viz.proxy_port()
+    if viz.proxy_reachable(viz.proxy_url(port), timeout=0.2):
+        print(f"reach: port {port} is taken (another rerun?): no rerun proxy, live viewing off "
+              f"(REACH_RERUN_PORT picks another port)", file=sys.stderr)
+        return None
+    env = ",".join(f'{k}="{v}"' for k, v in rerun_env(home).items())
+    block = (f"[program:{RERUN_PROXY}]\ncommand={exe} --serve-grpc --bind 127.0.0.1 --port {port} --threads 1\n"
+             f"priority=5\n{COMMON.format(cwd=Path.cwd(), home=home, env=',' + env)}\n")
+    return block, viz.proxy_url(port)
+
+
+def rerun_env(home: Path) -> dict[str, str]:
+    """Environment for a rerun binary with usage analytics off: its config and data folders under
+    <home>/rerun, the config an analytics.json that disables them (written once, before any run,
+    so not even the first run queues an event)."""
+    root = home / "rerun"
+    conf = root / "config" / "rerun" / "analytics.json"
+    if not conf.exists():
+        import uuid
+        conf.parent.mkdir(parents=True, exist_ok=True)
+        conf.write_text(json.dumps(dict(analytics_enabled=False, analytics_id=uuid.uuid4().hex, metadata={},
+                                        config_file_path=str(conf),
+                                        data_dir_path=str(root / "data" / "rerun" / "analytics"))))
+    return {"XDG_CONFIG_HOME": str(root / "config"), "XDG_DATA_HOME": str(root / "data")}
 
 
 def _pid(home: Path) -> int | None:
@@ -86,7 +133,7 @@ def expected(home: Path) -> list[tuple[str, str]]:
     """(service, instance) tokens the rendered configuration will hold."""
     out = []
     for line in conf_path(home).read_text().splitlines():
-        if line.startswith("[program:") and not line.startswith("[program:router"):
+        if line.startswith("[program:") and not line.startswith(("[program:router", f"[program:{RERUN_PROXY}")):
             name = line[len("[program:"):-1]
             out.append(("sim", name.split("-", 1)[1]) if name.startswith("sim-") else (name, "0"))
     return out

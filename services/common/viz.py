@@ -25,7 +25,6 @@ from __future__ import annotations
 import importlib.util
 import logging
 import os
-import shutil
 import socket
 from pathlib import Path
 from typing import Any
@@ -35,10 +34,12 @@ import numpy as np
 
 GRAY = (150, 150, 150, 120)
 PROXY_PORT = 9876
-# per plan: at most this many beta frames and this many points a frame (each rr.log ~0.13 ms,
-# a 20k-point frame ~1 ms); REACH_RERUN_PLAN_FRAMES=0 logs the plan without the beta frames
+# Beta frames per plan: at most PLAN_FRAMES (evenly spaced over the waves / steps), each at most
+# PLAN_POINTS neurons, all together at most PLAN_BUDGET points (~20 bytes each in the recording).
+# Environment: REACH_RERUN_PLAN_FRAMES (0: no beta frames), _PLAN_POINTS, _PLAN_BUDGET.
 PLAN_FRAMES = 40
 PLAN_POINTS = 20_000
+PLAN_BUDGET = 200_000
 # beta colours, low to high activity (blue, cyan, yellow, red)
 _CMAP = np.array([[40, 60, 200], [40, 190, 220], [250, 220, 40], [230, 40, 30]], np.float64)
 
@@ -83,10 +84,17 @@ def proxy_reachable(url: str, timeout: float = 0.3) -> bool:
 
 def colormap(v: np.ndarray) -> np.ndarray:
     """(n,) values in [0, 1] -> (n, 4) uint8 RGBA, blue (0) through red (1)."""
-    x = np.clip(np.asarray(v, np.float64), 0, 1) * (len(_CMAP) - 1)
+    return _LUT[np.round(np.clip(np.nan_to_num(np.asarray(v, np.float64)), 0, 1) * 255).astype(np.intp)]
+
+
+def _lut() -> np.ndarray:
+    x = np.linspace(0, len(_CMAP) - 1, 256)
     k = np.arange(len(_CMAP))
     rgb = np.stack([np.interp(x, k, _CMAP[:, c]) for c in range(3)], axis=1)
-    return np.hstack([rgb, np.full((len(x), 1), 255.0)]).astype(np.uint8)
+    return np.hstack([rgb, np.full((256, 1), 255.0)]).round().astype(np.uint8)
+
+
+_LUT = _lut()
 
 
 class Recorder:
@@ -108,6 +116,7 @@ class Recorder:
         self.n_plans, self.n_frames = 0, 0
         self.plan_frames = int(os.environ.get("REACH_RERUN_PLAN_FRAMES") or PLAN_FRAMES)
         self.plan_points = int(os.environ.get("REACH_RERUN_PLAN_POINTS") or PLAN_POINTS)
+        self.plan_budget = int(os.environ.get("REACH_RERUN_PLAN_BUDGET") or PLAN_BUDGET)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     @classmethod
@@ -116,6 +125,9 @@ class Recorder:
             return None
         d, proxy = os.environ.get("REACH_RERUN_DIR"), os.environ.get("REACH_RERUN_PROXY")
         if not d and not proxy:
+            return None
+        if not d and not proxy_reachable(proxy):
+            log.warning("rerun proxy %s does not answer and REACH_RERUN_DIR is unset: not recording", proxy)
             return None
         return cls(name, Path(d) / f"{name}.rrd" if d else None, proxy)
 
@@ -152,33 +164,46 @@ class Recorder:
 
     def plan(self, planner: Any, rp: Any, target: np.ndarray | None = None,
              executed: np.ndarray | None = None) -> int:
-        """Log one plan (a shared.planner.ReachPlan from ``planner``, a ReachPlanner): the goal
-        region and target, the map activity beta step by step (when planned with record=True),
-        the chosen path, the executed hand path if given. Returns the plan's index."""
+        """Log one plan (a shared.planner.ReachPlan from ``planner``, a ReachPlanner): the target,
+        the goal region and the start, the map activity beta step by step (when it was planned
+        with record=True), the chosen path, the executed hand path if given. Returns the plan's
+        index on the ``plan`` timeline. The beta frames go in one columnar call (rr.log costs
+        ~0.13 ms plus the conversion, a call per frame cost ~0.5 ms each)."""
+        import pyarrow as pa
         rr, m = self.rr, planner.model
         k = self.n_plans
         self.n_plans += 1
-        trace = rp.result.beta_trace if rp.result is not None else []
+        trace = rp.result.beta_trace if getattr(rp, "result", None) is not None else []
+        n_points = min(self.plan_points, self.plan_budget // max(1, min(len(trace), self.plan_frames)))
         frames = _beta_frames(trace, m.connected, not str(rp.mode).startswith("faithful"), self.plan_frames,
-                              self.plan_points)
-        s0 = frames[0][0] if frames else 0
-        s1 = frames[-1][0] if frames else int(rp.steps)
+                              n_points)
 
-        def hands(neurons: np.ndarray) -> np.ndarray:
-            return np.asarray(m.hand[np.searchsorted(m.connected, np.asarray(neurons, np.int64))], np.float32)
+        def hands(neurons: np.ndarray) -> np.ndarray:  # decoded hands of connected neurons
+            rows, ok = _rows(m.connected, np.atleast_1d(np.asarray(neurons, np.int64)))
+            return np.asarray(m.hand[rows[ok]], np.float32)
 
-        self._plan_time(k, s0)
+        self._plan_time(k, frames[0][0] if frames else 0)
         if target is not None:
             self.rec.log("world/target", rr.Points3D([np.asarray(target, np.float32)], colors=[(255, 40, 40, 255)],
                                                      radii=[0.01]))
-        self.rec.log("world/goal/region", rr.Points3D(hands(rp.goal_neurons), colors=[(255, 150, 40, 200)], radii=0.004))
+        self.rec.log("world/goal/region", rr.Points3D(hands(rp.goal_neurons), colors=[(255, 150, 40, 200)],
+                                                      radii=0.004))
         self.rec.log("world/map/start", rr.Points3D(hands([rp.start_neuron]), colors=[(40, 220, 40, 255)], radii=0.008))
-        for i, (step, idx, v, beta) in enumerate(frames):
-            if i:
-                self._plan_time(k, step)
-            self.rec.log("world/map/beta", rr.Points3D(m.hand[idx], colors=colormap(v), radii=0.003),
-                         rr.AnyValues(beta=beta))
-        self._plan_time(k, s1)
+        if frames:
+            rows = np.concatenate([f[1] for f in frames])
+            lengths = [len(f[1]) for f in frames]
+            n = len(frames)
+            cols = rr.Points3D.columns(positions=np.asarray(m.hand[rows], np.float32),
+                                       colors=colormap(np.concatenate([f[2] for f in frames]))).partition(lengths)
+            radii = rr.Points3D.columns(radii=np.full(n, 0.003, np.float32))  # one per frame, splatted
+            beta = np.concatenate([f[3] for f in frames]).clip(0, np.finfo(np.float32).max).astype(np.float32)
+            beta = rr.AnyValues.columns(beta=pa.array(beta)).partition(lengths)
+            self.rec.send_columns("world/map/beta", indexes=[
+                rr.TimeColumn("plan", sequence=np.full(n, k)),
+                rr.TimeColumn("plan_step", sequence=[f[0] for f in frames]),
+                rr.TimeColumn("plan_frame", sequence=self.n_frames - 1 + np.arange(n))], columns=[*cols, *radii, *beta])
+            self.n_frames += n - 1
+        self._plan_time(k, frames[-1][0] if frames else int(rp.steps))
         self.rec.log("world/map/path", rr.Points3D(hands(rp.neurons), colors=[(255, 255, 255, 255)], radii=0.004))
         self.rec.log("world/hand/planned", rr.LineStrips3D([np.asarray(rp.predicted_hand, np.float32)],
                                                            colors=[(40, 160, 40, 255)], radii=[0.003]))
@@ -219,7 +244,7 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
         beta = np.concatenate([np.asarray(t[2], np.float64) for t in trace])
         ends = np.cumsum([len(t[1]) for t in trace])
         rows, ok = _rows(connected, idx)
-        ok &= beta > 0
+        ok &= np.isfinite(beta) & (beta > 0)
         if not ok.any():
             return []
         lo, hi = float(beta[ok].min()), float(beta[ok].max())
@@ -232,13 +257,13 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
                 continue
             mask = ok[:e] & (key[:e] < n_points / m) if m > n_points else ok[:e]
             sel = np.flatnonzero(mask)[:n_points]
-            out.append((int(trace[j][0]), rows[sel], _unit(beta[sel], lo, hi), beta[sel].astype(np.float32)))
+            out.append((int(trace[j][0]), rows[sel], _unit(beta[sel], lo, hi), beta[sel]))
         return out
     frames = []
     for j in picks:
         idx, beta = np.asarray(trace[j][1], np.int64), np.asarray(trace[j][2], np.float64)
         rows, ok = _rows(connected, idx)
-        ok &= beta > 0
+        ok &= np.isfinite(beta) & (beta > 0)  # explicit eq. 3 can diverge
         m = int(ok.sum())
         if m > n_points:
             ok &= _key(idx) < n_points / m
@@ -249,7 +274,7 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
         return []
     lb = [np.log10(b) for _, _, b in frames]
     lo, hi = min(float(x.min()) for x in lb), max(float(x.max()) for x in lb)
-    return [(s, r, _unit(x, lo, hi), b.astype(np.float32)) for (s, r, b), x in zip(frames, lb)]
+    return [(s, r, _unit(x, lo, hi), b) for (s, r, b), x in zip(frames, lb)]
 
 
 def _rows(connected: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

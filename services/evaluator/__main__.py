@@ -10,13 +10,12 @@ It drives the babbler (data and test sets), the learner, the planner and sim 0 o
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
-from services.common.cli_args import add_config_args, load_config
+from services.common.cli_args import service_main
 from services.common.supervise import home_dir
-from services.common.zenoh_io import Service, setup_logging
+from services.common.zenoh_io import Service
 from services.evaluator import runner
 from services.evaluator.experiments import ServiceBackend
 from services.evaluator.report import main_table
@@ -64,14 +63,7 @@ def build(cfg) -> Service:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.evaluator", description="run the paper's experiments")
-    add_config_args(p)
-    args = p.parse_args()
-    setup_logging("evaluator")
-    import torch
-    torch.set_num_threads(1)
-    build(load_config(args)).run()
-
+    service_main("evaluator", "run the paper's experiments", build, torch_threads=1)
 
 if __name__ == "__main__":
     main()

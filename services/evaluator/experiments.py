@@ -9,23 +9,23 @@ Per test goal and condition, four methods on the same goals:
   replay    nearest-neighbour replay of the babbled trajectory whose end is closest to the target,
             from the babbled start nearest the test start
 Distances come from executing every method's commands in the sim; norm jerk is computed on the
-planned joint trajectory (planner: the decoded neuron path, one neuron per step, the paper's
-"points along a planned trajectory"; oracle/replay: their commands at dt), normalised with the
-model's min-max of the commanded joint positions, unit step (shared/metrics.py).
+planned joint trajectory (planner and faithful: the joint path they command, one point per fired
+neuron, the paper's "points along a planned trajectory"; default mode after its smoothing;
+oracle/replay: their commands at dt), normalised with the model's min-max of the commanded joint
+positions, unit step (shared/metrics.py); physical jerk (rad/s^3) on the executed commands.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from shared import arm, babble, config, features, goals, metrics
+from shared import babble, config, features, goals, metrics
 from shared.config import Config
 from shared.dataset import Dataset
 from shared.planner import time_law
@@ -50,7 +50,7 @@ class Experiment:
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
-                 "bundle.variant": "", "train_size": "train"}.get(self.variable, self.variable)
+                 "bundle.variant": "", "train_size": "train", "test_set": ""}.get(self.variable, self.variable)
         if self.variable == "map.resolution_factor":
             return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
         return f"{short}={c}" if short else str(c)
@@ -123,7 +123,7 @@ class LocalBackend:
         except goals.Unreachable as e:
             return dict(error="unreachable", message=str(e))
         return dict(reached=rp.reached, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
-                    path_q=rp.path_states[:, features.CMD_Q], path_latent=rp.path_latent, model=handle.model.version)
+                    path_q=rp.planned_q, path_latent=rp.path_latent, model=handle.model.version)
 
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
         ex = self.sim.execute(cmd, start=start)
@@ -169,7 +169,10 @@ class ServiceBackend:
         from shared import codec, keys
         params = {f.name: getattr(conf, f.name) for f in dataclasses.fields(conf)}
         try:
-            out = self._call(keys.PLANNER_PLAN, dict(goal={"target": target}, start={"joints": q0}, params=params), 60)
+            # record=False: the evaluator logs its own per-test view; the map activity of
+            # thousands of plans would swamp the recording (about 1.2 MB a plan)
+            out = self._call(keys.PLANNER_PLAN, dict(goal={"target": target}, start={"joints": q0}, params=params,
+                                                     record=False), 60)
         except codec.RemoteError as e:
             if e.code == "unreachable":
                 return dict(error="unreachable", message=e.message)

@@ -12,16 +12,15 @@ update B of the current model by eq. 1 with the neurons fixed, every bundle.onli
 
 from __future__ import annotations
 
-import argparse
 import threading
 import time
 
 import numpy as np
 
 from services.common import store
-from services.common.cli_args import add_config_args, load_config
+from services.common.cli_args import service_main
 from services.common.supervise import home_dir
-from services.common.zenoh_io import Service, setup_logging
+from services.common.zenoh_io import Service
 from shared import codec, config, keys
 from shared.dataset import Dataset
 
@@ -149,15 +148,7 @@ def _plain(d: dict) -> dict:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.learner", description="learn models from babbling")
-    add_config_args(p)
-    args = p.parse_args()
-    setup_logging("learner")
-    import torch
-    cfg = load_config(args)
-    torch.set_num_threads(cfg.ae.threads)
-    build(cfg).run()
-
+    service_main("learner", "learn models from babbling", build, torch_threads=1)
 
 if __name__ == "__main__":
     main()

@@ -3,27 +3,31 @@
     reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
                            start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
                            params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
-                           execute?: bool, sim?: int}
+                           execute?: bool, sim?: int, record?: bool (default true: log to rerun when on)}
                           -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
                               model, timing_ms, start_neuron, n_goal_neurons, mode,
-                              path_q (L, 5) decoded joint path, path_latent (L, d) the path in A'
+                              path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
 Vectors may be plain msgpack arrays. Errors: bad_request, no_model, unreachable, no_sim.
 It reloads the model whenever the learner announces a new one.
+With a rerun recorder (REACH_RERUN_DIR / REACH_RERUN_PROXY, services/common/viz.py) each plan is
+logged: beta over the map step by step, the goal region, the target, the planned and executed
+hand paths, one ``plan`` per request; without one, planning records nothing extra.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
+import threading
+import time
 
 import numpy as np
 
-from services.common import store
-from services.common.cli_args import add_config_args, load_config
+from services.common import store, viz
+from services.common.cli_args import service_main
 from services.common.supervise import home_dir
-from services.common.zenoh_io import NoReply, Service, call, setup_logging
+from services.common.zenoh_io import NoReply, Service, call
 from shared import codec, config, features, goals, keys
 
 _PARAMS = {f.name: f for f in dataclasses.fields(config.PlanConf)}
@@ -37,7 +41,7 @@ PARAMS = codec.Schema(optional={
 GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
 START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
-                                                       "sim": codec.Scalar(int, lo=0)})
+                                                       "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool)})
 STATUS = codec.Schema()
 
 
@@ -51,7 +55,8 @@ def build(cfg: config.Config) -> Service:
     from shared.planner import ReachPlanner
     svc = Service(cfg, "planner")
     home = home_dir(cfg)
-    state = {"planner": None}
+    state = {"planner": None, "rec": None, "rec_tried": False, "rec_pool": None}
+    rec_slots = threading.BoundedSemaphore(4)  # plans waiting to be logged, at most
 
     def load(version: str | None = None) -> None:
         try:
@@ -69,8 +74,40 @@ def build(cfg: config.Config) -> Service:
             raise PlanError("no_model", "no model loaded: run `reach learn` first")
         return state["planner"]
 
+    def recorder() -> viz.Recorder | None:
+        """The rerun recorder, made at the first plan (the proxy is up by then); None when off.
+        Plans are logged on a thread of their own, so the reply never waits for rerun; when it
+        falls behind by more than a few plans, further plans go unlogged until it catches up."""
+        if not state["rec_tried"]:
+            state["rec_tried"] = True
+            try:
+                state["rec"] = viz.Recorder.from_env(f"planner-{time.strftime('%Y%m%d-%H%M%S')}")
+            except Exception as e:  # never let visualisation break planning
+                svc.log.warning("rerun recorder not started: %s", e)
+            if state["rec"] is not None:
+                from concurrent.futures import ThreadPoolExecutor
+                state["rec_pool"] = ThreadPoolExecutor(1, thread_name_prefix="planner-rerun")
+        return state["rec"]
+
+    def log_plan(rec: viz.Recorder, *args) -> None:
+        try:
+            t0 = time.perf_counter()
+            rec.plan(*args)
+            svc.log.debug("rerun: plan logged in %.1f ms", 1e3 * (time.perf_counter() - t0))
+        except Exception as e:
+            svc.log.warning("rerun logging failed: %s", e)
+        finally:
+            rec_slots.release()
+
+    def close_recorder() -> None:
+        if state["rec"] is not None:
+            state["rec_pool"].shutdown(wait=True)
+            state["rec"].close()
+            state["rec"] = None
+
     def plan(req: dict) -> dict:
         p = planner()
+        rec = recorder() if req.get("record", True) else None
         conf = dataclasses.replace(cfg.plan, **req.get("params", {}))
         sim = req.get("sim", 0)
         start = req.get("start")
@@ -83,13 +120,13 @@ def build(cfg: config.Config) -> Service:
         goal = req["goal"]
         try:
             rp = p.plan(conf, target=goal.get("target"), goal_state=goal.get("state"),
-                        start_joints=start.get("joints"), start_state=start.get("state"))
+                        start_joints=start.get("joints"), start_state=start.get("state"), record=rec is not None)
         except goals.Unreachable as e:
             raise PlanError("unreachable", str(e), "goal.target") from None
         out = dict(reached=bool(rp.reached), reason=rp.reason, steps=int(rp.steps), neurons=rp.neurons.astype(np.int64),
                    commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
                    timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
-                   mode=rp.mode, path_q=rp.path_states[:, features.CMD_Q], path_latent=rp.path_latent)
+                   mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
         if req.get("execute"):
             q0 = rp.commands[0, :5]
             try:
@@ -99,6 +136,11 @@ def build(cfg: config.Config) -> Service:
             out.update(executed_hand=ex["hand"], final_hand=ex["final_hand"])
             if "target" in goal:
                 out["distance_m"] = float(np.linalg.norm(ex["final_hand"] - goal["target"]))
+        if rec is not None:
+            if rec_slots.acquire(blocking=False):
+                state["rec_pool"].submit(log_plan, rec, p, rp, goal.get("target"), out.get("executed_hand"))
+            else:
+                svc.log.debug("rerun: logging behind, plan not logged")
         return out
 
     def status(req: dict) -> dict:
@@ -111,18 +153,12 @@ def build(cfg: config.Config) -> Service:
     svc.handle(keys.PLANNER_PLAN, PLAN, plan)
     svc.handle(keys.PLANNER_STATUS, STATUS, status)
     svc.subscribe(keys.LEARNER_ANNOUNCE, lambda m: load(m["version"]))
+    svc.close_recorder = close_recorder  # main() flushes the recording at shutdown
     return svc
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.planner", description="plan reaches with the current model")
-    add_config_args(p)
-    args = p.parse_args()
-    setup_logging("planner")
-    import torch
-    torch.set_num_threads(1)
-    build(load_config(args)).run()
-
+    service_main("planner", "plan reaches with the current model", build, torch_threads=1)
 
 if __name__ == "__main__":
     main()

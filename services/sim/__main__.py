@@ -11,12 +11,11 @@
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
-from services.common.cli_args import add_config_args, load_config
-from services.common.zenoh_io import Service, setup_logging
+from services.common.cli_args import service_main
+from services.common.zenoh_io import Service
 from shared import codec, keys
 from shared.sim import Sim
 
@@ -61,13 +60,7 @@ def build(cfg, sim_id: int) -> Service:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.sim", description="one MuJoCo arm over Zenoh")
-    p.add_argument("--id", type=int, default=0)
-    add_config_args(p)
-    args = p.parse_args()
-    setup_logging(f"sim-{args.id}")
-    build(load_config(args), args.id).run()
-
+    service_main("sim", "one MuJoCo arm over Zenoh", build, instance_arg=True)
 
 if __name__ == "__main__":
     main()
