@@ -3,9 +3,9 @@
     .venv/bin/python tests/bench_plan_service.py --model /tmp/rh/home [--tests 300]
 
 Not collected by pytest. Starts a router and a planner service on a free loopback port (the
-tests' conftest.Procs, REACH_HOME = --model, so the service loads that home's CURRENT model),
-waits for the planner's liveliness token, loads the same model here (torch on one thread, as in
-the service), then sends N plan requests for held-out goals with explicit start joints
+tests' conftest.Procs, REACH_HOME = --model, so the service loads that home's CURRENT model;
+rerun logging off), waits for the planner's liveliness token, loads the same model here (torch on
+one thread, as in the service), then sends N plan requests for held-out goals with explicit start joints
 ({goal: {target}, start: {joints}}). Each request is planned both here (ReachPlanner.plan) and
 through the service, alternating which goes first, so that both see the same load.
 
@@ -86,6 +86,7 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench-plan-service-"))
     procs = Procs(tmp, free_port())
     procs.env["REACH_HOME"] = str(home)  # Procs points it at tmp/home
+    procs.env["RERUN"] = "off"  # time planning, not rerun logging (Procs sets this too)
     failed = True
     try:
         procs.start("router", "services.router")
