@@ -108,6 +108,7 @@ class BabbleRun:
                                      seed=self.params.seed, task=to_dict(self.cfg)["task"],
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
                                              if k in ("via_points", "via_sigma")}))
+        self.store.repair()
         self.done = self.store.done_ids() & set(range(self.params.episodes))
         todo = [i for i in range(self.params.episodes) if i not in self.done]
         # plan everything up front with the vectorised IK (per-episode planning cost 9 ms)

@@ -97,7 +97,8 @@ class DatasetStore:
         return sha256(data)
 
     def done_ids(self) -> set[int]:
-        """Ids of episodes already on disk and readable (a resumed run skips them)."""
+        """Ids of episodes already on disk and readable (a resumed run skips them). Read only:
+        it never touches files, so it is safe while a run writes."""
         out = set()
         if not self.episodes_dir.exists():
             return out
@@ -107,10 +108,28 @@ class DatasetStore:
                     if all(k in z for k in EPISODE_FIELDS):
                         out.add(int(z["episode_id"]))
             except Exception:
-                p.unlink(missing_ok=True)  # unreadable: redo it
+                continue
+        return out
+
+    def repair(self) -> int:
+        """Before a (resumed) run: remove temporary files a crash left and unreadable episodes,
+        so they are redone. Returns how many files were removed. Not for use during a run."""
+        removed = 0
+        if not self.episodes_dir.exists():
+            return 0
         for p in self.episodes_dir.glob(".*.tmp"):
             p.unlink(missing_ok=True)
-        return out
+            removed += 1
+        for p in self.episodes_dir.glob("ep-*.npz"):
+            try:
+                with np.load(p) as z:
+                    ok = all(k in z for k in EPISODE_FIELDS)
+            except Exception:
+                ok = False
+            if not ok:
+                p.unlink(missing_ok=True)
+                removed += 1
+        return removed
 
     def write_params(self, params: dict[str, Any]) -> None:
         """Record the run's parameters before the first episode (a resume must match them)."""
