@@ -25,9 +25,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python tests/bench_sim.py
+	$(BIN)/python tests/bench_sim_service.py
 	$(BIN)/python tests/bench_babble.py
 	$(BIN)/python tests/bench_learn.py
-	$(BIN)/python tests/bench_plan.py
+	$(BIN)/python tests/bench_plan.py --sizes 1e5,3e5,1e6
 
 down: $(STAMP)
 	$(BIN)/reach down
