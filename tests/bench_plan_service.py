@@ -32,17 +32,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
-from bench_plan import load_tests, machine_note, med_p99, ms  # noqa: E402
+from bench_plan import best_time as best_of, load_tests, machine_note, med_p99, ms  # noqa: E402
 from conftest import Procs, free_port  # noqa: E402
-
-
-def best_of(fn, reps: int = 20) -> float:
-    t = np.inf
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        t = min(t, time.perf_counter() - t0)
-    return t
 
 
 def main() -> None:

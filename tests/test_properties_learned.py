@@ -28,11 +28,13 @@ from scipy.sparse.csgraph import shortest_path
 
 from services.babbler.run import RunParams, run_local
 from services.common.store import DatasetStore
-from shared import babble, config, features, goals, task
+from shared import babble, config, features
 from shared.closed_loop import ClosedLoopReacher, SimBody
 from shared.learn import learn
 from shared.planner import ReachPlanner
 from shared.sim import Sim
+
+from bench_closed_loop import draw_pairs
 
 EPISODES, SEED = 240, 11
 OVERRIDES = ["ae.max_updates=600"]
@@ -57,22 +59,7 @@ def learned(tmp_path_factory) -> Learned:
     model = learn(DatasetStore(home, s.dataset).load(), cfg)
     rp = ReachPlanner(model, cfg.task.dt)
     qs = babble.start_poses(cfg, 8)
-    sdeg = task.start_degs(cfg, 8)
-    rng = np.random.default_rng(123)
-    t = cfg.task
-    pairs = []
-    while len(pairs) < N_PAIRS:
-        s0, s1 = (int(x) for x in rng.integers(8, size=2))
-        d1, d2 = rng.uniform(t.arc_deg_min, t.arc_deg_max, size=2)
-        if abs(d2 - d1) < 20 or abs(d1 - sdeg[s0]) < 15 or s0 == s1:
-            continue  # a reach worth the name, a switch worth the name, a real push
-        g1, g2 = task.arc_point(cfg, d1), task.arc_point(cfg, d2)
-        try:
-            rp.goal_of_target(g1, cfg.plan)
-            rp.goal_of_target(g2, cfg.plan)
-        except goals.Unreachable:
-            continue
-        pairs.append((s0, g1, g2, s1))
+    pairs = draw_pairs(cfg, rp, N_PAIRS, seed=123)  # same draws as tests/bench_closed_loop.py
     sim = Sim(cfg)
     return Learned(cfg, rp, qs, pairs, sim, SimBody(sim))
 
