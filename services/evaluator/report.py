@@ -366,8 +366,9 @@ def _fig_vs_y(path: Path, exp: str, title: str, conds: list[str], method: str, b
 
 # ----------------------------------------------------------------------------------- markdown
 def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(str(x) for x in r) + " |" for r in rows]
+    cell = lambda x: str(x).replace("|", "\\|")  # "|A'|=3" must not split a table cell
+    out = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(cell(x) for x in r) + " |" for r in rows]
     return out
 
 
