@@ -33,10 +33,8 @@ WRIST_ACT = tuple(f"pos_{j}" for j in arm.JOINTS[N_J:])
 ACTUATORS = POS_ACT + VEL_ACT + WRIST_ACT
 
 # Chosen, not measured: reflected rotor inertia (kg m^2) and viscous friction (N m s/rad) per
-# joint. Modest values: they steady the integration but leave tracking to the actuators. J4-J6
-# need >= 0.02: with 0.005 at the 5 ms step a velocity servo saturated at its force limit (then
-# integrated explicitly) rang at the step rate (kv dt / I ~ 3 > 2), about 1 reach in 40.
-ARMATURE = (0.05, 0.05, 0.02, 0.02, 0.02, 0.02, 0.02)
+# joint. Modest values: they steady the integration but leave tracking to the actuators.
+ARMATURE = (0.05, 0.05, 0.02, 0.02, 0.005, 0.005, 0.005)
 DAMPING = (0.5, 0.5, 0.3, 0.3, 0.05, 0.1, 0.1)
 # Capsule radii of the segments (m), for looks and inertia only.
 _R_UPPER, _R_FORE, _R_JOINT = 0.045, 0.035, 0.05
