@@ -84,6 +84,21 @@ def _progress_bar(session, key: str, desc: str):
     return bar, session.declare_subscriber(key, on)
 
 
+def _call_service(cfg, key: str, req: dict, progress_key: str, desc: str, who: str, timeout: float):
+    """Query a service with a progress bar fed by its progress key; None if no service answers."""
+    from services.common.zenoh_io import NoReply, call, open_session
+    with open_session(cfg, connect_timeout_ms=5000) as session:
+        bar, sub = _progress_bar(session, progress_key, desc)
+        try:
+            return call(session, key, req, timeout=timeout)
+        except NoReply:
+            print(f"reach: no {who} answers: start the services with `reach up`", file=sys.stderr)
+            return None
+        finally:
+            sub.undeclare()
+            bar.close()
+
+
 def cmd_babble(args, cfg) -> int:
     kind = "test" if args.test else (args.kind or "train")
     seed = args.seed if args.seed is not None else (cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
@@ -101,19 +116,11 @@ def cmd_babble(args, cfg) -> int:
         out = dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)
     else:
-        from services.common.zenoh_io import NoReply, call, open_session
         from shared import keys
-        with open_session(cfg, connect_timeout_ms=5000) as session:
-            bar, sub = _progress_bar(session, keys.BABBLER_PROGRESS, f"babble {kind}")
-            try:
-                out = call(session, keys.BABBLER_RUN, dict(episodes=episodes, starts=args.starts, seed=seed, kind=kind),
-                           timeout=6 * 3600)
-            except NoReply:
-                print("reach: no babbler answers: start the services with `reach up`", file=sys.stderr)
-                return 1
-            finally:
-                sub.undeclare()
-                bar.close()
+        out = _call_service(cfg, keys.BABBLER_RUN, dict(episodes=episodes, starts=args.starts, seed=seed, kind=kind),
+                            keys.BABBLER_PROGRESS, f"babble {kind}", "babbler", 6 * 3600)
+        if out is None:
+            return 1
     print(f"dataset {out['dataset']}: {out['episodes']} episodes ({out['new']} new) in {out['seconds']:.1f} s "
           f"= {out['eps_per_s']:.1f} episodes/s, {out['retried']} retried, "
           f"ends on the arc within {out['max_arc_error_m'] * 1000:.2f} mm")
@@ -146,21 +153,13 @@ def cmd_learn(args, cfg) -> int:
                                            progress)
         bar.close()
     else:
-        from services.common.zenoh_io import NoReply, call, open_session
         from shared import keys
         req = {k: v for k, v in dict(dataset=args.dataset, latent_dim=args.latent_dim, phi=args.phi,
                                      resolution_factor=args.resolution_factor, variant=args.variant).items()
                if v is not None}
-        with open_session(cfg, connect_timeout_ms=5000) as session:
-            bar, sub = _progress_bar(session, keys.LEARNER_PROGRESS, "learn")
-            try:
-                out = call(session, keys.LEARNER_TRAIN, req, timeout=3600)
-            except NoReply:
-                print("reach: no learner answers: start the services with `reach up`", file=sys.stderr)
-                return 1
-            finally:
-                sub.undeclare()
-                bar.close()
+        out = _call_service(cfg, keys.LEARNER_TRAIN, req, keys.LEARNER_PROGRESS, "learn", "learner", 3600)
+        if out is None:
+            return 1
         version, metrics = out["version"], out["metrics"]
     print(f"model {version} (dataset {metrics.get('dataset')}): |A'| = {metrics.get('latent_dim')}, "
           f"test RMSE {metrics.get('test_rmse', float('nan')):.4f}, explained variance "
@@ -209,7 +208,7 @@ def cmd_experiment(args, cfg) -> int:
         print(f"reach: {e}", file=sys.stderr)
         return 2
     home = home_dir(cfg)
-    out = Path(args.out or runner.default_out(home, names, args.quick)).resolve()
+    out = Path(args.out or runner.default_out(names, args.quick)).resolve()
     if args.local:
         from services.evaluator.experiments import LocalBackend
         from tqdm import tqdm
@@ -236,7 +235,6 @@ def cmd_experiment(args, cfg) -> int:
 def _via_services(cfg, names, out, quick, keep_up=False):
     """Run experiments through the evaluator service, bringing the services up if needed."""
     from services.common import supervise
-    from services.common.zenoh_io import call, open_session
     from shared import keys
     home = supervise.home_dir(cfg)
     started = False
@@ -245,15 +243,9 @@ def _via_services(cfg, names, out, quick, keep_up=False):
         supervise.up(cfg, sims=2)
         started = True
     try:
-        with open_session(cfg, connect_timeout_ms=5000) as session:
-            bar, sub = _progress_bar(session, keys.EVALUATOR_PROGRESS, "experiments")
-            try:
-                res = call(session, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out)),
-                           timeout=12 * 3600)
-            finally:
-                sub.undeclare()
-                bar.close()
-        return res["table"]
+        res = _call_service(cfg, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out)),
+                            keys.EVALUATOR_PROGRESS, "experiments", "evaluator", 12 * 3600)
+        return None if res is None else res["table"]
     finally:
         if started and not keep_up:
             supervise.down(cfg)
@@ -345,6 +337,8 @@ def cmd_demo(args, cfg) -> int:
     finally:
         supervise.down(cfg)
         print("services down", flush=True)
+    if table is None:
+        return 1
     print(table)
     print(f"\nreport:    {out / 'report.md'}\nfigures:   {out / 'figures'}\nrecording: {out / 'recording.rrd'}"
           f"  (reach view {out})\ndone in {time.monotonic() - t0:.0f} s")

@@ -15,7 +15,7 @@ unknown field).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import msgpack
 import numpy as np
@@ -226,5 +226,3 @@ class RemoteError(RuntimeError):
         super().__init__(f"[{code}] {message}")
         self.code, self.message, self.field = code, message, field
 
-
-Checker = Callable[[Any, str], Any]

@@ -597,7 +597,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: int | np.ndarray, goal_seeds
             start = int(starts[0])
             status = wf.run_until(start)
         else:
-            primary = starts[:max(1, int(getattr(conf, "start_group", starts.size)))]
+            primary = starts[:max(1, int(conf.start_group))]
             status, start = wf.run_until_any(primary)
             if status == "no_path" and starts.size > primary.size:
                 # the wavefront is complete: take the most preferred candidate it reached

@@ -124,6 +124,7 @@ class Service:
         self._pubs: dict[str, Any] = {}
         self._entities: list[Any] = []
         self._background: list[Callable[[], None]] = []
+        self._subs: list[tuple[str, Callable[[dict[str, Any]], None]]] = []
 
     def handle(self, key: str, schema: codec.Schema, fn: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
         self.handlers.append(Handler(key, schema, fn))
@@ -134,7 +135,6 @@ class Service:
 
     def subscribe(self, key: str, fn: Callable[[dict[str, Any]], None]) -> None:
         """Decode messages on ``key`` and pass them to ``fn`` on the worker thread."""
-        self._subs = getattr(self, "_subs", [])
         self._subs.append((key, fn))
 
     def publish(self, key: str, msg: dict[str, Any], reliable: bool = True) -> None:
@@ -192,7 +192,7 @@ class Service:
             for h in self.handlers:
                 self._entities.append(self.session.declare_queryable(
                     h.key, lambda q, h=h: self._queue.put(("query", q, h))))
-            for key, fn in getattr(self, "_subs", []):
+            for key, fn in self._subs:
                 self._entities.append(self.session.declare_subscriber(
                     key, lambda s, fn=fn: self._queue.put(("sub", s.payload.to_bytes(), fn))))
             token = self.session.liveliness().declare_token(keys.alive(self.name, self.instance))

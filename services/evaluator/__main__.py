@@ -40,7 +40,7 @@ def build(cfg) -> Service:
             runner.resolve(names, quick)
         except ValueError as e:
             raise codec.MessageError("experiments", str(e)) from None
-        out = Path(req.get("out") or runner.default_out(home, names, quick)).resolve()
+        out = Path(req.get("out") or runner.default_out(names, quick)).resolve()
         backend = ServiceBackend(cfg, home, svc.session, sim=req.get("sim", 0))
         t0 = time.monotonic()
 

@@ -45,7 +45,7 @@ def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     return out
 
 
-def default_out(home: Path, names: list[str], quick: bool) -> Path:
+def default_out(names: list[str], quick: bool) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{'-'.join(names)}{'-quick' if quick else ''}"
 
 
