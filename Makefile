@@ -24,11 +24,11 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -rs $(ARGS)
 
 bench: $(STAMP)
-	$(BIN)/python tests/bench_sim.py
-	$(BIN)/python tests/bench_sim_service.py
-	$(BIN)/python tests/bench_babble.py
-	$(BIN)/python tests/bench_learn.py
-	$(BIN)/python tests/bench_plan.py --sizes 1e5,3e5,1e6
+	$(BIN)/python benchmarks/bench_sim.py
+	$(BIN)/python benchmarks/bench_sim_service.py
+	$(BIN)/python benchmarks/bench_babble.py
+	$(BIN)/python benchmarks/bench_learn.py
+	$(BIN)/python benchmarks/bench_plan.py --sizes 1e5,3e5,1e6
 
 down: $(STAMP)
 	$(BIN)/reach down

@@ -6,15 +6,16 @@ import argparse
 import json
 import sys
 
-from services.common.cli_args import add_config_args, load_config
+from reach.services.common.cli_args import add_config_args, load_config
 
 
 def cmd_config(args, cfg) -> int:
-    from shared import config, features
+    from reach.shared import config
+    from reach.shared.body import features
     data = config.to_dict(cfg)
     data["features"] = features.describe()
     try:
-        from shared import task
+        from reach.shared.babbling import task
         data["task_geometry"] = task.describe(cfg)
     except (ImportError, AttributeError):
         pass
@@ -23,7 +24,7 @@ def cmd_config(args, cfg) -> int:
 
 
 def cmd_up(args, cfg) -> int:
-    from services.common import supervise
+    from reach.services.common import supervise
     only = tuple(args.only.split(",")) if args.only else None
     path = supervise.up(cfg, sims=args.sims, services=only, wait=args.wait)
     print(f"up: {path}")
@@ -31,13 +32,13 @@ def cmd_up(args, cfg) -> int:
 
 
 def cmd_down(args, cfg) -> int:
-    from services.common import supervise
+    from reach.services.common import supervise
     print("down" if supervise.down(cfg) else "not running")
     return 0
 
 
 def cmd_status(args, cfg) -> int:
-    from services.common import supervise
+    from reach.services.common import supervise
     text, tokens = supervise.status(cfg)
     print(text.rstrip())
     print("liveliness: " + (", ".join(f"{s}/{i}" for s, i in tokens) or "none"))
@@ -47,8 +48,8 @@ def cmd_status(args, cfg) -> int:
 def cmd_sim_check(args, cfg) -> int:
     """FK and execute against a running sim (the foundation's main job)."""
     import numpy as np
-    from services.common.zenoh_io import call, open_session
-    from shared import keys
+    from reach.services.common.zenoh_io import call, open_session
+    from reach.shared.wire import keys
     q0 = np.array([0.3, -0.3, 0.2, 0.8, 0.3])
     q1 = np.array([0.9, -0.6, -0.2, 1.4, 0.6])
     n = int(round(2.0 / cfg.task.dt)) + 1
@@ -70,7 +71,7 @@ def cmd_sim_check(args, cfg) -> int:
 def _progress_bar(session, key: str, desc: str):
     """A tqdm bar fed by a progress key ({done, total} messages); returns (bar, subscriber)."""
     from tqdm import tqdm
-    from shared import codec
+    from reach.shared.wire import codec
     bar = tqdm(total=0, desc=desc, unit="ep", dynamic_ncols=True)
 
     def on(sample):
@@ -86,7 +87,7 @@ def _progress_bar(session, key: str, desc: str):
 
 def _call_service(cfg, key: str, req: dict, progress_key: str, desc: str, who: str, timeout: float):
     """Query a service with a progress bar fed by its progress key; None if no service answers."""
-    from services.common.zenoh_io import NoReply, call, open_session
+    from reach.services.common.zenoh_io import NoReply, call, open_session
     with open_session(cfg, connect_timeout_ms=5000) as session:
         bar, sub = _progress_bar(session, progress_key, desc)
         try:
@@ -106,8 +107,8 @@ def cmd_babble(args, cfg) -> int:
                                  cfg.babble.test_goals_one_start if args.starts == 1 else
                                  cfg.babble.test_goals_per_start * args.starts)
     if args.local:
-        from services.babbler.run import RunParams, run_local
-        from services.common.supervise import home_dir
+        from reach.services.babbler.run import RunParams, run_local
+        from reach.services.common.supervise import home_dir
         from tqdm import tqdm
         bar = tqdm(total=episodes, desc=f"babble {kind}", unit="ep")
         s = run_local(cfg, home_dir(cfg), RunParams(kind, episodes, args.starts, seed), n_sims=args.sims,
@@ -116,7 +117,7 @@ def cmd_babble(args, cfg) -> int:
         out = dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)
     else:
-        from shared import keys
+        from reach.shared.wire import keys
         out = _call_service(cfg, keys.BABBLER_RUN, dict(episodes=episodes, starts=args.starts, seed=seed, kind=kind),
                             keys.BABBLER_PROGRESS, f"babble {kind}", "babbler", 6 * 3600)
         if out is None:
@@ -138,9 +139,9 @@ def _learn_overrides(args) -> list[str]:
 
 def cmd_learn(args, cfg) -> int:
     if args.local:
-        from services.common.supervise import home_dir
-        from services.learner.__main__ import learn_and_store
-        from shared import config
+        from reach.services.common.supervise import home_dir
+        from reach.services.learner.__main__ import learn_and_store
+        from reach.shared import config
         from tqdm import tqdm
         bar = tqdm(total=100, desc="learn", unit="%")
 
@@ -153,7 +154,7 @@ def cmd_learn(args, cfg) -> int:
                                            progress)
         bar.close()
     else:
-        from shared import keys
+        from reach.shared.wire import keys
         req = {k: v for k, v in dict(dataset=args.dataset, latent_dim=args.latent_dim, phi=args.phi,
                                      resolution_factor=args.resolution_factor, variant=args.variant).items()
                if v is not None}
@@ -170,8 +171,8 @@ def cmd_learn(args, cfg) -> int:
 
 def cmd_plan(args, cfg) -> int:
     import numpy as np
-    from services.common.zenoh_io import NoReply, call, open_session
-    from shared import codec, keys
+    from reach.services.common.zenoh_io import NoReply, call, open_session
+    from reach.shared.wire import codec, keys
     req = {"goal": {"target": list(args.target)}, "execute": bool(args.execute)}
     if args.start:
         req["start"] = {"joints": list(args.start)}
@@ -199,8 +200,8 @@ def cmd_plan(args, cfg) -> int:
 
 def cmd_experiment(args, cfg) -> int:
     from pathlib import Path
-    from services.common.supervise import home_dir
-    from services.evaluator import runner
+    from reach.services.common.supervise import home_dir
+    from reach.services.evaluator import runner
     names = args.names
     try:
         runner.resolve(names, args.quick)
@@ -210,7 +211,7 @@ def cmd_experiment(args, cfg) -> int:
     home = home_dir(cfg)
     out = Path(args.out or runner.default_out(names, args.quick)).resolve()
     if args.local:
-        from services.evaluator.experiments import LocalBackend
+        from reach.services.evaluator.experiments import LocalBackend
         from tqdm import tqdm
         bar = tqdm(total=0, desc="experiments", unit="cond")
 
@@ -221,7 +222,7 @@ def cmd_experiment(args, cfg) -> int:
 
         summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress)
         bar.close()
-        from services.evaluator.report import main_table
+        from reach.services.evaluator.report import main_table
         table = main_table(summary)
     else:
         table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up)
@@ -234,8 +235,8 @@ def cmd_experiment(args, cfg) -> int:
 
 def _via_services(cfg, names, out, quick, keep_up=False):
     """Run experiments through the evaluator service, bringing the services up if needed."""
-    from services.common import supervise
-    from shared import keys
+    from reach.services.common import supervise
+    from reach.shared.wire import keys
     home = supervise.home_dir(cfg)
     started = False
     if not supervise.is_up(home):
@@ -260,7 +261,7 @@ def cmd_view(args, cfg) -> int:
     import shutil
     import subprocess
     from pathlib import Path
-    from services.common import supervise, viz
+    from reach.services.common import supervise, viz
     exe = viz.rerun_binary() or shutil.which("rerun")
     if exe is None:
         print("reach: the rerun viewer is not installed (pip install rerun-sdk)", file=sys.stderr)
@@ -317,7 +318,7 @@ def cmd_demo(args, cfg) -> int:
     """The main job: services up, babble, learn, plan and evaluate the eight-start configuration."""
     import time
     from pathlib import Path
-    from services.common import supervise
+    from reach.services.common import supervise
     t0 = time.monotonic()
     out = Path(args.out or f"runs/demo-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
     # E6 holds the eight-start evaluation (goals on the arc from the babbled starts) and the

@@ -38,10 +38,10 @@ class ZenohConf:
 
 @dataclass
 class RobotConf:
-    """MuJoCo body of the Meka-A2-like left arm (shared/robot.py builds the MJCF)."""
+    """MuJoCo body of the Meka-A2-like left arm (shared/body/robot.py builds the MJCF)."""
 
     # physics step, s: 5 ms with implicitfast stays within 1.1 mrad of a 0.5 ms reference and
-    # runs ~2x faster than 2 ms (tests/bench_sim.py); tracking error itself is ~3 mrad.
+    # runs ~2x faster than 2 ms (benchmarks/bench_sim.py); tracking error itself is ~3 mrad.
     timestep: float = 0.005
     control_substeps: int = 2  # physics steps per control update (10 ms control)
     # Position gain (Nm/rad) and velocity gain (Nm s/rad) per actuated joint J0..J4.

@@ -75,7 +75,7 @@ class Procs:
 @pytest.fixture
 def procs(tmp_path):
     p = Procs(tmp_path, free_port())
-    p.start("router", "services.router")
+    p.start("router", "reach.services.router")
     try:
         yield p
     finally:
@@ -84,12 +84,12 @@ def procs(tmp_path):
 
 @pytest.fixture
 def cfg(procs):
-    from shared import config
+    from reach.shared import config
     return config.load(None, procs.sets)
 
 
 @pytest.fixture
 def session(cfg):
-    from services.common.zenoh_io import open_session
+    from reach.services.common.zenoh_io import open_session
     with open_session(cfg, connect_timeout_ms=10000) as s:
         yield s

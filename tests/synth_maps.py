@@ -12,7 +12,7 @@ learned map, the slow starts and ends of minimum-jerk profiles put many samples 
 the shared starts become hubs (hundreds of successors) and the ends have few successors. Isolated
 neurons pad the map so that about 1 / pad of its neurons are connected (0.24 in the prototype).
 
-Index convention as in shared/model.py: B[i, j] > 0 iff neuron j fired right after neuron i.
+Index convention as in shared/learning/model.py: B[i, j] > 0 iff neuron j fired right after neuron i.
 """
 
 from __future__ import annotations

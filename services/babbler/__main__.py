@@ -1,4 +1,4 @@
-"""The babbler service (python -m services.babbler): babbles on every live sim in parallel.
+"""The babbler service (python -m reach.services.babbler): babbles on every live sim in parallel.
 
     reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc}
                             -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import time
 
-from services.babbler.run import BabbleRun, RunParams, WorkerPool
-from services.common import viz
-from services.common.cli_args import service_main
-from services.common.supervise import home_dir
-from services.common.zenoh_io import Service, alive, call
-from shared import babble, codec, keys
+from reach.services.babbler.run import BabbleRun, RunParams, WorkerPool
+from reach.services.common import viz
+from reach.services.common.cli_args import service_main
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import Service, alive, call
+from reach.shared.babbling import babble
+from reach.shared.wire import codec, keys
 
 RUN = codec.Schema(required={"episodes": codec.Scalar(int, lo=1, hi=100000), "starts": codec.Scalar(int)},
                    optional={"seed": codec.Scalar(int), "kind": codec.Scalar(str, babble.KINDS)})

@@ -18,9 +18,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from services.common.store import DatasetStore
-from shared import babble, task
-from shared.config import Config, to_dict
+from reach.services.common.store import DatasetStore
+from reach.shared.babbling import babble, task
+from reach.shared.config import Config, to_dict
 
 log = logging.getLogger("reach.babbler")
 
@@ -183,7 +183,7 @@ class BabbleRun:
 
 def run_local(cfg: Config, home, params: RunParams, n_sims: int = 1, progress=None) -> RunSummary:
     """Babble in this process with ``n_sims`` Sim objects (MuJoCo releases the GIL while stepping)."""
-    from shared.sim import Sim
+    from reach.shared.body.sim import Sim
     run = BabbleRun(cfg, home, params, progress=progress)
     t0 = time.monotonic()
     new = run.prepare()

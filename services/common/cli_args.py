@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from shared import config
+from reach.shared import config
 
 
 def add_config_args(p: argparse.ArgumentParser) -> None:
@@ -24,8 +24,8 @@ def service_main(name: str, description: str, build, torch_threads: int | None =
     ``build(cfg)`` (or ``build(cfg, id)``) returns a Service; its optional ``close()`` hook runs
     after the loop ends. ``torch_threads``: set before building (1 on this 2-core machine).
     """
-    from services.common.zenoh_io import setup_logging
-    p = argparse.ArgumentParser(prog=f"python -m services.{name}", description=description)
+    from reach.services.common.zenoh_io import setup_logging
+    p = argparse.ArgumentParser(prog=f"python -m reach.services.{name}", description=description)
     if instance_arg:
         p.add_argument("--id", type=int, default=0)
     add_config_args(p)

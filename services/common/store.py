@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from shared.dataset import Dataset
-from shared.model import Model
+from reach.shared.learning.dataset import Dataset
+from reach.shared.learning.model import Model
 
 EPISODE_FIELDS = ("samples", "hand", "start_id", "goal", "q_goal", "seed", "episode_id")
 

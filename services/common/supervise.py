@@ -11,14 +11,14 @@ import sys
 import time
 from pathlib import Path
 
-from shared import config as config_mod
-from shared.config import Config
+from reach.shared import config as config_mod
+from reach.shared.config import Config
 
-from services.common.zenoh_io import DEPLOY
+from reach.services.common.zenoh_io import DEPLOY
 
 # (program, module, args); sims are added per id. Services whose module is absent are skipped.
-SERVICES = (("babbler", "services.babbler", ""), ("learner", "services.learner", ""),
-            ("planner", "services.planner", ""), ("evaluator", "services.evaluator", ""))
+SERVICES = (("babbler", "reach.services.babbler", ""), ("learner", "reach.services.learner", ""),
+            ("planner", "reach.services.planner", ""), ("evaluator", "reach.services.evaluator", ""))
 
 COMMON = """directory={cwd}
 autostart=true
@@ -59,7 +59,7 @@ def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | N
     py = sys.executable
     args = f"--config {cfg_file}"
     progs = [proxy[0]] if proxy else []
-    progs += [f"[program:sim-{i}]\ncommand={py} -m services.sim --id {i} {args}\npriority=20\n{common}\n"
+    progs += [f"[program:sim-{i}]\ncommand={py} -m reach.services.sim --id {i} {args}\npriority=20\n{common}\n"
              for i in range(sims)]
     for name, module, extra in SERVICES:
         if services is not None and name not in services:  # ("none",) starts only the sims
@@ -84,7 +84,7 @@ def rerun_proxy(home: Path) -> tuple[str, str] | None:
     It runs the real binary from the rerun-sdk wheel (the .venv/bin/rerun wrapper would leave it
     running when stopped), bound to 127.0.0.1 only, with usage analytics off: its config and data
     folders point at <home>/rerun, which holds an analytics.json that disables them."""
-    from services.common import viz
+    from reach.services.common import viz
     if os.environ.get("RERUN", "").lower() == "off" or os.environ.get("REACH_RERUN_PROXY"):
         return None
     exe = viz.rerun_binary()
@@ -147,7 +147,7 @@ def up(cfg: Config, sims: int = 2, services: tuple[str, ...] | None = None, wait
     path = render(cfg, home, sims, services)
     subprocess.run([sys.executable, "-m", "supervisor.supervisord", "-c", str(path)], check=True)
     if wait:
-        from services.common.zenoh_io import open_session, wait_alive
+        from reach.services.common.zenoh_io import open_session, wait_alive
         with open_session(cfg) as s:
             wait_alive(s, expected(home), timeout=wait)
     return path
@@ -191,7 +191,7 @@ def status(cfg: Config) -> tuple[str, list[tuple[str, str]]]:
     if not is_up(home):
         return "supervisord is not running", []
     text = supervisorctl(home, "status").stdout
-    from services.common.zenoh_io import alive, open_session
+    from reach.services.common.zenoh_io import alive, open_session
     with open_session(cfg) as s:
         tokens = alive(s)
     return text, tokens

@@ -20,8 +20,8 @@ from typing import Any, Callable
 
 import zenoh
 
-from shared import codec, keys
-from shared.config import Config
+from reach.shared.wire import codec, keys
+from reach.shared.config import Config
 
 log = logging.getLogger("reach.zenoh")
 

@@ -1,4 +1,4 @@
-"""The evaluator service (python -m services.evaluator): the paper's experiments through the services.
+"""The evaluator service (python -m reach.services.evaluator): the paper's experiments through the services.
 
     reach/evaluator/run       {experiments: ["E1", ..., "E6" | "E3" | "all"], quick?: bool, out?: dir,
                                sizes?: {train, test}, conditions?: [...]}
@@ -13,13 +13,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from services.common.cli_args import service_main
-from services.common.supervise import home_dir
-from services.common.zenoh_io import Service
-from services.evaluator import runner
-from services.evaluator.experiments import ServiceBackend
-from services.evaluator.report import main_table
-from shared import codec, keys
+from reach.services.common.cli_args import service_main
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import Service
+from reach.services.evaluator import runner
+from reach.services.evaluator.experiments import ServiceBackend
+from reach.services.evaluator.report import main_table
+from reach.shared.wire import codec, keys
 
 RUN = codec.Schema(required={"experiments": codec.Any_()},
                    optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0),

@@ -3,7 +3,7 @@ through the real services over Zenoh. Both backends call the same functional cor
 seeds, so they give the same numbers (tests/test_evaluator.py).
 
 Per test goal and condition, four methods on the same goals:
-  planner   the default planning mode (shared/planning.py plan_default)
+  planner   the default planning mode (shared/planning/core.py plan_default)
   faithful  Alg. 2 as the paper writes it (plan_faithful)
   oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
   replay    nearest-neighbour replay of the babbled trajectory whose end is closest to the target,
@@ -12,7 +12,7 @@ Distances come from executing every method's commands in the sim; norm jerk is c
 planned joint trajectory (planner and faithful: the joint path they command, one point per fired
 neuron, the paper's "points along a planned trajectory"; default mode after its smoothing;
 oracle/replay: their commands at dt), normalised with the model's min-max of the commanded joint
-positions, unit step (shared/metrics.py); physical jerk (rad/s^3) on the executed commands.
+positions, unit step (shared/evaluation/metrics.py); physical jerk (rad/s^3) on the executed commands.
 """
 
 from __future__ import annotations
@@ -25,10 +25,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from shared import babble, config, features, goals, metrics
-from shared.config import Config
-from shared.dataset import Dataset
-from shared.planner import time_law
+from reach.shared.babbling import babble
+from reach.shared import config
+from reach.shared.body import features
+from reach.shared.planning import goals
+from reach.shared.evaluation import metrics
+from reach.shared.config import Config
+from reach.shared.learning.dataset import Dataset
+from reach.shared.planning.reach_planner import time_law
 
 log = logging.getLogger("reach.evaluator")
 
@@ -97,13 +101,13 @@ class LocalBackend:
     name = "local"
 
     def __init__(self, cfg: Config, home: Path):
-        from shared.sim import Sim
+        from reach.shared.body.sim import Sim
         self.cfg, self.home = cfg, Path(home)
         self.sim = Sim(cfg)
 
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
-        from services.babbler.run import RunParams, run_local
-        from services.common.store import DatasetStore
+        from reach.services.babbler.run import RunParams, run_local
+        from reach.services.common.store import DatasetStore
         p = RunParams(kind, episodes, starts, seed)
         store = DatasetStore(self.home, p.name())
         if not (store.root / "dataset.npz").exists():
@@ -111,9 +115,9 @@ class LocalBackend:
         return p.name(), store.load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:
-        from services.learner.__main__ import learn_and_store
-        from services.common import store
-        from shared.planner import ReachPlanner
+        from reach.services.learner.__main__ import learn_and_store
+        from reach.services.common import store
+        from reach.shared.planning.reach_planner import ReachPlanner
         version, _ = learn_and_store(cfg, self.home, dataset)
         return ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
 
@@ -146,27 +150,27 @@ class ServiceBackend:
         self.cfg, self.home, self.session, self.sim_id = cfg, Path(home), session, sim
 
     def _call(self, key: str, msg: dict, timeout: float) -> dict:
-        from services.common.zenoh_io import call
+        from reach.services.common.zenoh_io import call
         return call(self.session, key, msg, timeout=timeout)
 
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
-        from services.common.store import DatasetStore
-        from shared import keys
+        from reach.services.common.store import DatasetStore
+        from reach.shared.wire import keys
         out = self._call(keys.BABBLER_RUN, dict(episodes=episodes, starts=starts, seed=seed, kind=kind), 6 * 3600)
         return out["dataset"], DatasetStore(self.home, out["dataset"]).load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:
-        from shared import keys
+        from reach.shared.wire import keys
         base = config.to_dict(self.cfg)
         mine = config.to_dict(cfg)
         sets = [f"{s}.{k}={_toml_value(v)}" for s, sec in mine.items() if s in ("ae", "map", "bundle")
                 for k, v in sec.items() if base[s][k] != v]
         out = self._call(keys.LEARNER_TRAIN, dict(dataset=dataset, set=sets), 3600)
-        from services.common import store
+        from reach.services.common import store
         return dict(version=out["version"], manifest=store.model_manifest(self.home, out["version"]))
 
     def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> dict[str, Any]:
-        from shared import codec, keys
+        from reach.shared.wire import codec, keys
         params = {f.name: getattr(conf, f.name) for f in dataclasses.fields(conf)}
         try:
             # record=False: the evaluator logs its own per-test view; the map activity of
@@ -183,12 +187,12 @@ class ServiceBackend:
                     predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"])
 
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
-        from shared import keys
+        from reach.shared.wire import keys
         ex = self._call(keys.sim(self.sim_id, "execute"), dict(cmd=cmd, start=start), 60)
         return dict(hand=ex["hand"], final_hand=ex["final_hand"])
 
     def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
-        from services.common import store
+        from reach.services.common import store
         m = store.load_model(self.home, handle["version"])
         return m.norm_lo[features.CMD_Q], m.norm_hi[features.CMD_Q]
 
@@ -229,7 +233,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
                   emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
     """All four methods on every test goal of one condition; returns (rows, model metrics)."""
-    from shared import kinematics
+    from reach.shared.body import kinematics
     label = exp.label(cond)
     if handle is None:
         ccfg = config.override(cfg, exp.fixed + ([f"{exp.variable}={cond}"] if "." in exp.variable else []))

@@ -49,7 +49,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from shared import metrics  # noqa: E402
+from reach.shared.evaluation import metrics  # noqa: E402
 
 METHODS = ("planner", "faithful", "oracle", "replay")
 LEARNED = ("planner", "faithful")  # the methods whose trends are compared with the paper's

@@ -10,9 +10,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from services.evaluator import experiments as X
-from services.evaluator.report import main_table, write_report
-from shared.config import Config, to_dict
+from reach.services.evaluator import experiments as X
+from reach.services.evaluator.report import main_table, write_report
+from reach.shared.config import Config, to_dict
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
           "replay": (160, 60, 200, 255)}
@@ -60,7 +60,7 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
     exps = resolve(names, quick, sizes, conditions)
     rec = None
     if os.environ.get("RERUN", "").lower() != "off":
-        from services.common.viz import Recorder
+        from reach.services.common.viz import Recorder
         rec = Recorder(f"evaluate-{out.name}", out / "recording.rrd", os.environ.get("REACH_RERUN_PROXY"))
     t0 = time.monotonic()
     rows_all: list[dict] = []

@@ -1,4 +1,4 @@
-"""The learner service (python -m services.learner): the three passes, on request and online.
+"""The learner service (python -m reach.services.learner): the three passes, on request and online.
 
     reach/learner/train     {dataset?: name (default: newest training set), latent_dim?, phi?,
                              resolution_factor?, variant?: lnr|fix|par, set?: ["section.key=value"]}
@@ -17,12 +17,13 @@ import time
 
 import numpy as np
 
-from services.common import store
-from services.common.cli_args import service_main
-from services.common.supervise import home_dir
-from services.common.zenoh_io import Service
-from shared import codec, config, keys
-from shared.dataset import Dataset
+from reach.services.common import store
+from reach.services.common.cli_args import service_main
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import Service
+from reach.shared.wire import codec, keys
+from reach.shared import config
+from reach.shared.learning.dataset import Dataset
 
 TRAIN = codec.Schema(optional={
     "dataset": codec.Scalar(str), "latent_dim": codec.Scalar(int, lo=2, hi=10), "phi": codec.Scalar(int, lo=1, hi=50),
@@ -51,7 +52,7 @@ def train_config(cfg: config.Config, req: dict) -> config.Config:
 
 def learn_and_store(cfg: config.Config, home, dataset: str | None, progress=None) -> tuple[str, dict]:
     """Learn from a stored dataset, store the model atomically, make it CURRENT."""
-    from shared.learn import learn
+    from reach.shared.learning.learn import learn
     names = store.list_datasets(home, "train")
     name = dataset or (names[0] if names else None)
     if name is None:
@@ -115,7 +116,7 @@ def build(cfg: config.Config) -> Service:
             flush()
 
     def flush() -> None:
-        from shared.learn import online_update
+        from reach.shared.learning.learn import online_update
         eps = buffer[:]
         buffer.clear()
         with lock:

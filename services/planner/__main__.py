@@ -1,4 +1,4 @@
-"""The planner service (python -m services.planner): plans reaches with the current model.
+"""The planner service (python -m reach.services.planner): plans reaches with the current model.
 
     reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
                            start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
@@ -24,11 +24,14 @@ import time
 
 import numpy as np
 
-from services.common import store, viz
-from services.common.cli_args import service_main
-from services.common.supervise import home_dir
-from services.common.zenoh_io import NoReply, Service, call
-from shared import codec, config, features, goals, keys
+from reach.services.common import store, viz
+from reach.services.common.cli_args import service_main
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import NoReply, Service, call
+from reach.shared.wire import codec, keys
+from reach.shared import config
+from reach.shared.body import features
+from reach.shared.planning import goals
 
 _PARAMS = {f.name: f for f in dataclasses.fields(config.PlanConf)}
 PARAMS = codec.Schema(optional={
@@ -52,7 +55,7 @@ class PlanError(ValueError):
 
 
 def build(cfg: config.Config) -> Service:
-    from shared.planner import ReachPlanner
+    from reach.shared.planning.reach_planner import ReachPlanner
     svc = Service(cfg, "planner")
     home = home_dir(cfg)
     state = {"planner": None, "rec": None, "rec_tried": False, "rec_pool": None}

@@ -1,4 +1,4 @@
-"""The Zenoh router of a local deployment (python -m services.router)."""
+"""The Zenoh router of a local deployment (python -m reach.services.router)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import threading
 
 import zenoh
 
-from services.common.cli_args import add_config_args, load_config
-from services.common.zenoh_io import setup_logging, zenoh_config
+from reach.services.common.cli_args import add_config_args, load_config
+from reach.services.common.zenoh_io import setup_logging, zenoh_config
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m services.router", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m reach.services.router", description=__doc__)
     add_config_args(p)
     p.add_argument("--zenoh-config", help="a router JSON5 file (e.g. deploy/zenoh-cluster.json5)")
     args = p.parse_args()

@@ -1,4 +1,4 @@
-"""The sim service (python -m services.sim --id N): one MuJoCo arm, answering over Zenoh.
+"""The sim service (python -m reach.services.sim --id N): one MuJoCo arm, answering over Zenoh.
 
     reach/sim/<id>/execute  {cmd: (T, 10) [q_cmd, qd_cmd] every task.dt, start?: (5,)}
                             -> {samples: (T, 23) a(t), hand: (T, 3) chest frame, t: (T,),
@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.common.cli_args import service_main
-from services.common.zenoh_io import Service
-from shared import codec, keys
-from shared.sim import Sim
+from reach.services.common.cli_args import service_main
+from reach.services.common.zenoh_io import Service
+from reach.shared.wire import codec, keys
+from reach.shared.body.sim import Sim
 
 EXECUTE = codec.Schema(required={"cmd": codec.Array((None, 10))}, optional={"start": codec.Array((5,))})
 FK = codec.Schema(required={"q": codec.Any_()})

@@ -1,0 +1,7 @@
+"""reach: a learned, neurally plausible reaching planner (Mahoor, MacLennan, McBride).
+
+``reach.shared`` is the functional core (no Zenoh, no files), ``reach.services`` the services
+that run it over Zenoh.
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,97 @@
+"""The babbling curriculum as pure functions: which start, which goal, which trajectory.
+
+Episode ``i`` of a run with seed ``s`` depends only on (s, i): its generator is
+``np.random.default_rng([s, i])``. So a resumed or parallel run produces the same episodes in any
+order, and a second run with the same seed reproduces the data (the sim is deterministic).
+Start poses rotate: episode i starts from start ``i % n_starts`` (300 per start for 2400).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reach.shared.babbling import oracle, task
+from reach.shared.config import Config
+
+KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6 goals
+
+
+@dataclass
+class EpisodeSpec:
+    episode_id: int
+    seed: int
+    start_id: int
+    q_start: np.ndarray  # (5,) rad
+    goal: np.ndarray  # (3,) m, chest frame
+    plan: oracle.OraclePlan
+
+
+def start_poses(cfg: Config, n_starts: int) -> np.ndarray:
+    """(n_starts, 5) joint configurations of the babbled starts (on the arc)."""
+    return task.start_poses(cfg, n_starts)
+
+
+def general_starts(cfg: Config, n_starts: int) -> np.ndarray:
+    """E6: held-out start poses, midway (in arc angle) between the babbled ones."""
+    degs = task.start_degs(cfg, n_starts)
+    mids = (degs[:-1] + degs[1:]) / 2 if len(degs) > 1 else degs + 10.0
+    return oracle.ik_batch(task.arc_points(cfg, mids), np.broadcast_to(task.start_poses(cfg, 1)[0], (len(mids), 5)),
+                           posture=None)[0]
+
+
+def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
+    """E6: a goal a few cm off the arc (above, below, inside or outside it)."""
+    g = task.sample_goals(rng, cfg, 1)[0]
+    off = cfg.eval.off_arc_offsets[rng.integers(len(cfg.eval.off_arc_offsets))]
+    direction = rng.integers(2)  # 0: vertical, 1: radial
+    if direction == 0:
+        return g + np.array([0.0, 0.0, off])
+    radial = g - np.asarray(cfg.task.arc_centre)
+    radial[2] = 0.0
+    return g + off * radial / np.linalg.norm(radial)
+
+
+def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
+    return off_arc_goal(cfg, rng) if kind == "offarc" else task.sample_goals(rng, cfg, 1)[0]
+
+
+def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
+                  kind: str = "train") -> list[EpisodeSpec]:
+    """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
+    offarc: the oracle (no variation); offarc draws goals a few cm off the arc (E6); the caller
+    passes the held-out ``q_starts`` for heldout.
+
+    Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
+    then (train) its via offsets, so the result does not depend on which ids are planned together.
+    """
+    ids = [int(i) for i in ids]
+    rngs = [np.random.default_rng([seed, i]) for i in ids]
+    start_ids = np.array([i % len(q_starts) for i in ids], dtype=int)
+    q0 = q_starts[start_ids]
+    goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
+    q_goal = np.zeros((len(ids), 5))
+    pending = np.arange(len(ids))
+    for _ in range(100):  # redraw unreachable goals
+        q, err = oracle.ik_batch(goals[pending], q0[pending], posture=q0[pending])
+        ok = err < 1e-4
+        q_goal[pending[ok]] = q[ok]
+        pending = pending[~ok]
+        if len(pending) == 0:
+            break
+        for k in pending:
+            goals[k] = _draw_goal(cfg, rngs[k], kind)
+    if len(pending):
+        raise oracle.Unreachable(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws")
+    out = []
+    for k, i in enumerate(ids):
+        via = oracle.draw_via(rngs[k], cfg) if kind == "train" else np.zeros((1, 5))
+        plan = oracle._plan(cfg, q0[k], goals[k], q_goal[k], via)
+        out.append(EpisodeSpec(i, seed, int(start_ids[k]), q0[k], goals[k], plan))
+    return out
+
+
+def episode_spec(cfg: Config, seed: int, episode_id: int, q_starts: np.ndarray, kind: str = "train") -> EpisodeSpec:
+    """The plan of one episode (see :func:`episode_specs`)."""
+    return episode_specs(cfg, seed, [episode_id], q_starts, kind)[0]

@@ -1,0 +1,1 @@
+"""Learning (paper IV-V): the autoencoder, the neural map, trajectory bundles, the learned model."""

@@ -1,0 +1,1 @@
+"""The wire format: msgpack codec with strict schemas, and every Zenoh key expression."""

@@ -1,0 +1,29 @@
+"""The closed-loop protocol's random (start pose, arc target) pairs, shared by the learned-map
+property tests and benchmarks/bench_closed_loop.py (same seed, same draws)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reach.shared.babbling import task
+from reach.shared.planning import goals
+from reach.shared.planning.reach_planner import ReachPlanner
+
+
+def draw_pairs(cfg, rp: ReachPlanner, n: int, seed: int) -> list[tuple[int, np.ndarray, np.ndarray, int]]:
+    rng = np.random.default_rng(seed)
+    t, sdeg = cfg.task, task.start_degs(cfg, 8)
+    out = []
+    while len(out) < n:
+        s0, s1 = (int(x) for x in rng.integers(8, size=2))
+        d1, d2 = rng.uniform(t.arc_deg_min, t.arc_deg_max, size=2)
+        if abs(d2 - d1) < 20 or abs(d1 - sdeg[s0]) < 15 or s0 == s1:
+            continue
+        g1, g2 = task.arc_point(cfg, d1), task.arc_point(cfg, d2)
+        try:
+            rp.goal_of_target(g1, cfg.plan)
+            rp.goal_of_target(g2, cfg.plan)
+        except goals.Unreachable:
+            continue
+        out.append((s0, g1, g2, s1))
+    return out

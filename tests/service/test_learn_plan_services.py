@@ -1,0 +1,100 @@
+"""Learner and planner as real processes: train over Zenoh, announce, pick up, plan, execute,
+online updates, every bad request answered with a code; and the README's outside client."""
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from reach.services.common import store
+from reach.services.common.zenoh_io import call, wait_alive
+from reach.shared.wire import codec, keys
+from reach.shared.babbling import task
+
+TINY = ["ae.max_updates=400", "bundle.online_batch=10"]
+
+
+@pytest.mark.slow
+def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
+    sets = TINY
+    procs.start("sim-0", "reach.services.sim", "--id", "0")
+    procs.start("babbler", "reach.services.babbler")
+    procs.start("learner", "reach.services.learner", sets=sets)
+    procs.start("planner", "reach.services.planner", sets=sets)
+    wait_alive(session, [("sim", "0"), ("babbler", "0"), ("learner", "0"), ("planner", "0")], timeout=90)
+    target = task.arc_point(cfg, 10.0)
+
+    # before any model: a clear error, the planner keeps serving
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.PLANNER_PLAN, {"goal": {"target": target}}, timeout=30)
+    assert e.value.code == "no_model"
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.LEARNER_TRAIN, {}, timeout=30)
+    assert e.value.code == "no_dataset"
+
+    call(session, keys.BABBLER_RUN, {"episodes": 120, "starts": 8, "seed": 2}, timeout=300)
+    announced = []
+    sub = session.declare_subscriber(keys.LEARNER_ANNOUNCE, lambda s: announced.append(codec.decode_raw(s.payload.to_bytes())))
+    out = call(session, keys.LEARNER_TRAIN, {"latent_dim": 5, "phi": 3}, timeout=600)
+    m = out["metrics"]
+    assert m["n_neurons"] > m["n_connected"] > 0 and m["n_synapses"] > 0 and 0 < m["test_rmse"] < 0.3
+    man = call(session, keys.LEARNER_MODEL, {}, timeout=30)["manifest"]
+    assert man["version"] == out["version"] and man["config"]["ae"]["latent_dim"] == 5
+    time.sleep(1.0)
+    assert [a["version"] for a in announced] == [out["version"]]
+    assert call(session, keys.PLANNER_STATUS, {}, timeout=30)["model"] == out["version"]
+
+    # a plan with the default start (the sim's current state), executed in the sim
+    call(session, keys.sim(0, "reset"), {"q": store.load_model(procs.tmp / "home").decoded[0, :5].astype(float)}, timeout=30)
+    q0 = __import__("reach.shared.babble", fromlist=["x"]).start_poses(cfg, 8)[3]
+    p = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                          "execute": True}, timeout=60)
+    assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
+    assert p["neurons"].dtype == np.int64 and len(p["neurons"]) >= 1
+    assert p["reached"] and p["distance_m"] < 0.05
+    pf = call(session, keys.PLANNER_PLAN, {"goal": {"target": target}, "start": {"joints": q0},
+                                           "params": {"mode": "faithful"}}, timeout=60)
+    assert pf["mode"] == "faithful"
+    d = call(session, keys.PLANNER_PLAN, {"goal": {"target": target}}, timeout=60)  # start from the sim's state
+    assert d["commands"].shape[1] == 10
+
+    bad = [({"goal": {"target": [0.4, 0.2]}}, "bad_request", "shape"),
+           ({"goal": {"target": [0.4, float("nan"), 0.1]}}, "bad_request", "NaN"),
+           ({"goal": {"target": [1, 2, 3]}, "speed": 1}, "bad_request", "unknown field"),
+           ({"goal": {}}, "bad_request", "exactly one"),
+           ({"goal": {"target": [1, 2, 3]}, "params": {"mode": "magic"}}, "bad_request", "unknown value"),
+           ({"goal": {"target": [2.0, 2.0, 2.0]}, "start": {"joints": q0}}, "unreachable", "cm from the nearest"),
+           ({"goal": {"state": [0.0] * 22}}, "bad_request", "shape")]
+    for req, code, words in bad:
+        with pytest.raises(codec.RemoteError) as e:
+            call(session, keys.PLANNER_PLAN, req, timeout=30)
+        assert e.value.code == code and words in e.value.message, (req, e.value)
+    assert call(session, keys.PLANNER_STATUS, {}, timeout=30)["model"] == out["version"]  # still serving
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.LEARNER_TRAIN, {"variant": "wide"}, timeout=30)
+    assert e.value.code == "bad_request"
+
+    # online bundle updates: new babbling episodes update B, a new version is announced and used
+    call(session, keys.BABBLER_RUN, {"episodes": 20, "starts": 8, "seed": 9}, timeout=300)
+    deadline = time.monotonic() + 60
+    while len(announced) < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    sub.undeclare()
+    assert len(announced) >= 3 and all(a["online"] for a in announced[1:])
+    new = store.load_model(procs.tmp / "home", announced[-1]["version"])
+    old = store.load_model(procs.tmp / "home", out["version"])
+    assert new.n_neurons == old.n_neurons and new.n_synapses > old.n_synapses
+    time.sleep(0.5)
+    assert call(session, keys.PLANNER_STATUS, {}, timeout=30)["model"] == announced[-1]["version"]
+
+    # the README's client, as a separate process with only zenoh and msgpack
+    ex = [sys.executable, str(REPO / "examples" / "plan_client.py"), "--router", cfg.zenoh.router]
+    ok = subprocess.run(ex + [str(x) for x in target], capture_output=True, text=True, timeout=60)
+    assert ok.returncode == 0 and "reached=" in ok.stdout, ok.stdout + ok.stderr
+    far = subprocess.run(ex + ["2", "2", "2"], capture_output=True, text=True, timeout=60)
+    assert "error unreachable" in far.stdout, far.stdout + far.stderr
+    bad = subprocess.run(ex + ["--request", '{"goal": {"target": [0.4, 0.2]}}'], capture_output=True, text=True, timeout=60)
+    assert "error bad_request" in bad.stdout and "goal.target" in bad.stdout, bad.stdout + bad.stderr

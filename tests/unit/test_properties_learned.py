@@ -1,0 +1,268 @@
+"""The paper's four properties (III-B) on a LEARNED map, not a hand-built one.
+
+A module fixture babbles a small eight-start dataset in this process (the oracle and the MuJoCo
+sim, services.babbler.run.run_local) and learns a model from it (shared.learn.learn with a short
+autoencoder budget); the tests then plan on that map (both modes) and run the closed loop
+(shared/planning/closed_loop.py) against the sim:
+
+1. no motion before the spreading activation reaches the start;
+2. the planned path follows synapses (and, default mode, is a shortest one in synapse hops);
+3. a goal that changes mid-way is sought instead of the old one; a goal that disappears stops
+   the arm within a bounded number of steps;
+4. a push mid-way (the sim reset to another start pose) is absorbed: the reach goes on and arrives.
+
+Every assertion is on a measured quantity (hop distances by an independent BFS over B, B's
+entries, hand distances in the sim), with thresholds set from the figures this map gave when the
+tests were written (printed with ``pytest -s``), with a margin. The map is small (240 episodes,
+the autoencoder capped at 600 updates: test RMSE ~0.065), so it is rougher than the full model:
+the thresholds say so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import shortest_path
+
+from reach.services.babbler.run import RunParams, run_local
+from reach.services.common.store import DatasetStore
+from reach.shared.babbling import babble
+from reach.shared import config
+from reach.shared.body import features
+from reach.shared.planning.closed_loop import ClosedLoopReacher, SimBody
+from reach.shared.learning.learn import learn
+from reach.shared.planning.reach_planner import ReachPlanner
+from reach.shared.body.sim import Sim
+
+from reach_pairs import draw_pairs
+
+EPISODES, SEED = 240, 11
+OVERRIDES = ["ae.max_updates=600"]
+N_PAIRS = 12
+
+
+@dataclasses.dataclass
+class Learned:
+    cfg: config.Config
+    rp: ReachPlanner
+    qs: np.ndarray  # (8, 5) start poses
+    pairs: list[tuple[int, np.ndarray, np.ndarray, int]]  # (start, target, other target, other start)
+    sim: Sim
+    body: SimBody
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory) -> Learned:
+    cfg = config.load(overrides=OVERRIDES)
+    home = tmp_path_factory.mktemp("learned")
+    s = run_local(cfg, home, RunParams("train", EPISODES, 8, SEED))
+    model = learn(DatasetStore(home, s.dataset).load(), cfg)
+    rp = ReachPlanner(model, cfg.task.dt)
+    qs = babble.start_poses(cfg, 8)
+    pairs = draw_pairs(cfg, rp, N_PAIRS, seed=123)  # same draws as benchmarks/bench_closed_loop.py
+    sim = Sim(cfg)
+    return Learned(cfg, rp, qs, pairs, sim, SimBody(sim))
+
+
+def goal_used(rp: ReachPlanner, target: np.ndarray, conf, plan) -> tuple[np.ndarray, np.ndarray]:
+    """(idx, seeds or gamma) of the image of completion ``plan`` used: the configured one, or the
+    widened one ReachPlanner.plan falls back to on no path (default mode)."""
+    wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
+        conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+    for c in (conf, wide):
+        idx, val = rp.goal_of_target(target, c)
+        if np.array_equal(np.sort(idx), np.sort(plan.goal_neurons)):
+            return idx, val
+    raise AssertionError("the plan's goal group is neither the configured nor the widened image")
+
+
+def hops_from(B, start: int) -> np.ndarray:
+    """(N,) synapse hops from start along B (i -> j where B[i, j] > 0), inf where unreachable:
+    an independent BFS (scipy), not the planner's wavefront."""
+    return shortest_path(B, directed=True, unweighted=True, indices=[int(start)])[0]
+
+
+# ------------------------------------------------------------------------------------------
+# properties 1 and 2: planning on the learned map
+# ------------------------------------------------------------------------------------------
+
+
+def test_default_moves_only_after_the_wavefront_reached_the_start(learned):
+    """Default mode: the start's activation wave (BFS: min over goal neurons of seed + hops)
+    comes before the first move (first_move_update = waves run before it), and the recorded
+    activity holds the start exactly once, at that wave. Spreading stops at the first wave that
+    reaches the start image (ReachPlanner's 16 nearest movers) and then the start is activated
+    by the last wave; only when no wave reaches that image does it run on (the planner's
+    nearest-reachable fallback) and the start lies behind the last wave."""
+    B, conf = learned.rp.model.B, learned.cfg.plan
+    reached, stopped_at_start, no_path = 0, 0, 0
+    for s0, g1, _, _ in learned.pairs:
+        p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0], record=True)
+        res = p.result
+        reached += res.reached
+        start = int(res.neurons[0])
+        idx, seeds = goal_used(learned.rp, g1, conf, p)
+        wave_start = float(np.min(seeds + hops_from(B, start)[idx]))
+        if res.reason == "no_path":  # never moved: the independent BFS must agree there is no path
+            assert len(res.neurons) == 1 and res.first_move_update == -1
+            assert not np.isfinite(wave_start), "the planner found no path where the BFS finds one"
+            no_path += 1
+            continue
+        assert np.isfinite(wave_start), "the start cannot reach the goal, yet a plan moved"
+        seen = [w for w, n, _ in res.beta_trace if start in set(n.tolist())]
+        assert seen == [int(wave_start)], (seen, wave_start)
+        assert res.first_move_update == res.waves > wave_start  # the wave reached it, then it moved
+        assert max(w for w, _, _ in res.beta_trace) <= res.waves - 1
+        stopped_at_start += res.waves - 1 == wave_start
+    print(f"\ndefault: {reached}/{len(learned.pairs)} reached ({no_path} no path), spreading stopped at the "
+          f"start in {stopped_at_start}")
+    # 12 of 12 when written; 11 of 12 with numpy 2.4 / scipy 1.17 (one start image of this small
+    # map has no path to its goal: a never-babbled start's problem, not property 1's)
+    assert reached >= len(learned.pairs) - 2
+    assert stopped_at_start >= len(learned.pairs) // 3  # 7 of 12 when written
+
+
+def test_faithful_first_move_not_before_the_activity_can_have_reached(learned):
+    """Faithful mode (eq. 3, K updates per step): after t updates beta is non-zero only within
+    t - 1 hops of the goal, so a move needs first_move_update >= the start's hop distance to the
+    goal group (BFS). Plans that never move are allowed (the paper's failure modes), but some
+    must move for the test to mean anything."""
+    B = learned.rp.model.B
+    conf = dataclasses.replace(learned.cfg.plan, mode="faithful")
+    moved = []
+    for s0, g1, _, _ in learned.pairs:
+        p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0])
+        res = p.result
+        idx, gamma = goal_used(learned.rp, g1, conf, p)
+        hop = float(np.min(hops_from(B, int(res.neurons[0]))[idx[gamma > 0]]))
+        if len(res.neurons) > 1:
+            assert res.first_move_update >= hop, (res.first_move_update, hop)
+            moved.append((res.first_move_update, hop))
+        else:
+            assert res.first_move_update == -1
+    print("\nfaithful (first_move_update, hops):", moved)
+    assert len(moved) >= 3
+
+
+@pytest.mark.parametrize("mode", ["default", "faithful"])
+def test_planned_paths_follow_synapses(learned, mode):
+    """Every move a -> b of a plan is a synapse (B[a, b] > 0); default mode's path is also a
+    shortest one in synapse hops between its ends (BFS)."""
+    B = learned.rp.model.B
+    conf = dataclasses.replace(learned.cfg.plan, mode=mode)
+    moves = 0
+    for s0, g1, _, _ in learned.pairs:
+        p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0])
+        path = p.neurons
+        if mode == "default" and p.reason == "no_path":  # counted in the test above; BFS agrees
+            continue
+        if mode == "default":
+            assert p.reached and int(path[-1]) in set(p.goal_neurons.tolist())
+        for a, b in zip(path[:-1], path[1:]):
+            assert B[int(a), int(b)] > 0, f"move {a} -> {b} is no synapse"
+        moves += len(path) - 1
+        if mode == "default":
+            assert len(path) - 1 == hops_from(B, int(path[0]))[int(path[-1])]
+    assert moves > 5 * len(learned.pairs) if mode == "default" else moves > 0
+
+
+# ------------------------------------------------------------------------------------------
+# properties 3 and 4: the closed loop against the sim
+# ------------------------------------------------------------------------------------------
+
+
+def _reach(L: Learned, s0: int, g1: np.ndarray, event=None, at: int = 10**9):
+    """Closed loop from start pose s0 to g1; ``event(reacher)`` runs before step ``at``.
+    Returns (trace, final hand (3,), the hand when the event happened or None)."""
+    L.sim.reset(L.qs[s0])
+    cl = ClosedLoopReacher(L.rp, L.cfg.plan, L.cfg.task.dt)
+    cl.set_target(g1)
+    seen = {}
+
+    def on_step(k, c):
+        if k == at and event is not None:
+            seen["hand"] = L.sim.state().hand.copy()
+            event(c)
+
+    tr = cl.run(L.body.sense, L.body.act, 300, on_step, rest=L.body.rest)
+    return tr, L.sim.state().hand.copy(), seen.get("hand")
+
+
+def _midway(L: Learned, s0: int, g1: np.ndarray) -> int:
+    tr, _, _ = _reach(L, s0, g1)
+    assert tr.status == "arrived"
+    return max(2, len(tr.events) // 2)
+
+
+def test_closed_loop_seeks_a_goal_changed_mid_way(learned):
+    """Goal switched half-way (by the unperturbed run's length): the arm ends near the new goal,
+    much nearer it than the old one. Measured when written (these 12 pairs): all arrived,
+    d_old / d_new >= 7.8, d_new median 1.6 cm, max 3.5 cm (40 pairs: >= 7.2, 1.3, 3.5; without
+    the loop's re-entry one of them ended 30 cm off, believing itself at the new goal)."""
+    d_new, ratio = [], []
+    for s0, g1, g2, _ in learned.pairs:
+        mid = _midway(learned, s0, g1)
+        tr, hand, _ = _reach(learned, s0, g1, lambda c: c.set_target(g2), mid)
+        assert tr.status == "arrived"
+        d_new.append(np.linalg.norm(hand - g2))
+        ratio.append(np.linalg.norm(hand - g1) / d_new[-1])
+    d_new, ratio = np.array(d_new), np.array(ratio)
+    print(f"\nswitch: d_new cm median {100 * np.median(d_new):.2f} max {100 * d_new.max():.2f}; "
+          f"d_old/d_new min {ratio.min():.1f}")
+    assert (ratio > 3.0).all()
+    assert np.median(d_new) < 0.025 and d_new.max() < 0.06
+
+
+def test_closed_loop_stops_when_the_goal_is_removed(learned):
+    """Goal removed half-way: at most release_steps - 1 = 2 more moves, the loop stops within 3
+    steps with no goal, and the arm is at rest (the hand moves < 1 mm over a further 1 s hold).
+    Measured when written: 2 moves in 12/12 (40/40 on 40 pairs), hand travel after the removal
+    median 2.7, max 5.6 cm (the arm was moving at speed), hold drift < 0.01 mm."""
+    L = learned
+    travel = []
+    for s0, g1, _, _ in L.pairs:
+        mid = _midway(L, s0, g1)
+        tr, hand, at_event = _reach(L, s0, g1, lambda c: c.set_target(None), mid)
+        after = [e for e in tr.events if e.step >= mid]
+        assert tr.status == "no_goal" and at_event is not None
+        assert sum(e.next is not None for e in after) <= 2
+        assert len(after) <= 3
+        travel.append(np.linalg.norm(hand - at_event))
+        assert travel[-1] < 0.12
+        q = L.sim.state().q
+        L.sim.execute(np.tile(np.concatenate([q, np.zeros(5)]), (21, 1)))
+        assert np.linalg.norm(L.sim.state().hand - hand) < 1e-3
+    print(f"\nvanish: hand travel after the removal median {100 * np.median(travel):.1f} max {100 * max(travel):.1f} cm")
+
+
+def test_closed_loop_absorbs_a_push(learned):
+    """Pushed half-way (the sim reset to another start pose): the loop notices (a relocalisation
+    after the push), reads the pushed pose as a neuron that predicts it, goes on from there and
+    arrives. Measured when written (these 12 pairs): 12 arrived, all within 3 cm, median 1.2 cm,
+    max 1.8 cm; read-out error at the pushed pose median 0.064, max 0.227 rad (0.61 / 1.27 with
+    the sensed state ignored after the start: the arm is then dragged back to its old path and
+    still arrives, so arrival alone would not show property 4). 40 pairs: 40 arrived, 35 within
+    2 cm, max 5.0 cm; the open-loop plan 25/40 within 2 cm (this small map's decoder floor)."""
+    L = learned
+    d, arrived, err = [], 0, []
+    for s0, g1, _, s1 in L.pairs:
+        mid = _midway(L, s0, g1)
+        tr, hand, at_event = _reach(L, s0, g1, lambda c: L.sim.reset(L.qs[s1]), mid)
+        assert at_event is not None
+        reloc = [e for e in tr.events if e.step >= mid and e.relocalised]
+        assert reloc and reloc[0].step == mid, "the push went unnoticed"
+        # the loop goes on from where it was pushed: the neuron it reads there predicts that pose
+        # (start poses lie >= 0.18 rad apart), instead of dragging the arm back to its old path
+        rows = L.rp.row([reloc[0].current])
+        err.append(float(np.max(np.abs(L.rp.model.decoded[rows[0], features.Q] - L.qs[s1]))))
+        arrived += tr.status == "arrived"
+        d.append(np.linalg.norm(hand - g1))
+    d, err = np.array(d), np.array(err)
+    print(f"\npush: {arrived}/{len(d)} arrived, within 3 cm {np.mean(d < 0.03):.2f}, median {100 * np.median(d):.2f} cm, "
+          f"max {100 * d.max():.2f} cm; read-out error at the pushed pose median {np.median(err):.3f} max {err.max():.3f} rad")
+    # 0.064 / 0.227 when written, 0.034 / 0.418 on today's fresh install; 0.61 / 1.27 when ignored
+    assert np.median(err) < 0.15 and err.max() < 0.6
+    assert arrived == len(d)
+    assert np.mean(d < 0.03) >= 0.75 and np.median(d) < 0.025
