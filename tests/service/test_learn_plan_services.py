@@ -49,7 +49,7 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
 
     # a plan with the default start (the sim's current state), executed in the sim
     call(session, keys.sim(0, "reset"), {"q": store.load_model(procs.tmp / "home").decoded[0, :5].astype(float)}, timeout=30)
-    q0 = __import__("reach.shared.babble", fromlist=["x"]).start_poses(cfg, 8)[3]
+    q0 = __import__("reach.shared.babbling.babble", fromlist=["x"]).start_poses(cfg, 8)[3]
     p = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
                                           "execute": True}, timeout=60)
     assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
