@@ -21,7 +21,7 @@ import json
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 
 @dataclass
@@ -148,6 +148,24 @@ class PlanConf:
 
 
 @dataclass
+class ClosedLoopConf:
+    """The closed loop's tunables (shared/planning/closed_loop.py ClosedLoopReacher; the figures
+    behind them are in docs/measurements/planning.md)."""
+
+    confirm_tol: float = 0.05  # rad: the sensed joints confirm a neuron's prediction within this
+    track_tol: float = 0.05  # rad: the arm tracks the last command within this (+ its step)
+    max_approach: int = 10  # steps a commanded neuron is approached before relocalising
+    readout: Literal["latent", "sensed"] = "sensed"  # the sensed state read by positions or in A'
+    readout_k: int = 16  # active neurons in the sensed state's image
+    readout_radius: float | None = 0.05  # of the nearest, in the read-out's units (None: all k)
+    cover: float = 0.15  # the goal's activity does not cover the arm beyond this gap
+    uncovered: Literal["reenter", "stop", "take"] = "reenter"  # what to do then
+    max_reentry: int = 40  # steps a re-entry neuron is approached
+    release_steps: int = 3  # a removed goal's activity is gone after this many steps
+    step_vel: float = 1.8  # x the velocity limits: the most one step may ask for (the sim refuses 2x)
+
+
+@dataclass
 class EvalConf:
     quick: bool = False
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
@@ -170,6 +188,7 @@ class Config:
     map: MapConf = field(default_factory=MapConf)
     bundle: BundleConf = field(default_factory=BundleConf)
     plan: PlanConf = field(default_factory=PlanConf)
+    loop: ClosedLoopConf = field(default_factory=ClosedLoopConf)
     eval: EvalConf = field(default_factory=EvalConf)
     paths: PathsConf = field(default_factory=PathsConf)
 
