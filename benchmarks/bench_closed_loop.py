@@ -6,7 +6,7 @@ against the MuJoCo sim, side by side with the open-loop plan.
     .venv/bin/python benchmarks/bench_closed_loop.py --home HOME --set 'readout="latent"'  # an ablation
     .venv/bin/python benchmarks/bench_closed_loop.py --home HOME --stop-and-go      # Sim.execute's settle hold per step
 
-Not collected by pytest. Protocol (ClosedLoopReacher's docstring quotes its figures): --pairs
+Not collected by pytest. Protocol (docs/measurements/planning.md quotes its figures): --pairs
 random (start pose, arc target) pairs, seed --seed; a pair needs the target >= 15 deg of arc from
 its start, a second target >= 20 deg from the first and a second start pose other than the
 first. Per pair:
@@ -62,7 +62,7 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=40)
     ap.add_argument("--seed", type=int, default=123)
     ap.add_argument("--max-steps", type=int, default=300)
-    ap.add_argument("--set", default="", help="ClosedLoopReacher keyword arguments, e.g. 'readout_k=1'")
+    ap.add_argument("--set", default="", help="ClosedLoopConf overrides, e.g. 'readout_k=1'")
     ap.add_argument("--stop-and-go", action="store_true", help="act = Sim.execute (its settle hold every step)")
     ap.add_argument("--replan", action="store_true", help="also the open-loop replanning references")
     args = ap.parse_args()
@@ -100,7 +100,7 @@ def main() -> None:
         mid = 10**9
         for case in ("plain", "switch", "vanish", "push"):
             sim.reset(qs[s0])
-            cl = ClosedLoopReacher(rp, cfg.plan, cfg.task.dt, **kw)
+            cl = ClosedLoopReacher(rp, cfg.plan, cfg.task.dt, cfg.loop, **kw)
             cl.set_target(g1)
             seen: dict = {}
 

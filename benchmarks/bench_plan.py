@@ -45,7 +45,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from synth_maps import held_out_tasks, sized_map  # noqa: E402
 
 from reach.shared.config import PlanConf  # noqa: E402
-from reach.shared.planning import PlanGraph, _submatrix, plan_default, plan_faithful  # noqa: E402
+from reach.shared.planning import GoalImage, PlanGraph, Scratch, StartImage, plan_default, plan_faithful  # noqa: E402
+from reach.shared.planning.sparse import submatrix  # noqa: E402
 
 # The summary table: one row per map (synthetic size or learned model).
 COLUMNS = ("map", "N", "connected", "synapses", "floor", "core med", "core p99", "full med", "full p99",
@@ -79,15 +80,15 @@ def machine_note() -> str:
 
 def update_cost(B, T: np.ndarray) -> float:
     """Best time of one sparse update (sub @ x, float32) over the sub-map of the sorted neurons T."""
-    sub = _submatrix(B, T.astype(np.int64)).astype(np.float32)
+    sub = submatrix(B, T.astype(np.int64)).astype(np.float32)
     xs = np.ones(T.size, np.float32)
     return best_time(lambda: sub @ xs, 10)
 
 
-def touched_of(g: PlanGraph, start, idx: np.ndarray, seeds: np.ndarray, conf: PlanConf) -> np.ndarray | None:
+def touched_of(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf, scratch: Scratch) -> np.ndarray | None:
     """The neurons the default planner's wavefront activates for this plan (sorted), or None when it
     found no path; from plan_default's own recorded trace, so a start group spreads as it does there."""
-    r = plan_default(g, start, (idx, seeds), conf, record=True)
+    r = plan_default(g, start, goal, conf, scratch, record=True)
     T = np.sort(np.concatenate([t[1] for t in r.beta_trace])) if r.beta_trace else np.zeros(0, np.int64)
     return T if r.reason != "no_path" and T.size >= 2 else None
 
@@ -104,6 +105,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     t0 = time.perf_counter()
     g = PlanGraph(m.B)
     t_graph = time.perf_counter() - t0
+    scratch = Scratch(g.n)  # reused by every plan, as ReachPlanner's pool does
     rows = np.asarray(m.B.sum(1)).ravel()
     print(f"\n== N = {m.n:,} neurons, {m.connected.size:,} connected ({m.connected.size / m.n:.0%}), "
           f"{m.B.nnz:,} synapses ({m.B.nnz / m.n:.2f} per neuron), max summed row weight {rows.max():.0f} "
@@ -118,7 +120,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     res = []
     for rep in range(reps):
         for k, (s, q) in enumerate(zip(S, G)):
-            r = plan_default(g, int(s), (np.array([q]), np.array([0])), conf)
+            r = plan_default(g, StartImage.of(int(s)), GoalImage.seeded([q]), conf, scratch)
             times[rep, k] = r.timing["total"]
             if rep == 0:
                 res.append(r)
@@ -139,7 +141,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     # ratio to waves x one sparse update over the touched part, on a subsample
     ratios = []
     for k in range(0, plans, max(1, plans // 20)):
-        T = touched_of(g, int(S[k]), np.array([G[k]]), np.array([0]), conf)
+        T = touched_of(g, StartImage.of(int(S[k])), GoalImage.seeded([G[k]]), conf, scratch)
         if T is not None:
             ratios.append(best[k] / (waves[k] * update_cost(m.B, T)))
     if ratios:
@@ -152,7 +154,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
     for scheme in ("explicit", "semi_implicit") if n_faithful > 0 else ():
         for K in Ks:
             c = dataclasses.replace(conf, spread_per_step=K)
-            rf = [plan_faithful(g, int(s), (np.array([q]), np.array([1.0])), [q], c, scheme=scheme)
+            rf = [plan_faithful(g, StartImage.of(int(s)), GoalImage.graded([q]), c, scratch, scheme=scheme)
                   for s, q in zip(S[:n_faithful], G[:n_faithful])]
             rs = Counter(r.reason for r in rf)
             fm = [r.first_move_step for r in rf if r.first_move_step >= 0]
@@ -211,6 +213,7 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
     rp = ReachPlanner(m)
     t_prep = time.perf_counter() - t0
     g = rp.graph
+    scratch = Scratch(g.n)
     name, G, Q = load_tests(home, dataset, n_tests)
     conf = config.load().plan
     rows = np.asarray(m.B.sum(1)).ravel()
@@ -251,13 +254,13 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
         t2 = time.perf_counter()
         t_start.append(t1 - t0)
         t_goal.append(t2 - t1)
-        starts.append(r0)
+        starts.append(StartImage.of(r0))
         groups.append(grp)
         ok.append(k)
     ok = np.array(ok, np.int64)
     n = ok.size
     print(f"unreachable (no learned hand within reach_tolerance {conf.reach_tolerance * 100:.0f} cm): {len(G) - n}; "
-          f"goal group size median {np.median([gr[0].size for gr in groups]):.0f}")
+          f"goal group size median {np.median([gr.neurons.size for gr in groups]):.0f}")
 
     # Passes: the whole ReachPlanner.plan, then the core alone on the same start and goal group.
     full = np.full((reps, n), np.nan)
@@ -268,7 +271,7 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
             t0 = time.perf_counter()
             p = rp.plan(conf, target=G[k], start_joints=Q[k])
             full[rep, j] = time.perf_counter() - t0
-            r = plan_default(g, starts[j], groups[j], conf)
+            r = plan_default(g, starts[j], groups[j], conf, scratch)
             core[rep, j] = r.timing["total"]
             if rep == 0:
                 plans.append(p)
@@ -301,7 +304,7 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
         print(f"    {k:58s} {ms(np.median(v))} {ms(np.percentile(v, 99))}")
     ratios = []
     for j in range(0, n, max(1, n // 30)):
-        T = touched_of(g, starts[j], groups[j][0], groups[j][1], conf)
+        T = touched_of(g, starts[j], groups[j], conf, scratch)
         if T is not None:
             ratios.append(bc[j] / (waves[j] * update_cost(g.B, T)))
     if ratios:

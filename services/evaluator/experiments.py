@@ -3,7 +3,7 @@ through the real services over Zenoh. Both backends call the same functional cor
 seeds, so they give the same numbers (tests/test_evaluator.py).
 
 Per test goal and condition, four methods on the same goals:
-  planner   the default planning mode (shared/planning/core.py plan_default)
+  planner   the default planning mode (shared/planning/modes/default.py)
   faithful  Alg. 2 as the paper writes it (plan_faithful)
   oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
   replay    nearest-neighbour replay of the babbled trajectory whose end is closest to the target,
@@ -32,7 +32,7 @@ from reach.shared.planning import goals
 from reach.shared.evaluation import metrics
 from reach.shared.config import Config
 from reach.shared.learning.dataset import Dataset
-from reach.shared.planning.reach_planner import time_law
+from reach.shared.planning.time_law import time_law
 
 log = logging.getLogger("reach.evaluator")
 

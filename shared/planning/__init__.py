@@ -1,4 +1,33 @@
-"""Planning (paper V-D): spreading activation and the competition on the bundle map."""
+"""Planning (paper V-D): spreading activation and the competition on the bundle map B.
 
-from reach.shared.planning.core import *  # noqa: F401,F403
-from reach.shared.planning.core import _submatrix  # noqa: F401
+One concept per module:
+  graph.py        PlanGraph: B and its transpose, prepared once, read-only
+  scratch.py      Scratch, ScratchPool: the per-plan arrays (one per concurrent plan)
+  eq3.py          eq. 3's explicit and semi-implicit steps
+  wavefront.py    the latency-coded wavefront (default mode's spreading)
+  competition.py  Alg. 2's competition chi = lambda beta + F[r, n]
+  images.py       StartImage, GoalImage
+  result.py       PlanResult, Reason
+  modes/          the Mode protocol, one module per mode, the registry MODES (plan.mode)
+  loop.py         ClosedLoop: default mode one step at a time (properties 3 and 4)
+  goals.py        goal groups of a learned model (image of completion)
+  time_law.py     smoothing and the minimum-jerk time law of a joint path
+  reach_planner.py  ReachPlanner: a learned model's reaches end to end
+  closed_loop.py  ClosedLoopReacher: the closed loop with a body
+"""
+
+from reach.shared.planning.competition import choose
+from reach.shared.planning.eq3 import SCHEMES, spread_step, spread_step_semi_implicit
+from reach.shared.planning.graph import PlanGraph, as_graph
+from reach.shared.planning.images import GoalImage, StartImage
+from reach.shared.planning.loop import ClosedLoop
+from reach.shared.planning.modes import (MODES, DefaultMode, FaithfulMode, Mode, mode_of, plan, plan_default,
+                                         plan_faithful)
+from reach.shared.planning.result import REASONS, PlanResult, Reason
+from reach.shared.planning.scratch import Scratch, ScratchPool
+from reach.shared.planning.wavefront import Wavefront, path_exists
+
+__all__ = ["choose", "SCHEMES", "spread_step", "spread_step_semi_implicit", "PlanGraph", "as_graph", "GoalImage",
+           "StartImage", "ClosedLoop", "MODES", "DefaultMode", "FaithfulMode", "Mode", "mode_of", "plan",
+           "plan_default", "plan_faithful", "REASONS", "PlanResult", "Reason", "Scratch", "ScratchPool", "Wavefront",
+           "path_exists"]

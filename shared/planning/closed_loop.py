@@ -1,7 +1,7 @@
 """Closed-loop reaching (paper III-B, properties 3 and 4): the planner steps with the body.
 
 At every step the SENSED state decides the current neuron r of Alg. 2; the competition
-(shared/planning/core.py ClosedLoop) picks the next neuron; its decoded motor state is commanded for
+(shared/planning/loop.py ClosedLoop) picks the next neuron; its decoded motor state is commanded for
 one step. A perturbation (the arm pushed elsewhere) shows up as another current neuron; a changed
 goal restarts spreading; a removed goal lets activity decay below threshold and the arm stops. No
 forward or inverse kinematics anywhere: the robot knows only its learned map (encoder, neurons,
@@ -12,13 +12,15 @@ The body is reached through callables so that the same loop drives a Sim in this
 from the current state, keep moving) and optionally ``rest(q (5,)) -> None`` (hold q until the arm
 is still).
 
-Every mechanism in ``ClosedLoopReacher`` comes with the measurement that justifies it
-(benchmarks/bench_closed_loop.py reproduces them; tests/test_properties_learned.py asserts the
-properties on a small learned map).
+Every mechanism in ``ClosedLoopReacher`` comes with the measurement that justifies it, in
+docs/measurements/planning.md (benchmarks/bench_closed_loop.py reproduces them;
+tests/unit/test_properties_learned.py asserts the properties on a small learned map). The
+tunables are ``ClosedLoopConf`` (config section ``loop``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -26,14 +28,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from reach.shared.body import arm, features
-from reach.shared import planning
-from reach.shared.config import PlanConf
-from reach.shared.learning.learn import encode_states
+from reach.shared.config import ClosedLoopConf, PlanConf
+from reach.shared.planning.loop import ClosedLoop
 from reach.shared.planning.reach_planner import ReachPlanner
 
 VEL = arm.VEL_LIMITS[:arm.N_ACTIVE]
 _LIM = arm.LIMITS[:arm.N_ACTIVE]
-_STEP_VEL = 1.8  # x the velocity limit: the most one step may ask for (the sim refuses > 2x)
 
 
 @dataclass
@@ -122,77 +122,44 @@ class ClosedLoopReacher:
        positional sensations (decoded joint positions and hand, in the model's min-max units)
        lie nearest the sensed ones, within ``readout_radius`` of the nearest, form the sensed
        state's image, and the most goal-activated of them (earliest wave) becomes current; the
-       refractory set is cleared (shared/planning/core.py ClosedLoop). RE-ENTER: when even the nearest
+       refractory set is cleared (shared/planning/loop.py ClosedLoop). RE-ENTER: when even the nearest
        active neuron is ``cover`` farther than the nearest connected one (the goal's activity does
        not cover where the arm is), that neuron is commanded (approached, up to ``max_reentry``
        steps) until the sensation confirms it, and only then does the competition run from it.
     3. ClosedLoop.step(current) -> the next neuron, or a stop (arrived, goal gone, no path, stuck).
-    4. Command the next neuron's decoded motor state one dt later, rate-limited to 1.8 x the
-       velocity limits (the sim refuses 2 x). When the loop stops, hold the last position.
+    4. Command the next neuron's decoded motor state one dt later, rate-limited to ``step_vel``
+       (1.8) x the velocity limits (the sim refuses 2 x). When the loop stops, hold the last position.
 
-    Measured (benchmarks/bench_closed_loop.py; learned eight-start model, 2400 babbled episodes,
-    |A'| = 6, 1.54e6 neurons; 100 random (start pose, arc target) pairs, the event half-way;
-    within 2 cm / median / max of the final hand distance, cm; every run arrived unless said):
-
-      open-loop plan (ReachPlanner.plan)    0.83 / 0.99 / 3.12
-      plain closed loop                     0.89 / 0.98 / 2.57
-      goal switched half-way (new goal)     0.89 / 0.86 / 5.45; all nearer the new goal, d_old / d_new >= 6.4
-        open loop replanned once instead    0.90 / 0.94 / 2.74
-      pushed half-way (another start pose)  0.94 / 0.64 / 2.75
-        open loop from the pushed pose      0.90 / 0.76 / 2.57
-      goal removed half-way                 <= 2 moves after the removal (release_steps - 1) in
-                                            100/100, stopped within 3 steps, hand travel after the
-                                            removal median 4.3, max 8.1 cm (the arm was moving)
-      one step                              8.9 ms median (sense, read-out, competition, sim step)
-    The version before these mechanisms (latent read-out with a hysteresis of 12 grid steps, every
-    step through Sim.execute with its settle hold), same pairs: plain 98/100 arrived (2 wandered
-    until 300 steps, 55 cm off), switch 98/100 (max 22.7 cm), push max 6.1 cm.
-
-    Ablations, one mechanism off each (40 pairs of the same protocol; also on a small map, 240
-    episodes, 600 autoencoder updates, test RMSE 0.065: the fixture of test_properties_learned):
-      no CONFIRM / APPROACH (relocalise every step): 17-22 relocalisations per reach instead of
-        1-2; big map: plain 39/40 arrived (one wandered, 37 cm), push 39/40 (55 cm); small map:
-        switch max 9.6 cm instead of 3.5.
-      no APPROACH alone: little on the big map (plain max 3.05 instead of 2.51 cm); small map
-        switch max 5.8 instead of 3.5 cm. It also carries RE-ENTER, which needs it.
-      latent read-out (the encoded sensed state, nearest in A') instead of predicted positions:
-        big map switch 0.80 within 2 cm, max 23.4 cm (instead of 0.90 / 5.45); small map switch
-        max 13.4, push max 10.0 cm. The encoder reads a moving arm's state into other bundles:
-        velocities and the commanded part differ from the babbled ones (measured on a plain run:
-        the sensed state read as a neuron 27 cm away in decoded hand while the neuron commanded
-        last predicted the joints to 0.008 rad and the hand to 0.6 cm).
-      readout_k = 1 (the nearest neuron, no image competing by goal activity): paths about twice
-        as long (big map moves median 56 instead of 29; small map 42 -> 48 plain, 38 -> 62 after a
-        push), big map within 2 cm 0.85 instead of 0.90.
-      RE-ENTER off (``uncovered="take"``: believe the nearest active neuron is where the arm is):
-        same on the big map (the gap never exceeded 0.10 there: cover 0.15 never binds); small
-        map switch max 30.5 cm (the arm read as already at the new goal, 30 cm away);
-        ``uncovered="stop"`` (Alg. 2's no path): small map plain 30/40, switch 11/40 arrived.
-      stop-and-go body (act = Sim.execute, which holds every 0.05 s step for robot.settle_s =
-        0.5 s): the same accuracy, but a reach takes 11 x longer (26 steps: 14 s instead of 1.3 s)
-        and the sensed velocities are near 0 while the babbled neurons carry 0.2-1.5 rad/s.
-      Tolerances: the babbled arm tracks its commands within 0.008 rad (max |q - q_cmd| over the
-        2400 episodes); along unperturbed runs the prediction error is 0.003 rad median; pushes
-        to another start pose move a joint by >= 0.18 rad: confirm_tol = track_tol = 0.05 rad.
+    Why each mechanism (the figures, with the protocol that gave them, are in
+    docs/measurements/planning.md, section closed loop): CONFIRM / APPROACH keep the loop from
+    relocalising every step (which wanders); reading the sensed state by predicted positions
+    instead of the encoder avoids reading a moving arm into other bundles; an image of
+    ``readout_k`` neurons competing by goal activity keeps paths short; RE-ENTER keeps a goal far
+    from the arm from being taken as reached; a continuous body (no settle hold) keeps the sensed
+    velocities like the babbled ones. confirm_tol and track_tol sit between the babbled arm's
+    tracking error and the smallest push.
 
     Known floor: arrival is declared on the map (a goal neuron with no successor of higher beta);
     the remaining error is the decoder's (a goal neuron's decoded hand vs where its decoded
     joints put the hand), as for the open-loop plan.
     """
 
-    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, *, confirm_tol: float = 0.05,
-                 track_tol: float = 0.05, max_approach: int = 10, readout: str = "sensed", readout_k: int = 16,
-                 readout_radius: float | None = 0.05, cover: float = 0.15, uncovered: str = "reenter",
-                 max_reentry: int = 40, release_steps: int = 3) -> None:
-        if readout not in ("latent", "sensed"):
+    def __init__(self, planner: ReachPlanner, conf: PlanConf, dt: float, loop: ClosedLoopConf | None = None,
+                 **overrides) -> None:
+        """planner: the model's ReachPlanner; conf: plan (default mode's lam, max_waves, goal image);
+        dt: s per step; loop: the closed loop's tunables (None: the defaults); overrides: keyword
+        replacements of ClosedLoopConf fields (the ablations of benchmarks/bench_closed_loop.py)."""
+        lc = dataclasses.replace(loop or ClosedLoopConf(), **overrides)
+        if lc.readout not in ("latent", "sensed"):
             raise ValueError("readout: latent | sensed")
-        if uncovered not in ("reenter", "stop", "take"):
+        if lc.uncovered not in ("reenter", "stop", "take"):
             raise ValueError("uncovered: reenter | stop | take")
-        self.p, self.conf, self.dt = planner, conf, dt
-        self.confirm_tol, self.track_tol, self.max_approach = confirm_tol, track_tol, max_approach
-        self.readout, self.readout_k, self.readout_radius = readout, max(1, int(readout_k)), readout_radius
-        self.cover, self.uncovered, self.max_reentry = cover, uncovered, max_reentry
-        self.loop = planning.ClosedLoop(planner.graph, conf, release_steps=release_steps)
+        self.p, self.conf, self.dt, self.loop_conf = planner, conf, dt, lc
+        self.confirm_tol, self.track_tol, self.max_approach = lc.confirm_tol, lc.track_tol, lc.max_approach
+        self.readout, self.readout_k, self.readout_radius = lc.readout, max(1, int(lc.readout_k)), lc.readout_radius
+        self.cover, self.uncovered, self.max_reentry = lc.cover, lc.uncovered, lc.max_reentry
+        self.step_vel = lc.step_vel
+        self.loop = ClosedLoop(planner.graph, conf, release_steps=lc.release_steps)
         self.active = np.zeros(0, np.int64)
         self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates
         self._tree_all: cKDTree | None = None  # over all connected neurons (built on first use)
@@ -216,7 +183,7 @@ class ClosedLoopReacher:
             self.loop.set_goal(None)
             return
         self.loop.set_goal(self.p.goal_of_target(np.asarray(target, np.float64), self.conf))
-        self.active = self.loop._front.run_all(self.conf.max_waves).astype(np.int64)
+        self.active = self.loop.active_neurons(self.conf.max_waves)
         if not self.active.size:
             self._tree = None
         elif self.readout == "latent":
@@ -231,7 +198,7 @@ class ClosedLoopReacher:
 
     def _sensed(self, a: np.ndarray) -> np.ndarray:
         if self.readout == "latent":
-            return encode_states(self.p.model, a)
+            return self.p.encoder.encode(a)
         return (a[self._pos] - self._lo) / self._span
 
     def _connected_tree(self) -> cKDTree:
@@ -251,22 +218,22 @@ class ClosedLoopReacher:
         x = self._sensed(a)
         d_all, k_all = self._connected_tree().query(x)
         nearest = int(self.p.model.connected[int(k_all)])
-        if self._tree is None or self.loop._front is None:
+        if self._tree is None or not self.loop.has_goal:
             return nearest, 0.0, nearest
         d, k = self._tree.query(x, k=min(self.readout_k, self.active.size))
         d, k = np.atleast_1d(d), np.atleast_1d(k)
         if self.readout_radius is not None:
             k = k[d <= d[0] + self.readout_radius]
         cand = self.active[k]
-        return int(cand[int(np.argmin(self.loop._wave[cand]))]), float(d[0] - d_all), nearest
+        return int(cand[int(np.argmin(self.loop.wave_of(cand)))]), float(d[0] - d_all), nearest
 
     # -- the loop ---------------------------------------------------------------------------------
     def _command(self, n: int, last: np.ndarray) -> np.ndarray:
         """The next command row [q, qd]: neuron n's decoded motor state, rate-limited from last."""
         nxt = self.p.model.decoded[self.p.row([n])[0], features.MOTOR].astype(np.float64)
-        dq = np.clip(nxt[:5] - last[:5], -_STEP_VEL * VEL * self.dt, _STEP_VEL * VEL * self.dt)
+        dq = np.clip(nxt[:5] - last[:5], -self.step_vel * VEL * self.dt, self.step_vel * VEL * self.dt)
         nxt[:5] = np.clip(last[:5] + dq, _LIM[:, 0], _LIM[:, 1])
-        nxt[5:] = np.clip(nxt[5:], -_STEP_VEL * VEL, _STEP_VEL * VEL)
+        nxt[5:] = np.clip(nxt[5:], -self.step_vel * VEL, self.step_vel * VEL)
         return nxt
 
     def run(self, sense: Callable[[], np.ndarray], act: Callable[[np.ndarray], None], max_steps: int = 300,
@@ -294,11 +261,11 @@ class ClosedLoopReacher:
             hand = arm.head_to_chest(a[features.VISION])
             tracking = last is not None and bool(np.all(np.abs(q - last[:5]) <= self.track_tol + moved))
             if not tracking:  # start, or pushed: command from where the arm is
-                last = np.concatenate([q, np.clip(a[features.QD], -_STEP_VEL * VEL, _STEP_VEL * VEL)])
+                last = np.concatenate([q, np.clip(a[features.QD], -self.step_vel * VEL, self.step_vel * VEL)])
                 moved = np.zeros(5)
             a[features.MOTOR] = last
-            releasing = self.loop._release_left >= 0
-            live = target is not None and self.loop._front is not None and self.loop._wave[target] >= 0
+            releasing = self.loop.releasing
+            live = target is not None and self.loop.has_goal and self.loop.wave_of(target) >= 0
             err = self.prediction_error(q, target) if live else float("nan")
             gap = float("nan")
             if live and err <= self.confirm_tol:  # the sensation confirms the prediction

@@ -1,5 +1,6 @@
-"""Planner core (shared/planning/core.py) on small hand-built maps: the paper's four properties
-(III-B) for the default and the faithful mode, eq. 3's stability, K's effect, no_path.
+"""Planner core (shared/planning: modes, wavefront, eq. 3, closed loop) on small hand-built maps:
+the paper's four properties (III-B) for the default and the faithful mode, eq. 3's stability,
+K's effect, no_path.
 
 Maps use the index convention of shared/learning/model.py: B[i, j] > 0 means j fired right after i
 (an edge i -> j; the successors of r are row r of B).
@@ -16,7 +17,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import shortest_path
 
 from reach.shared.config import PlanConf
-from reach.shared.planning import (ClosedLoop, PlanGraph, plan, plan_default, plan_faithful, spread_step, spread_step_semi_implicit)
+from reach.shared.planning import (ClosedLoop, GoalImage, PlanGraph, Scratch, StartImage, plan, plan_default, plan_faithful,
+                                   spread_step, spread_step_semi_implicit)
 
 CONF = PlanConf()
 
@@ -84,8 +86,17 @@ def hops(B: sp.csr_matrix, start: int, goal: int) -> float:
     return shortest_path(B, directed=True, unweighted=True, indices=[start])[0, goal]
 
 
-def single(goal: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.array([goal]), np.array([0])
+def single(goal: int) -> GoalImage:
+    """Default mode's single goal neuron (seed wave 0)."""
+    return GoalImage.seeded([goal])
+
+
+def graded(goal: int) -> GoalImage:
+    """Faithful mode's single goal neuron (gamma 1)."""
+    return GoalImage.graded([goal])
+
+
+start = StartImage.of
 
 
 # ------------------------------------------------------------------------------------------
@@ -131,7 +142,7 @@ def test_semi_implicit_same_fixed_point_and_bounded():
 
 def test_faithful_first_move_only_once_activation_reaches():
     L = 10
-    r = plan_faithful(chain(L), 0, (np.array([L - 1]), np.array([1.0])), [L - 1], CONF, record=True)
+    r = plan_faithful(chain(L), start(0), graded(L - 1), CONF, record=True)
     assert r.reached and r.reason == "goal"
     # after t updates beta is non-zero within t - 1 hops of the goal: the start's successor (L-2
     # hops away) first gets beta > 0 at update L - 1, i.e. at step L - 2 with K = 1
@@ -145,7 +156,7 @@ def test_faithful_first_move_only_once_activation_reaches():
 def test_default_moves_only_after_wave_reached_start_and_stops_spreading_there():
     # chain 0..14, start 5: spreading must stop at 5 and never touch 0..4
     B = chain(15)
-    r = plan_default(B, 5, single(14), CONF, record=True)
+    r = plan_default(B, start(5), single(14), CONF, record=True)
     assert r.reached and r.neurons.tolist() == list(range(5, 15))
     waves = {int(i): w for w, idx, _ in r.beta_trace for i in idx}
     assert waves[5] == max(waves.values()) == 9  # the start is reached by the last wave
@@ -190,8 +201,8 @@ def test_paths_follow_synapses_both_modes(name):
     else:
         B, node = grid()
         s, goal = node(0, 0), node(3, 9)
-    d = plan_default(B, s, single(goal), CONF)
-    f = plan_faithful(B, s, (np.array([goal]), np.array([1.0])), [goal], CONF)
+    d = plan_default(B, start(s), single(goal), CONF)
+    f = plan_faithful(B, start(s), graded(goal), CONF)
     for r in (d, f):
         assert r.neurons[0] == s
         assert_follows_synapses(B, r.neurons)
@@ -204,21 +215,21 @@ def test_paths_follow_synapses_both_modes(name):
 def test_default_prefers_bundle_centre_among_equally_short_paths():
     """Equal hop counts: F[r, n] breaks the tie (the weight 1 chain over weight 0.5 cross links)."""
     B, node = grid(chains=3, L=6)
-    r = plan_default(B, node(1, 0), single(node(1, 5)), CONF)
+    r = plan_default(B, start(node(1, 0)), single(node(1, 5)), CONF)
     assert r.neurons.tolist() == [node(1, t) for t in range(6)]
 
 
 def test_graded_goal_group_ends_at_the_neuron_nearest_the_target():
     # group {6 (seed 0, at the target), 9 (seed 2, at the rim)} on the chain 0..9: the walk takes
     # the target neuron and does not go on to the rim
-    r = plan_default(chain(10), 0, (np.array([6, 9]), np.array([0, 2])), CONF)
+    r = plan_default(chain(10), start(0), GoalImage.seeded([6, 9], [0, 2]), CONF)
     assert r.reached and r.neurons[-1] == 6
     # the target neuron 9 three hops behind a rim neuron 6: with seed 3 at the rim the wave from
     # 9 arrives at 6 as early as its own seed, so the walk goes on inside the group to 9 ...
-    r = plan_default(chain(10), 0, (np.array([6, 9]), np.array([3, 0])), CONF)
+    r = plan_default(chain(10), start(0), GoalImage.seeded([6, 9], [3, 0]), CONF)
     assert r.reached and r.neurons[-1] == 9
     # ... with seed 2 the rim neuron fires first: entering the group there counts as arrival
-    r = plan_default(chain(10), 0, (np.array([6, 9]), np.array([2, 0])), CONF)
+    r = plan_default(chain(10), start(0), GoalImage.seeded([6, 9], [2, 0]), CONF)
     assert r.reached and r.neurons[-1] == 6
 
 
@@ -234,36 +245,36 @@ def test_default_reaches_whenever_a_path_exists():
         B = edges(n, pairs, rng.uniform(0.1, 1.0, len(pairs)))
         B.sum_duplicates()
         B.data = np.minimum(B.data, 1.0)
-        g = PlanGraph(B)
+        g, scratch = PlanGraph(B), Scratch(n)
         D = shortest_path(B, directed=True, unweighted=True)
         for s, goal in rng.integers(0, n, (15, 2)):
-            r = plan_default(g, int(s), single(int(goal)), g_conf)
+            r = plan_default(g, start(int(s)), single(int(goal)), g_conf, scratch)
             if np.isfinite(D[s, goal]):
                 assert r.reached and r.steps == D[s, goal], (trial, s, goal)
                 assert_follows_synapses(B, r.neurons)
             else:
                 assert not r.reached and r.reason == "no_path" and r.steps == 0
-        assert (g._wave == -1).all() and not g._fired.any()  # scratch left clean
+        assert scratch.clean  # scratch left clean
 
 
 def test_no_path_reported():
     B = edges(8, [(0, 1), (1, 2), (2, 3), (4, 5), (5, 6), (6, 7)])  # two disconnected chains
-    d = plan_default(B, 0, single(7), CONF)
-    f = plan_faithful(B, 0, (np.array([7]), np.array([1.0])), [7], CONF)
+    d = plan_default(B, start(0), single(7), CONF)
+    f = plan_faithful(B, start(0), graded(7), CONF)
     assert (d.reason, f.reason) == ("no_path", "no_path")
     assert not d.reached and not f.reached and d.neurons.tolist() == [0] == f.neurons.tolist()
     # the goal is upstream of the start: no path either
-    assert plan_default(B, 3, single(0), CONF).reason == "no_path"
+    assert plan_default(B, start(3), single(0), CONF).reason == "no_path"
 
 
 def test_default_max_waves():
-    r = plan_default(chain(30), 0, single(29), dataclasses.replace(CONF, max_waves=10))
+    r = plan_default(chain(30), start(0), single(29), dataclasses.replace(CONF, max_waves=10))
     assert r.reason == "max_waves" and not r.reached
 
 
 def test_default_walk_is_not_bounded_by_max_step():
     """The paper's 80 steps do not cap the default walk: its length is known from the waves."""
-    r = plan_default(chain(150), 0, single(149), CONF)
+    r = plan_default(chain(150), start(0), single(149), CONF)
     assert r.reached and r.steps == 149
 
 
@@ -278,7 +289,7 @@ def test_faithful_K_sets_first_move_and_success(K):
     not fit the remaining 80 - 48 steps, with K >= 2 it does."""
     L = 50
     conf = dataclasses.replace(CONF, spread_per_step=K)
-    r = plan_faithful(chain(L), 0, (np.array([L - 1]), np.array([1.0])), [L - 1], conf)
+    r = plan_faithful(chain(L), start(0), graded(L - 1), conf)
     assert r.first_move_step == math.ceil((L - 1) / K) - 1
     assert r.reached == (K >= 2)
     assert r.reason == ("goal" if K >= 2 else "max_step")
@@ -287,11 +298,11 @@ def test_faithful_K_sets_first_move_and_success(K):
 
 def test_faithful_explicit_diverges_on_a_hub_default_does_not():
     B, s, goal = hub_map(100)  # summed weights at the hub 100 > 2 / eta_B = 20
-    f = plan_faithful(B, s, (np.array([goal]), np.array([1.0])), [goal], CONF)
+    f = plan_faithful(B, start(s), graded(goal), CONF)
     assert f.reason == "diverged" and not f.reached
-    si = plan_faithful(B, s, (np.array([goal]), np.array([1.0])), [goal], CONF, scheme="semi_implicit")
+    si = plan_faithful(B, start(s), graded(goal), CONF, scheme="semi_implicit")
     assert si.reason != "diverged"
-    d = plan_default(B, s, single(goal), CONF)
+    d = plan_default(B, start(s), single(goal), CONF)
     assert d.reached and d.steps == hops(B, s, goal)
     assert_follows_synapses(B, d.neurons)
 
@@ -302,7 +313,7 @@ def test_faithful_restriction_is_exact():
     B, node = grid(chains=3, L=8)
     goal, s = node(2, 7), node(0, 0)
     conf = dataclasses.replace(CONF, max_step=40)
-    r = plan_faithful(B, s, (np.array([goal]), np.array([1.0])), [goal], conf, record=True)
+    r = plan_faithful(B, start(s), graded(goal), conf, record=True)
     # dense reference of Alg. 2
     Bd = B.astype(np.float64)
     beta, gam = np.zeros(B.shape[0]), np.zeros(B.shape[0])
@@ -427,7 +438,7 @@ def test_closed_loop_continues_after_a_perturbation(push):
 def test_closed_loop_matches_plan_default_without_perturbation():
     B, node = grid()
     g = PlanGraph(B)
-    r = plan_default(g, node(2, 0), single(node(0, 9)), CONF)
+    r = plan_default(g, start(node(2, 0)), single(node(0, 9)), CONF)
     loop = ClosedLoop(g, CONF)
     loop.set_goal(single(node(0, 9)))
     assert run_loop(loop, node(2, 0)) == r.neurons.tolist()
@@ -435,8 +446,8 @@ def test_closed_loop_matches_plan_default_without_perturbation():
 
 def test_plan_dispatch():
     B = chain(6)
-    assert plan(B, 0, [5], CONF).mode == "default"
-    assert plan(B, 0, [5], dataclasses.replace(CONF, mode="faithful")).mode == "faithful/explicit"
+    assert plan(B, start(0), single(5), CONF).mode == "default"
+    assert plan(B, start(0), graded(5), dataclasses.replace(CONF, mode="faithful")).mode == "faithful/explicit"
 
 
 def test_synthetic_bundle_map_default_reaches_every_reachable_goal():
@@ -452,7 +463,7 @@ def test_synthetic_bundle_map_default_reaches_every_reachable_goal():
     row = {s: k for k, s in enumerate(np.unique(S))}
     n_path = 0
     for s, q in zip(S, G):
-        r = plan_default(g, int(s), single(int(q)), CONF)
+        r = plan_default(g, start(int(s)), single(int(q)), CONF)
         d = D[row[s], q]
         assert r.reached == np.isfinite(d)
         if r.reached:
@@ -460,3 +471,16 @@ def test_synthetic_bundle_map_default_reaches_every_reachable_goal():
             assert r.steps == d
             assert_follows_synapses(m.B, r.neurons)
     assert n_path >= 15
+
+
+def test_closed_loop_read_only_views():
+    """What the body around the loop may read: has_goal, releasing, wave_of, active_neurons."""
+    loop = ClosedLoop(chain(6), CONF)
+    assert not loop.has_goal and not loop.releasing and loop.wave_of(0) == -1
+    assert loop.active_neurons(CONF.max_waves).size == 0
+    loop.set_goal(single(5))
+    assert loop.has_goal and not loop.releasing
+    assert loop.active_neurons(CONF.max_waves).tolist() == [0, 1, 2, 3, 4, 5]
+    assert loop.wave_of(np.array([5, 3, 0])).tolist() == [0, 2, 5] and loop.wave_of(1) == 4
+    loop.set_goal(None)
+    assert loop.releasing and loop.has_goal

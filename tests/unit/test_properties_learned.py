@@ -72,7 +72,8 @@ def goal_used(rp: ReachPlanner, target: np.ndarray, conf, plan) -> tuple[np.ndar
     wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
         conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
     for c in (conf, wide):
-        idx, val = rp.goal_of_target(target, c)
+        goal = rp.goal_of_target(target, c)
+        idx, val = goal.neurons, (goal.seed_waves if goal.seed_waves is not None else goal.gamma)
         if np.array_equal(np.sort(idx), np.sort(plan.goal_neurons)):
             return idx, val
     raise AssertionError("the plan's goal group is neither the configured nor the widened image")
@@ -177,7 +178,7 @@ def _reach(L: Learned, s0: int, g1: np.ndarray, event=None, at: int = 10**9):
     """Closed loop from start pose s0 to g1; ``event(reacher)`` runs before step ``at``.
     Returns (trace, final hand (3,), the hand when the event happened or None)."""
     L.sim.reset(L.qs[s0])
-    cl = ClosedLoopReacher(L.rp, L.cfg.plan, L.cfg.task.dt)
+    cl = ClosedLoopReacher(L.rp, L.cfg.plan, L.cfg.task.dt, L.cfg.loop)
     cl.set_target(g1)
     seen = {}
 

@@ -1,0 +1,57 @@
+"""The bundle map B prepared for planning (paper V-D): B and its transpose, nothing mutable.
+
+B is a ``scipy.sparse`` CSR matrix (N x N, float32, post x pre; see shared/learning/model.py):
+``B[i, j] > 0`` means neuron j fired right after neuron i, so the successors n of r are the
+non-zeros of row r of B (``F[r, n] = B[r, n]``, ``F = B.T``) and ``B @ beta`` carries activity
+from later neurons back to earlier ones (backward spreading from the goal).
+
+Prepare the map once with ``PlanGraph(B)`` (about the cost of one ``B.T.tocsr()``, see
+docs/measurements/planning.md) and pass the graph when planning repeatedly. A PlanGraph shares
+B's arrays and is never written after construction, so any number of threads may plan on it at
+once, each with its own ``Scratch`` (shared/planning/scratch.py); build a new graph when B
+changes (online learning).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+
+class PlanGraph:
+    """B prepared for planning (read-only after construction).
+
+    B: (N, N) CSR, row r = successors of r with weights F[r, n] = B[r, n], sorted indices, no
+        stored entry <= 0 (a stored zero is no synapse).
+    P: (N, N) CSR of B.T, row j = predecessors i of j (B[i, j] > 0): the wavefront's look-up.
+    p_ends, b_ends: views P.indptr[1:], B.indptr[1:] (row ends, saves a temporary per wave).
+    n: N. max_weight: the largest F[r, n] (0.0 for an empty map).
+    """
+
+    def __init__(self, B: sp.spmatrix | sp.sparray) -> None:
+        B = sp.csr_matrix(B)
+        if B.shape[0] != B.shape[1]:
+            raise ValueError(f"B must be square, got {B.shape}")
+        if B.nnz and (B.data <= 0).any():  # a stored zero is no synapse (successors are > 0)
+            B = B.copy()
+            B.data[B.data < 0] = 0
+            B.eliminate_zeros()
+        if not B.has_sorted_indices:
+            B = B.sorted_indices()
+        self.B = B
+        self.P = B.T.tocsr()
+        self.p_ends = self.P.indptr[1:]
+        self.b_ends = B.indptr[1:]
+        self.n = int(B.shape[0])
+        self.max_weight = float(B.data.max()) if B.nnz else 0.0
+
+    def successors(self, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """(n (k,) int32, F[r, n] (k,) float32): the successors of neuron r (row r of B)."""
+        lo, hi = self.B.indptr[r], self.B.indptr[r + 1]
+        return self.B.indices[lo:hi], self.B.data[lo:hi]
+
+
+def as_graph(B: PlanGraph | sp.spmatrix | sp.sparray) -> PlanGraph:
+    """B itself if it is already a PlanGraph, else a new one (O(nnz): prepare once when planning
+    repeatedly)."""
+    return B if isinstance(B, PlanGraph) else PlanGraph(B)

@@ -1,0 +1,68 @@
+"""The start and the goal as images on the map (the paper's discussion: states as groups of
+neurons; III-B's "image of completion")."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reach.shared.planning.sparse import as_idx
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class StartImage:
+    """Where a plan starts: neurons (k,) int64, in order of preference (nearest the sensed state
+    first); a single neuron is the paper's start. A mode decides how it uses a longer image
+    (default mode: spreading stops at the first wave that reaches any of the first
+    plan.start_group of them)."""
+
+    neurons: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "neurons", as_idx(self.neurons))
+
+    @classmethod
+    def of(cls, neurons: int | np.ndarray) -> "StartImage":
+        """A start image from a neuron index or indices (k,)."""
+        return cls(neurons=neurons)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GoalImage:
+    """The goal group: neurons (k,) int64 and how strongly each one is the goal.
+
+    seed_waves: (k,) int64, the wave at which each goal neuron starts firing (default mode's
+        latency code: 0 = at once; nearer the target = earlier).
+    gamma: (k,) float64, the goal activity of eq. 3 (faithful mode; 1 - d / radius for a target).
+    A mode reads the one it plans with; either may be None.
+    target: (3,) m, chest frame, when the image was made for a Cartesian target (None: a goal
+        state); radius: m, the radius of that image.
+    """
+
+    neurons: np.ndarray
+    seed_waves: np.ndarray | None = None
+    gamma: np.ndarray | None = None
+    target: np.ndarray | None = None
+    radius: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "neurons", as_idx(self.neurons))
+        if self.seed_waves is not None:
+            object.__setattr__(self, "seed_waves", as_idx(self.seed_waves))
+        if self.gamma is not None:
+            object.__setattr__(self, "gamma", np.asarray(self.gamma, np.float64).ravel())
+        if self.target is not None:
+            object.__setattr__(self, "target", np.asarray(self.target, np.float64))
+
+    @classmethod
+    def seeded(cls, neurons: int | np.ndarray, seed_waves: np.ndarray | None = None, **kw) -> "GoalImage":
+        """Goal neurons with their seed waves (zeros when None)."""
+        idx = as_idx(neurons)
+        return cls(neurons=idx, seed_waves=np.zeros(idx.size, np.int64) if seed_waves is None else seed_waves, **kw)
+
+    @classmethod
+    def graded(cls, neurons: int | np.ndarray, gamma: np.ndarray | None = None, **kw) -> "GoalImage":
+        """Goal neurons with their goal activity gamma (ones when None)."""
+        idx = as_idx(neurons)
+        return cls(neurons=idx, gamma=np.ones(idx.size) if gamma is None else gamma, **kw)

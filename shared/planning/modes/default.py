@@ -1,0 +1,190 @@
+"""Default mode: what works on the learned maps, spreading as a latency-coded wavefront.
+
+Spreading activation runs as a wavefront from the goal group backwards through B
+(shared/planning/wavefront.py): a neuron's activation encodes its arrival order, so beta keeps
+a gradient everywhere instead of saturating, and spreading stops as soon as the wavefront
+reaches the start (property 1: no motion before that); the walk is Alg. 2's competition
+chi = lambda beta + F[r, n] on that beta, and it ends at a goal neuron that has no successor of
+higher beta (a local source of the goal group). The measurements that chose it over Alg. 2 as
+written are in docs/measurements/planning.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from reach.shared.config import PlanConf
+from reach.shared.planning import goals
+from reach.shared.planning.competition import choose
+from reach.shared.planning.graph import PlanGraph, as_graph
+from reach.shared.planning.images import GoalImage, StartImage
+from reach.shared.planning.modes.base import Mode
+from reach.shared.planning.result import PlanResult, Reason
+from reach.shared.planning.scratch import Scratch
+from reach.shared.planning.sparse import I64
+from reach.shared.planning.wavefront import Wavefront
+
+
+def _walk(g: PlanGraph, start: int, wf: Wavefront, goal_set: set[int], lam: float,
+          max_steps: int, scratch: Scratch) -> tuple[list[int], Reason]:
+    """Alg. 2's competition from start on the wavefront's latency code, until a local source.
+
+    Per step: chi_n = lambda beta_n + F[r, n] over the active successors n of r, written on the
+    waves (beta_n = 1 - wave_n q, q = 1 / (max_waves + 1)) as F[r, n] - lambda q wave_n + lambda,
+    argmax. Refractoriness cannot bind on a static latency code (beta rises strictly along the
+    walk, so no neuron comes twice); should the winner have fired already, that step is run by the
+    general competition (competition.choose) with the refractory set. Stops at a goal neuron with no
+    successor of higher beta ("goal"), at a neuron with no candidate ("stuck"), or after max_steps
+    moves ("max_step"). Returns (path, reason).
+    """
+    indptr, indices, data, wave = g.B.indptr, g.B.indices, g.B.data, wf.wave
+    lq = lam / (wf.max_waves + 1.0)
+    path, seen = [int(start)], {int(start)}
+    while True:
+        r = path[-1]
+        lo, hi = indptr[r], indptr[r + 1]
+        n = -1
+        if hi > lo:
+            succ = indices[lo:hi]
+            wv = wave[succ]
+            chi = data[lo:hi] - lq * wv  # chi - lambda
+            chi[wv < 0] = -np.inf  # beta = 0: no candidate
+            k = int(chi.argmax())
+            if wv[k] >= 0:
+                n = int(succ[k])
+        if n in seen:  # cannot happen on a static latency code; kept for safety
+            fired = scratch.fired
+            fired[np.asarray(path, I64)] = True
+            try:
+                n, _ = choose(g, r, wf.beta, fired, lam)
+            finally:
+                fired[np.asarray(path, I64)] = False
+        if r in goal_set and (n < 0 or wave[n] >= wave[r]):  # no successor of higher beta
+            return path, "goal"
+        if n < 0:
+            return path, "stuck"
+        if len(path) > max_steps:
+            return path, "max_step"
+        path.append(n)
+        seen.add(n)
+
+
+
+
+def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage, conf: PlanConf,
+                 scratch: Scratch | None = None, record: bool = False) -> PlanResult:
+    """Default planner: latency-coded wavefront spreading, then Alg. 2's competition.
+
+    B: (N, N) CSR post x pre, or a PlanGraph. start: one neuron, or a start GROUP (k,) of
+    candidate neurons in order of preference (nearest the sensed state first): spreading stops
+    at the first wave that reaches any of the first conf.start_group of them, and the most
+    preferred active one is the start (the paper's discussion: states as groups of neurons; the
+    single nearest neuron is often a babbled trajectory's END, a sink with no way out; see
+    docs/measurements/planning.md); when the wavefront dies out first, the most preferred of all
+    k that it reached. goal: the goal group and the wave at which each of its neurons starts
+    firing, seed_waves (k,) int (0 for a single goal neuron; goals.target_goal grades it by
+    distance to the target). conf: lam, max_waves, max_step, start_group. scratch: a Scratch of
+    N neurons (None: a new one).
+
+    Spreading (replaces eq. 3): wave w activates the not-yet-active predecessors of wave w - 1
+    (sparse row gathers on B.T, no loop over neurons) and the goal neurons seeded at w;
+    beta_i = 1 - wave_i / (max_waves + 1). It stops as soon as the start is active (property 1:
+    movement begins only then), or with "no_path" when the wavefront dies out, or "max_waves".
+
+    Walk: from r, candidates are the successors with beta > 0 that are not refractory,
+    chi = lambda beta + F[r, n], the argmax fires. Every non-goal active neuron has a successor
+    one wave earlier (the one that activated it), so beta rises by 1 / (max_waves + 1) per move,
+    and with lambda / (max_waves + 1) > max F (1e3 / 401 = 2.5 > 1 with the paper's lambda) the
+    gradient decides and F only breaks ties between equally near successors (it prefers the
+    bundle's centre): the walk takes exactly wave(start) - wave(end) moves, never revisits a neuron
+    and never gets stuck. The step cap is max(conf.max_step, wave(start) + 1), so the paper's 80
+    steps never cut a path short (the path length is known from the wave count). The path is
+    thus a shortest one in synapse hops (property 2). It ends at a goal neuron with no successor
+    of higher beta: where the graded image of completion is nearest its centre along the bundles
+    (a goal neuron whose seed wave is earlier than the wave from the centre would reach it counts
+    as arrival).
+
+    Why not eq. 3: each change answers one of faithful mode's measured failures (divergence and
+    saturation, the late first move, the walker passing its goal); the figures and where they
+    came from are in docs/measurements/planning.md (section default mode).
+    """
+    t0 = time.perf_counter()
+    g = as_graph(B)
+    if goal.seed_waves is None:
+        raise ValueError("default mode needs the goal's seed waves")
+    idx, seeds = goal.neurons, goal.seed_waves
+    goal_set = set(idx.tolist())
+    starts = start.neurons
+    if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
+        raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
+    if scratch is None:
+        scratch = Scratch(g.n)
+    wf = Wavefront(g, idx, seeds, conf.max_waves, scratch, record=record)
+    t1 = time.perf_counter()
+    try:
+        if starts.size == 1:
+            r0 = int(starts[0])
+            status = wf.run_until(r0)
+        else:
+            primary = starts[:max(1, int(conf.start_group))]
+            status, r0 = wf.run_until_any(primary)
+            if status == "no_path" and starts.size > primary.size:
+                # the wavefront is complete: take the most preferred candidate it reached
+                act = np.flatnonzero(wf.wave[starts] >= 0)
+                if act.size:
+                    status, r0 = "reached", int(starts[act[0]])
+            r0 = int(starts[0]) if r0 < 0 else r0
+        t2 = time.perf_counter()
+        if status != "reached":
+            path, reason = [r0], status
+        else:
+            cap = max(int(conf.max_step), int(wf.wave[r0]) + 1)  # binds only if F can outvote beta
+            path, reason = _walk(g, r0, wf, goal_set, conf.lam, cap, scratch)
+        waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
+    finally:
+        wf.reset()
+    t3 = time.perf_counter()
+    reached = reason == "goal"
+    return PlanResult(reached=reached, neurons=np.asarray(path, I64), steps=len(path) - 1,
+                      first_move_step=0 if len(path) > 1 else -1,
+                      first_move_update=waves if len(path) > 1 else -1,
+                      reason=reason, mode="default", waves=waves, touched=touched, beta_trace=trace,
+                      timing=dict(setup=t1 - t0, spread=t2 - t1, walk=t3 - t2, total=t3 - t0))
+
+
+class DefaultMode(Mode):
+    """The wavefront planner: a start image over the proprioceptive positions (the nearest
+    movers), a goal group seeded by distance to the target, the decoded path smoothed before
+    execution, and one wider goal image when the first has no path."""
+
+    name = "default"
+    smooths = True
+
+    def plan(self, graph: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
+             scratch: Scratch | None = None, record: bool = False) -> PlanResult:
+        return plan_default(graph, start, goal, conf, scratch, record)
+
+    def start_image(self, planner, conf, joints, state) -> StartImage:
+        return StartImage.of(planner.start_group(joints, state, conf.start_group * conf.start_fallback))
+
+    def goal_image(self, planner, target, radius, conf) -> GoalImage:
+        idx, seeds = goals.target_goal(planner.model, target, radius, conf.goal_seed_waves, planner.tree_hand)
+        return GoalImage(neurons=idx, seed_waves=seeds, target=target, radius=radius)
+
+    def goal_at(self, neuron: int) -> GoalImage:
+        return GoalImage.seeded([neuron])
+
+    def replan(self, planner, result, start, goal, conf, scratch, record):
+        """No path from a target's image of completion: widen it to everything within
+        reach_tolerance, graded at the same waves per metre (held-out off-arc goals often have
+        no path from the narrow group, see docs/measurements/planning.md)."""
+        if result.reason != "no_path" or goal.target is None or conf.goal_radius >= conf.reach_tolerance:
+            return result, goal
+        wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
+            conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+        goal = planner.goal_of_target(goal.target, wide)
+        return self.plan(planner.graph, start, goal, wide, scratch, record), goal

@@ -1,0 +1,62 @@
+"""Per-plan scratch arrays: what makes a plan cost O(touched part of the map), not O(N).
+
+A plan marks the neurons it touches in (N,) arrays and restores them afterwards, so the arrays
+are allocated once and reused; they are the only state a plan writes. Each concurrent plan needs
+its own ``Scratch``: a ``ScratchPool`` hands one to each caller (threads included) and takes it
+back clean.
+"""
+
+from __future__ import annotations
+
+import threading
+from contextlib import contextmanager
+from typing import Iterator
+
+import numpy as np
+
+
+class Scratch:
+    """Scratch arrays for one plan at a time on a map of n neurons.
+
+    wave: (n,) int32, the wavefront's arrival wave of each neuron, -1 = inactive.
+    fired: (n,) bool, the refractory neurons of one plan (Alg. 2's fired_neurons).
+    stamp: (n,) int32, de-duplication without sorting (any content: written before it is read).
+    Every user restores wave to -1 and fired to False before it lets go (``clean`` checks).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = int(n)
+        self.wave = np.full(self.n, -1, np.int32)
+        self.fired = np.zeros(self.n, bool)
+        self.stamp = np.zeros(self.n, np.int32)
+
+    @property
+    def clean(self) -> bool:
+        """Whether wave and fired are back to their rest state (O(n): for tests)."""
+        return bool((self.wave == -1).all() and not self.fired.any())
+
+
+class ScratchPool:
+    """Scratch for any number of concurrent plans on one map of n neurons.
+
+    ``with pool.take() as s:`` lends a Scratch no other caller holds (a new one when all are
+    lent), and keeps it for the next caller afterwards: the pool grows to the largest number of
+    plans that ran at once.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = int(n)
+        self._free: list[Scratch] = []
+        self._lock = threading.Lock()
+
+    @contextmanager
+    def take(self) -> Iterator[Scratch]:
+        with self._lock:
+            s = self._free.pop() if self._free else None
+        if s is None:
+            s = Scratch(self.n)
+        try:
+            yield s
+        finally:
+            with self._lock:
+                self._free.append(s)
