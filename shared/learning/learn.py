@@ -11,8 +11,9 @@ then decode the connected neurons once for planning.
 ``warm_up()`` (re-exported from shared.autoencoder) pays torch's ~1.5 s of lazy imports once.
 
 ``online_update(model, ds_new, cfg)`` keeps the neurons and the autoencoder and continues eq. 1
-from ``model.B`` at ``model.clock``. ``encode_states`` and ``decode_neurons`` are the planner's
-way into and out of the map (the torch autoencoder is rebuilt once per model version and cached).
+from ``model.B`` at ``model.clock``. ``encode_states`` and ``decode_neurons`` go into and out of the
+map through a small per-process cache (the torch autoencoder rebuilt once per model version); the
+planner owns its own ``shared.learning.encoder.Encoder`` instead.
 """
 
 from __future__ import annotations
