@@ -23,6 +23,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from reach.shared.errors import BadRequest
+
 
 @dataclass
 class ZenohConf:
@@ -174,7 +176,7 @@ class Config:
     paths: PathsConf = field(default_factory=PathsConf)
 
 
-class ConfigError(ValueError):
+class ConfigError(BadRequest):
     """A configuration key or value that does not fit the schema."""
 
 

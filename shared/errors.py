@@ -32,3 +32,14 @@ class NotFound(ReachError, LookupError):
     """Something the request needs is not there (a model, a dataset, a sim)."""
 
     code = "not_found"
+
+
+class Unreachable(BadRequest):
+    """A target the learned map does not cover: no learned hand position lies near it.
+
+    The root of planning's ``goals.Unreachable``; the oracle's IK failure
+    (``oracle.Unreachable``, code ``ik_unreachable``) is a different thing: the arm itself
+    cannot get there.
+    """
+
+    code = "unreachable"

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from reach.shared.errors import BadRequest
 from reach.shared.learning.dataset import Dataset
 from reach.shared.learning.model import Model
 
@@ -67,7 +68,9 @@ def file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-class DatasetError(ValueError):
+class DatasetError(BadRequest):
+    """A dataset name, its parameters or its stored files that do not fit."""
+
     code = "bad_dataset"
 
 

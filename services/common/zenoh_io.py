@@ -22,6 +22,7 @@ import zenoh
 
 from reach.shared.wire import codec, keys
 from reach.shared.config import Config
+from reach.shared.errors import ReachError
 
 log = logging.getLogger("reach.zenoh")
 
@@ -109,9 +110,9 @@ class Handler:
 class Service:
     """A service process: a liveliness token, queryables served on one worker thread, publishers.
 
-    Handlers get the decoded, schema-checked request and return the reply map. A MessageError
-    or ValueError becomes an error reply (code ``bad_request`` unless the exception carries a
-    ``code``); any other exception becomes ``internal`` with its message. The service keeps going.
+    Handlers get the decoded, schema-checked request and return the reply map. A ReachError
+    becomes an error reply with its code and field; any other exception becomes ``internal``
+    with its message and a log line. The service keeps going.
     """
 
     def __init__(self, cfg: Config, name: str, instance: str | int = "0"):
@@ -164,13 +165,9 @@ class Service:
                 req = codec.decode(payload, h.schema)
                 reply = h.fn(req)
                 query.reply(query.key_expr, codec.encode(reply))
-            except codec.MessageError as e:
-                self.log.warning("bad request on %s: %s", h.key, e)
+            except ReachError as e:
+                self.log.warning("rejected request on %s: [%s] %s", h.key, e.code, e)
                 query.reply_err(codec.encode_error(e.code, str(e), e.field))
-            except ValueError as e:
-                code = getattr(e, "code", "bad_request")
-                self.log.warning("rejected request on %s: %s", h.key, e)
-                query.reply_err(codec.encode_error(code, str(e), getattr(e, "field", "")))
             except Exception as e:  # keep serving whatever happens
                 self.log.error("internal error on %s: %s\n%s", h.key, e, traceback.format_exc())
                 query.reply_err(codec.encode_error("internal", f"{type(e).__name__}: {e}"))

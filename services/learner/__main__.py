@@ -23,6 +23,7 @@ from reach.services.common.supervise import home_dir
 from reach.services.common.zenoh_io import Service
 from reach.shared.wire import codec, keys
 from reach.shared import config
+from reach.shared.errors import NotFound
 from reach.shared.learning.dataset import Dataset
 
 TRAIN = codec.Schema(optional={
@@ -32,7 +33,9 @@ TRAIN = codec.Schema(optional={
 MODEL = codec.Schema(optional={"version": codec.Scalar(str)})
 
 
-class NoDataset(ValueError):
+class NoDataset(NotFound):
+    """No training dataset is stored, or the one named cannot be loaded."""
+
     code = "no_dataset"
 
 
@@ -104,9 +107,7 @@ def build(cfg: config.Config) -> Service:
         try:
             return dict(manifest=store.model_manifest(home, req.get("version")))
         except FileNotFoundError as e:
-            err = ValueError(str(e))
-            err.code = "no_model"
-            raise err from None
+            raise NotFound(str(e), code="no_model") from None
 
     def on_episode(ep: dict) -> None:
         if not cfg.bundle.online or store.current_version(home) is None:

@@ -31,6 +31,7 @@ from reach.services.common.zenoh_io import NoReply, Service, call
 from reach.shared.wire import codec, keys
 from reach.shared import config
 from reach.shared.body import features
+from reach.shared.errors import ReachError
 from reach.shared.planning import goals
 
 _PARAMS = {f.name: f for f in dataclasses.fields(config.PlanConf)}
@@ -48,10 +49,11 @@ PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params":
 STATUS = codec.Schema()
 
 
-class PlanError(ValueError):
+class PlanError(ReachError):
+    """A plan request that cannot be served: code no_model, no_sim or unreachable."""
+
     def __init__(self, code: str, message: str, field: str = ""):
-        super().__init__(message)
-        self.code, self.field = code, field
+        super().__init__(message, field=field, code=code)
 
 
 def build(cfg: config.Config) -> Service:

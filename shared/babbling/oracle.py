@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reach.shared.body import arm, kinematics
+from reach.shared.errors import BadRequest
 
 N_J = arm.N_ACTIVE
 # IK solutions (and trajectories) keep this margin from the joint limits.
@@ -35,8 +36,14 @@ _POSTURE_STILL = 1e-5
 _SPEED_GRID = 1001
 
 
-class Unreachable(ValueError):
-    """IK could not bring the hand within tol of the target; ``distance`` is what remained (m)."""
+class Unreachable(BadRequest):
+    """IK could not bring the hand within tol of the target; ``distance`` is what remained (m).
+
+    Not planning's ``goals.Unreachable`` (code ``unreachable``: the learned map does not cover a
+    target): this is the arm itself not getting there, hence a code of its own.
+    """
+
+    code = "ik_unreachable"
 
     def __init__(self, target: np.ndarray, distance: float, tol: float):
         self.target = np.asarray(target, dtype=float)

@@ -21,6 +21,7 @@ import numpy as np
 
 from reach.shared.body import arm, features, robot
 from reach.shared.config import Config
+from reach.shared.errors import BadRequest
 
 N_J = arm.N_ACTIVE
 _LIM = arm.LIMITS[:N_J]
@@ -29,12 +30,14 @@ _TOL = 1e-9  # rad: slack on the limits for round-off in callers' arithmetic
 _HEAD_R, _HEAD_P = arm.head_rotation(), arm.HEAD_POS  # arm.chest_to_head, unrolled for the hot loop
 
 
-class CommandError(ValueError):
+class CommandError(BadRequest):
     """A bad command, start or fk input. ``field`` names the argument (``cmd``, ``start``, ``q``)."""
 
     def __init__(self, field: str, message: str):
-        super().__init__(f"{field}: {message}")
-        self.field = field
+        super().__init__(message, field=field)
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.message}"
 
 
 @dataclass

@@ -19,10 +19,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from reach.shared import errors
 from reach.shared.learning.model import Model
 
 
-class Unreachable(ValueError):
+class Unreachable(errors.Unreachable):
     """No connected neuron's hand lies within the goal radius of the target."""
 
     def __init__(self, target: np.ndarray, radius: float, distance: float) -> None:

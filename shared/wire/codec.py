@@ -20,17 +20,19 @@ from typing import Any
 import msgpack
 import numpy as np
 
+from reach.shared.errors import BadRequest
+
 SCHEMA_VERSION = 1
 
 
-class MessageError(ValueError):
+class MessageError(BadRequest):
     """A message that does not fit its schema. ``code`` is machine-readable, ``field`` a path."""
 
     def __init__(self, field: str, message: str, code: str = "bad_request"):
-        super().__init__(f"{field}: {message}" if field else message)
-        self.field = field
-        self.code = code
-        self.message = message
+        super().__init__(message, field=field, code=code)
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.message}" if self.field else self.message
 
 
 # --- arrays -----------------------------------------------------------------------------
