@@ -49,13 +49,14 @@ def cmd_sim_check(args, cfg) -> int:
     """FK and execute against a running sim (the foundation's main job)."""
     import numpy as np
     from reach.services.common.zenoh_io import call, open_session
+    from reach.shared.body import min_jerk
     from reach.shared.wire import keys
     q0 = np.array([0.3, -0.3, 0.2, 0.8, 0.3])
     q1 = np.array([0.9, -0.6, -0.2, 1.4, 0.6])
     n = int(round(2.0 / cfg.task.dt)) + 1
     tau = np.linspace(0, 1, n)[:, None]
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / 2.0
+    s, ds = min_jerk.profile_expanded(tau)
+    ds = ds / 2.0
     cmd = np.hstack([q0 + (q1 - q0) * s, (q1 - q0) * ds])
     with open_session(cfg, connect_timeout_ms=5000) as session:
         fk = call(session, keys.sim(args.id, "fk"), {"q": q1})

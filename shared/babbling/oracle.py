@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reach.shared.body import arm, kinematics
+from reach.shared.body.min_jerk import profile as min_jerk_profile
 from reach.shared.errors import BadRequest
 
 N_J = arm.N_ACTIVE
@@ -138,13 +139,6 @@ def _n_samples(duration: float, dt: float) -> int:
 def _tau(duration: float, dt: float) -> np.ndarray:
     """Normalised time (n,) in [0, 1] of the samples k dt."""
     return np.clip(np.arange(_n_samples(duration, dt)) * dt / duration, 0.0, 1.0)
-
-
-def min_jerk_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, both shaped like tau."""
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    return s, ds
 
 
 def bump(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

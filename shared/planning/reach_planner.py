@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from reach.shared.body import arm, features, kinematics
+from reach.shared.body import arm, features, kinematics, min_jerk
 from reach.shared.planning import goals
 from reach.shared import planning
 from reach.shared.config import PlanConf
@@ -90,7 +90,7 @@ def time_law(q: np.ndarray, dt: float, min_duration: float, vel_margin: float = 
     def sample(T: float) -> tuple[np.ndarray, np.ndarray]:
         n = max(int(np.ceil(T / dt - 1e-9)), 1) + 1
         tau = np.linspace(0.0, 1.0, n)
-        s = total * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+        s = total * min_jerk.profile_expanded(tau)[0]
         u = np.interp(s, s_knots, idx) if total > 0 else np.zeros(n)
         qs = np.stack([np.interp(u, idx, q[:, j]) for j in range(q.shape[1])], axis=1)
         return u, qs
@@ -99,7 +99,7 @@ def time_law(q: np.ndarray, dt: float, min_duration: float, vel_margin: float = 
     T0 = 1.0
     fine = 400
     tau = np.linspace(0, 1, fine + 1)
-    s = total * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    s = total * min_jerk.profile_expanded(tau)[0]
     u_f = np.interp(s, s_knots, idx) if total > 0 else np.zeros_like(s)
     q_f = np.stack([np.interp(u_f, idx, q[:, j]) for j in range(q.shape[1])], axis=1)
     peak = np.abs(np.diff(q_f, axis=0)).max(axis=0) * fine / T0  # rad/s at T0
