@@ -141,7 +141,7 @@ def _learn_overrides(args) -> list[str]:
 def cmd_learn(args, cfg) -> int:
     if args.local:
         from reach.services.common.supervise import home_dir
-        from reach.services.learner.__main__ import learn_and_store
+        from reach.services.common.pipeline import learn_and_store
         from reach.shared import config
         from tqdm import tqdm
         bar = tqdm(total=100, desc="learn", unit="%")

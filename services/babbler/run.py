@@ -192,8 +192,7 @@ def run_local(cfg: Config, home, params: RunParams, n_sims: int = 1, progress=No
         sim = Sim(cfg)
 
         def execute(cmd, start, sim=sim):
-            ex = sim.execute(cmd, start=start)
-            return dict(samples=ex.samples, hand=ex.hand, final_hand=ex.final_hand, final_q=ex.final_q)
+            return sim.execute(cmd, start=start).as_dict()
 
         pool.add(f"local-{k}", execute)
     run.wait(pool)

@@ -115,7 +115,7 @@ class LocalBackend:
         return p.name(), store.load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:
-        from reach.services.learner.__main__ import learn_and_store
+        from reach.services.common.pipeline import learn_and_store
         from reach.services.common import store
         from reach.shared.planning.reach_planner import ReachPlanner
         version, _ = learn_and_store(cfg, self.home, dataset)

@@ -18,25 +18,19 @@ import time
 import numpy as np
 
 from reach.services.common import store
+from reach.services.common.pipeline import episodes_to_dataset, learn_and_store
 from reach.services.common.cli_args import service_main
 from reach.services.common.supervise import home_dir
 from reach.services.common.zenoh_io import Service
 from reach.shared.wire import codec, keys
 from reach.shared import config
 from reach.shared.errors import NotFound
-from reach.shared.learning.dataset import Dataset
 
 TRAIN = codec.Schema(optional={
     "dataset": codec.Scalar(str), "latent_dim": codec.Scalar(int, lo=2, hi=10), "phi": codec.Scalar(int, lo=1, hi=50),
     "resolution_factor": codec.Scalar(float, lo=0.1, hi=20), "variant": codec.Scalar(str, ("lnr", "fix", "par")),
     "set": codec.Any_()})
 MODEL = codec.Schema(optional={"version": codec.Scalar(str)})
-
-
-class NoDataset(NotFound):
-    """No training dataset is stored, or the one named cannot be loaded."""
-
-    code = "no_dataset"
 
 
 def train_config(cfg: config.Config, req: dict) -> config.Config:
@@ -51,34 +45,6 @@ def train_config(cfg: config.Config, req: dict) -> config.Config:
         return config.override(cfg, ov + extra)
     except config.ConfigError as e:
         raise codec.MessageError("set", str(e)) from None
-
-
-def learn_and_store(cfg: config.Config, home, dataset: str | None, progress=None) -> tuple[str, dict]:
-    """Learn from a stored dataset, store the model atomically, make it CURRENT."""
-    from reach.shared.learning.learn import learn
-    names = store.list_datasets(home, "train")
-    name = dataset or (names[0] if names else None)
-    if name is None:
-        raise NoDataset("no training dataset stored yet: run `reach babble` first")
-    ds_store = store.DatasetStore(home, name)
-    try:
-        ds = ds_store.load()
-    except (FileNotFoundError, store.DatasetError) as e:
-        raise NoDataset(f"dataset {name!r}: {e}") from None
-    model = learn(ds, cfg, progress=progress, checksum=ds_store.checksum())
-    model.metrics.update(dataset=name, latent_dim=cfg.ae.latent_dim, phi=cfg.bundle.phi, variant=cfg.bundle.variant,
-                         resolution_factor=cfg.map.resolution_factor)
-    path = store.save_model(home, model)
-    return model.version, dict(model.metrics, path=str(path))
-
-
-def episodes_to_dataset(eps: list[dict], dt: float) -> Dataset:
-    lens = [len(e["samples"]) for e in eps]
-    return Dataset(np.concatenate([e["samples"] for e in eps]), np.concatenate([e["hand"] for e in eps]),
-                   np.concatenate([[0], np.cumsum(lens)]).astype(np.int64),
-                   np.array([int(e["start_id"]) for e in eps], np.int32), np.array([e["goal"] for e in eps]),
-                   np.array([e["q_goal"] for e in eps]), np.array([int(e["seed"]) for e in eps], np.int64),
-                   np.array([int(e["episode_id"]) for e in eps], np.int64), dt)
 
 
 def build(cfg: config.Config) -> Service:

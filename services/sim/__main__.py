@@ -39,9 +39,7 @@ def build(cfg, sim_id: int) -> Service:
         def on_sample(k: int, a: np.ndarray) -> None:
             svc.publish(stream_key, {"k": k, "a": a}, reliable=False)
 
-        ex = sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample)
-        return dict(samples=ex.samples, hand=ex.hand, t=ex.t, final_q=ex.final_q,
-                    final_hand=ex.final_hand, wall_s=float(ex.wall_s))
+        return sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample).as_dict()
 
     def fk(req: dict) -> dict:
         # one configuration (5,) or a batch (K, 5)

@@ -67,6 +67,11 @@ class Execution:
     final_hand: np.ndarray
     wall_s: float
 
+    def as_dict(self) -> dict[str, np.ndarray | float]:
+        """The execution as a message map (the sim service's execute reply)."""
+        return dict(samples=self.samples, hand=self.hand, t=self.t, final_q=self.final_q,
+                    final_hand=self.final_hand, wall_s=float(self.wall_s))
+
 
 # ----------------------------------------------------------------------------- validation
 
