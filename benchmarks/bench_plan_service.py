@@ -53,7 +53,7 @@ def main() -> None:
     torch.set_num_threads(1)  # as services/planner does
     from reach.services.common import store
     from reach.services.common.zenoh_io import call, open_session, wait_alive
-    from reach.services.planner.__main__ import PLAN
+    from reach.services.planner.service import PLAN
     from reach.shared.wire import codec, keys
     from reach.shared import config
     from reach.shared.planning import goals

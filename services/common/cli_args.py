@@ -17,28 +17,18 @@ def load_config(args: argparse.Namespace) -> config.Config:
     return config.load(args.config, args.set)
 
 
-def service_main(name: str, description: str, build, torch_threads: int | None = None,
-                 instance_arg: bool = False) -> None:
-    """The ``main()`` of every service: parse --config/--set (and --id), log, build, serve.
-
-    ``build(cfg)`` (or ``build(cfg, id)``) returns a Service; its optional ``close()`` hook runs
-    after the loop ends. ``torch_threads``: set before building (1 on this 2-core machine).
-    """
-    from reach.services.common.zenoh_io import setup_logging
-    p = argparse.ArgumentParser(prog=f"python -m reach.services.{name}", description=description)
-    if instance_arg:
+def service_main(cls) -> None:
+    """The ``main()`` of every service class: parse --config/--set (and --id for a per-sim
+    service), log, set torch's threads when the class asks, serve until SIGTERM."""
+    from reach.services.common.zenoh_io import serve, setup_logging
+    p = argparse.ArgumentParser(prog=f"python -m reach.services.{cls.name}", description=cls.description)
+    if cls.per_sim:
         p.add_argument("--id", type=int, default=0)
     add_config_args(p)
     args = p.parse_args()
-    setup_logging(f"{name}-{args.id}" if instance_arg else name)
+    setup_logging(f"{cls.name}-{args.id}" if cls.per_sim else cls.name)
     cfg = load_config(args)
-    if torch_threads is not None:
+    if cls.torch_threads is not None:
         import torch
-        torch.set_num_threads(torch_threads)
-    svc = build(cfg, args.id) if instance_arg else build(cfg)
-    try:
-        svc.run()
-    finally:
-        close = getattr(svc, "close_recorder", None)
-        if close:
-            close()
+        torch.set_num_threads(cls.torch_threads)
+    serve(cls, cfg, args.id if cls.per_sim else "0")

@@ -1,8 +1,8 @@
-"""Zenoh plumbing shared by the services: sessions, a queryable service loop, client calls.
+"""Zenoh plumbing shared by the services: sessions, client calls, a service's port and its loop.
 
-Pitfalls handled here (../shared/STACK-NOTES.md): no multicast (clients connect to one router on
-loopback), answer every query inside ``with query:``, never block in a Zenoh callback (queries go
-to a worker thread), close the session on SIGTERM so the interpreter can exit.
+Pitfalls handled here: no multicast (clients connect to one router on loopback), answer every
+query inside ``with query:``, never block in a Zenoh callback (queries go to a worker thread),
+close the session on SIGTERM so the interpreter can exit.
 """
 
 from __future__ import annotations
@@ -13,16 +13,14 @@ import queue
 import signal
 import threading
 import time
-import traceback
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import zenoh
 
+from reach.services.common.service import Service, answer
 from reach.shared.wire import codec, keys
 from reach.shared.config import Config
-from reach.shared.errors import ReachError
 
 log = logging.getLogger("reach.zenoh")
 
@@ -100,122 +98,117 @@ def wait_alive(session: zenoh.Session, wanted: list[tuple[str, str]], timeout: f
         time.sleep(0.1)
 
 
-@dataclass
-class Handler:
-    key: str
-    schema: codec.Schema
-    fn: Callable[[dict[str, Any]], dict[str, Any]]
+class ZenohPort:
+    """A service's Zenoh side (``service.Port``): publishers made on first use, calls, liveliness."""
 
-
-class Service:
-    """A service process: a liveliness token, queryables served on one worker thread, publishers.
-
-    Handlers get the decoded, schema-checked request and return the reply map. A ReachError
-    becomes an error reply with its code and field; any other exception becomes ``internal``
-    with its message and a log line. The service keeps going.
-    """
-
-    def __init__(self, cfg: Config, name: str, instance: str | int = "0"):
-        self.cfg, self.name, self.instance = cfg, name, str(instance)
-        self.log = logging.getLogger(f"reach.{name}.{instance}")
-        self.handlers: list[Handler] = []
-        self.session: zenoh.Session | None = None
-        self.stop = threading.Event()
-        self._queue: queue.Queue = queue.Queue()
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session = session
         self._pubs: dict[str, Any] = {}
-        self._entities: list[Any] = []
-        self._background: list[Callable[[], None]] = []
-        self._subs: list[tuple[str, Callable[[dict[str, Any]], None]]] = []
-
-    def handle(self, key: str, schema: codec.Schema, fn: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
-        self.handlers.append(Handler(key, schema, fn))
-
-    def background(self, fn: Callable[[], None]) -> None:
-        """Run ``fn`` on its own thread once the session is open (it should watch self.stop)."""
-        self._background.append(fn)
-
-    def subscribe(self, key: str, fn: Callable[[dict[str, Any]], None]) -> None:
-        """Decode messages on ``key`` and pass them to ``fn`` on the worker thread."""
-        self._subs.append((key, fn))
 
     def publish(self, key: str, msg: dict[str, Any], reliable: bool = True) -> None:
         """Publish ``msg``; reliable data blocks under congestion, telemetry may be dropped."""
-        if self.session is None:
-            return
         pub = self._pubs.get(key)
         if pub is None:
             cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
             pub = self._pubs[key] = self.session.declare_publisher(key, congestion_control=cc)
         pub.put(codec.encode(msg))
 
-    # -- the loop ------------------------------------------------------------------------
+    def call(self, key: str, msg: dict[str, Any] | None = None, timeout: float = 30.0) -> dict[str, Any]:
+        return call(self.session, key, msg, timeout=timeout)
 
-    def _serve_one(self, item: Any) -> None:
+    def alive(self, timeout: float = 1.0) -> list[tuple[str, str]]:
+        return alive(self.session, timeout=timeout)
+
+    def close(self) -> None:
+        for p in self._pubs.values():
+            try:
+                p.undeclare()
+            except Exception:
+                pass
+        self._pubs.clear()
+
+
+class _Loop:
+    """Queryables and subscribers of one service, served on one worker thread."""
+
+    def __init__(self, svc: Service, session: zenoh.Session, stop: threading.Event) -> None:
+        self.svc, self.session, self.stop = svc, session, stop
+        self.queue: queue.Queue = queue.Queue()
+        self.entities: list[Any] = []
+
+    def declare(self) -> None:
+        for key, (schema, fn) in self.svc.handlers().items():
+            self.entities.append(self.session.declare_queryable(
+                key, lambda q, h=(key, schema, fn): self.queue.put(("query", q, h))))
+        for key, fn in self.svc.subscribers().items():
+            self.entities.append(self.session.declare_subscriber(
+                key, lambda s, fn=fn: self.queue.put(("sub", s.payload.to_bytes(), fn))))
+        self.entities.append(self.session.liveliness().declare_token(keys.alive(self.svc.name, self.svc.instance)))
+
+    def serve_one(self, item: Any) -> None:
         kind, obj, h = item
         if kind == "sub":
             try:
                 h(codec.decode_raw(obj))
             except Exception:
-                self.log.exception("subscriber on failed")
+                self.svc.log.exception("subscriber on failed")
             return
+        key, schema, fn = h
         query = obj
         with query:
-            try:
-                payload = query.payload.to_bytes() if query.payload is not None else codec.encode({})
-                req = codec.decode(payload, h.schema)
-                reply = h.fn(req)
-                query.reply(query.key_expr, codec.encode(reply))
-            except ReachError as e:
-                self.log.warning("rejected request on %s: [%s] %s", h.key, e.code, e)
-                query.reply_err(codec.encode_error(e.code, str(e), e.field))
-            except Exception as e:  # keep serving whatever happens
-                self.log.error("internal error on %s: %s\n%s", h.key, e, traceback.format_exc())
-                query.reply_err(codec.encode_error("internal", f"{type(e).__name__}: {e}"))
+            ok, reply = answer(self.svc.log, key, schema, fn,
+                               query.payload.to_bytes() if query.payload is not None else None)
+            if ok:
+                query.reply(query.key_expr, reply)
+            else:
+                query.reply_err(reply)
 
-    def _worker(self) -> None:
+    def worker(self) -> None:
         while not self.stop.is_set():
             try:
-                item = self._queue.get(timeout=0.2)
+                item = self.queue.get(timeout=0.2)
             except queue.Empty:
                 continue
-            self._serve_one(item)
+            self.serve_one(item)
 
-    def run(self) -> None:
-        """Open the session, declare everything, serve until SIGTERM/SIGINT, then close."""
-        signal.signal(signal.SIGTERM, lambda *_: self.stop.set())
-        signal.signal(signal.SIGINT, lambda *_: self.stop.set())
-        self.session = open_session(self.cfg)
-        try:
-            for h in self.handlers:
-                self._entities.append(self.session.declare_queryable(
-                    h.key, lambda q, h=h: self._queue.put(("query", q, h))))
-            for key, fn in self._subs:
-                self._entities.append(self.session.declare_subscriber(
-                    key, lambda s, fn=fn: self._queue.put(("sub", s.payload.to_bytes(), fn))))
-            token = self.session.liveliness().declare_token(keys.alive(self.name, self.instance))
-            self._entities.append(token)
-            threads = [threading.Thread(target=self._worker, daemon=True, name=f"{self.name}-worker")]
-            threads += [threading.Thread(target=fn, daemon=True) for fn in self._background]
-            for t in threads:
-                t.start()
-            self.log.info("%s/%s serving %s", self.name, self.instance, [h.key for h in self.handlers])
-            while not self.stop.is_set():
-                self.stop.wait(0.5)
-            self.log.info("%s/%s stopping", self.name, self.instance)
-            for t in threads:
-                t.join(timeout=5.0)
-        finally:
-            for e in reversed(self._entities):
-                try:
-                    e.undeclare()
-                except Exception:
-                    pass
-            for p in self._pubs.values():
-                try:
-                    p.undeclare()
-                except Exception:
-                    pass
-            self.session.close()
+    def undeclare(self) -> None:
+        for e in reversed(self.entities):
+            try:
+                e.undeclare()
+            except Exception:
+                pass
+
+
+def serve(cls: type[Service], cfg: Config, instance: str | int = "0") -> None:
+    """Run one service process: open the session, build ``cls`` on its port, ``start()``, declare
+    its queryables, subscribers and liveliness token, serve until SIGTERM/SIGINT, then undeclare,
+    close the session and ``close()`` the service."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    session = open_session(cfg)
+    port = ZenohPort(session)
+    svc: Service | None = None
+    loop: _Loop | None = None
+    try:
+        svc = cls(cfg, port, instance)
+        svc.start()
+        loop = _Loop(svc, session, stop)
+        loop.declare()
+        worker = threading.Thread(target=loop.worker, daemon=True, name=f"{svc.name}-worker")
+        worker.start()
+        svc.log.info("%s/%s serving %s", svc.name, svc.instance, list(svc.handlers()))
+        while not stop.is_set():
+            stop.wait(0.5)
+        svc.log.info("%s/%s stopping", svc.name, svc.instance)
+        worker.join(timeout=5.0)
+    finally:
+        if loop is not None:
+            loop.undeclare()
+        port.close()
+        session.close()
+        if svc is not None:
+            svc.close()
 
 
 def setup_logging(name: str, level: int = logging.INFO) -> None:

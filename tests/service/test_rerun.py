@@ -30,20 +30,28 @@ def home(tmp_path_factory):
 
 def planner_service(monkeypatch, home):
     """The planner service's handlers without Zenoh: sim calls go to an in-process Sim."""
-    import reach.services.planner.__main__ as planner_main
+    from reach.services.planner.service import PlannerService
     from reach.shared.body.sim import Sim
     cfg = config.load(None, TINY)
     sim = Sim(cfg)
 
-    def fake_call(session, key, msg, timeout=None):
-        assert key == keys.sim(0, "execute"), key
-        ex = sim.execute(np.asarray(msg["cmd"]), start=np.asarray(msg["start"]))
-        return dict(hand=ex.hand, final_hand=ex.final_hand)
+    class InProcessSim:  # the planner's port
+        session = None
+
+        def publish(self, key, msg, reliable=True):
+            pass
+
+        def call(self, key, msg=None, timeout=None):
+            assert key == keys.sim(0, "execute"), key
+            ex = sim.execute(np.asarray(msg["cmd"]), start=np.asarray(msg["start"]))
+            return dict(hand=ex.hand, final_hand=ex.final_hand)
+
+        def alive(self, timeout=1.0):
+            return []
 
     monkeypatch.setenv("REACH_HOME", str(home))
-    monkeypatch.setattr(planner_main, "call", fake_call)
-    svc = planner_main.build(cfg)
-    plan = next(h.fn for h in svc.handlers if h.key == keys.PLANNER_PLAN)
+    svc = PlannerService(cfg, InProcessSim())
+    plan = svc.handlers()[keys.PLANNER_PLAN][1]
     return svc, plan, cfg
 
 
@@ -75,7 +83,7 @@ def test_planner_logs_beta_paths_goal_and_target(home, tmp_path, monkeypatch):
     target = task.arc_point(cfg, 30.0)
     outs = [plan({"goal": {"target": target}, "start": {"joints": q0}, "execute": True}),
             plan({"goal": {"target": target}, "start": {"joints": q0}, "params": {"mode": "faithful"}})]
-    svc.close_recorder()
+    svc.close()
     rrds = list((tmp_path / "rrd").glob("planner-*.rrd"))
     assert len(rrds) == 1
     ents = read_rrd(rrds[0])
@@ -126,7 +134,7 @@ def test_rerun_off_writes_nothing_and_plans_without_recording(home, tmp_path, mo
     svc, plan, cfg = planner_service(monkeypatch, home)
     q0 = babble.start_poses(cfg, 8)[3]
     plan({"goal": {"target": task.arc_point(cfg, 30.0)}, "start": {"joints": q0}})
-    svc.close_recorder()
+    svc.close()
     assert records == [False]
     assert viz.Recorder.from_env("x") is None
     assert not (tmp_path / "rrd").exists()

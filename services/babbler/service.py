@@ -1,0 +1,86 @@
+"""The babbler service: babbles on every live sim in parallel.
+
+    reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc}
+                            -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
+    reach/babbler/progress  {dataset, done, total} while a run goes on
+    reach/babbler/episode   every stored episode (after it is on disk): {dataset, episode_id, start_id,
+                            goal, q_goal, seed, samples, hand}
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from reach.services.babbler.run import BabbleRun, RunParams, WorkerPool
+from reach.services.common import viz
+from reach.services.common.service import Port, Service
+from reach.services.common.supervise import home_dir
+from reach.shared import config
+from reach.shared.babbling import babble
+from reach.shared.wire import codec, keys
+
+RUN = codec.Schema(required={"episodes": codec.Scalar(int, lo=1, hi=100000), "starts": codec.Scalar(int)},
+                   optional={"seed": codec.Scalar(int), "kind": codec.Scalar(str, babble.KINDS)})
+
+PROGRESS_PERIOD_S = 0.05  # progress messages at most this often (and the last one always)
+
+
+class BabblerService(Service):
+    name = "babbler"
+    description = "motor babbling on all live sims"
+
+    @classmethod
+    def queryables(cls, instance: str) -> dict[str, tuple[codec.Schema, str]]:
+        return {keys.BABBLER_RUN: (RUN, "run")}
+
+    @classmethod
+    def publishes(cls, instance: str) -> dict[str, str]:
+        return {keys.BABBLER_PROGRESS: "{dataset, done, total} while a run goes on (may drop)",
+                keys.BABBLER_EPISODE: "{dataset, episode_id, start_id, goal, q_goal, seed, samples, hand} "
+                                      "each episode once it is stored"}
+
+    def __init__(self, cfg: config.Config, port: Port, instance: str | int = "0") -> None:
+        super().__init__(cfg, port, instance)
+        self.home = home_dir(cfg)
+
+    def rediscover(self, pool: WorkerPool) -> None:
+        """Give every live sim an executor (sims restarted by supervisord rejoin here)."""
+        for service, inst in self.port.alive(timeout=0.3):
+            if service == "sim":
+                key = keys.sim(inst, "execute")
+                pool.add(f"sim-{inst}", lambda cmd, start, key=key: self.port.call(
+                    key, {"cmd": cmd, "start": start}, timeout=60.0))
+
+    def run(self, req: dict[str, Any]) -> dict[str, Any]:
+        cfg = self.cfg
+        starts = req["starts"]
+        if starts not in (1, cfg.task.n_starts):
+            raise codec.MessageError("starts", f"1 or {cfg.task.n_starts}, got {starts}")
+        kind = req.get("kind", "train")
+        seed = req.get("seed", cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
+        params = RunParams(kind, req["episodes"], starts, seed)
+        last = [0.0]
+
+        def progress(done: int, total: int) -> None:
+            now = time.monotonic()
+            if now - last[0] > PROGRESS_PERIOD_S or done == total:
+                last[0] = now
+                self.port.publish(keys.BABBLER_PROGRESS, dict(dataset=params.name(), done=done, total=total),
+                                  reliable=False)
+
+        rec = viz.Recorder.from_env(f"babble-{params.name()}")
+        b = BabbleRun(cfg, self.home, params, progress=progress,
+                      announce=lambda ep: self.port.publish(keys.BABBLER_EPISODE, ep),
+                      rerun_log=rec.babble_episode if rec else None)
+        t0 = time.monotonic()
+        new = b.prepare()
+        self.log.info("babble %s: %d episodes to do", params.name(), new)
+        b.wait(WorkerPool(b), rediscover=self.rediscover)
+        s = b.finish(t0, new)
+        if rec:
+            rec.close()
+        self.log.info("babble %s: %d episodes (%d new) in %.1f s, %d retried", s.dataset, s.episodes, s.new,
+                      s.seconds, s.retried)
+        return dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
+                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)

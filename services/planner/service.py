@@ -1,0 +1,188 @@
+"""The planner service: plans reaches with the current model.
+
+    reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
+                           start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
+                           params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
+                           execute?: bool, sim?: int, record?: bool (default true: log to rerun when on)}
+                          -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
+                              model, timing_ms, start_neuron, n_goal_neurons, mode,
+                              path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
+                              [, executed_hand (T, 3), final_hand (3,), distance_m]}
+    reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
+Vectors may be plain msgpack arrays. Errors: bad_request, no_model, unreachable, no_sim.
+It reloads the model whenever the learner announces a new one.
+With a rerun recorder (REACH_RERUN_DIR / REACH_RERUN_PROXY, services/common/viz.py) each plan is
+logged: beta over the map step by step, the goal region, the target, the planned and executed
+hand paths, one ``plan`` per request; without one, planning records nothing extra.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from reach.services.common import store, viz
+from reach.services.common.service import Port, Service
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import NoReply
+from reach.shared import config
+from reach.shared.body import features
+from reach.shared.errors import ReachError
+from reach.shared.planning import goals
+from reach.shared.wire import codec, keys
+
+if TYPE_CHECKING:
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+PARAMS = codec.Schema(optional={
+    "mode": codec.Scalar(str, ("default", "faithful")), "eta_B": codec.Scalar(float, lo=0.0), "tau_B": codec.Scalar(float, lo=1e-9),
+    "lam": codec.Scalar(float), "max_step": codec.Scalar(int, lo=1, hi=100000), "spread_per_step": codec.Scalar(int, lo=1, hi=10000),
+    "goal_radius": codec.Scalar(float, lo=1e-4, hi=1.0), "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000),
+    "reach_tolerance": codec.Scalar(float, lo=1e-4, hi=1.0), "start_group": codec.Scalar(int, lo=1, hi=1000),
+    "start_fallback": codec.Scalar(int, lo=1, hi=1000),
+    "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool), "smooth_sigma": codec.Scalar(float, lo=0.0)})
+GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
+START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
+PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
+                                                       "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool)})
+STATUS = codec.Schema()
+
+REC_BACKLOG = 4  # plans waiting to be logged to rerun, at most
+
+
+class PlanError(ReachError):
+    """A plan request that cannot be served: code no_model, no_sim or unreachable."""
+
+    def __init__(self, code: str, message: str, field: str = ""):
+        super().__init__(message, field=field, code=code)
+
+
+class PlannerService(Service):
+    name = "planner"
+    description = "plan reaches with the current model"
+    torch_threads = 1
+
+    @classmethod
+    def queryables(cls, instance: str) -> dict[str, tuple[codec.Schema, str]]:
+        return {keys.PLANNER_PLAN: (PLAN, "plan"), keys.PLANNER_STATUS: (STATUS, "status")}
+
+    @classmethod
+    def subscribes(cls, instance: str) -> dict[str, str]:
+        return {keys.LEARNER_ANNOUNCE: "on_announce"}
+
+    def __init__(self, cfg: config.Config, port: Port, instance: str | int = "0") -> None:
+        super().__init__(cfg, port, instance)
+        self.home = home_dir(cfg)
+        self.planner: ReachPlanner | None = None
+        self.rec: viz.Recorder | None = None
+        self.rec_tried = False
+        self.rec_pool: ThreadPoolExecutor | None = None
+        self.rec_slots = threading.BoundedSemaphore(REC_BACKLOG)
+
+    # -- the model ---------------------------------------------------------------------------
+
+    def load(self, version: str | None = None) -> None:
+        """Load ``version`` (default: CURRENT); keep the planner as it is when none is stored."""
+        from reach.shared.planning.reach_planner import ReachPlanner
+        try:
+            m = store.load_model(self.home, version)
+        except FileNotFoundError:
+            return
+        self.planner = ReachPlanner(m, self.cfg.task.dt)
+        self.log.info("model %s loaded: %d neurons, %d connected, %d synapses", m.version, m.n_neurons,
+                      len(m.connected), m.n_synapses)
+
+    def current(self) -> "ReachPlanner":
+        if self.planner is None:
+            self.load()
+        if self.planner is None:
+            raise PlanError("no_model", "no model loaded: run `reach learn` first")
+        return self.planner
+
+    def on_announce(self, msg: dict[str, Any]) -> None:
+        self.load(msg["version"])
+
+    # -- rerun -------------------------------------------------------------------------------
+
+    def recorder(self) -> viz.Recorder | None:
+        """The rerun recorder, made at the first plan (the proxy is up by then); None when off.
+        Plans are logged on a thread of their own, so the reply never waits for rerun; when it
+        falls behind by more than a few plans, further plans go unlogged until it catches up."""
+        if not self.rec_tried:
+            self.rec_tried = True
+            try:
+                self.rec = viz.Recorder.from_env(f"planner-{time.strftime('%Y%m%d-%H%M%S')}")
+            except Exception as e:  # never let visualisation break planning
+                self.log.warning("rerun recorder not started: %s", e)
+            if self.rec is not None:
+                self.rec_pool = ThreadPoolExecutor(1, thread_name_prefix="planner-rerun")
+        return self.rec
+
+    def _log_plan(self, rec: viz.Recorder, *args: Any) -> None:
+        try:
+            t0 = time.perf_counter()
+            rec.plan(*args)
+            self.log.debug("rerun: plan logged in %.1f ms", 1e3 * (time.perf_counter() - t0))
+        except Exception as e:
+            self.log.warning("rerun logging failed: %s", e)
+        finally:
+            self.rec_slots.release()
+
+    def close(self) -> None:
+        """Flush the recording: wait for the plans still being logged."""
+        if self.rec is not None:
+            self.rec_pool.shutdown(wait=True)
+            self.rec.close()
+            self.rec = None
+
+    # -- handlers ----------------------------------------------------------------------------
+
+    def plan(self, req: dict[str, Any]) -> dict[str, Any]:
+        p = self.current()
+        rec = self.recorder() if req.get("record", True) else None
+        conf = dataclasses.replace(self.cfg.plan, **req.get("params", {}))
+        sim = req.get("sim", 0)
+        start = req.get("start")
+        if start is None:
+            try:
+                st = self.port.call(keys.sim(sim, "state"), {}, timeout=5.0)
+            except NoReply:
+                raise PlanError("no_sim", f"no start given and sim {sim} does not answer") from None
+            start = {"joints": st["q"]}
+        goal = req["goal"]
+        try:
+            rp = p.plan(conf, target=goal.get("target"), goal_state=goal.get("state"),
+                        start_joints=start.get("joints"), start_state=start.get("state"), record=rec is not None)
+        except goals.Unreachable as e:
+            raise PlanError("unreachable", str(e), "goal.target") from None
+        out = dict(reached=bool(rp.reached), reason=rp.reason, steps=int(rp.steps), neurons=rp.neurons.astype(np.int64),
+                   commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
+                   timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
+                   mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
+        if req.get("execute"):
+            q0 = rp.commands[0, :5]
+            try:
+                ex = self.port.call(keys.sim(sim, "execute"), {"cmd": rp.commands, "start": q0}, timeout=60.0)
+            except NoReply:
+                raise PlanError("no_sim", f"sim {sim} does not answer") from None
+            out.update(executed_hand=ex["hand"], final_hand=ex["final_hand"])
+            if "target" in goal:
+                out["distance_m"] = float(np.linalg.norm(ex["final_hand"] - goal["target"]))
+        if rec is not None:
+            if self.rec_slots.acquire(blocking=False):
+                self.rec_pool.submit(self._log_plan, rec, p, rp, goal.get("target"), out.get("executed_hand"))
+            else:
+                self.log.debug("rerun: logging behind, plan not logged")
+        return out
+
+    def status(self, req: dict[str, Any]) -> dict[str, Any]:
+        p = self.planner or (self.load() or self.planner)
+        if p is None:
+            return dict(model=None)
+        m = p.model
+        return dict(model=m.version, n_neurons=m.n_neurons, n_connected=int(len(m.connected)), n_synapses=m.n_synapses)

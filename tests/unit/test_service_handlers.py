@@ -1,0 +1,179 @@
+"""Service handlers called directly with request maps: no processes, no Zenoh. A fake port
+records what a service publishes; ``answer`` gives the error reply a caller would get."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reach.services import registry
+from reach.services.common.service import Service, answer
+from reach.services.common.zenoh_io import NoReply
+from reach.services.planner.service import PLAN, STATUS, PlannerService
+from reach.services.sim.service import EXECUTE, FK, SimService
+from reach.shared import config
+from reach.shared.errors import ReachError
+from reach.shared.wire import codec, keys
+
+Q0 = np.array([0.3, -0.3, 0.2, 0.8, 0.3])
+
+
+class FakePort:
+    """Publishes into a list; no service answers a call."""
+
+    session = None
+
+    def __init__(self) -> None:
+        self.published: list[tuple[str, dict]] = []
+
+    def publish(self, key, msg, reliable=True):
+        self.published.append((key, msg))
+
+    def call(self, key, msg=None, timeout=30.0):
+        raise NoReply(f"no service answered on {key}")
+
+    def alive(self, timeout=1.0):
+        return []
+
+
+def reply(svc: Service, key: str, msg: dict) -> dict:
+    """The decoded reply to ``msg`` on ``key``, as a caller gets it (RemoteError for an error)."""
+    schema, fn = svc.handlers()[key]
+    ok, out = answer(svc.log, key, schema, fn, codec.encode(msg))
+    decoded = codec.decode_raw(out)
+    assert ok == ("error" not in decoded)
+    return codec.check_reply(decoded)
+
+
+def error_of(svc: Service, key: str, msg: dict) -> codec.RemoteError:
+    with pytest.raises(codec.RemoteError) as e:
+        reply(svc, key, msg)
+    return e.value
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return config.load(None, [])
+
+
+@pytest.fixture(scope="module")
+def sim(cfg):
+    return SimService(cfg, FakePort(), "0")
+
+
+# --- declarations -----------------------------------------------------------------------------
+
+def test_declared_keys_and_methods():
+    assert set(SimService.queryables("3")) == {keys.sim(3, w) for w in ("execute", "fk", "reset", "state")}
+    assert list(SimService.publishes("3")) == [keys.sim(3, "stream")]
+    assert SimService.queryables("3")[keys.sim(3, "execute")][0] is EXECUTE
+    assert set(PlannerService.queryables("0")) == {keys.PLANNER_PLAN, keys.PLANNER_STATUS}
+    assert PlannerService.queryables("0")[keys.PLANNER_PLAN][0] is PLAN
+    assert PlannerService.queryables("0")[keys.PLANNER_STATUS][0] is STATUS
+    assert list(PlannerService.subscribes("0")) == [keys.LEARNER_ANNOUNCE]
+    for e in registry.SERVICES:
+        cls = e.load()
+        assert issubclass(cls, Service) and cls.name == e.name and cls.per_sim == e.per_sim
+        for key, (schema, method) in cls.queryables("0").items():
+            assert isinstance(schema, codec.Schema) and callable(getattr(cls, method)), (key, method)
+        for key, method in cls.subscribes("0").items():
+            assert callable(getattr(cls, method)), (key, method)
+
+
+# --- sim --------------------------------------------------------------------------------------
+
+def test_sim_fk_one_and_a_batch(sim):
+    one = reply(sim, keys.sim(0, "fk"), {"q": Q0})["hand"]
+    batch = reply(sim, keys.sim(0, "fk"), {"q": np.stack([Q0, np.zeros(5)])})["hand"]
+    assert one.shape == (1, 3) and batch.shape == (2, 3)
+    np.testing.assert_array_equal(batch[0], one[0])
+    assert sim.fk({"q": Q0})["hand"].shape == (1, 3)  # the method itself, no codec
+
+
+@pytest.mark.parametrize("msg, words", [
+    ({"q": [1, 2]}, "shape"),
+    ({"q": [0, 0, 0, 0, float("nan")]}, "NaN"),
+    ({"q": "q"}, "expected"),
+])
+def test_sim_fk_bad_input(sim, msg, words):
+    e = error_of(sim, keys.sim(0, "fk"), msg)
+    assert e.code == "bad_request" and e.field == "q" and words in e.message, e
+
+
+@pytest.mark.parametrize("msg, field, words", [
+    ({"cmd": np.zeros((10, 9))}, "cmd", "wrong shape"),
+    ({"cmd": np.full((10, 10), np.nan)}, "cmd", "NaN"),
+    ({"cmd": np.tile(np.r_[[4.0, 0, 0, 0, 0], np.zeros(5)], (10, 1))}, "cmd", "limit"),
+    ({"cmd": np.zeros((10, 10)), "speed": 2}, "speed", "unknown field"),
+    ({}, "cmd", "missing"),
+])
+def test_sim_execute_bad_input(sim, msg, field, words):
+    e = error_of(sim, keys.sim(0, "execute"), msg)
+    assert e.code == "bad_request" and e.field == field and words in e.message, e
+
+
+def test_sim_execute_limit_raises_a_reach_error_and_publishes_nothing(cfg):
+    port = FakePort()
+    svc = SimService(cfg, port, "1")
+    with pytest.raises(ReachError) as e:
+        svc.execute({"cmd": np.tile(np.r_[[4.0, 0, 0, 0, 0], np.zeros(5)], (10, 1))})
+    assert e.value.code == "bad_request" and e.value.field == "cmd"
+    assert port.published == []
+
+
+def test_sim_execute_streams_every_sample(cfg):
+    port = FakePort()
+    svc = SimService(cfg, port, "2")
+    cmd = np.hstack([np.tile(Q0, (20, 1)), np.zeros((20, 5))])
+    out = reply(svc, keys.sim(2, "execute"), {"cmd": cmd, "start": Q0})
+    assert out["samples"].shape == (20, 23) and out["hand"].shape == (20, 3) and out["final_q"].shape == (5,)
+    assert {k for k, _ in port.published} == {keys.sim(2, "stream")}
+    assert [m["k"] for _, m in port.published] == list(range(len(port.published))) and len(port.published) >= 1
+    st = reply(svc, keys.sim(2, "state"), {})
+    np.testing.assert_allclose(st["q"], out["final_q"])
+
+
+# --- planner ----------------------------------------------------------------------------------
+
+@pytest.fixture
+def planner(cfg, tmp_path, monkeypatch):
+    monkeypatch.setenv("REACH_HOME", str(tmp_path / "home"))  # an empty run folder: no model
+    return PlannerService(cfg, FakePort())
+
+
+def test_planner_without_a_model(planner):
+    assert reply(planner, keys.PLANNER_STATUS, {}) == {"v": 1, "model": None}
+    e = error_of(planner, keys.PLANNER_PLAN, {"goal": {"target": [0.4, 0.2, 0.1]}})
+    assert e.code == "no_model" and "reach learn" in e.message
+    e = error_of(planner, keys.PLANNER_STATUS, {"x": 1})
+    assert e.code == "bad_request" and "unknown field" in e.message
+
+
+@pytest.mark.parametrize("msg, field, words", [
+    ({"goal": {"target": [0.4, 0.2]}}, "goal.target", "shape"),
+    ({"goal": {"target": [1, 2, 3]}, "params": {"mode": "magic"}}, "params.mode", "unknown value"),
+    ({"goal": {"target": [1, 2, 3]}, "params": {"max_step": 0}}, "params.max_step", "outside"),
+    ({"goal": {"target": [1, 2, 3]}, "params": {"speed": 1}}, "params.speed", "unknown field"),
+    ({"goal": {"target": [1, 2, 3]}, "params": {"smooth": 1}}, "params.smooth", "expected bool"),
+    ({"goal": {}}, "goal", "exactly one"),
+])
+def test_planner_bad_params(planner, msg, field, words):
+    e = error_of(planner, keys.PLANNER_PLAN, msg)
+    assert e.code == "bad_request" and e.field == field and words in e.message, e
+
+
+# --- the reply of a failing handler -----------------------------------------------------------
+
+def test_reach_errors_keep_their_code_anything_else_is_internal(planner):
+    def broken(req):
+        raise KeyError("oops")
+
+    ok, out = answer(planner.log, "k", codec.Schema(), broken, None)
+    err = codec.decode_raw(out)["error"]
+    assert not ok and err["code"] == "internal" and "KeyError" in err["message"]
+
+    def not_found(req):
+        raise ReachError("no such thing", field="x", code="not_here")
+
+    ok, out = answer(planner.log, "k", codec.Schema(), not_found, None)
+    assert not ok and codec.decode_raw(out)["error"] == {"code": "not_here", "message": "no such thing", "field": "x"}
