@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from reach.services import registry
 from reach.services.common.cli_args import add_config_args, load_config
 
 
@@ -330,7 +331,7 @@ def cmd_demo(args, cfg) -> int:
     if supervise.is_up(home):
         print("reach: services already up; `reach down` first", file=sys.stderr)
         return 1
-    print("bringing the services up (router, 2 sims, babbler, learner, planner, evaluator) ...", flush=True)
+    print(f"bringing the services up (router, 2 sims, {', '.join(registry.supervised())}) ...", flush=True)
     supervise.up(cfg, sims=2)
     try:
         rc = cmd_sim_check(argparse.Namespace(id=0), cfg)
@@ -358,7 +359,8 @@ def main(argv: list[str] | None = None) -> int:
 
     c = sub.add_parser("up", help="start the router and services under supervisord")
     c.add_argument("--sims", type=int, default=2)
-    c.add_argument("--only", help="comma-separated services besides the sims (default: all)")
+    c.add_argument("--only", help=f"comma-separated services besides the sims, of {','.join(registry.supervised())} "
+                                  f"(default: all)")
     c.add_argument("--wait", type=float, default=60.0, help="seconds to wait for liveliness (0: do not wait)")
     c.set_defaults(fn=cmd_up)
 

@@ -14,11 +14,8 @@ from pathlib import Path
 from reach.shared import config as config_mod
 from reach.shared.config import Config
 
+from reach.services import registry
 from reach.services.common.zenoh_io import DEPLOY
-
-# (program, module, args); sims are added per id. Services whose module is absent are skipped.
-SERVICES = (("babbler", "reach.services.babbler", ""), ("learner", "reach.services.learner", ""),
-            ("planner", "reach.services.planner", ""), ("evaluator", "reach.services.evaluator", ""))
 
 COMMON = """directory={cwd}
 autostart=true
@@ -59,14 +56,11 @@ def render(cfg: Config, home: Path, sims: int = 2, services: tuple[str, ...] | N
     py = sys.executable
     args = f"--config {cfg_file}"
     progs = [proxy[0]] if proxy else []
-    progs += [f"[program:sim-{i}]\ncommand={py} -m reach.services.sim --id {i} {args}\npriority=20\n{common}\n"
-             for i in range(sims)]
-    for name, module, extra in SERVICES:
-        if services is not None and name not in services:  # ("none",) starts only the sims
+    for p in registry.programs(sims, services):  # services=("none",) starts only the sims
+        if importlib.util.find_spec(p.module) is None:  # a service not installed is left out
             continue
-        if importlib.util.find_spec(module) is None:
-            continue
-        progs.append(f"[program:{name}]\ncommand={py} -m {module} {args} {extra}\npriority=30\n{common}\n")
+        cmd = " ".join([py, "-m", p.module, *p.args, args])
+        progs.append(f"[program:{p.name}]\ncommand={cmd}\npriority={p.priority}\n{common}\n")
     text = (DEPLOY / "supervisord.conf").read_text()
     text = text.replace("{home}", str(home)).replace("{python}", py).replace("{config_args}", args)
     text = text.replace("{common}", common).replace("{programs}", "\n".join(progs))
