@@ -52,13 +52,6 @@ SERVICES: tuple[Entry, ...] = (
 )
 
 
-def get(name: str) -> Entry:
-    for e in SERVICES:
-        if e.name == name:
-            return e
-    raise KeyError(f"no service {name!r}: one of {', '.join(e.name for e in SERVICES)}")
-
-
 def supervised() -> tuple[str, ...]:
     """The services ``reach up --only`` can pick (the sims always run)."""
     return tuple(e.name for e in SERVICES if not e.per_sim)

@@ -162,6 +162,26 @@ def test_planner_bad_params(planner, msg, field, words):
     assert e.code == "bad_request" and e.field == field and words in e.message, e
 
 
+# --- babbler, learner, evaluator: what they refuse before any work -----------------------------
+
+def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatch):
+    from reach.services.babbler.service import BabblerService
+    from reach.services.evaluator.service import EvaluatorService
+    from reach.services.learner.service import LearnerService
+    monkeypatch.setenv("REACH_HOME", str(tmp_path / "home"))
+    port = FakePort()
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN, {"episodes": 5, "starts": 3})
+    assert e.code == "bad_request" and e.field == "starts"
+    learner = LearnerService(cfg, port)
+    assert error_of(learner, keys.LEARNER_TRAIN, {}).code == "no_dataset"
+    e = error_of(learner, keys.LEARNER_TRAIN, {"set": ["ae.nope=1"]})
+    assert e.code == "bad_request" and e.field == "set"
+    assert error_of(learner, keys.LEARNER_MODEL, {}).code == "no_model"
+    e = error_of(EvaluatorService(cfg, port), keys.EVALUATOR_RUN, {"experiments": ["E9"]})
+    assert e.code == "bad_request" and e.field == "experiments" and "unknown experiment" in e.message
+    assert port.published == []
+
+
 # --- the reply of a failing handler -----------------------------------------------------------
 
 def test_reach_errors_keep_their_code_anything_else_is_internal(planner):
