@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from reach.services import registry
 from reach.services.common.cli_args import add_config_args, load_config
 
 
@@ -49,13 +50,14 @@ def cmd_sim_check(args, cfg) -> int:
     """FK and execute against a running sim (the foundation's main job)."""
     import numpy as np
     from reach.services.common.zenoh_io import call, open_session
+    from reach.shared.body import min_jerk
     from reach.shared.wire import keys
     q0 = np.array([0.3, -0.3, 0.2, 0.8, 0.3])
     q1 = np.array([0.9, -0.6, -0.2, 1.4, 0.6])
     n = int(round(2.0 / cfg.task.dt)) + 1
     tau = np.linspace(0, 1, n)[:, None]
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / 2.0
+    s, ds = min_jerk.profile_expanded(tau)
+    ds = ds / 2.0
     cmd = np.hstack([q0 + (q1 - q0) * s, (q1 - q0) * ds])
     with open_session(cfg, connect_timeout_ms=5000) as session:
         fk = call(session, keys.sim(args.id, "fk"), {"q": q1})
@@ -140,7 +142,7 @@ def _learn_overrides(args) -> list[str]:
 def cmd_learn(args, cfg) -> int:
     if args.local:
         from reach.services.common.supervise import home_dir
-        from reach.services.learner.__main__ import learn_and_store
+        from reach.services.common.pipeline import learn_and_store
         from reach.shared import config
         from tqdm import tqdm
         bar = tqdm(total=100, desc="learn", unit="%")
@@ -329,7 +331,7 @@ def cmd_demo(args, cfg) -> int:
     if supervise.is_up(home):
         print("reach: services already up; `reach down` first", file=sys.stderr)
         return 1
-    print("bringing the services up (router, 2 sims, babbler, learner, planner, evaluator) ...", flush=True)
+    print(f"bringing the services up (router, 2 sims, {', '.join(registry.supervised())}) ...", flush=True)
     supervise.up(cfg, sims=2)
     try:
         rc = cmd_sim_check(argparse.Namespace(id=0), cfg)
@@ -357,7 +359,8 @@ def main(argv: list[str] | None = None) -> int:
 
     c = sub.add_parser("up", help="start the router and services under supervisord")
     c.add_argument("--sims", type=int, default=2)
-    c.add_argument("--only", help="comma-separated services besides the sims (default: all)")
+    c.add_argument("--only", help=f"comma-separated services besides the sims, of {','.join(registry.supervised())} "
+                                  f"(default: all)")
     c.add_argument("--wait", type=float, default=60.0, help="seconds to wait for liveliness (0: do not wait)")
     c.set_defaults(fn=cmd_up)
 

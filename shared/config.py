@@ -23,6 +23,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
 
+from reach.shared.errors import BadRequest
+
 
 @dataclass
 class ZenohConf:
@@ -193,7 +195,7 @@ class Config:
     paths: PathsConf = field(default_factory=PathsConf)
 
 
-class ConfigError(ValueError):
+class ConfigError(BadRequest):
     """A configuration key or value that does not fit the schema."""
 
 

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from reach.shared.body import arm, kinematics
+from reach.shared.body.min_jerk import profile as min_jerk_profile
+from reach.shared.errors import BadRequest
 
 N_J = arm.N_ACTIVE
 # IK solutions (and trajectories) keep this margin from the joint limits.
@@ -35,8 +37,14 @@ _POSTURE_STILL = 1e-5
 _SPEED_GRID = 1001
 
 
-class Unreachable(ValueError):
-    """IK could not bring the hand within tol of the target; ``distance`` is what remained (m)."""
+class Unreachable(BadRequest):
+    """IK could not bring the hand within tol of the target; ``distance`` is what remained (m).
+
+    Not planning's ``goals.Unreachable`` (code ``unreachable``: the learned map does not cover a
+    target): this is the arm itself not getting there, hence a code of its own.
+    """
+
+    code = "ik_unreachable"
 
     def __init__(self, target: np.ndarray, distance: float, tol: float):
         self.target = np.asarray(target, dtype=float)
@@ -131,13 +139,6 @@ def _n_samples(duration: float, dt: float) -> int:
 def _tau(duration: float, dt: float) -> np.ndarray:
     """Normalised time (n,) in [0, 1] of the samples k dt."""
     return np.clip(np.arange(_n_samples(duration, dt)) * dt / duration, 0.0, 1.0)
-
-
-def min_jerk_profile(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, both shaped like tau."""
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    return s, ds
 
 
 def bump(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
