@@ -2,17 +2,15 @@
 through the real services over Zenoh. Both backends call the same functional core with the same
 seeds, so they give the same numbers (tests/test_evaluator.py).
 
-Per test goal and condition, four methods on the same goals:
-  planner   the default planning mode (shared/planning/core.py plan_default)
-  faithful  Alg. 2 as the paper writes it (plan_faithful)
-  oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
-  replay    nearest-neighbour replay of the babbled trajectory whose end is closest to the target,
-            from the babbled start nearest the test start
-Distances come from executing every method's commands in the sim; norm jerk is computed on the
-planned joint trajectory (planner and faithful: the joint path they command, one point per fired
-neuron, the paper's "points along a planned trajectory"; default mode after its smoothing;
-oracle/replay: their commands at dt), normalised with the model's min-max of the commanded joint
-positions, unit step (shared/evaluation/metrics.py); physical jerk (rad/s^3) on the executed commands.
+Per test goal and condition, four methods on the same goals (shared/evaluation/scoring.py):
+the default planner, the faithful Alg. 2, the oracle (the test set's own IK + minimum-jerk
+trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
+every method's commands in the sim; norm jerk is computed on the planned joint trajectory (planner
+and faithful: the joint path they command, one point per fired neuron, the paper's "points along
+a planned trajectory"; default mode after its smoothing; oracle/replay: their commands at dt),
+normalised with the model's min-max of the commanded joint positions, unit step
+(shared/evaluation/metrics.py); physical jerk (rad/s^3) on the executed commands. The test sets
+are in shared/evaluation/test_sets.py.
 """
 
 from __future__ import annotations
@@ -29,14 +27,12 @@ from reach.shared.babbling import babble
 from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
-from reach.shared.evaluation import metrics
+from reach.shared.evaluation import replay, scoring, test_sets
+from reach.shared.evaluation.scoring import METHODS
 from reach.shared.config import Config
 from reach.shared.learning.dataset import Dataset
-from reach.shared.planning.reach_planner import time_law
 
 log = logging.getLogger("reach.evaluator")
-
-METHODS = ("planner", "faithful", "oracle", "replay")
 
 
 @dataclass
@@ -208,27 +204,6 @@ def _toml_value(v: Any) -> str:
 
 # --- the runner -------------------------------------------------------------------------------
 
-def replay_choice(train: Dataset, q_starts_train: np.ndarray, q0: np.ndarray, target: np.ndarray) -> int:
-    """Index of the babbled episode to replay: from the babbled start nearest q0 (joint space),
-    the one whose final hand is closest to the target."""
-    s = int(np.argmin(np.linalg.norm(q_starts_train - q0, axis=1)))
-    cand = np.flatnonzero(train.start_id == s)
-    ends = train.hand[train.offsets[cand + 1] - 1]
-    return int(cand[np.argmin(np.linalg.norm(ends - target, axis=1))])
-
-
-def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,
-          path_q: np.ndarray, cmd: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float, start_hand: np.ndarray,
-          steps: int | None = None, path_latent: np.ndarray | None = None, reached: bool | None = None) -> dict:
-    d = metrics.end_effector_distance(target, ex["final_hand"])
-    return dict(experiment=exp, condition=cond, method=method, test=int(test), goal=[float(x) for x in target],
-                distance_m=float(d), norm_jerk=metrics.norm_jerk(path_q, lo, hi),
-                physical_jerk=metrics.physical_jerk(cmd[:, :5], dt), steps=steps,
-                path_length=None if path_latent is None else metrics.path_length(path_latent),
-                overshoot_m=metrics.overshoot(np.asarray(ex["hand"]), start_hand, target),
-                reached=reached)
-
-
 def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
                   emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
@@ -248,25 +223,24 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
             conf = dataclasses.replace(cfg.plan, mode=mode)
             p = backend.plan(handle, conf, target, q0)
             if "error" in p:
-                rows.append(dict(experiment=exp.name, condition=label, method=method, test=k, goal=target.tolist(),
-                                 distance_m=None, norm_jerk=None, physical_jerk=None, steps=None, path_length=None,
-                                 overshoot_m=None, reached=False, error=p["message"]))
+                rows.append(scoring.failed(method, exp.name, label, k, target, p["message"]))
                 continue
             ex = backend.execute(p["commands"], p["commands"][0, :5])
-            rows.append(score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi, dt,
-                              start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
+            rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi,
+                                      dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
             rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"])
         # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
         ocmd = test.episode(k)[:, features.MOTOR]
         ex = dict(hand=test.episode_hand(k), final_hand=test.episode_hand(k)[-1])
-        rows.append(score("oracle", exp.name, label, k, target, q0, ex, ocmd[:, :5], ocmd, lo, hi, dt, start_hand))
+        rows.append(scoring.score("oracle", exp.name, label, k, target, q0, ex, ocmd[:, :5], ocmd, lo, hi, dt,
+                                  start_hand))
         rows[-1].update(_executed=ex["hand"])
         # replay: nearest babbled trajectory, from the test start
-        j = replay_choice(train, q_train_starts, q0, target)
-        q_path = np.vstack([q0[None], train.episode(j)[:, features.CMD_Q]])
-        _, rcmd = time_law(q_path, dt, cfg.task.min_duration_s)
+        j = replay.choice(train, q_train_starts, q0, target)
+        rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
         ex = backend.execute(rcmd, q0)
-        rows.append(score("replay", exp.name, label, k, target, q0, ex, rcmd[:, :5], rcmd, lo, hi, dt, start_hand))
+        rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, rcmd[:, :5], rcmd, lo, hi, dt,
+                                  start_hand))
         rows[-1].update(_executed=ex["hand"])
         for r in rows[-4:]:
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
@@ -282,14 +256,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
-    _, t_on = backend.dataset("test", exp.test, exp.starts, tseed)
-    tests["on-arc"] = (t_on, q_train)
-    if exp.variable == "test_set":
-        # held-out starts with goals on the arc, and babbled starts with goals off the arc
-        _, t_held = backend.dataset("heldout", exp.test, exp.starts, tseed)
-        tests["held-out starts"] = (t_held, babble.general_starts(cfg, exp.starts))
-        _, t_off = backend.dataset("offarc", exp.test, exp.starts, tseed)
-        tests["off-arc goals"] = (t_off, q_train)
+    for ts in test_sets.for_variable(exp.variable):
+        _, t = backend.dataset(ts.kind, exp.test, exp.starts, tseed)
+        tests[ts.label] = (t, test_sets.start_poses(cfg, ts, exp.starts))
     rows, extra = [], {}
     total = len(exp.conditions)
     handle = None
@@ -306,7 +275,7 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
                 ccfg = config.override(cfg, exp.fixed)
                 handle = backend.learn(ccfg, ds_name)
         else:
-            test, q_test = tests["on-arc"]
+            test, q_test = tests[test_sets.ON_ARC.label]
         r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle)
         rows += r
         extra[exp.label(cond)] = {k: mm.get(k) for k in ("test_rmse", "test_explained_variance", "n_neurons",

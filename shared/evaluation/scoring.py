@@ -1,0 +1,53 @@
+"""Scoring a reach: from one executed (or failed) plan to the per-test metrics record of the
+evaluation (paper section VI). Pure; no I/O.
+
+The record (a dict, one per experiment, condition, method and test goal; results.jsonl holds one a
+line): experiment, condition (its label, "phi=3"), method (``METHODS``), test (int), goal (3 floats,
+m, chest frame), distance_m (end-effector distance after execution), norm_jerk (unitless, on the
+planned joint path, normalised with the model's lo/hi), physical_jerk (rad/s^3, on the executed
+commands' joint positions), steps (the plan's neuron steps, or None), path_length (in A', or None),
+overshoot_m, reached (bool, or None for the baselines). A plan that could not be made has None for
+every measure, reached False and an ``error`` message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reach.shared.evaluation import metrics
+
+# The four methods on the same test goals:
+#   planner   the default planning mode (plan_default)
+#   faithful  Alg. 2 as the paper writes it (plan_faithful)
+#   oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
+#   replay    the babbled trajectory chosen by replay.choice, replayed from the test start
+METHODS = ("planner", "faithful", "oracle", "replay")
+
+
+def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,
+          path_q: np.ndarray, cmd: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float, start_hand: np.ndarray,
+          steps: int | None = None, path_latent: np.ndarray | None = None, reached: bool | None = None) -> dict:
+    """The record of one reach.
+
+    target: (3,) m; q0: (5,) rad, the test start (unused by the measures, kept for the caller's
+    symmetry); ex: the execution, ``{"hand": (T, 3) m, "final_hand": (3,) m}``; path_q: (L, 5) rad,
+    the planned joint path the norm jerk is taken on; cmd: (T, 10) [q, qd] commands sent, every
+    ``dt`` s (physical jerk on cmd[:, :5]); lo, hi: (5,) rad, the model's normalisation of the
+    commanded joint positions; start_hand: (3,) m, the hand at q0 (for the overshoot);
+    path_latent: (L, d) in A', or None.
+    """
+    d = metrics.end_effector_distance(target, ex["final_hand"])
+    return dict(experiment=exp, condition=cond, method=method, test=int(test), goal=[float(x) for x in target],
+                distance_m=float(d), norm_jerk=metrics.norm_jerk(path_q, lo, hi),
+                physical_jerk=metrics.physical_jerk(cmd[:, :5], dt), steps=steps,
+                path_length=None if path_latent is None else metrics.path_length(path_latent),
+                overshoot_m=metrics.overshoot(np.asarray(ex["hand"]), start_hand, target),
+                reached=reached)
+
+
+def failed(method: str, exp: str, cond: str, test: int, target: np.ndarray, message: str) -> dict:
+    """The record of a plan that could not be made (the target unreachable for the model): no
+    measure, reached False, the reason in ``error``."""
+    return dict(experiment=exp, condition=cond, method=method, test=test, goal=target.tolist(),
+                distance_m=None, norm_jerk=None, physical_jerk=None, steps=None, path_length=None,
+                overshoot_m=None, reached=False, error=message)
