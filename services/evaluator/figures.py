@@ -1,0 +1,137 @@
+"""The evaluator's figures, like the paper's Fig. 7 (matplotlib, Agg; written as PNG).
+
+- ``<exp>_box.png`` (like Fig. 7a/b): box plots of norm jerk and distance per condition, the
+  methods side by side;
+- ``<exp>_vs_y.png`` (like Fig. 7c/d): binned mean and std of both against the goal's y, one
+  line per condition, for one method (the planner).
+
+``by`` maps (condition, method) to that cell's result records (shared/evaluation/tables.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from reach.shared.evaluation.tables import column  # noqa: E402
+from reach.shared.evaluation.trends import METRICS  # noqa: E402
+
+COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red"}
+N_BINS = 8  # goal-y bins of the *_vs_y figures
+LOG_RATIO = 20.0  # box plots go to a log axis when p95/p5 of the positive values exceeds this
+
+
+def _box_panel(ax, conds, methods, data, ylabel, title):
+    m = len(methods)
+    w = 0.8 / max(m, 1)
+    allpos = np.concatenate([v[v > 0] for v in data.values() if v.size] or [np.array([])])
+    log = allpos.size > 1 and np.percentile(allpos, 95) / max(np.percentile(allpos, 5), 1e-300) > LOG_RATIO
+    floor = float(allpos.min()) / 2 if allpos.size else 1e-6
+    for j, meth in enumerate(methods):
+        vals, pos = [], []
+        for i, c in enumerate(conds):
+            v = data.get((c, meth), np.array([]))
+            v = v[np.isfinite(v)]
+            if v.size == 0:
+                continue
+            vals.append(np.maximum(v, floor) if log else v)
+            pos.append(i + (j - (m - 1) / 2) * w)
+        if not vals:
+            continue
+        bp = ax.boxplot(vals, positions=pos, widths=w * 0.85, patch_artist=True, manage_ticks=False,
+                        flierprops=dict(marker=".", markersize=3, alpha=0.5,
+                                        markeredgecolor=COLORS.get(meth, "grey")),
+                        medianprops=dict(color="black", linewidth=1.2))
+        for b in bp["boxes"]:
+            b.set_facecolor(COLORS.get(meth, "grey"))
+            b.set_alpha(0.75)
+    ax.set_xticks(range(len(conds)))
+    ax.set_xticklabels(conds, rotation=0 if len(conds) < 6 else 30)
+    ax.set_xlim(-0.6, len(conds) - 0.4)
+    if log:
+        ax.set_yscale("log")
+        ylabel += " (log scale)"
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(axis="y", alpha=0.3, which="both" if log else "major")
+    return log
+
+
+def box(path: Path, exp: str, title: str, variable: str, conds: list[str], methods: list[str],
+        by: dict) -> dict:
+    """Write the box-plot figure to ``path``; return {"jerk": log axis?, "distance": log axis?}."""
+    panel_w = 1.5 + 0.45 * len(conds) * max(len(methods), 1)
+    if panel_w <= 7.0:  # side by side like the paper; stacked when the panels would be too wide
+        fig, axes = plt.subplots(1, 2, figsize=(max(10.0, 2 * panel_w), 4.8), layout="constrained")
+    else:
+        fig, axes = plt.subplots(2, 1, figsize=(min(panel_w, 14.0), 8.6), layout="constrained")
+    logs = {}
+    for ax, (metric, letter) in zip(axes, (("jerk", "a"), ("distance", "b"))):
+        key, scale, unit, label = METRICS[metric]
+        data = {(c, m): column(by.get((c, m), []), key, scale) for c in conds for m in methods}
+        ylabel = "norm jerk (unitless)" if metric == "jerk" else f"distance ({unit})"
+        logs[metric] = _box_panel(ax, conds, methods, data, ylabel, f"({letter}) {label.capitalize()}")
+        ax.set_xlabel(variable)
+    handles = [Patch(facecolor=COLORS.get(m, "grey"), alpha=0.75, label=m) for m in methods]
+    fig.suptitle(f"{exp}: {title}")
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(methods), frameon=False)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return logs
+
+
+def _goal_y(row: dict) -> float:
+    g = row.get("goal")
+    if g is None:
+        return float("nan")
+    g = np.asarray(g, dtype=float).ravel()
+    return float(g[1]) if g.size >= 2 else float("nan")
+
+
+def vs_y(path: Path, exp: str, title: str, conds: list[str], method: str, by: dict) -> None:
+    """Write the against-goal-y figure of ``method`` to ``path`` (N_BINS equal bins of goal y, m)."""
+    ys = {c: np.array([_goal_y(r) for r in by.get((c, method), [])], dtype=float) for c in conds}
+    ally = np.concatenate([y[np.isfinite(y)] for y in ys.values()] or [np.array([])])
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.4))
+    if ally.size:
+        lo, hi = float(ally.min()), float(ally.max())
+        if hi - lo < 1e-9:
+            lo, hi = lo - 0.005, hi + 0.005
+        edges = np.linspace(lo, hi, N_BINS + 1)
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        width = edges[1] - edges[0]
+        k = len(conds)
+        for ax, (metric, letter) in zip(axes, (("jerk", "c"), ("distance", "d"))):
+            key, scale, unit, label = METRICS[metric]
+            for i, c in enumerate(conds):
+                rows = by.get((c, method), [])
+                if not rows:
+                    continue
+                v, y = column(rows, key, scale), ys[c]
+                ok = np.isfinite(v) & np.isfinite(y)
+                idx = np.clip(np.digitize(y[ok], edges) - 1, 0, N_BINS - 1)
+                mean = np.array([v[ok][idx == b].mean() if np.any(idx == b) else np.nan for b in range(N_BINS)])
+                # no error bar for a bin holding a single goal
+                std = np.array([v[ok][idx == b].std() if np.sum(idx == b) > 1 else np.nan for b in range(N_BINS)])
+                off = (i - (k - 1) / 2) * width * 0.6 / max(k, 1)
+                ax.errorbar(centres + off, mean, yerr=std, marker="o", markersize=4, capsize=3,
+                            linewidth=1.3, label=c)
+            u = f" ({unit})" if unit else " (normalised, unit step)"
+            ax.set_xlabel("goal y (m, chest frame, + = robot's left)")
+            ax.set_ylabel(f"{label}{u}: mean ± std")
+            ax.set_title(f"({letter}) {label.capitalize()} vs goal y, {method}")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, title="condition", title_fontsize=8, loc="best", framealpha=0.6)
+    else:
+        for ax in axes:
+            ax.text(0.5, 0.5, f"no {method} results", ha="center", va="center", transform=ax.transAxes)
+    fig.suptitle(f"{exp}: {title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

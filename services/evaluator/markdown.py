@@ -1,0 +1,168 @@
+"""The evaluator's report.md: per experiment a table (condition x method: n, distance and norm
+jerk mean/median/q1/q3, success within 1/2/5 cm, reached %), the figures, and the paper's trend
+beside ours with its verdict; and the sentence that states each trend (also in report.json).
+
+Text only: the numbers come from shared/evaluation (tables.py, trends.py).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from reach.services.evaluator.figures import N_BINS
+from reach.shared.evaluation import metrics
+from reach.shared.evaluation.scoring import METHODS
+from reach.shared.evaluation.tables import as_float
+from reach.shared.evaluation.trends import ALPHA, FLAT_REL, METRICS
+
+METHOD_NOTE = {
+    "planner": "our planner (default mode)",
+    "faithful": "literal Alg. 2 (faithful mode)",
+    "oracle": "IK + minimum-jerk trajectory (upper bound)",
+    "replay": "nearest babbled trajectory replayed",
+}
+
+
+def fmt(v: Any, digits: int = 3) -> str:
+    """``digits`` significant figures, trailing zeros kept (2.10, 0.0420, 336); tiny/huge in e-notation."""
+    v = as_float(v)
+    if not math.isfinite(v):
+        return "–"
+    if v == 0:
+        return "0"
+    if abs(v) < 1e-4 or abs(v) >= 1e6:
+        return f"{v:.{digits - 1}e}"
+    decimals = max(0, digits - 1 - math.floor(math.log10(abs(v))))
+    return f"{v:.{decimals}f}"
+
+
+def pct(v: Any) -> str:
+    """A fraction as a whole percentage ("42 %"), "–" when missing."""
+    v = as_float(v)
+    return "–" if not math.isfinite(v) else f"{100 * v:.0f} %"
+
+
+def trend_sentence(t: dict, variable: str) -> str:
+    """One sentence stating the trend ``t`` (shared/evaluation/trends.py trend) across ``variable``."""
+    _, _, unit, label = METRICS[t["metric"]]
+    method, use = t["method"], t["conditions"]
+    if t.get("direction") is None:
+        return f"{method}: fewer than two conditions with {label} values; no trend."
+    u = f" {unit}" if unit else ""
+    path = " → ".join(fmt(m) for m in t["medians"])
+    if t["direction"] == "flat":
+        how = (f"flat (medians within {100 * t['spread_rel']:.0f} % of each other"
+               + (f", no significant difference, Kruskal–Wallis p = {t['kruskal_p']:.2g})"
+                  if t["kruskal_p"] >= ALPHA else f"; Kruskal–Wallis p = {t['kruskal_p']:.2g})"))
+    else:
+        mono = "monotonically" if t["monotonic"] else "overall but not monotonically"
+        ch = t["change_rel"]
+        chs = f", {100 * ch:+.0f} % from first to last" if math.isfinite(ch) else ""
+        how = (f"{t['direction']} {mono}{chs} (Kruskal–Wallis p = {t['kruskal_p']:.2g})"
+               if t["direction"] != "non-monotonic"
+               else f"non-monotonic, same median first and last (Kruskal–Wallis p = {t['kruskal_p']:.2g})")
+        lo_c = use[int(np.argmin(t["medians"]))]
+        how += f"; lowest at {lo_c}"
+    return (f"{method} median {label} across {variable} ({', '.join(use)}): {path}{u}; {how}. "
+            f"Expected: {t['expect_text']} → **{t['verdict']}**.")
+
+
+def table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A markdown table as lines."""
+    cell = lambda x: str(x).replace("|", "\\|")  # "|A'|=3" must not split a table cell
+    out = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(cell(x) for x in r) + " |" for r in rows]
+    return out
+
+
+def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
+    """The section of one experiment (its summary ``e``, as in report.json) as lines."""
+    L = [f"## {exp}: {e['title']}", ""]
+    L.append(f"Variable: **{e['variable']}**; conditions in order: {', '.join(e['conditions']) or '–'}.")
+    if e.get("notes"):
+        L += ["", str(e["notes"])]
+    if not e["table"]:
+        return L + ["", f"**No results for {exp} in this run.** Paper's trend: {e.get('trend') or '(not given)'}", ""]
+    L += ["", "### Results", ""]
+    head = (["condition", "method", "n", "dist mean (cm)", "median", "q1", "q3",
+             "jerk mean", "median", "q1", "q3"]
+            + [f"≤ {t:g} cm" for t in thresholds] + ["reached"])
+    body = []
+    for cell in e["table"]:
+        d, j = cell["distance_cm"], cell["norm_jerk"]
+        body.append([cell["condition"], cell["method"], cell["n"],
+                     fmt(d["mean"]), fmt(d["median"]), fmt(d["q1"]), fmt(d["q3"]),
+                     fmt(j["mean"]), fmt(j["median"]), fmt(j["q1"]), fmt(j["q3"])]
+                    + [pct(cell["success"].get(metrics.success_key(t))) for t in thresholds]
+                    + [pct(cell["reached"])])
+    L += table(head, body)
+    L += ["", "Further measures (medians; physical jerk on the joint angles in rad/s³, steps and path "
+              "length in A' for the learned planners, overshoot past the target along the reach):", ""]
+    body = [[c["condition"], c["method"], fmt(c["physical_jerk"]["median"]), fmt(c["steps"]["median"]),
+             fmt(c["path_length"]["median"]), fmt(c["overshoot_cm"]["median"]), fmt(c["overshoot_cm"]["p90"]),
+             fmt(c["distance_cm"]["p90"])]
+            for c in e["table"]]
+    L += table(["condition", "method", "physical jerk (rad/s³)", "steps", "path length (A')",
+                "overshoot (cm)", "overshoot p90 (cm)", "distance p90 (cm)"], body)
+    for t in e.get("tables") or []:
+        L += ["", f"*{t.get('caption', '')}*", ""]
+        L += table([str(c) for c in t.get("columns", [])], [[fmt(x) if isinstance(x, float) else x
+                                                             for x in r] for r in t.get("rows", [])])
+    f = e["figures"]
+    L += ["", "### Figures", "", f"![{exp} box plots]({f['box']})", "",
+          f"*{exp}, box plots (like the paper's Fig. 7a/b). (a) Norm jerk and (b) end-effector distance (cm) "
+          f"of every test goal per condition of {e['variable']}; methods side by side in colour "
+          f"({', '.join(e['methods'])}). Boxes: quartiles; line: median; whiskers: 1.5 IQR; dots: outliers."
+          + (" Log axis where marked (the methods differ by orders of magnitude; values ≤ 0 drawn at half the "
+             "smallest positive value)." if any(f["log"].values()) else "")
+          + "*", "",
+          f"![{exp} against goal y]({f['vs_y']})", "",
+          f"*{exp}, against the goal's y (like the paper's Fig. 7c/d): mean ± std of (c) norm jerk and "
+          f"(d) end-effector distance (cm) of the {f['vs_y_method']} in {N_BINS} equal bins of the goal's y "
+          f"(chest frame, + = the robot's left, across the torso); one line per condition, slightly offset "
+          f"in x so the error bars do not overlap; a bin with one goal has no bar, an empty bin breaks the line.*", ""]
+    L += ["### Paper's trend vs ours", "", f"**Paper's trend:** {e.get('trend') or '(not given)'}", ""]
+    rows = []
+    for meth, tr in e["trends"].items():
+        for metric, t in tr.items():
+            rows.append([metric, meth, t["expect_text"], t.get("direction") or "–",
+                         "yes" if t.get("monotonic") else ("–" if t.get("direction") is None else "no"),
+                         f"**{t['verdict']}**"])
+    L += table(["metric", "method", "paper (expected)", "ours", "monotonic", "verdict"], rows)
+    L += ["", "**Ours:**", ""] + [f"- {t['sentence']}" for tr in e["trends"].values() for t in tr.values()]
+    return L + [""]
+
+
+def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
+    """The whole report.md from the summary (report.json's content) and the run's meta."""
+    L = ["# reach: evaluation report (paper section VI)", ""]
+    run = {k: v for k, v in meta.items() if k not in ("experiments", "run")}
+    run.update(meta.get("run") or {})
+    if run:
+        L += ["## Run", ""] + [f"- {k}: {v}" for k, v in run.items()] + [""]
+    L += ["## Metrics and the verdict rule", "",
+          "- **End-effector distance**: ||g − g̃|| between the target and the hand after the planned commands "
+          "ran in the simulator; reported in cm. Success within " + "/".join(f"{t:g}" for t in thresholds)
+          + " cm: fraction of test goals within that distance (a reach without a final position fails).",
+          "- **Norm jerk** (the paper's (1/f) Σ_t ||a⃛_t||): the 5 joint-angle features min-max normalised to "
+          "[0, 1] with the model's normalisation of the commanded joint positions, third finite difference "
+          "between consecutive samples with a unit step (no division by dt³), norm over the joints, mean over "
+          "the f − 3 points. This is the scale of the paper's 0.015 (lnr) / 0.02 (par). The physical jerk in "
+          "rad/s³ is in the further measures.",
+          f"- **Trend rule** (fixed, not tuned): over the ordered conditions, the medians are *flat* when a "
+          f"Kruskal–Wallis test gives p ≥ {ALPHA} or they spread less than {100 * FLAT_REL:.0f} % of the "
+          f"largest; otherwise *decreasing* / *increasing* by the sign of last − first (reported monotonic or "
+          f"not). A verdict compares that with the direction the paper reports: agrees or disagrees.",
+          "- Methods: " + "; ".join(f"{m}: {METHOD_NOTE[m]}" for m in METHODS) + ".", ""]
+    L += ["## Summary of verdicts", ""]
+    rows = [[exp, meth, metric, t["expect_text"], t.get("direction") or "–", f"**{t['verdict']}**"]
+            for exp, e in summary["experiments"].items() for meth, tr in e["trends"].items()
+            for metric, t in tr.items()]
+    L += table(["experiment", "method", "metric", "paper", "ours", "verdict"], rows) + [""]
+    for exp, e in summary["experiments"].items():
+        L += experiment(exp, e, thresholds)
+    return "\n".join(L)
