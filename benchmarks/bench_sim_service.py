@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "service"))  # test_sim_service
 
 from conftest import Procs, free_port  # noqa: E402
 from reach.services.common.zenoh_io import call, open_session, wait_alive  # noqa: E402
