@@ -23,6 +23,7 @@ from reach.services.babbler.run import RunParams, run_local  # noqa: E402
 from reach.services.common.zenoh_io import call, open_session, wait_alive  # noqa: E402
 from reach.shared import config  # noqa: E402
 from reach.shared.wire import keys  # noqa: E402
+from results import table, write_section  # noqa: E402
 
 
 def main() -> None:
@@ -36,6 +37,7 @@ def main() -> None:
         s = run_local(cfg, tmp / "local", RunParams("train", args.episodes, 8, 99))
         base = s.new / (time.monotonic() - t0)
         print(f"in-process, 1 Sim, no Zenoh: {base:6.1f} episodes/s (baseline)")
+        rows = [["1 Sim in process, no Zenoh (baseline)", f"{base:.1f}", "1.00", ""]]
         for n in (1, 2, 4):
             procs = Procs(tmp / f"n{n}", free_port())
             (tmp / f"n{n}").mkdir()
@@ -51,9 +53,14 @@ def main() -> None:
                                timeout=600)
                 print(f"{n} sim(s) over Zenoh:        {out['eps_per_s']:6.1f} episodes/s  "
                       f"(ratio to baseline {out['eps_per_s'] / base:4.2f}, {out['seconds']:.1f} s)")
+                rows.append([f"{n} sim(s) over Zenoh", f"{out['eps_per_s']:.1f}", f"{out['eps_per_s'] / base:.2f}",
+                             f"{out['seconds']:.1f}"])
             finally:
                 procs.stop_all()
         print(f"machine: {os.cpu_count()} cores; mean episode length {s.manifest['n_samples'] / s.episodes * cfg.task.dt:.2f} s simulated")
+        write_section("babble", table(["babbling, eight starts", "episodes/s", "ratio to baseline", "s"], rows),
+                      dict(note=f"{args.episodes} episodes, mean episode length "
+                                f"{s.manifest['n_samples'] / s.episodes * cfg.task.dt:.2f} s simulated."))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -44,6 +44,10 @@ from reach.shared.planning.closed_loop import ClosedLoopReacher, SimBody  # noqa
 from reach.shared.planning.reach_planner import ReachPlanner  # noqa: E402
 from reach.shared.body.sim import Sim  # noqa: E402
 from reach_pairs import draw_pairs  # noqa: E402
+from results import table, write_section  # noqa: E402
+
+
+TABLE: list[list[str]] = []  # the rows summary() prints, for docs/benchmarks.md
 
 
 def summary(name: str, rows: list[dict], key: str = "d1") -> None:
@@ -51,6 +55,8 @@ def summary(name: str, rows: list[dict], key: str = "d1") -> None:
         return
     d = np.array([r[key] for r in rows], float)
     arrived = np.mean([r["status"] == "arrived" for r in rows])
+    TABLE.append([name, f"{len(rows)}", f"{np.mean(d < 0.02):.2f}", f"{arrived:.2f}", f"{100 * d.mean():.2f}",
+                  f"{100 * np.median(d):.2f}", f"{100 * np.percentile(d, 90):.2f}", f"{100 * d.max():.2f}"])
     print(f"{name:11s} n={len(rows):3d} within 2 cm {np.mean(d < 0.02):.2f}  arrived {arrived:.2f}  "
           f"cm: mean {100 * d.mean():.2f} median {100 * np.median(d):.2f} p90 {100 * np.percentile(d, 90):.2f} "
           f"max {100 * d.max():.2f}")
@@ -156,6 +162,11 @@ def main() -> None:
               f"re-entries {sum(r['reenter'] > 0 for r in R[c])}")
     print(f"open-loop moves median {np.median([r['moves'] for r in R['open']]):.0f}; closed-loop step "
           f"{1e3 * np.median(step_s):.1f} ms median (sense + read-out + competition + one sim step); {wall:.0f} s")
+    write_section("closed_loop", table(["case", "n", "within 2 cm", "arrived", "mean (cm)", "median (cm)", "p90 (cm)",
+                                        "max (cm)"], TABLE),
+                  dict(note=f"model {model.version}: {model.n_neurons} neurons, {args.pairs} pairs, variant "
+                            f"{kw or 'default'}{', stop-and-go' if args.stop_and_go else ''}; closed-loop step "
+                            f"{1e3 * np.median(step_s):.1f} ms median; {wall:.0f} s."))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ import numpy as np
 from reach.shared.body import arm, features
 from reach.shared import config
 from reach.shared.learning.dataset import Dataset
+from results import table, write_section
 
 
 def _fk_head(q: np.ndarray) -> np.ndarray:
@@ -108,7 +109,9 @@ def _rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def bench(ds: Dataset, cfg: config.Config, label: str, trace: bool = False) -> None:
+def bench(ds: Dataset, cfg: config.Config, label: str, trace: bool = False) -> list[str]:
+    """Learn once (and once more under tracemalloc when ``trace``); print the figures and return
+    the row of the results table."""
     from reach.shared.learning.learn import learn
     rss0 = _rss_mib()
     t = time.perf_counter()
@@ -137,6 +140,13 @@ def bench(ds: Dataset, cfg: config.Config, label: str, trace: bool = False) -> N
     print(f"  res = {np.round(m['res'], 5).tolist()}")
     traced = f", tracemalloc peak {peak / 2**20:.0f} MiB" if peak is not None else ""
     print(f"  peak memory: ru_maxrss {rss0:.0f} MiB before learn, {rss1:.0f} MiB after{traced}")
+    order = ["autoencoder", "map", "firing", "bundles", "decode"]  # the passes in the order they run
+    keys = [k for k in m if k.startswith("seconds_") and k != "seconds_total"]
+    keys.sort(key=lambda k: (order.index(k[8:]) if k[8:] in order else len(order), k))
+    passes = ", ".join(f"{k[8:]} {m[k]:.1f}" for k in keys)
+    return [label, f"{ds.n_episodes} x {len(np.unique(ds.start_id))} starts", f"{cfg.ae.latent_dim}", f"{wall:.1f}",
+            passes, f"{m['n_neurons']:,} / {m['n_connected']:,} / {m['n_synapses']:,}",
+            f"{m['test_rmse']:.4f} / {m['test_explained_variance']:.3f}", f"{rss1:.0f}"]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -165,10 +175,13 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{kind} {e} episodes x {starts} starts: {len(ds.samples)} rows in "
                   f"{time.perf_counter() - t:.1f} s")
             runs.append((f"{kind}-{e}", ds, starts))
+    rows = []
     for label, ds, starts in runs:
         latent = a.latent or (5 if starts == 1 else 6)
         cfg = config.load(overrides=[f"ae.latent_dim={latent}", *a.set])
-        bench(ds, cfg, label, a.tracemalloc)
+        rows.append(bench(ds, cfg, label, a.tracemalloc))
+    write_section("learn", table(["data", "episodes", "|A'|", "learn s (wall)", "passes (s)",
+                                  "neurons / connected / synapses", "test RMSE / EV", "peak ru_maxrss (MiB)"], rows))
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ from synth_maps import held_out_tasks, sized_map  # noqa: E402
 
 from reach.shared.config import PlanConf  # noqa: E402
 from reach.shared.planning import PlanGraph, _submatrix, plan_default, plan_faithful  # noqa: E402
+from results import table, write_section  # noqa: E402
 
 # The summary table: one row per map (synthetic size or learned model).
 COLUMNS = ("map", "N", "connected", "synapses", "floor", "core med", "core p99", "full med", "full p99",
@@ -328,30 +329,41 @@ def bench_model(home: Path, version: str | None, dataset: str | None, n_tests: i
     return out
 
 
+SUMMARY = ("ms; core = plan_default, best of --reps per plan; full = ReachPlanner.plan; ratio = core / "
+           "(waves x one sparse update over the touched part); faithful = explicit K=1 median: the whole plan on a "
+           "model, the core on a synthetic map")
+
+
+def cell_text(c: str, v) -> str:
+    """One cell of the summary table (times in ms)."""
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return "-"
+    if c == "map":
+        return str(v)
+    if c in ("N", "connected", "synapses"):
+        return f"{int(v):,}"
+    if c in ("waves", "touched"):
+        return f"{v:.0f}"
+    if c == "ratio":
+        return f"{v:.1f}"
+    return f"{1e3 * v:.2f}"
+
+
 def print_table(rows: list[dict]) -> None:
-    print("\nsummary (ms; core = plan_default, best of --reps per plan; full = ReachPlanner.plan; ratio = core / "
-          "(waves x one sparse update over the touched part); faithful = explicit K=1 median: the whole plan on a "
-          "model, the core on a synthetic map)")
+    print(f"\nsummary ({SUMMARY})")
     w = [14, 10, 10, 10, 7, 8, 8, 8, 8, 6, 8, 6, 12]
     print(" ".join(f"{c:>{k}s}" for c, k in zip(COLUMNS, w)))
     for r in rows:
-        cells = []
-        for c, k in zip(COLUMNS, w):
-            v = r.get(c)
-            if v is None or (isinstance(v, float) and np.isnan(v)):
-                s = "-"
-            elif c == "map":
-                s = str(v)
-            elif c in ("N", "connected", "synapses"):
-                s = f"{int(v):,}"
-            elif c in ("waves", "touched"):
-                s = f"{v:.0f}"
-            elif c == "ratio":
-                s = f"{v:.1f}"
-            else:
-                s = f"{1e3 * v:.2f}"
-            cells.append(f"{s:>{k}s}")
-        print(" ".join(cells))
+        print(" ".join(f"{cell_text(c, r.get(c)):>{k}s}" for c, k in zip(COLUMNS, w)))
+
+
+def write_results(rows: list[dict], note: str) -> None:
+    """The summary table into docs/benchmarks.md: section plan (synthetic maps), plan_model (a model)."""
+    for name, part in (("plan", [r for r in rows if r["map"].startswith("synth")]),
+                       ("plan_model", [r for r in rows if not r["map"].startswith("synth")])):
+        if part:
+            write_section(name, table(COLUMNS, [[cell_text(c, r.get(c)) for c in COLUMNS] for r in part]),
+                          dict(note=f"{SUMMARY}. {note}."))
 
 
 def main() -> None:
@@ -371,13 +383,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     sizes = a.sizes if a.sizes is not None else ("" if a.model else "1e5,3e5,1e6")
-    print(machine_note())
+    note = machine_note()
+    print(note)
     rows = []
     if a.model is not None:
         rows.append(bench_model(a.model, a.version, a.dataset, a.tests, a.faithful, a.reps, a.threads))
     for n in [int(float(s)) for s in sizes.split(",") if s.strip()]:
         rows.append(bench_size(n, a.plans, a.faithful, [int(k) for k in a.K.split(",")], a.reps, a.seed))
     print_table(rows)
+    write_results(rows, note)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE.parent))
 from bench_plan import best_time as best_of, load_tests, machine_note, med_p99, ms  # noqa: E402
 from conftest import Procs, free_port  # noqa: E402
+from results import table, write_section  # noqa: E402
 
 
 def main() -> None:
@@ -142,6 +143,16 @@ def main() -> None:
         print(f"  added per request = round trip - service {med_p99(t_rt - t_srv)} ms (Zenoh + codec + schema + queue)")
         print(f"  codec alone (req encode+schema decode, reply encode+decode, here) {ms(t_codec)} ms")
         print(f"  planner/status round trip (tiny message) {med_p99(np.array(t_status))} ms")
+        mp = lambda x: [ms(np.median(x)).strip(), ms(np.percentile(x, 99)).strip()]  # noqa: E731
+        write_section("plan_service", table(["what", "median (ms)", "p99 (ms)"], [
+            ["in process (`ReachPlanner.plan`, baseline)", *mp(t_in)],
+            ["inside the service (timing_ms.total)", *mp(t_srv)],
+            ["round trip over Zenoh", *mp(t_rt)],
+            ["added per request (round trip - service): Zenoh, codec, schema, queue", *mp(t_rt - t_srv)],
+            ["codec alone (request encode + decode, reply encode + decode)", ms(t_codec).strip(), ""],
+            ["planner/status round trip (tiny message)", *mp(np.array(t_status))]]),
+            dict(note=f"model {m.version} ({m.n_neurons:,} neurons), {n} plan requests, default mode, "
+                      f"paths identical in {n - differ}/{n}."))
         failed = False
     finally:
         procs.stop_all()

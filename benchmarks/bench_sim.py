@@ -17,6 +17,7 @@ import numpy as np
 from reach.shared.body import arm, features
 from reach.shared.config import Config, override
 from reach.shared.body.sim import Sim
+from results import table, write_section
 
 N_J = arm.N_ACTIVE
 AIM = 200.0
@@ -93,6 +94,13 @@ def main() -> None:
     print(f"tracking: max joint error {max(joint_err) * 1e3:.2f} mrad (median of reaches "
           f"{np.median(joint_err) * 1e3:.2f}); final hand error max {max(hand_err) * 1e3:.3f} mm")
     print(f"aim >= {AIM:g}x real time: {'met' if rate >= AIM else 'NOT met'}")
+    write_section("sim", table(["what", "figure", "baseline in the same process"], [
+        [f"sim execute ({r.timestep * 1e3:g} ms step, {r.timestep * r.control_substeps * 1e3:g} ms control), "
+         f"{len(reaches)} reaches, {sim_s:.1f} simulated s, best of {args.repeats}",
+         f"{rate:.0f}x real time ({wall / len(reaches) * 1e3:.1f} ms per reach)",
+         f"bare `mj_step` {base:.0f}x (ratio {rate / base:.2f})"],
+        ["tracking", f"max joint error {max(joint_err) * 1e3:.2f} mrad (median {np.median(joint_err) * 1e3:.2f}); "
+         f"final hand error max {max(hand_err) * 1e3:.3f} mm", ""]]))
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from reach.shared import config  # noqa: E402
 from reach.shared.wire import keys  # noqa: E402
 from reach.shared.body.sim import Sim  # noqa: E402
 from test_sim_service import Q0, reach_cmd  # noqa: E402
+from results import table, write_section  # noqa: E402
 
 
 def main() -> None:
@@ -66,6 +67,11 @@ def main() -> None:
     print(f"over Zenoh  execute query: median {ms(rt, 50):6.2f} ms  p99 {ms(rt, 99):6.2f} ms  "
           f"(+{ms(rt, 50) - ms(local, 50):.2f} ms median)")
     print(f"over Zenoh  fk query:      median {ms(fk, 50):6.2f} ms  p99 {ms(fk, 99):6.2f} ms")
+    write_section("sim_service", table(["what", "median (ms)", "p99 (ms)"], [
+        [f"`Sim.execute` in process, {(len(cmd) - 1) * cfg0.task.dt:g} s reach + {cfg0.robot.settle_s:g} s settle "
+         f"({len(cmd)} samples), {args.n} calls (baseline)", f"{ms(local, 50):.2f}", f"{ms(local, 99):.2f}"],
+        ["execute query over Zenoh", f"{ms(rt, 50):.2f} (+{ms(rt, 50) - ms(local, 50):.2f})", f"{ms(rt, 99):.2f}"],
+        ["fk query over Zenoh", f"{ms(fk, 50):.2f}", f"{ms(fk, 99):.2f}"]]))
 
 
 if __name__ == "__main__":
