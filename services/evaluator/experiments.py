@@ -28,7 +28,7 @@ from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
 from reach.shared.evaluation import replay, scoring, test_sets
-from reach.shared.evaluation.scoring import METHODS
+from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under its old name here
 from reach.shared.config import Config
 from reach.shared.learning.dataset import Dataset
 
