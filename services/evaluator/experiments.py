@@ -1,6 +1,6 @@
 """The paper's experiments (section VI) and E6, run through a backend: in this process (fast) or
 through the real services over Zenoh. Both backends call the same functional core with the same
-seeds, so they give the same numbers (tests/test_evaluator.py).
+seeds, so they give the same numbers (tests/service/test_evaluator.py).
 
 Per test goal and condition, four methods on the same goals (shared/evaluation/scoring.py):
 the default planner, the faithful Alg. 2, the oracle (the test set's own IK + minimum-jerk
