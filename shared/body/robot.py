@@ -13,6 +13,13 @@ Named elements (the Sim and the tests rely on them):
              (head camera frame, arm.head_rotation())
   camera     ``head_cam`` (looks along the head frame's +x)
   mocap      body ``target`` with a sphere marker
+  obstacles  with a scene (``shared.body.scene``): static world geoms ``obstacle_<i>`` in request
+             order, class ``obstacle``
+
+Contacts: without a scene nothing collides and collision detection is off (as the kinematic
+reaching task needs). With a scene, only arm-obstacle pairs collide: the arm's geoms have
+contype 2 / conaffinity 0, the obstacles contype 0 / conaffinity 2, everything else 0 / 0, so
+the arm never collides with itself, the torso or the floor, nor obstacles with each other.
 
 What is not a fact of the arm and was chosen here (kinematics do not depend on it): link radii,
 centres of mass (on the segments), joint damping and armature, torso and head shapes.
@@ -22,7 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from functools import lru_cache
+
 from reach.shared.body import arm
+from reach.shared.body.scene import Box, Capsule, Scene, Sphere
 from reach.shared.config import RobotConf
 
 # Actuator order in ctrl (see the module docstring).
@@ -39,6 +49,11 @@ DAMPING = (0.5, 0.5, 0.3, 0.3, 0.05, 0.1, 0.1)
 # Capsule radii of the segments (m), for looks and inertia only.
 _R_UPPER, _R_FORE, _R_JOINT = 0.045, 0.035, 0.05
 FLOOR_Z = -1.0  # m below the chest frame origin
+# Names of the arm's geoms (the links J0..J6 and the hand payload), in body order.
+ARM_GEOMS = ("shoulder_g", "upper_arm_g", "upper_arm_roll_g", "forearm_g", "forearm_roll_g", "wrist_pitch_g",
+             "wrist_yaw_g", "palm_g")
+# contype/conaffinity bits of the scene's collision filter (see the module docstring).
+_ARM_BIT = 2
 
 
 def _v(x: np.ndarray | tuple | list) -> str:
@@ -131,8 +146,28 @@ def _head() -> str:
     )
 
 
-def build_mjcf(robot: RobotConf) -> str:
-    """MJCF text of the whole scene for the given physics step and gains."""
+def _obstacle_geoms(scene: Scene) -> str:
+    """Static world geoms ``obstacle_<i>`` for the scene's obstacles (chest frame = world frame)."""
+    out = []
+    for i, o in enumerate(scene.obstacles):
+        name = f'name="obstacle_{i}" class="obstacle"'
+        if isinstance(o, Box):
+            out.append(f'<geom {name} type="box" pos="{_v(o.centre)}" size="{_v(o.half_size)}"/>')
+        elif isinstance(o, Sphere):
+            out.append(f'<geom {name} type="sphere" pos="{_v(o.centre)}" size="{_v(o.radius)}"/>')
+        elif isinstance(o, Capsule):
+            if np.allclose(o.start, o.end):  # MuJoCo refuses a zero-length fromto: it is a sphere
+                out.append(f'<geom {name} type="sphere" pos="{_v(o.start)}" size="{_v(o.radius)}"/>')
+            else:
+                out.append(f'<geom {name} type="capsule" fromto="{_fromto(o.start, o.end)}" size="{_v(o.radius)}"/>')
+        else:  # pragma: no cover (Scene only holds the three kinds)
+            raise TypeError(f"unknown obstacle {o!r}")
+    return "".join(out)
+
+
+def build_mjcf(robot: RobotConf, scene: Scene | None = None) -> str:
+    """MJCF text of the whole scene for the given physics step and gains, with the scene's
+    obstacles (None or an empty scene: exactly the text of the arm alone)."""
     if len(robot.kp) != N_J or len(robot.kv) != N_J:
         raise ValueError(f"robot.kp and robot.kv need {N_J} gains each")
     shoulder_l = arm.ORIGINS[0]
@@ -149,19 +184,28 @@ def build_mjcf(robot: RobotConf) -> str:
         # The wrist is held at 0 by a stiff position servo (damped by its joint damping).
         actuators.append(f'<position name="{WRIST_ACT[k]}" joint="{arm.JOINTS[i]}" kp="{robot.wrist_kp:.12g}" '
                          f'kv="{0.1 * robot.wrist_kp:.12g}" {fr}/>')
+    if scene:
+        flags = "    <!-- Obstacles: arm-obstacle pairs collide, nothing else (see the module docstring). -->"
+        arm_bits = f' contype="{_ARM_BIT}" conaffinity="0"'
+        obstacle_class = (f'\n    <default class="obstacle"><geom contype="0" conaffinity="{_ARM_BIT}" '
+                          'rgba="0.85 0.3 0.25 0.7"/></default>')
+        obstacles = _obstacle_geoms(scene) + "\n    "
+    else:
+        flags = """    <!-- No geom collides (contype/conaffinity 0), so skip collision detection altogether:
+         about 11 % faster a step. A scene with obstacles re-enables it. -->
+    <flag contact="disable"/>"""
+        arm_bits = obstacle_class = obstacles = ""
     return f"""<mujoco model="reach_meka_left_arm">
   <compiler angle="radian" autolimits="true" inertiafromgeom="true"/>
   <option timestep="{robot.timestep:.12g}" integrator="implicitfast" gravity="0 0 -9.81">
-    <!-- No geom collides (contype/conaffinity 0), so skip collision detection altogether:
-         about 11 % faster a step. Re-enable it if obstacles are added to the scene. -->
-    <flag contact="disable"/>
+{flags}
   </option>
   <visual><global offwidth="640" offheight="480"/></visual>
   <default>
     <!-- Kinematic reaching: nothing collides (arm vs. torso, arm vs. itself). -->
     <geom contype="0" conaffinity="0"/>
-    <default class="arm"><geom rgba="0.75 0.75 0.8 1"/></default>
-    <default class="static"><geom rgba="0.45 0.47 0.5 1" mass="0"/></default>
+    <default class="arm"><geom rgba="0.75 0.75 0.8 1"{arm_bits}/></default>
+    <default class="static"><geom rgba="0.45 0.47 0.5 1" mass="0"/></default>{obstacle_class}
   </default>
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.3 0.35 0.4" rgb2="0.25 0.28 0.32" width="256" height="256"/>
@@ -182,7 +226,7 @@ def build_mjcf(robot: RobotConf) -> str:
            so it counts against each joint's effort limit (actuatorfrcrange). -->
       {_arm_bodies()}
     </body>
-    <body name="target" mocap="true" pos="0.4 0.2 0.1">
+    {obstacles}<body name="target" mocap="true" pos="0.4 0.2 0.1">
       <geom name="target_g" type="sphere" size="0.015" rgba="0.1 0.9 0.2 0.6" class="static"/>
     </body>
   </worldbody>
@@ -193,8 +237,21 @@ def build_mjcf(robot: RobotConf) -> str:
 """
 
 
-def load_model(robot: RobotConf) -> "mujoco.MjModel":  # noqa: F821 (mujoco imported lazily)
-    """Compile ``build_mjcf(robot)`` into an MjModel."""
+def load_model(robot: RobotConf, scene: Scene | None = None) -> "mujoco.MjModel":  # noqa: F821
+    """Compile ``build_mjcf(robot, scene)`` into a new MjModel (the caller may change it)."""
     import mujoco  # lazy: keep it out of import paths that do not simulate
 
-    return mujoco.MjModel.from_xml_string(build_mjcf(robot))
+    return mujoco.MjModel.from_xml_string(build_mjcf(robot, scene))
+
+
+@lru_cache(maxsize=32)
+def _compiled(xml: str) -> "mujoco.MjModel":  # noqa: F821
+    import mujoco
+
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def shared_model(robot: RobotConf, scene: Scene | None = None) -> "mujoco.MjModel":  # noqa: F821
+    """The compiled model of (robot, scene), cached by its MJCF text: a repeated scene costs no
+    compile (~18 ms each otherwise). Shared between callers: read it, never change it."""
+    return _compiled(build_mjcf(robot, scene))
