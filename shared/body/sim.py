@@ -8,18 +8,24 @@ A command trajectory ``cmd`` has shape (T, 10): rows [q_cmd (5), qd_cmd (5)] sam
 ``cfg.task.dt``. Between rows the command is a cubic Hermite spline, sent to the actuators every
 ``robot.control_substeps`` physics steps; the actuators give
 tau = kp (q_cmd - q) + kv (qd_cmd - qd) (+ gravity compensation), clipped to the effort limit.
+
+A scene (``shared.body.scene``, set with ``Sim(cfg, scene)`` or ``set_scene``) puts static
+obstacles in the model; they push the arm as real ones would, and every execution reports the
+arm-obstacle contacts (``Execution.contacts`` ...). Without a scene the model, the stepping and
+the samples are exactly those of the arm alone (collision detection stays off).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from reach.shared.body import arm, features, robot
+from reach.shared.body.scene import Scene
 from reach.shared.config import Config
 
 N_J = arm.N_ACTIVE
@@ -27,6 +33,7 @@ _LIM = arm.LIMITS[:N_J]
 _VMAX = 2.0 * arm.VEL_LIMITS[:N_J]  # commands faster than twice the joint's limit are refused
 _TOL = 1e-9  # rad: slack on the limits for round-off in callers' arithmetic
 _HEAD_R, _HEAD_P = arm.head_rotation(), arm.HEAD_POS  # arm.chest_to_head, unrolled for the hot loop
+_MAX_SCENES = 16  # scenes whose MjData a Sim keeps
 
 
 class CommandError(ValueError):
@@ -55,6 +62,12 @@ class Execution:
     samples (T, 23) a(t_k) in the ``shared.features`` layout; hand (T, 3) chest frame, m;
     t (T,) s since the start of the execution (k * dt); final_q (5,) rad and final_hand (3,) m
     after the settle hold; wall_s the wall-clock time the execution took.
+
+    Contacts with the scene's obstacles (all zero / empty without a scene), over the command and
+    the settle hold: ``contacts`` the number of control steps (robot.control_substeps physics
+    steps each) with an arm-obstacle contact; ``first_contact_s`` the time (s since the start)
+    of the first physics step in contact, None if none; ``max_penetration_m`` the deepest
+    penetration (m, >= 0); ``contact_links`` the names of the arm bodies that touched, in arm order.
     """
 
     samples: np.ndarray
@@ -63,6 +76,15 @@ class Execution:
     final_q: np.ndarray
     final_hand: np.ndarray
     wall_s: float
+    contacts: int = 0
+    first_contact_s: float | None = None
+    max_penetration_m: float = 0.0
+    contact_links: tuple[str, ...] = field(default=())
+
+    def contact_report(self) -> dict:
+        """The contact fields as plain data (for a reply)."""
+        return dict(contacts=self.contacts, first_contact_s=self.first_contact_s,
+                    max_penetration_m=self.max_penetration_m, contact_links=list(self.contact_links))
 
 
 # ----------------------------------------------------------------------------- validation
@@ -160,15 +182,51 @@ def hermite(cmd: np.ndarray, dt: float, n: int) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the sim
 
-class Sim:
-    """One MjModel/MjData pair. Not thread-safe: one caller at a time."""
+class _ContactWatch:
+    """Accumulates the arm-obstacle contacts of one execution, physics step by physics step."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, link_of_geom: dict[int, int], t0: float, timestep: float):
+        self.link_of_geom, self.t0, self.timestep = link_of_geom, t0, timestep
+        self.steps = 0
+        self.first: float | None = None
+        self.depth = 0.0
+        self.links: set[int] = set()
+
+    def physics_step(self, d: mujoco.MjData) -> bool:
+        """After one mj_step: record the contacts it found (at the start of that step). True if any."""
+        if d.ncon == 0:
+            return False
+        if self.first is None:
+            self.first = float(d.time - self.timestep - self.t0)
+        c = d.contact
+        self.depth = max(self.depth, float(-c.dist[: d.ncon].min()))
+        for g1, g2 in zip(c.geom1[: d.ncon], c.geom2[: d.ncon]):
+            self.links.add(self.link_of_geom.get(int(g1), self.link_of_geom.get(int(g2), -1)))
+        return True
+
+    def control_step(self, m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
+        """nstep physics steps, one at a time (same result as mj_step(nstep=...)), as one control step."""
+        touched = False
+        for _ in range(nstep):
+            mujoco.mj_step(m, d)
+            touched |= self.physics_step(d)
+        self.steps += touched
+
+
+class Sim:
+    """One MjModel/MjData pair (per scene). Not thread-safe: one caller at a time."""
+
+    def __init__(self, cfg: Config, scene: Scene | None = None):
         self.cfg = cfg
         self.dt = float(cfg.task.dt)
+        self.scene: Scene | None = None
         self.model = robot.load_model(cfg.robot)
         self.data = mujoco.MjData(self.model)
         self._scratch = mujoco.MjData(self.model)  # fk only: never disturbs self.data
+        self._link_of_geom: dict[int, int] = {}
+        # (model, data, scratch) per scene seen, the arm alone under None: a switch back costs nothing
+        self._per_scene: dict[Scene | None, tuple[mujoco.MjModel, mujoco.MjData, mujoco.MjData]] = {
+            None: (self.model, self.data, self._scratch)}
         self.substeps = int(cfg.robot.control_substeps)
         ctrl_dt = cfg.robot.timestep * self.substeps
         ratio = self.dt / ctrl_dt
@@ -186,6 +244,35 @@ class Sim:
                 and [m.actuator(i).name for i in range(m.nu)] == list(robot.ACTUATORS)):
             raise RuntimeError("robot model layout changed: qpos or actuator order is not as expected")
         self.reset()
+        if scene:
+            self.set_scene(scene)
+
+    def set_scene(self, scene: Scene | None) -> None:
+        """Put the sim in ``scene`` (None or empty: the arm alone), keeping the arm's state.
+
+        A scene's model is compiled once (robot.shared_model, shared by all Sims) and kept here with
+        its MjData, so a switch to a scene seen before costs a state copy and a forward pass.
+        """
+        if scene is not None and not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a Scene or None, got {type(scene).__name__}")
+        scene = scene if scene else None
+        if scene == self.scene:
+            return
+        if scene not in self._per_scene:
+            if len(self._per_scene) > _MAX_SCENES:  # a client placing obstacles anew every call
+                for k in [k for k in self._per_scene if k is not None and k != self.scene]:
+                    del self._per_scene[k]
+            model = robot.shared_model(self.cfg.robot, scene)
+            self._per_scene[scene] = (model, mujoco.MjData(model), mujoco.MjData(model))
+        model, data, scratch = self._per_scene[scene]
+        old = self.data
+        data.time = old.time
+        data.qpos[:], data.qvel[:], data.ctrl[:] = old.qpos, old.qvel, old.ctrl
+        data.qacc_warmstart[:] = old.qacc_warmstart
+        mujoco.mj_forward(model, data)
+        self.model, self.data, self._scratch, self.scene = model, data, scratch, scene
+        self._link_of_geom = {} if scene is None else {
+            model.geom(g).id: int(model.geom_bodyid[model.geom(g).id]) for g in robot.ARM_GEOMS}
 
     # -- state
 
@@ -252,6 +339,9 @@ class Sim:
         t = np.empty(T)
         t0 = d.time
         ctrl_view = d.ctrl[: 2 * N_J]  # a view: assigning into it sets the first 10 actuators
+        # With a scene, step one physics step at a time to see every contact; without one the
+        # stepping is the arm-alone code path, unchanged.
+        watch = _ContactWatch(self._link_of_geom, t0, m.opt.timestep) if self.scene is not None else None
         for k in range(T):
             mujoco.mj_kinematics(m, d)  # after mj_step, site positions are those before the step
             hand[k] = d.site_xpos[self._hand]
@@ -265,13 +355,25 @@ class Sim:
                 break
             for row in ctrl[k * n:(k + 1) * n]:
                 ctrl_view[:] = row
-                mujoco.mj_step(m, d, nstep=self.substeps)
+                if watch is None:
+                    mujoco.mj_step(m, d, nstep=self.substeps)
+                else:
+                    watch.control_step(m, d, self.substeps)
         samples = features.assemble(cmd[:, :N_J], cmd[:, N_J:], q, qd, hand_head)
         # Settle: hold the last position, zero velocity.
         ctrl_view[:N_J] = cmd[-1, :N_J]
         ctrl_view[N_J:] = 0.0
         if self.settle_ticks:
-            mujoco.mj_step(m, d, nstep=self.settle_ticks * self.substeps)
+            if watch is None:
+                mujoco.mj_step(m, d, nstep=self.settle_ticks * self.substeps)
+            else:
+                for _ in range(self.settle_ticks):
+                    watch.control_step(m, d, self.substeps)
         mujoco.mj_kinematics(m, d)
-        return Execution(samples=samples, hand=hand, t=t, final_q=d.qpos[:N_J].copy(),
-                         final_hand=self._hand_xpos(), wall_s=time.perf_counter() - t_wall)
+        ex = Execution(samples=samples, hand=hand, t=t, final_q=d.qpos[:N_J].copy(),
+                       final_hand=self._hand_xpos(), wall_s=time.perf_counter() - t_wall)
+        if watch is not None:
+            ex.contacts, ex.first_contact_s, ex.max_penetration_m = watch.steps, watch.first, watch.depth
+            ex.contact_links = tuple(m.body(b).name for b in sorted(watch.links) if b >= 0)
+            ex.wall_s = time.perf_counter() - t_wall
+        return ex
