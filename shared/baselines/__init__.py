@@ -1,0 +1,1 @@
+"""Classical planning baselines (the way MoveIt plans), to compare the learned planner against."""
