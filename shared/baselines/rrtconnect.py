@@ -30,6 +30,15 @@ benchmarks/bench_rrtconnect.py on this project's shared 2-core machine, so noisy
    the checked path, and a piecewise-linear path can only be followed exactly by stopping at its
    corners. Sampled every cfg.task.dt from rest to rest, |qd| <= arm.VEL_LIMITS.
 
+Measured (benchmarks/bench_rrtconnect.py, 50 babbled-start / arc-target pairs, one 3-10 cm
+sphere on the straight joint-space path; medians, p99 in brackets, ms): free space: IK 5.8
+[13], solve 1.7 [9.6], simplify 0.14 [0.4], time law 0.5 [6.7], total 8.4 [54]; with the
+sphere: IK 6.9 [17], solve 11.9 [75], simplify 4.8 [36], time law 0.9 [9.3], total 28.6 [103];
+50/50 planned in each, and none of the 100 executions in the sim touched the sphere. With
+OMPL's default resolution 0.01 the sphere's solve drops to 1.75 ms and simplify to 1.0 ms (still
+no contacts in these 50, but with no guarantee for a thin obstacle). The rest-to-rest time law
+makes detours slow: 4.9 s median motion duration with the sphere, 1.6 s in free space.
+
 Determinism: OMPL's RNG is process-global; each call re-seeds it with ``seed`` before it makes
 its planner and simplifier, so a plan depends only on its inputs (one plan at a time per process).
 """
