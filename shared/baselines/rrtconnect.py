@@ -187,7 +187,7 @@ def rrtconnect_path(checker: CollisionChecker, start_q: np.ndarray, goal_q: np.n
     ss.setPlanner(planner)
     ss.setup()
     t = time.perf_counter()
-    status = ss.solve(float(time_budget_s))
+    ss.solve(float(time_budget_s))
     solve_ms = (time.perf_counter() - t) * 1e3
     if not ss.haveExactSolutionPath():
         return None, None, solve_ms, 0.0
@@ -208,7 +208,6 @@ def rrtconnect_path(checker: CollisionChecker, start_q: np.ndarray, goal_q: np.n
             break
         length = new
     simplify_ms = (time.perf_counter() - t) * 1e3
-    del status
     return raw, as_array(), solve_ms, simplify_ms
 
 

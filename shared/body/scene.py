@@ -35,8 +35,6 @@ class Box:
     centre: tuple[float, float, float]
     half_size: tuple[float, float, float]
 
-    kind = "box"
-
     def to_dict(self) -> dict:
         return {"box": {"centre": list(self.centre), "half_size": list(self.half_size)}}
 
@@ -53,8 +51,6 @@ class Sphere:
 
     centre: tuple[float, float, float]
     radius: float
-
-    kind = "sphere"
 
     def to_dict(self) -> dict:
         return {"sphere": {"centre": list(self.centre), "radius": self.radius}}
@@ -75,8 +71,6 @@ class Capsule:
     end: tuple[float, float, float]
     radius: float
 
-    kind = "capsule"
-
     def to_dict(self) -> dict:
         return {"capsule": {"from": list(self.start), "to": list(self.end), "radius": self.radius}}
 
@@ -96,7 +90,8 @@ Obstacle = Box | Sphere | Capsule
 class Scene:
     """Obstacles (a tuple, in request order) and the planning clearance margin (m).
 
-    Hashable: a compiled MuJoCo model is cached per scene (``robot.load_model``).
+    Hashable: a Sim keeps a model per scene (``Sim.set_scene``; compiled ones are cached by
+    ``robot.shared_model``).
     """
 
     obstacles: tuple[Obstacle, ...] = ()
