@@ -160,7 +160,7 @@ def bench_size(n: int, plans: int, n_faithful: int, Ks: list[int], reps: int, se
             rs = Counter(r.reason for r in rf)
             fm = [r.first_move_step for r in rf if r.first_move_step >= 0]
             tt = np.array([r.timing["total"] for r in rf])
-            # DESIGN 7 (d): the walker passed its goal (the goal was a successor of a fired neuron)
+            # the literal walker passed its goal (the goal was a successor of a fired neuron)
             passed = sum(1 for r, q in zip(rf, G) if not r.reached and (m.B[r.neurons, q].toarray() > 0).any())
             print(f"faithful {scheme:13s} K={K:<3d} reached {rs['goal']}/{len(rf)} {dict(rs)}; first move step median "
                   f"{np.median(fm) if fm else -1:.0f}; passed the goal in {passed}; touched median {np.median([r.touched for r in rf]):.0f}; "

@@ -33,7 +33,7 @@ class ZenohConf:
     router: str = "tcp/127.0.0.1:7447"
     # -1: a client started before the router waits and retries instead of failing.
     connect_timeout_ms: int = -1
-    # Short lease so a hung service is noticed within ~2 s (STACK-NOTES).
+    # Short lease so a hung service is noticed within ~2 s (zenoh's default lease takes ~8 s).
     lease_ms: int = 2000
     query_timeout_s: float = 30.0
 
@@ -100,7 +100,7 @@ class AutoencoderConf:
     val_fraction: float = 0.1
     test_fraction: float = 0.1
     seed: int = 0
-    threads: int = 1  # torch threads; 1 on this 2-core machine (STACK-NOTES)
+    threads: int = 1  # torch threads; 1 on a 2-core machine (with a sim busy on the other core, 2 threads ran 2x slower)
 
 
 @dataclass

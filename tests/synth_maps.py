@@ -1,4 +1,4 @@
-"""Synthetic trajectory-bundle maps shaped like the learned one (DESIGN section 7), for tests and
+"""Synthetic trajectory-bundle maps shaped like the learned one (8 shared starts, minimum-jerk babbling with a mid-course excursion), for tests and
 benchmarks of the planner without the learner.
 
 Babbling in a d-dimensional latent space: starts and goals lie on an "arc" (a closed curve through

@@ -1,4 +1,4 @@
-"""The babbling geometry (paper Fig. 6b, DESIGN section 3): the arc, its start poses, goals.
+"""The babbling geometry (paper Fig. 6b): the arc, its start poses, goals.
 
 Goals lie on a horizontal circular arc of ``arc_radius`` around ``arc_centre`` in the chest frame
 (x forward, y left, z up), at angles ``arc_deg_min``..``arc_deg_max`` measured from +x towards

@@ -1,8 +1,8 @@
-"""Facts of the Meka-A2-like LEFT arm (../shared/arm-facts.md, mirrored from the right arm).
+"""Facts of the Meka-A2-like LEFT arm (docs/arm-facts.md, mirrored from the right arm).
 
 Frames: the chest (robot) frame has x forward, y left, z up; at q = 0 the arm hangs straight
 down. The left arm keeps Meka's joint axes and mirrors the J2 offset and the J1 limits
-(arm-facts.md: "the left arm has J2 at y = +0.03175 and the J1 limits mirrored").
+(docs/arm-facts.md: "the left arm has J2 at y = +0.03175 and the J1 limits mirrored").
 All lengths in metres, angles in radians unless named ``*_deg``.
 """
 
@@ -56,7 +56,7 @@ EFFORT = np.array([40.0, 40.0, 20.0, 20.0, 4.0, 8.0, 8.0])  # Nm
 # and the finger base 0.1 m further; our site sits between them).
 HAND_OFFSET = np.array([0.03, 0.0, -0.12])
 
-# Link masses (kg) of the children of J0..J6 [arm-facts A], and the hand payload on the wrist.
+# Link masses (kg) of the children of J0..J6 (docs/arm-facts.md, source [A]), and the hand payload on the wrist.
 MASSES = np.array([2.031, 0.566, 2.296, 0.223, 1.468, 0.278, 0.093])
 HAND_MASS = 0.838
 

@@ -1,7 +1,7 @@
-"""Goals for planning (paper III-B "image of completion", V-D; DESIGN section 4.6).
+"""Goals for planning (paper III-B "image of completion", V-D).
 
 Two kinds, both on the CONNECTED neurons of a model only (a neuron without synapses can be
-neither reached nor left; DESIGN section 7 saw 12.5 % of test goals' nearest neuron unreachable):
+neither reached nor left; a prototype of the paper's algorithm saw 12.5 % of test goals' nearest neuron unreachable):
 
 - ``state_goal``: the paper's goal, one neuron: the connected neuron nearest a motor-sensory
   state x in the map's coordinates (W rows are unit vectors, so nearest = most active, W_i . x).
