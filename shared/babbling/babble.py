@@ -14,6 +14,7 @@ import numpy as np
 
 from reach.shared.babbling import oracle, task
 from reach.shared.config import Config
+from reach.shared.errors import BadRequest
 
 KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6 goals
 
@@ -83,11 +84,12 @@ def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts:
         for k in pending:
             goals[k] = _draw_goal(cfg, rngs[k], kind)
     if len(pending):
-        raise oracle.Unreachable(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws")
+        raise BadRequest(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws "
+                         "(the task geometry leaves the arm's reach)", code="ik_unreachable")
     out = []
     for k, i in enumerate(ids):
         via = oracle.draw_via(rngs[k], cfg) if kind == "train" else np.zeros((1, 5))
-        plan = oracle._plan(cfg, q0[k], goals[k], q_goal[k], via)
+        plan = oracle.plan_through(cfg, q0[k], goals[k], q_goal[k], via)
         out.append(EpisodeSpec(i, seed, int(start_ids[k]), q0[k], goals[k], plan))
     return out
 

@@ -277,7 +277,10 @@ def goal_configuration(q_start: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return ik(goal, q_start, posture=q_start)
 
 
-def _plan(cfg, q_start: np.ndarray, goal: np.ndarray, q_goal: np.ndarray, via: np.ndarray) -> OraclePlan:
+def plan_through(cfg, q_start: np.ndarray, goal: np.ndarray, q_goal: np.ndarray, via: np.ndarray) -> OraclePlan:
+    """The oracle's trajectory from q_start (5,) rad to the IK solution q_goal (5,) of goal (3,) m
+    through the via-point offsets via (k, 5) rad (zeros: a plain minimum-jerk reach), sampled
+    every cfg.task.dt within the velocity limits."""
     via = fit_via(q_start, q_goal, via)
     duration = duration_for(q_start, q_goal, via, cfg)
     q, qd = via_trajectory(q_start, q_goal, via, duration, cfg.task.dt)
@@ -300,14 +303,14 @@ def babble_plan(rng: np.random.Generator, cfg, q_start: np.ndarray, goal: np.nda
     """
     q_start = np.asarray(q_start, dtype=float)
     q_goal = goal_configuration(q_start, goal)
-    return _plan(cfg, q_start, goal, q_goal, draw_via(rng, cfg))
+    return plan_through(cfg, q_start, goal, q_goal, draw_via(rng, cfg))
 
 
 def oracle_plan(cfg, q_start: np.ndarray, goal: np.ndarray) -> OraclePlan:
     """The baseline: the minimum-jerk reach from q_start (5,) rad to the goal (3,) m, no variation."""
     q_start = np.asarray(q_start, dtype=float)
     q_goal = goal_configuration(q_start, goal)
-    return _plan(cfg, q_start, goal, q_goal, np.zeros((1, N_J)))
+    return plan_through(cfg, q_start, goal, q_goal, np.zeros((1, N_J)))
 
 
 def babble_plans(rng: np.random.Generator, cfg, q_starts: np.ndarray,
@@ -323,5 +326,5 @@ def babble_plans(rng: np.random.Generator, cfg, q_starts: np.ndarray,
     out: list[OraclePlan | None] = []
     for i in range(len(goals)):
         via = draw_via(rng, cfg)
-        out.append(_plan(cfg, q_starts[i], goals[i], q_goals[i], via) if err[i] < 1e-4 else None)
+        out.append(plan_through(cfg, q_starts[i], goals[i], q_goals[i], via) if err[i] < 1e-4 else None)
     return out
