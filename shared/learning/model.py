@@ -1,6 +1,6 @@
 """The learned model as plain arrays (pure; files are written by services/common/store.py).
 
-Index convention (stated once, tested in tests/test_bundles.py): matrices are stored
+Index convention (stated once, tested in tests/unit/test_learner.py): matrices are stored
 post x pre, as eq. 1 writes B_ij = "connection to neuron i from neuron j" with r_i(t) r_j(t+dt):
 ``B[i, j] > 0`` means neuron j fired right AFTER neuron i during babbling, so eq. 3's ``B @ beta``
 carries activity from later neurons back to earlier ones (backward spreading from the goal).
