@@ -2,7 +2,6 @@
 
 import re
 
-import pytest
 
 from conftest import REPO
 from reach.services import registry
@@ -32,9 +31,7 @@ def test_keys_table_lists_every_declared_key():
 
 def test_readme_holds_the_rendered_keys_table():
     text = (REPO / "README.md").read_text()
-    if BEGIN not in text or END not in text:
-        pytest.skip(f"README.md has no {BEGIN} ... {END} markers yet: "
-                    "paste registry.keys_table() between them")
+    assert BEGIN in text and END in text, f"README.md lost its {BEGIN} ... {END} markers"
     inside = text.split(BEGIN, 1)[1].split(END, 1)[0]
     assert inside.strip() == registry.keys_table().strip(), \
         "README's keys table is stale: replace it with reach.services.registry.keys_table()"
