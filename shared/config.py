@@ -12,16 +12,99 @@ Sections follow the services and the paper:
 - ``zenoh``, ``paths``: deployment.
 
 Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
+
+Every field carries its own schema, and everything else is derived from it: an enumeration is a
+``Literal[...]`` type (its values are the only ones allowed), bounds and units sit in the field's
+metadata, written ``field(default=6, metadata=bound(2, 10))`` (closed interval; ``lo_open=True``
+excludes ``lo``; ``unit=`` names the unit where a comment would; ``name=`` is the word or symbol an
+error message uses). :func:`validate` checks every field against its :func:`specs` (plus the
+cross-field rules it lists), :func:`choices` gives the CLI its choices, and
+``reach.shared.wire.codec.schema_of`` turns a section into a wire schema (the planner's
+``params``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import tomllib
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
+
+
+def meta(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False, unit: str = "",
+         name: str = "") -> dict[str, Any]:
+    """Field metadata: bounds ``lo`` <= value <= ``hi`` (None: unbounded; ``lo_open``: lo < value),
+    the ``unit``, and the ``name`` (a word or the paper's symbol) that error messages use."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "unit": unit, "name": name}
+
+
+def bound(lo: float | None = None, hi: float | None = None, **kw: Any) -> dict[str, Any]:
+    """``meta`` with the bounds first: ``field(default=6, metadata=bound(2, 10))``."""
+    return meta(lo=lo, hi=hi, **kw)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one configuration field allows, read from its type and metadata (:func:`specs`)."""
+
+    name: str
+    type: type  # int, float, bool or str; tuple for the tuple fields (``item`` is their elements')
+    choices: tuple[Any, ...] | None = None  # a Literal's values
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    unit: str = ""
+    label: str = ""  # the word or symbol error messages use
+    item: type | None = None
+
+    def check(self, value: Any, where: str) -> None:
+        """Raise ConfigError (naming ``where``, i.e. section.key) if ``value`` is not allowed."""
+        if self.choices is not None and value not in self.choices:
+            raise ConfigError(f"{where}: unknown {self.label or 'value'} {value!r} "
+                              f"({'|'.join(str(c) for c in self.choices)})")
+        for v in (value if isinstance(value, tuple) else (value,)):
+            if (self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo)
+                    or self.hi is not None and v > self.hi):
+                raise ConfigError(f"{where}: {self.label + ' ' if self.label else ''}must {self.bounds_text()}")
+
+    def bounds_text(self) -> str:
+        """``lie in 2..10``, ``be >= 1``, ``be > 0``, ``be <= 1``, ``lie in (0, 1]``."""
+        if self.lo is not None and self.hi is not None:
+            return f"lie in ({self.lo}, {self.hi}]" if self.lo_open else f"lie in {self.lo}..{self.hi}"
+        if self.lo is not None:
+            return f"be {'>' if self.lo_open else '>='} {self.lo}"
+        return f"be <= {self.hi}"
+
+
+@functools.cache
+def specs(cls: type) -> dict[str, Spec]:
+    """Field name -> Spec of a configuration dataclass, in field order."""
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for f in fields(cls):
+        t, m = hints[f.name], f.metadata
+        choices = item = None
+        if typing.get_origin(t) is Literal:
+            choices = typing.get_args(t)
+            t = type(choices[0])
+        elif typing.get_origin(t) is tuple:
+            item, t = typing.get_args(t)[0], tuple
+        out[f.name] = Spec(f.name, t, choices, m.get("lo"), m.get("hi"), m.get("lo_open", False),
+                           m.get("unit", ""), m.get("name", ""), item)
+    return out
+
+
+def choices(cls: type, name: str) -> tuple[Any, ...]:
+    """The values a Literal field allows, e.g. ``choices(PlanConf, "mode")``."""
+    c = specs(cls)[name].choices
+    if c is None:
+        raise TypeError(f"{cls.__name__}.{name} is not an enumeration")
+    return c
 
 
 @dataclass
@@ -42,7 +125,7 @@ class RobotConf:
 
     # physics step, s: 5 ms with implicitfast stays within 1.1 mrad of a 0.5 ms reference and
     # runs ~2x faster than 2 ms (benchmarks/bench_sim.py); tracking error itself is ~3 mrad.
-    timestep: float = 0.005
+    timestep: float = field(default=0.005, metadata=bound(0, lo_open=True, unit="s"))
     control_substeps: int = 2  # physics steps per control update (10 ms control)
     # Position gain (Nm/rad) and velocity gain (Nm s/rad) per actuated joint J0..J4.
     kp: tuple[float, ...] = (400.0, 400.0, 200.0, 200.0, 40.0)
@@ -66,7 +149,7 @@ class TaskConf:
     # The one fixed start (outstretched arm on the arc) and the eight starts (on the arc).
     fixed_start_deg: float = 45.0
     n_starts: int = 8
-    dt: float = 0.05  # sampling interval of motor-sensory trajectories, s (20 Hz)
+    dt: float = field(default=0.05, metadata=bound(0, lo_open=True, unit="s"))  # sampling interval of trajectories (20 Hz)
     min_duration_s: float = 2.0  # a reach lasts at least this; longer if velocity limits ask
     on_arc_tol_m: float = 0.01  # a trajectory "starts and ends on the arc" within this
 
@@ -88,7 +171,7 @@ class BabbleConf:
 class AutoencoderConf:
     """Pass 1 (paper IV-A): tanh deep autoencoder A -> A' -> A."""
 
-    latent_dim: int = 6  # |A'|
+    latent_dim: int = field(default=6, metadata=bound(2, 10, name="|A'|"))  # |A'|
     hidden: tuple[int, ...] = (64, 32)
     epochs: int = 400
     batch_size: int = 512
@@ -105,8 +188,8 @@ class AutoencoderConf:
 class MapConf:
     """Pass 2 (paper V-B, eq. 4 and 5)."""
 
-    resolution: str = "medRes"  # the Resolution function of eq. 5
-    resolution_factor: float = 1.0  # 1, 2, 3: medRes, 2x medRes, 3x medRes
+    resolution: Literal["medRes"] = field(default="medRes", metadata=meta(name="Resolution function"))  # eq. 5
+    resolution_factor: float = field(default=1.0, metadata=bound(0, lo_open=True))  # 1, 2, 3: medRes, 2x medRes, 3x medRes
     neighbours: int = 1  # +-cells on each axis added around every babbled point
     ball_margin: float = 0.95  # scaled centres lie within this radius of the unit ball
 
@@ -115,8 +198,8 @@ class MapConf:
 class BundleConf:
     """Pass 3 (paper V-C, eq. 1, Alg. 1)."""
 
-    phi: int = 3  # bundle width: top-phi firing neurons per point
-    variant: str = "lnr"  # lnr | fix | par
+    phi: int = field(default=3, metadata=bound(1))  # bundle width: top-phi firing neurons per point
+    variant: Literal["lnr", "fix", "par"] = field(default="lnr", metadata=meta(name="variant"))  # Alg. 1
     eta_D: float = 1.0  # eq. 1 learning rate per co-activation (1.0: fix gives exactly 1.0)
     tau_D: float = 1.0e6  # eq. 1 decay time constant, seconds of babbling time
     online: bool = True  # learner: update B from babbling episodes announced on Zenoh
@@ -127,24 +210,24 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: str = "default"  # default | faithful
-    eta_B: float = 0.1
-    tau_B: float = 1.0e3
+    mode: Literal["default", "faithful"] = field(default="default", metadata=meta(name="mode"))
+    eta_B: float = field(default=0.1, metadata=bound(0.0))
+    tau_B: float = field(default=1.0e3, metadata=bound(1e-9, unit="s"))  # > 0
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
-    max_step: int = 80
-    spread_per_step: int = 1  # eq. 3 updates per planning step (faithful mode)
+    max_step: int = field(default=80, metadata=bound(1, 100000))
+    spread_per_step: int = field(default=1, metadata=bound(1, 10000))  # eq. 3 updates per planning step (faithful mode)
     # Image of completion for a Cartesian target: the connected neurons whose decoded hand lies
     # within goal_radius (widened to 1.5 x the nearest one's distance when that is larger);
     # a target farther than reach_tolerance from every learned hand position is unreachable.
     # 1 cm / 16 waves: median 0.74 cm vs 1.16 cm at 2 cm / 3 waves (80 eight-start test goals).
-    goal_radius: float = 0.01  # m
-    goal_seed_waves: int = 16  # default mode: latency spread of the graded goal group
-    reach_tolerance: float = 0.03  # m
-    start_group: int = 16  # default mode: start image, the nearest movers in joint positions
-    start_fallback: int = 64  # no path from those: the nearest reachable of start_group x this
-    max_waves: int = 400  # default mode: cap on spreading waves
+    goal_radius: float = field(default=0.01, metadata=bound(1e-4, 1.0, unit="m"))
+    goal_seed_waves: int = field(default=16, metadata=bound(0, 1000))  # default mode: latency spread of the graded goal group
+    reach_tolerance: float = field(default=0.03, metadata=bound(1e-4, 1.0, unit="m"))
+    start_group: int = field(default=16, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
+    start_fallback: int = field(default=64, metadata=bound(1, 1000))  # no path from those: the nearest reachable of start_group x this
+    max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
-    smooth_sigma: float = 2.0  # neurons, Gaussian smoothing width (default mode)
+    smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
 
 
 @dataclass
@@ -244,6 +327,30 @@ def override(cfg: Config, assignments: list[str]) -> Config:
     return merge(cfg, data, "override")
 
 
+# The learner's flags (``reach learn --latent-dim``, the learner's train request) and the keys
+# they set; the one mapping of flags to configuration keys.
+LEARN_FLAGS = {"latent_dim": "ae.latent_dim", "phi": "bundle.phi", "resolution_factor": "map.resolution_factor",
+               "variant": "bundle.variant"}
+
+
+def assignment(key: str, value: Any) -> str:
+    """One override ``section.key=value`` in the syntax :func:`override` reads: a string as it is,
+    a number, bool or list as its TOML value."""
+    return f"{key}={value if isinstance(value, str) else toml_value(value)}"
+
+
+def flag_overrides(values: Mapping[str, Any], flags: Mapping[str, str] = LEARN_FLAGS) -> list[str]:
+    """The overrides for command-line flags or request fields: ``flags`` maps a flag's name to its
+    section.key; a flag absent from ``values`` or None there was not given."""
+    return [assignment(key, values[flag]) for flag, key in flags.items() if values.get(flag) is not None]
+
+
+def changed(base: Config, cfg: Config, sections: tuple[str, ...]) -> list[str]:
+    """The overrides that turn ``base`` into ``cfg`` within ``sections`` (what differs, in field order)."""
+    b, c = to_dict(base), to_dict(cfg)
+    return [assignment(f"{s}.{k}", v) for s in sections for k, v in c[s].items() if b[s][k] != v]
+
+
 def load(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
     """Defaults, then the TOML file at ``path`` (if any), then ``overrides``."""
     cfg = Config()
@@ -257,25 +364,16 @@ def load(path: str | Path | None = None, overrides: list[str] | None = None) -> 
 
 
 def validate(cfg: Config) -> None:
-    """Raise ConfigError on values that cannot work."""
-    if cfg.bundle.variant not in ("lnr", "fix", "par"):
-        raise ConfigError(f"bundle.variant: unknown variant {cfg.bundle.variant!r} (lnr|fix|par)")
-    if cfg.plan.mode not in ("default", "faithful"):
-        raise ConfigError(f"plan.mode: unknown mode {cfg.plan.mode!r} (default|faithful)")
-    if not 2 <= cfg.ae.latent_dim <= 10:
-        raise ConfigError("ae.latent_dim: |A'| must lie in 2..10")
-    if cfg.bundle.phi < 1:
-        raise ConfigError("bundle.phi: must be >= 1")
-    if cfg.map.resolution != "medRes":
-        raise ConfigError(f"map.resolution: unknown Resolution function {cfg.map.resolution!r}")
-    if cfg.map.resolution_factor <= 0:
-        raise ConfigError("map.resolution_factor: must be > 0")
+    """Raise ConfigError (naming section.key) on values that cannot work: every field against its
+    Spec (Literal values, bounds), then the rules that span fields."""
+    for sec in fields(cfg):
+        section = getattr(cfg, sec.name)
+        for name, spec in specs(type(section)).items():
+            spec.check(getattr(section, name), f"{sec.name}.{name}")
     if len(cfg.robot.kp) != 5 or len(cfg.robot.kv) != 5:
         raise ConfigError("robot.kp/kv: need 5 gains (J0..J4)")
     if cfg.babble.starts not in (1, cfg.task.n_starts):
         raise ConfigError(f"babble.starts: 1 or {cfg.task.n_starts}")
-    if cfg.task.dt <= 0 or cfg.robot.timestep <= 0:
-        raise ConfigError("task.dt and robot.timestep must be > 0")
 
 
 def to_dict(cfg: Config) -> dict[str, Any]:
@@ -295,23 +393,24 @@ def from_dict(data: dict[str, Any]) -> Config:
     return merge(Config(), data, "dict")
 
 
+def toml_value(v: Any) -> str:
+    """A value as TOML text: bools, numbers (repr: exact), strings, lists of them."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(v)
+
+
 def to_toml(cfg: Config) -> str:
     """The whole configuration as TOML text (loadable by :func:`load`)."""
-
-    def val(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        raise TypeError(v)
-
     lines = []
     for section, values in to_dict(cfg).items():
         lines.append(f"[{section}]")
-        lines += [f"{k} = {val(v)}" for k, v in values.items()]
+        lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
         lines.append("")
     return "\n".join(lines)
