@@ -33,14 +33,7 @@ from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
 
-_PARAMS = {f.name: f for f in dataclasses.fields(config.PlanConf)}
-PARAMS = codec.Schema(optional={
-    "mode": codec.Scalar(str, ("default", "faithful")), "eta_B": codec.Scalar(float, lo=0.0), "tau_B": codec.Scalar(float, lo=1e-9),
-    "lam": codec.Scalar(float), "max_step": codec.Scalar(int, lo=1, hi=100000), "spread_per_step": codec.Scalar(int, lo=1, hi=10000),
-    "goal_radius": codec.Scalar(float, lo=1e-4, hi=1.0), "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000),
-    "reach_tolerance": codec.Scalar(float, lo=1e-4, hi=1.0), "start_group": codec.Scalar(int, lo=1, hi=1000),
-    "start_fallback": codec.Scalar(int, lo=1, hi=1000),
-    "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool), "smooth_sigma": codec.Scalar(float, lo=0.0)})
+PARAMS = codec.schema_of(config.PlanConf)  # every PlanConf field, with its choices and bounds
 GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
 START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),

@@ -20,6 +20,8 @@ from typing import Any
 import msgpack
 import numpy as np
 
+from reach.shared import config
+
 SCHEMA_VERSION = 1
 
 
@@ -143,6 +145,7 @@ class Scalar:
     choices: tuple[Any, ...] | None = None
     lo: float | None = None
     hi: float | None = None
+    lo_open: bool = False  # lo itself is outside (value > lo)
 
     def check(self, value: Any, where: str) -> Any:
         t = self.type
@@ -157,8 +160,9 @@ class Scalar:
                 raise MessageError(where, "NaN or inf")
         if self.choices is not None and value not in self.choices:
             raise MessageError(where, f"unknown value {value!r}; one of {list(self.choices)}")
-        if self.lo is not None and value < self.lo or self.hi is not None and value > self.hi:
-            raise MessageError(where, f"{value!r} outside [{self.lo}, {self.hi}]")
+        if (self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
+                or self.hi is not None and value > self.hi):
+            raise MessageError(where, f"{value!r} outside {'(' if self.lo_open else '['}{self.lo}, {self.hi}]")
         return value
 
 
@@ -200,6 +204,19 @@ class Schema:
             if len(present) != 1:
                 raise MessageError(where or "message", f"exactly one of {list(self.one_of)} is required, got {present or 'none'}")
         return out
+
+
+def schema_of(conf_class: type) -> Schema:
+    """The wire schema of a configuration section (e.g. ``schema_of(PlanConf)``, the planner's
+    ``params``): every field optional, typed, with its Literal choices and bounds
+    (``reach.shared.config.specs``); tuple fields are arrays of any length."""
+    out: dict[str, Any] = {}
+    for name, s in config.specs(conf_class).items():
+        if s.type is tuple:
+            out[name] = Array((None,), kind="i" if s.item is int else "f")
+        else:
+            out[name] = Scalar(s.type, s.choices, s.lo, s.hi, s.lo_open)
+    return Schema(optional=out)
 
 
 def _join(a: str, b: str) -> str:
