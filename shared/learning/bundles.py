@@ -22,7 +22,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-VARIANTS = ("lnr", "fix", "par")
+from reach.shared.config import BundleConf, choices
+
+VARIANTS = choices(BundleConf, "variant")  # lnr | fix | par
 
 
 class Events(NamedTuple):
