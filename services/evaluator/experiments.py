@@ -161,10 +161,7 @@ class ServiceBackend:
 
     def learn(self, cfg: Config, dataset: str) -> Any:
         from reach.shared.wire import keys
-        base = config.to_dict(self.cfg)
-        mine = config.to_dict(cfg)
-        sets = [f"{s}.{k}={_toml_value(v)}" for s, sec in mine.items() if s in ("ae", "map", "bundle")
-                for k, v in sec.items() if base[s][k] != v]
+        sets = config.changed(self.cfg, cfg, ("ae", "map", "bundle"))
         out = self._call(keys.LEARNER_TRAIN, dict(dataset=dataset, set=sets), 3600)
         from reach.services.common import store
         return dict(version=out["version"], manifest=store.model_manifest(self.home, out["version"]))
@@ -198,12 +195,6 @@ class ServiceBackend:
 
     def model_metrics(self, handle: Any) -> dict[str, Any]:
         return dict(handle["manifest"]["metrics"])
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, list):
-        return "[" + ",".join(str(x) for x in v) + "]"
-    return str(v).lower() if isinstance(v, bool) else str(v)
 
 
 # --- the runner -------------------------------------------------------------------------------
