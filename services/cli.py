@@ -262,6 +262,7 @@ def cmd_view(args, cfg) -> int:
     import subprocess
     from pathlib import Path
     from reach.services.common import supervise, viz
+    from reach.shared.env import Env
     exe = viz.rerun_binary() or shutil.which("rerun")
     if exe is None:
         print("reach: the rerun viewer is not installed (pip install rerun-sdk)", file=sys.stderr)
@@ -276,7 +277,7 @@ def cmd_view(args, cfg) -> int:
             return 1
         src = [str(r) for r in rrds]
     else:
-        proxy = args.proxy or os.environ.get("REACH_RERUN_PROXY") or viz.proxy_url()
+        proxy = args.proxy or Env.from_environ().rerun_proxy or viz.proxy_url()
         if not viz.proxy_reachable(proxy):
             print(f"reach: no rerun proxy answers at {proxy}: `reach up` starts one (not with RERUN=off); "
                   f"or open a run's recording with `reach view RUN`", file=sys.stderr)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from reach.shared import config as config_mod
 from reach.shared.config import Config
+from reach.shared.env import Env
 
 from reach.services.common.zenoh_io import DEPLOY
 
@@ -40,7 +41,7 @@ RERUN_PROXY = "rerun-proxy"  # the supervised rerun gRPC proxy (optional: servic
 
 def home_dir(cfg: Config) -> Path:
     """The run folder (data, models, logs, sockets): $REACH_HOME, else cfg.paths.home."""
-    return Path(os.environ.get("REACH_HOME") or cfg.paths.home).resolve()
+    return Path(Env.from_environ().home or cfg.paths.home).resolve()
 
 
 def conf_path(home: Path) -> Path:
@@ -85,7 +86,7 @@ def rerun_proxy(home: Path) -> tuple[str, str] | None:
     running when stopped), bound to 127.0.0.1 only, with usage analytics off: its config and data
     folders point at <home>/rerun, which holds an analytics.json that disables them."""
     from reach.services.common import viz
-    if os.environ.get("RERUN", "").lower() == "off" or os.environ.get("REACH_RERUN_PROXY"):
+    if (env := Env.from_environ()).rerun_off or env.rerun_proxy:
         return None
     exe = viz.rerun_binary()
     if exe is None:

@@ -32,6 +32,8 @@ from urllib.parse import urlparse
 
 import numpy as np
 
+from reach.shared.env import Env
+
 GRAY = (150, 150, 150, 120)
 PROXY_PORT = 9876
 # Beta frames per plan: at most PLAN_FRAMES (evenly spaced over the waves / steps), each at most
@@ -47,7 +49,7 @@ log = logging.getLogger("reach.viz")
 
 
 def proxy_port() -> int:
-    return int(os.environ.get("REACH_RERUN_PORT") or PROXY_PORT)
+    return PROXY_PORT if (port := Env.from_environ().rerun_port) is None else port
 
 
 def proxy_url(port: int | None = None) -> str:
@@ -57,7 +59,7 @@ def proxy_url(port: int | None = None) -> str:
 def rerun_binary() -> str | None:
     """The real rerun executable (rerun_cli/rerun in the rerun-sdk wheel), not the venv's Python
     wrapper in .venv/bin (killing that leaves the binary running). None when there is none."""
-    p = os.environ.get("RERUN_CLI_PATH")
+    p = Env.from_environ().rerun_cli_path
     if p and os.access(p, os.X_OK):
         return p
     try:
@@ -114,16 +116,18 @@ class Recorder:
         self.rec.set_sinks(*sinks)
         self.path, self.proxy = path, proxy
         self.n_plans, self.n_frames = 0, 0
-        self.plan_frames = int(os.environ.get("REACH_RERUN_PLAN_FRAMES") or PLAN_FRAMES)
-        self.plan_points = int(os.environ.get("REACH_RERUN_PLAN_POINTS") or PLAN_POINTS)
-        self.plan_budget = int(os.environ.get("REACH_RERUN_PLAN_BUDGET") or PLAN_BUDGET)
+        env = Env.from_environ()
+        self.plan_frames = PLAN_FRAMES if env.rerun_plan_frames is None else env.rerun_plan_frames
+        self.plan_points = PLAN_POINTS if env.rerun_plan_points is None else env.rerun_plan_points
+        self.plan_budget = PLAN_BUDGET if env.rerun_plan_budget is None else env.rerun_plan_budget
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     @classmethod
     def from_env(cls, name: str) -> "Recorder | None":
-        if os.environ.get("RERUN", "").lower() == "off":
+        env = Env.from_environ()
+        if env.rerun_off:
             return None
-        d, proxy = os.environ.get("REACH_RERUN_DIR"), os.environ.get("REACH_RERUN_PROXY")
+        d, proxy = env.rerun_dir, env.rerun_proxy
         if not d and not proxy:
             return None
         if not d and not proxy_reachable(proxy):

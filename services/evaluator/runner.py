@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -13,6 +12,7 @@ import numpy as np
 from reach.services.evaluator import experiments as X
 from reach.services.evaluator.report import main_table, write_report
 from reach.shared.config import Config, to_dict
+from reach.shared.env import Env
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
           "replay": (160, 60, 200, 255)}
@@ -59,9 +59,9 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
     out.mkdir(parents=True, exist_ok=True)
     exps = resolve(names, quick, sizes, conditions)
     rec = None
-    if os.environ.get("RERUN", "").lower() != "off":
+    if not (env := Env.from_environ()).rerun_off:
         from reach.services.common.viz import Recorder
-        rec = Recorder(f"evaluate-{out.name}", out / "recording.rrd", os.environ.get("REACH_RERUN_PROXY"))
+        rec = Recorder(f"evaluate-{out.name}", out / "recording.rrd", env.rerun_proxy)
     t0 = time.monotonic()
     rows_all: list[dict] = []
     extras: dict[str, dict] = {}
