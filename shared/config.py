@@ -35,6 +35,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
 
+from reach.shared.errors import BadRequest
+
 
 def meta(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False, unit: str = "",
          name: str = "") -> dict[str, Any]:
@@ -66,11 +68,12 @@ class Spec:
         """Raise ConfigError (naming ``where``, i.e. section.key) if ``value`` is not allowed."""
         if self.choices is not None and value not in self.choices:
             raise ConfigError(f"{where}: unknown {self.label or 'value'} {value!r} "
-                              f"({'|'.join(str(c) for c in self.choices)})")
+                              f"({'|'.join(str(c) for c in self.choices)})", field=where)
         for v in (value if isinstance(value, tuple) else (value,)):
             if (self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo)
                     or self.hi is not None and v > self.hi):
-                raise ConfigError(f"{where}: {self.label + ' ' if self.label else ''}must {self.bounds_text()}")
+                raise ConfigError(f"{where}: {self.label + ' ' if self.label else ''}must {self.bounds_text()}",
+                                  field=where)
 
     def bounds_text(self) -> str:
         """``lie in 2..10``, ``be >= 1``, ``be > 0``, ``be <= 1``, ``lie in (0, 1]``."""
@@ -257,8 +260,8 @@ class Config:
     paths: PathsConf = field(default_factory=PathsConf)
 
 
-class ConfigError(ValueError):
-    """A configuration key or value that does not fit the schema."""
+class ConfigError(BadRequest):
+    """A configuration key or value that does not fit the schema (a BadRequest: a ValueError too)."""
 
 
 def _coerce(value: Any, like: Any, where: str) -> Any:
