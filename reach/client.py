@@ -1,0 +1,216 @@
+"""A small client of the running services, for notebooks and scripts (and the ``reach`` CLI).
+
+    from reach.client import connect
+    with connect(router="tcp/127.0.0.1:7447") as c:      # or connect(cfg)
+        out = c.plan([0.45, 0.35, 0.084], execute=True)   # the planner's reply (numpy arrays inside)
+        c.babble(episodes=700, starts=8, progress=lambda done, total, stage: print(done, total))
+
+Requests are checked here before they are sent (the same schema and configuration rules the
+services apply), so a bad argument fails at once with a BadRequest naming the field. Errors are
+ReachError subclasses: ``NoRouter`` (no Zenoh router to connect to), ``NoService`` (no service
+answers on the key), ``ServiceError`` (an error reply; ``code`` and ``field`` are the remote ones).
+A ``progress`` callback gets ``(done, total, stage)`` from the service's progress messages, each
+None when the message leaves it out; it runs on a Zenoh thread, so it must not block.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from reach.shared import config
+from reach.shared.config import Config
+from reach.shared.errors import BadRequest, ReachError
+from reach.shared.wire import codec, keys
+
+Progress = Callable[[int | None, int | None, str | None], None]
+
+# Reply timeouts, s: a babble or an experiment run can take hours.
+TIMEOUTS = {"plan": 60.0, "babble": 6 * 3600.0, "learn": 3600.0, "experiment": 12 * 3600.0, "sim": 30.0}
+
+
+class NoRouter(ReachError):
+    """No Zenoh router answered within the connect timeout."""
+
+    code = "no_router"
+
+
+class NoService(ReachError):
+    """No service answered on a key (none is up, or it did not reply in time)."""
+
+    code = "no_service"
+
+
+class ServiceError(ReachError):
+    """An error reply from a service; ``code`` and ``field`` are the ones it sent."""
+
+    def __str__(self) -> str:
+        return f"[{self.code}] {self.message}"
+
+
+# --- requests (pure: checked here, no session needed) -------------------------------------------
+
+def _checked(spec: Any, value: Any, where: str) -> Any:
+    try:
+        return spec.check(value, where)
+    except codec.MessageError as e:
+        raise BadRequest(str(e), field=e.field) from None
+
+
+def plan_request(target: Sequence[float], start: Sequence[float] | None = None, params: dict | None = None,
+                 execute: bool = False) -> dict[str, Any]:
+    """The planner's request: ``target`` (3,) m in the chest frame, ``start`` (5,) joints in rad (None:
+    the sim's current state), ``params`` PlanConf fields for this plan only (checked against
+    ``codec.schema_of(PlanConf)``), ``execute`` on sim 0."""
+    req: dict[str, Any] = {"goal": {"target": _checked(codec.Array((3,)), list(target), "goal.target").tolist()},
+                           "execute": bool(execute)}
+    if start is not None:
+        req["start"] = {"joints": _checked(codec.Array((5,)), list(start), "start.joints").tolist()}
+    if params:
+        req["params"] = _checked(codec.schema_of(config.PlanConf), dict(params), "params")
+    return req
+
+
+def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None, starts: int = 1,
+                   seed: int | None = None) -> dict[str, Any]:
+    """The babbler's request, with the configuration's defaults: ``episodes`` (train: babble.episodes;
+    test sets: the paper's sizes), ``seed`` (babble.seed for training, babble.test_seed otherwise);
+    ``starts`` 1 or task.n_starts; ``kind`` train | test | heldout | offarc."""
+    from reach.shared.babbling import babble
+    if kind not in babble.KINDS:
+        raise BadRequest(f"kind: unknown kind {kind!r} ({'|'.join(babble.KINDS)})", field="kind")
+    config.override(cfg, [config.assignment("babble.starts", starts)])  # 1 or task.n_starts
+    if seed is None:
+        seed = cfg.babble.seed if kind == "train" else cfg.babble.test_seed
+    episodes = episodes or (cfg.babble.episodes if kind == "train" else
+                            cfg.babble.test_goals_one_start if starts == 1 else
+                            cfg.babble.test_goals_per_start * starts)
+    return dict(episodes=episodes, starts=starts, seed=seed, kind=kind)
+
+
+def learn_request(cfg: Config, dataset: str | None = None, *, latent_dim: int | None = None, phi: int | None = None,
+                  resolution_factor: float | None = None, variant: str | None = None,
+                  set: list[str] | None = None) -> dict[str, Any]:
+    """The learner's request: a dataset (None: the newest training set) and the learning parameters
+    that differ from the configuration (config.LEARN_FLAGS, ``set``: more ``section.key=value``);
+    checked against the configuration's rules first."""
+    flags = dict(latent_dim=latent_dim, phi=phi, resolution_factor=resolution_factor, variant=variant)
+    config.override(cfg, config.flag_overrides(flags) + list(set or []))
+    req = {k: v for k, v in dict(dataset=dataset, **flags).items() if v is not None}
+    if set:
+        req["set"] = list(set)
+    return req
+
+
+def experiment_request(names: Sequence[str], quick: bool = False, out: str | None = None) -> dict[str, Any]:
+    """The evaluator's request: experiments E1..E6, E3 (= E3a + E3b) or all; ``out`` its run folder."""
+    if isinstance(names, str) or not names or not all(isinstance(n, str) for n in names):
+        raise BadRequest("experiments: expected a non-empty list of names (E1..E6, E3, all)", field="experiments")
+    req: dict[str, Any] = dict(experiments=list(names), quick=bool(quick))
+    if out is not None:
+        req["out"] = str(out)
+    return req
+
+
+# --- the client -------------------------------------------------------------------------------
+
+def connect(cfg: Config | None = None, *, router: str | None = None, connect_timeout_ms: int = 5000) -> Client:
+    """A Client over a new Zenoh session to ``router`` (default: the configuration's zenoh.router).
+
+    ``connect_timeout_ms``: how long to wait for the router (-1: forever); NoRouter after that."""
+    import zenoh
+    from reach.services.common.zenoh_io import open_session
+    cfg = config.load() if cfg is None else cfg
+    if router is not None:
+        cfg = dataclasses.replace(cfg, zenoh=dataclasses.replace(cfg.zenoh, router=router))
+    try:
+        session = open_session(cfg, connect_timeout_ms=connect_timeout_ms)
+    except zenoh.ZError:
+        raise NoRouter(f"no Zenoh router answers at {cfg.zenoh.router} within {connect_timeout_ms} ms: "
+                       f"start the services with `reach up`") from None
+    return Client(cfg, session)
+
+
+class Client:
+    """Calls to the services over one Zenoh session; a context manager that closes it."""
+
+    def __init__(self, cfg: Config, session: Any) -> None:
+        self.cfg, self.session = cfg, session
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    def call(self, key: str, req: dict[str, Any], timeout: float = 30.0, progress_key: str | None = None,
+             progress: Progress | None = None) -> dict[str, Any]:
+        """Query ``key`` and return the reply (``progress`` fed from ``progress_key`` meanwhile);
+        NoService when nothing answers, ServiceError for an error reply."""
+        from reach.services.common.zenoh_io import NoReply, call
+        if self.session is None:
+            raise ReachError("the client is closed", code="closed")
+        sub = None
+        if progress is not None and progress_key is not None:
+            def on(sample: Any) -> None:
+                m = codec.decode_raw(sample.payload.to_bytes())
+                progress(m.get("done"), m.get("total"), m.get("stage"))
+            sub = self.session.declare_subscriber(progress_key, on)
+        try:
+            return call(self.session, key, req, timeout=timeout)
+        except NoReply:
+            who = key.split("/")[1]
+            raise NoService(f"no {who} answers: start the services with `reach up`") from None
+        except codec.RemoteError as e:
+            raise ServiceError(e.message, code=e.code, field=e.field) from None
+        finally:
+            if sub is not None:
+                sub.undeclare()
+
+    def plan(self, target: Sequence[float], start: Sequence[float] | None = None, params: dict | None = None,
+             execute: bool = False) -> dict[str, Any]:
+        """Plan a reach to ``target`` (see :func:`plan_request`); the planner's reply: reached, reason,
+        steps, neurons (L,), commands (T, 10), predicted_hand (T, 3), ... and, executed, final_hand
+        (3,) and distance_m."""
+        return self.call(keys.PLANNER_PLAN, plan_request(target, start, params, execute), TIMEOUTS["plan"])
+
+    def babble(self, kind: str = "train", episodes: int | None = None, starts: int = 1, seed: int | None = None,
+               progress: Progress | None = None) -> dict[str, Any]:
+        """Babble a dataset (see :func:`babble_request`); {dataset, episodes, new, seconds, eps_per_s,
+        retried, max_arc_error_m}."""
+        return self.call(keys.BABBLER_RUN, babble_request(self.cfg, kind, episodes, starts, seed), TIMEOUTS["babble"],
+                         keys.BABBLER_PROGRESS, progress)
+
+    def learn(self, dataset: str | None = None, *, latent_dim: int | None = None, phi: int | None = None,
+              resolution_factor: float | None = None, variant: str | None = None, set: list[str] | None = None,
+              progress: Progress | None = None) -> dict[str, Any]:
+        """The three passes on a dataset (see :func:`learn_request`); {version, metrics}."""
+        req = learn_request(self.cfg, dataset, latent_dim=latent_dim, phi=phi, resolution_factor=resolution_factor,
+                            variant=variant, set=set)
+        return self.call(keys.LEARNER_TRAIN, req, TIMEOUTS["learn"], keys.LEARNER_PROGRESS, progress)
+
+    def experiment(self, names: Sequence[str], quick: bool = False, out: str | None = None,
+                   progress: Progress | None = None) -> dict[str, Any]:
+        """Run experiments on the evaluator (see :func:`experiment_request`); {out, seconds, table}."""
+        return self.call(keys.EVALUATOR_RUN, experiment_request(names, quick, out), TIMEOUTS["experiment"],
+                         keys.EVALUATOR_PROGRESS, progress)
+
+    def fk(self, q: Sequence[float], sim: int = 0) -> dict[str, Any]:
+        """Forward kinematics on sim ``sim``: joints (5,) rad -> {hand (1, 3) m, ...}."""
+        return self.call(keys.sim(sim, "fk"), {"q": np.asarray(q, np.float64)}, TIMEOUTS["sim"])
+
+    def execute(self, cmd: np.ndarray, start: Sequence[float] | None = None, sim: int = 0) -> dict[str, Any]:
+        """Execute commands (T, 10) (joint positions and velocities at task.dt) on sim ``sim`` from
+        ``start`` (5,) rad; {samples, hand, final_hand, wall_s, ...}."""
+        req: dict[str, Any] = {"cmd": np.asarray(cmd, np.float64)}
+        if start is not None:
+            req["start"] = np.asarray(start, np.float64)
+        return self.call(keys.sim(sim, "execute"), req, TIMEOUTS["sim"])
