@@ -6,7 +6,9 @@ import argparse
 import json
 import sys
 
-from reach.services.common.cli_args import add_config_args, load_config
+from reach.services.common.cli_args import LazyChoices, add_config_args, add_flags, load_config
+from reach.shared import config
+from reach.shared.errors import ReachError
 
 
 def cmd_config(args, cfg) -> int:
@@ -46,10 +48,13 @@ def cmd_status(args, cfg) -> int:
 
 
 def cmd_sim_check(args, cfg) -> int:
+    return sim_check(cfg, args.id)
+
+
+def sim_check(cfg, sim_id: int = 0) -> int:
     """FK and execute against a running sim (the foundation's main job)."""
     import numpy as np
-    from reach.services.common.zenoh_io import call, open_session
-    from reach.shared.wire import keys
+    from reach.client import connect
     q0 = np.array([0.3, -0.3, 0.2, 0.8, 0.3])
     q1 = np.array([0.9, -0.6, -0.2, 1.4, 0.6])
     n = int(round(2.0 / cfg.task.dt)) + 1
@@ -57,10 +62,10 @@ def cmd_sim_check(args, cfg) -> int:
     s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
     ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / 2.0
     cmd = np.hstack([q0 + (q1 - q0) * s, (q1 - q0) * ds])
-    with open_session(cfg, connect_timeout_ms=5000) as session:
-        fk = call(session, keys.sim(args.id, "fk"), {"q": q1})
+    with connect(cfg) as c:
+        fk = c.fk(q1, sim_id)
         print(f"fk(q={np.round(q1, 3).tolist()}) -> hand {np.round(fk['hand'][0], 4).tolist()} m (chest frame)")
-        ex = call(session, keys.sim(args.id, "execute"), {"cmd": cmd, "start": q0})
+        ex = c.execute(cmd, q0, sim_id)
         err = np.linalg.norm(ex["final_hand"] - fk["hand"][0])
         print(f"execute: {len(ex['samples'])} samples x {ex['samples'].shape[1]} features in {ex['wall_s']*1e3:.1f} ms "
               f"({(n - 1) * cfg.task.dt / ex['wall_s']:.0f}x real time); final hand {np.round(ex['final_hand'], 4).tolist()}, "
@@ -68,80 +73,57 @@ def cmd_sim_check(args, cfg) -> int:
     return 0
 
 
-def _progress_bar(session, key: str, desc: str):
-    """A tqdm bar fed by a progress key ({done, total} messages); returns (bar, subscriber)."""
+def _progress_bar(desc: str, total: int = 0, unit: str = "ep"):
+    """A tqdm bar and the client progress callback that feeds it ({done, total, stage} messages)."""
     from tqdm import tqdm
-    from reach.shared.wire import codec
-    bar = tqdm(total=0, desc=desc, unit="ep", dynamic_ncols=True)
+    bar = tqdm(total=total, desc=desc, unit=unit, dynamic_ncols=True)
 
-    def on(sample):
-        m = codec.decode_raw(sample.payload.to_bytes())
-        bar.total = m.get("total", bar.total)
-        bar.n = m.get("done", bar.n)
-        if "stage" in m:
-            bar.set_postfix_str(m["stage"])
+    def update(done, total, stage):
+        if total is not None:
+            bar.total = total
+        if done is not None:
+            bar.n = done
+        if stage is not None:
+            bar.set_postfix_str(stage)
         bar.refresh()
 
-    return bar, session.declare_subscriber(key, on)
-
-
-def _call_service(cfg, key: str, req: dict, progress_key: str, desc: str, who: str, timeout: float):
-    """Query a service with a progress bar fed by its progress key; None if no service answers."""
-    from reach.services.common.zenoh_io import NoReply, call, open_session
-    with open_session(cfg, connect_timeout_ms=5000) as session:
-        bar, sub = _progress_bar(session, progress_key, desc)
-        try:
-            return call(session, key, req, timeout=timeout)
-        except NoReply:
-            print(f"reach: no {who} answers: start the services with `reach up`", file=sys.stderr)
-            return None
-        finally:
-            sub.undeclare()
-            bar.close()
+    return bar, update
 
 
 def cmd_babble(args, cfg) -> int:
+    from reach.client import babble_request
     kind = "test" if args.test else (args.kind or "train")
-    seed = args.seed if args.seed is not None else (cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
-    episodes = args.episodes or (cfg.babble.episodes if kind == "train" else
-                                 cfg.babble.test_goals_one_start if args.starts == 1 else
-                                 cfg.babble.test_goals_per_start * args.starts)
+    req = babble_request(cfg, kind, args.episodes, args.starts, args.seed)  # checks starts and kind
     if args.local:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.supervise import home_dir
         from tqdm import tqdm
-        bar = tqdm(total=episodes, desc=f"babble {kind}", unit="ep")
-        s = run_local(cfg, home_dir(cfg), RunParams(kind, episodes, args.starts, seed), n_sims=args.sims,
+        bar = tqdm(total=req["episodes"], desc=f"babble {kind}", unit="ep")
+        s = run_local(cfg, home_dir(cfg), RunParams(kind, req["episodes"], req["starts"], req["seed"]), n_sims=args.sims,
                       progress=lambda d, t: (setattr(bar, "n", d), bar.refresh()))
         bar.close()
         out = dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)
     else:
-        from reach.shared.wire import keys
-        out = _call_service(cfg, keys.BABBLER_RUN, dict(episodes=episodes, starts=args.starts, seed=seed, kind=kind),
-                            keys.BABBLER_PROGRESS, f"babble {kind}", "babbler", 6 * 3600)
-        if out is None:
-            return 1
+        from reach.client import connect
+        with connect(cfg) as c:
+            bar, progress = _progress_bar(f"babble {kind}")
+            try:
+                out = c.babble(kind, args.episodes, args.starts, args.seed, progress=progress)
+            finally:
+                bar.close()
     print(f"dataset {out['dataset']}: {out['episodes']} episodes ({out['new']} new) in {out['seconds']:.1f} s "
           f"= {out['eps_per_s']:.1f} episodes/s, {out['retried']} retried, "
           f"ends on the arc within {out['max_arc_error_m'] * 1000:.2f} mm")
     return 0
 
 
-def _learn_overrides(args) -> list[str]:
-    ov = []
-    for flag, key in (("latent_dim", "ae.latent_dim"), ("phi", "bundle.phi"),
-                      ("resolution_factor", "map.resolution_factor"), ("variant", "bundle.variant")):
-        if getattr(args, flag) is not None:
-            ov.append(f"{key}={getattr(args, flag)}")
-    return ov
-
-
 def cmd_learn(args, cfg) -> int:
+    flags = {flag: getattr(args, flag) for flag in config.LEARN_FLAGS}
     if args.local:
+        lcfg = config.override(cfg, config.flag_overrides(flags))  # refuses bad values before importing torch
         from reach.services.common.supervise import home_dir
         from reach.services.learner.__main__ import learn_and_store
-        from reach.shared import config
         from tqdm import tqdm
         bar = tqdm(total=100, desc="learn", unit="%")
 
@@ -150,17 +132,16 @@ def cmd_learn(args, cfg) -> int:
             bar.set_postfix_str(stage)
             bar.refresh()
 
-        version, metrics = learn_and_store(config.override(cfg, _learn_overrides(args)), home_dir(cfg), args.dataset,
-                                           progress)
+        version, metrics = learn_and_store(lcfg, home_dir(cfg), args.dataset, progress)
         bar.close()
     else:
-        from reach.shared.wire import keys
-        req = {k: v for k, v in dict(dataset=args.dataset, latent_dim=args.latent_dim, phi=args.phi,
-                                     resolution_factor=args.resolution_factor, variant=args.variant).items()
-               if v is not None}
-        out = _call_service(cfg, keys.LEARNER_TRAIN, req, keys.LEARNER_PROGRESS, "learn", "learner", 3600)
-        if out is None:
-            return 1
+        from reach.client import connect
+        with connect(cfg) as c:
+            bar, progress = _progress_bar("learn")
+            try:
+                out = c.learn(args.dataset, **flags, progress=progress)
+            finally:
+                bar.close()
         version, metrics = out["version"], out["metrics"]
     print(f"model {version} (dataset {metrics.get('dataset')}): |A'| = {metrics.get('latent_dim')}, "
           f"test RMSE {metrics.get('test_rmse', float('nan')):.4f}, explained variance "
@@ -170,24 +151,20 @@ def cmd_learn(args, cfg) -> int:
 
 
 def cmd_plan(args, cfg) -> int:
+    return plan(cfg, args.target, args.start, args.mode, args.execute, args.json)
+
+
+def plan(cfg, target, start=None, mode=None, execute=False, as_json=False) -> int:
+    """Plan (and with ``execute`` run on sim 0) a reach to ``target`` and print it; 1 on an error."""
     import numpy as np
-    from reach.services.common.zenoh_io import NoReply, call, open_session
-    from reach.shared.wire import codec, keys
-    req = {"goal": {"target": list(args.target)}, "execute": bool(args.execute)}
-    if args.start:
-        req["start"] = {"joints": list(args.start)}
-    if args.mode:
-        req["params"] = {"mode": args.mode}
-    with open_session(cfg, connect_timeout_ms=5000) as session:
-        try:
-            out = call(session, keys.PLANNER_PLAN, req, timeout=60)
-        except NoReply:
-            print("reach: no planner answers: start the services with `reach up`", file=sys.stderr)
-            return 1
-        except codec.RemoteError as e:
-            print(f"reach: {e}", file=sys.stderr)
-            return 1
-    if args.json:
+    from reach.client import connect
+    try:
+        with connect(cfg) as c:
+            out = c.plan(target, start, {"mode": mode} if mode else None, execute)
+    except ReachError as e:
+        print(f"reach: {e}", file=sys.stderr)
+        return 1
+    if as_json:
         print(json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items() if k != "v"}))
         return 0
     print(f"model {out['model']} ({out['mode']}): reached={out['reached']} ({out['reason']}) in {out['steps']} steps, "
@@ -233,10 +210,25 @@ def cmd_experiment(args, cfg) -> int:
     return 0
 
 
+def _experiment_names() -> list[str]:
+    """The names `reach experiment` takes: the registry's, E3 (= E3a + E3b) and all."""
+    from reach.services.evaluator import experiments
+    return [*experiments.experiments(False), "E3", "all"]
+
+
+def _is_experiment(name: str) -> bool:
+    from reach.services.evaluator import runner
+    try:
+        runner.resolve([name], False)
+    except ValueError:
+        return False
+    return True
+
+
 def _via_services(cfg, names, out, quick, keep_up=False):
     """Run experiments through the evaluator service, bringing the services up if needed."""
+    from reach.client import NoService, connect
     from reach.services.common import supervise
-    from reach.shared.wire import keys
     home = supervise.home_dir(cfg)
     started = False
     if not supervise.is_up(home):
@@ -244,9 +236,15 @@ def _via_services(cfg, names, out, quick, keep_up=False):
         supervise.up(cfg, sims=2)
         started = True
     try:
-        res = _call_service(cfg, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out)),
-                            keys.EVALUATOR_PROGRESS, "experiments", "evaluator", 12 * 3600)
-        return None if res is None else res["table"]
+        with connect(cfg) as c:
+            bar, progress = _progress_bar("experiments")
+            try:
+                return c.experiment(names, quick, str(out), progress=progress)["table"]
+            except NoService as e:
+                print(f"reach: {e}", file=sys.stderr)
+                return None
+            finally:
+                bar.close()
     finally:
         if started and not keep_up:
             supervise.down(cfg)
@@ -333,9 +331,9 @@ def cmd_demo(args, cfg) -> int:
     print("bringing the services up (router, 2 sims, babbler, learner, planner, evaluator) ...", flush=True)
     supervise.up(cfg, sims=2)
     try:
-        rc = cmd_sim_check(argparse.Namespace(id=0), cfg)
+        rc = sim_check(cfg, 0)
         table = _via_services(cfg, names, out, args.quick, keep_up=True)
-        cmd_plan(argparse.Namespace(target=[0.45, 0.35, 0.084], start=None, mode=None, execute=True, json=False), cfg)
+        plan(cfg, [0.45, 0.35, 0.084], execute=True)
     finally:
         supervise.down(cfg)
         print("services down", flush=True)
@@ -371,11 +369,12 @@ def main(argv: list[str] | None = None) -> int:
 
     c = sub.add_parser("babble", help="motor babbling: a training set, or test goals with --test/--general")
     c.add_argument("--episodes", type=int, help="episodes (default: 700, or the paper's test sizes)")
-    c.add_argument("--starts", type=int, default=1, help="1 (fixed start) or 8")
+    c.add_argument("--starts", type=int, default=1,
+                   help=f"1 (fixed start) or task.n_starts ({config.TaskConf().n_starts}): babble.starts")
     c.add_argument("--seed", type=int)
     g = c.add_mutually_exclusive_group()
     g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
-    g.add_argument("--kind", choices=("train", "test", "heldout", "offarc"),
+    g.add_argument("--kind", choices=LazyChoices(_babble_kinds),
                    help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc")
     c.add_argument("--local", action="store_true", help="run in this process (no services needed)")
     c.add_argument("--sims", type=int, default=1, help="with --local: sims in this process")
@@ -383,23 +382,21 @@ def main(argv: list[str] | None = None) -> int:
 
     c = sub.add_parser("learn", help="the three passes on a dataset (default: the newest training set)")
     c.add_argument("--dataset")
-    c.add_argument("--latent-dim", dest="latent_dim", type=int, help="|A'|")
-    c.add_argument("--phi", type=int, help="bundle width")
-    c.add_argument("--resolution-factor", dest="resolution_factor", type=float, help="1, 2, 3 x medRes")
-    c.add_argument("--variant", choices=("lnr", "fix", "par"))
+    add_flags(c, config.LEARN_FLAGS, {"latent_dim": "|A'|", "phi": "bundle width",
+                                      "resolution_factor": "1, 2, 3 x medRes", "variant": "bundle formation"})
     c.add_argument("--local", action="store_true", help="learn in this process (no services needed)")
     c.set_defaults(fn=cmd_learn)
 
     c = sub.add_parser("plan", help="plan a reach to a Cartesian target (chest frame, m)")
     c.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
     c.add_argument("--start", type=float, nargs=5, metavar="Q", help="start joints (rad); default: the sim's state")
-    c.add_argument("--mode", choices=("default", "faithful"))
+    c.add_argument("--mode", choices=config.choices(config.PlanConf, "mode"), help="plan.mode for this plan")
     c.add_argument("--execute", action="store_true", help="execute on sim 0 and report the distance")
     c.add_argument("--json", action="store_true")
     c.set_defaults(fn=cmd_plan)
 
     c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
-    c.add_argument("names", nargs="+", metavar="NAME")
+    c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(_experiment_names, _is_experiment))
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
@@ -425,7 +422,19 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"reach: configuration error: {e}", file=sys.stderr)
         return 2
-    return args.fn(args, cfg)
+    try:
+        return args.fn(args, cfg)
+    except config.ConfigError as e:
+        print(f"reach: configuration error: {e}", file=sys.stderr)
+        return 2
+    except ReachError as e:  # no router, no service, an error reply: the message says what to do
+        print(f"reach: {e}", file=sys.stderr)
+        return 1
+
+
+def _babble_kinds() -> tuple[str, ...]:
+    from reach.shared.babbling import babble
+    return babble.KINDS
 
 
 if __name__ == "__main__":

@@ -1,8 +1,11 @@
-"""Command-line options every service shares: --config FILE and --set section.key=value."""
+"""Command-line options: --config FILE and --set section.key=value (every service), flags typed by the
+configuration field they set, and choices read lazily from a registry."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 from reach.shared import config
 
@@ -15,6 +18,32 @@ def add_config_args(p: argparse.ArgumentParser) -> None:
 
 def load_config(args: argparse.Namespace) -> config.Config:
     return config.load(args.config, args.set)
+
+
+def add_flags(p: argparse.ArgumentParser, flags: dict[str, str], helps: dict[str, str] | None = None) -> None:
+    """One option per flag of ``flags`` (flag name -> section.key, e.g. config.LEARN_FLAGS):
+    ``--latent-dim`` for ``latent_dim``, typed and with the choices of the configuration field it
+    sets; ``helps`` adds a word before the key in the help text. Default None: not given."""
+    for flag, key in flags.items():
+        section, name = key.split(".", 1)
+        spec = config.specs(type(getattr(config.Config(), section)))[name]
+        text = f"{(helps or {}).get(flag, '')} ({key}{', ' + spec.unit if spec.unit else ''})".strip()
+        p.add_argument("--" + flag.replace("_", "-"), dest=flag, type=spec.type, choices=spec.choices, help=text)
+
+
+class LazyChoices:
+    """argparse choices read from their source only when needed (checking a value, printing
+    help), so that building the parser imports nothing heavy. ``contains`` decides membership
+    where it is not plain (case-insensitive names, aliases)."""
+
+    def __init__(self, load: Callable[[], Iterable[Any]], contains: Callable[[Any], bool] | None = None) -> None:
+        self._load, self._contains = load, contains
+
+    def __contains__(self, value: Any) -> bool:
+        return self._contains(value) if self._contains else value in tuple(self._load())
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(tuple(self._load()))
 
 
 def service_main(name: str, description: str, build, torch_threads: int | None = None,
