@@ -16,7 +16,7 @@ Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
 Every field carries its own schema, and everything else is derived from it: an enumeration is a
 ``Literal[...]`` type (its values are the only ones allowed), bounds and units sit in the field's
 metadata, written ``field(default=6, metadata=bound(2, 10))`` (closed interval; ``lo_open=True``
-excludes ``lo``; ``unit=`` names the unit where a comment would; ``name=`` is the word or symbol an
+excludes ``lo``; ``unit=`` names the unit where a comment would; ``label=`` is the word or symbol an
 error message uses). :func:`validate` checks every field against its :func:`specs` (plus the
 cross-field rules it lists), :func:`choices` gives the CLI its choices, and
 ``reach.shared.wire.codec.schema_of`` turns a section into a wire schema (the planner's
@@ -39,10 +39,10 @@ from reach.shared.errors import BadRequest
 
 
 def meta(*, lo: float | None = None, hi: float | None = None, lo_open: bool = False, unit: str = "",
-         name: str = "") -> dict[str, Any]:
+         label: str = "") -> dict[str, Any]:
     """Field metadata: bounds ``lo`` <= value <= ``hi`` (None: unbounded; ``lo_open``: lo < value),
-    the ``unit``, and the ``name`` (a word or the paper's symbol) that error messages use."""
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "unit": unit, "name": name}
+    the ``unit``, and the ``label`` (a word or the paper's symbol) that error messages use."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "unit": unit, "label": label}
 
 
 def bound(lo: float | None = None, hi: float | None = None, **kw: Any) -> dict[str, Any]:
@@ -98,7 +98,7 @@ def specs(cls: type) -> dict[str, Spec]:
         elif typing.get_origin(t) is tuple:
             item, t = typing.get_args(t)[0], tuple
         out[f.name] = Spec(f.name, t, choices, m.get("lo"), m.get("hi"), m.get("lo_open", False),
-                           m.get("unit", ""), m.get("name", ""), item)
+                           m.get("unit", ""), m.get("label", ""), item)
     return out
 
 
@@ -174,7 +174,7 @@ class BabbleConf:
 class AutoencoderConf:
     """Pass 1 (paper IV-A): tanh deep autoencoder A -> A' -> A."""
 
-    latent_dim: int = field(default=6, metadata=bound(2, 10, name="|A'|"))  # |A'|
+    latent_dim: int = field(default=6, metadata=bound(2, 10, label="|A'|"))  # |A'|
     hidden: tuple[int, ...] = (64, 32)
     epochs: int = 400
     batch_size: int = 512
@@ -191,7 +191,7 @@ class AutoencoderConf:
 class MapConf:
     """Pass 2 (paper V-B, eq. 4 and 5)."""
 
-    resolution: Literal["medRes"] = field(default="medRes", metadata=meta(name="Resolution function"))  # eq. 5
+    resolution: Literal["medRes"] = field(default="medRes", metadata=meta(label="Resolution function"))  # eq. 5
     resolution_factor: float = field(default=1.0, metadata=bound(0, lo_open=True))  # 1, 2, 3: medRes, 2x medRes, 3x medRes
     neighbours: int = 1  # +-cells on each axis added around every babbled point
     ball_margin: float = 0.95  # scaled centres lie within this radius of the unit ball
@@ -202,7 +202,7 @@ class BundleConf:
     """Pass 3 (paper V-C, eq. 1, Alg. 1)."""
 
     phi: int = field(default=3, metadata=bound(1))  # bundle width: top-phi firing neurons per point
-    variant: Literal["lnr", "fix", "par"] = field(default="lnr", metadata=meta(name="variant"))  # Alg. 1
+    variant: Literal["lnr", "fix", "par"] = field(default="lnr", metadata=meta(label="variant"))  # Alg. 1
     eta_D: float = 1.0  # eq. 1 learning rate per co-activation (1.0: fix gives exactly 1.0)
     tau_D: float = 1.0e6  # eq. 1 decay time constant, seconds of babbling time
     online: bool = True  # learner: update B from babbling episodes announced on Zenoh
@@ -213,7 +213,7 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: Literal["default", "faithful"] = field(default="default", metadata=meta(name="mode"))
+    mode: Literal["default", "faithful"] = field(default="default", metadata=meta(label="mode"))
     eta_B: float = field(default=0.1, metadata=bound(0.0))
     tau_B: float = field(default=1.0e3, metadata=bound(1e-9, unit="s"))  # > 0
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
