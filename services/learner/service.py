@@ -26,19 +26,15 @@ from reach.shared import config
 from reach.shared.errors import NotFound
 from reach.shared.wire import codec, keys
 
-TRAIN = codec.Schema(optional={
-    "dataset": codec.Scalar(str), "latent_dim": codec.Scalar(int, lo=2, hi=10), "phi": codec.Scalar(int, lo=1, hi=50),
-    "resolution_factor": codec.Scalar(float, lo=0.1, hi=20), "variant": codec.Scalar(str, ("lnr", "fix", "par")),
-    "set": codec.Any_()})
+# the fields that set configuration keys are typed and bounded by the config itself
+TRAIN = codec.Schema(optional={"dataset": codec.Scalar(str), **codec.schema_of_keys(config.LEARN_FLAGS),
+                               "set": codec.Any_()})
 MODEL = codec.Schema(optional={"version": codec.Scalar(str)})
 
 
 def train_config(cfg: config.Config, req: dict[str, Any]) -> config.Config:
     """``cfg`` with a train request's overrides; MessageError (field ``set``) for bad ones."""
-    ov = [f"ae.latent_dim={req['latent_dim']}"] if "latent_dim" in req else []
-    ov += [f"bundle.phi={req['phi']}"] if "phi" in req else []
-    ov += [f"map.resolution_factor={req['resolution_factor']}"] if "resolution_factor" in req else []
-    ov += [f"bundle.variant={req['variant']}"] if "variant" in req else []
+    ov = config.flag_overrides(req)
     extra = req.get("set") or []
     if not isinstance(extra, list) or not all(isinstance(x, str) for x in extra):
         raise codec.MessageError("set", "expected a list of 'section.key=value' strings")

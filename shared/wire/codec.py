@@ -20,6 +20,7 @@ from typing import Any
 import msgpack
 import numpy as np
 
+from reach.shared import config
 from reach.shared.errors import BadRequest
 
 SCHEMA_VERSION = 1
@@ -145,6 +146,7 @@ class Scalar:
     choices: tuple[Any, ...] | None = None
     lo: float | None = None
     hi: float | None = None
+    lo_open: bool = False  # lo itself is outside (value > lo)
 
     def check(self, value: Any, where: str) -> Any:
         t = self.type
@@ -159,8 +161,9 @@ class Scalar:
                 raise MessageError(where, "NaN or inf")
         if self.choices is not None and value not in self.choices:
             raise MessageError(where, f"unknown value {value!r}; one of {list(self.choices)}")
-        if self.lo is not None and value < self.lo or self.hi is not None and value > self.hi:
-            raise MessageError(where, f"{value!r} outside [{self.lo}, {self.hi}]")
+        if (self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
+                or self.hi is not None and value > self.hi):
+            raise MessageError(where, f"{value!r} outside {'(' if self.lo_open else '['}{self.lo}, {self.hi}]")
         return value
 
 
@@ -202,6 +205,30 @@ class Schema:
             if len(present) != 1:
                 raise MessageError(where or "message", f"exactly one of {list(self.one_of)} is required, got {present or 'none'}")
         return out
+
+
+def schema_of(conf_class: type) -> Schema:
+    """The wire schema of a configuration section (e.g. ``schema_of(PlanConf)``, the planner's
+    ``params``): every field optional, typed, with its Literal choices and bounds
+    (``reach.shared.config.specs``); tuple fields are arrays of any length."""
+    out: dict[str, Any] = {}
+    for name, s in config.specs(conf_class).items():
+        if s.type is tuple:
+            out[name] = Array((None,), kind="i" if s.item is int else "f")
+        else:
+            out[name] = Scalar(s.type, s.choices, s.lo, s.hi, s.lo_open)
+    return Schema(optional=out)
+
+
+def schema_of_keys(keys: dict[str, str]) -> dict[str, Any]:
+    """Wire fields for request fields that set configuration keys (name -> ``section.key``, e.g.
+    ``config.LEARN_FLAGS``): each typed, with the choices and bounds of the field it sets."""
+    out: dict[str, Any] = {}
+    for name, key in keys.items():
+        section, key_name = key.split(".", 1)
+        s = config.specs(type(getattr(config.Config(), section)))[key_name]
+        out[name] = Scalar(s.type, s.choices, s.lo, s.hi, s.lo_open)
+    return out
 
 
 def _join(a: str, b: str) -> str:
