@@ -29,7 +29,7 @@ def test_choices_come_from_config_and_registries(capsys, argv, words):
 
 @pytest.mark.parametrize("argv, words", [
     (["learn", "--latent-dim", "11", "--local"], "ae.latent_dim: |A'| must lie in 2..10"),
-    (["learn", "--phi", "0", "--local"], "bundle.phi: must be >= 1"),
+    (["learn", "--phi", "0", "--local"], "bundle.phi: must lie in 1..50"),
     (["babble", "--starts", "3", "--local"], "babble.starts: 1 or 8"),
     (["--set", "plan.max_step=0", "config"], "plan.max_step: must lie in 1..100000"),
     (["--set", "bundle.variant=wide", "config"], "bundle.variant: unknown variant 'wide'"),

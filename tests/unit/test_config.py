@@ -52,8 +52,8 @@ def test_cli_prints_whole_config_as_json():
 @pytest.mark.parametrize("ov, words", [
     (["ae.latent_dim=11"], r"ae\.latent_dim: \|A'\| must lie in 2\.\.10"),
     (["ae.latent_dim=1"], r"ae\.latent_dim:"),
-    (["bundle.phi=0"], r"bundle\.phi: must be >= 1"),
-    (["map.resolution_factor=0"], r"map\.resolution_factor: must be > 0"),
+    (["bundle.phi=0"], r"bundle\.phi: must lie in 1\.\.50"),
+    (["map.resolution_factor=0"], r"map\.resolution_factor: must lie in 0\.1\.\.20"),
     (["task.dt=0"], r"task\.dt: must be > 0"),
     (["robot.timestep=-1"], r"robot\.timestep: must be > 0"),
     (["plan.max_step=0"], r"plan\.max_step: must lie in 1\.\.100000"),

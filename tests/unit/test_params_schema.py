@@ -33,7 +33,7 @@ def test_derived_schema_accepts_every_planconf_field():
 
 
 def test_planner_uses_the_derived_schema():
-    from reach.services.planner.__main__ import PARAMS, PLAN
+    from reach.services.planner.service import PARAMS, PLAN
     assert PARAMS == codec.schema_of(config.PlanConf) and PLAN.optional["params"] is PARAMS
 
 
@@ -52,7 +52,7 @@ def test_bad_params_are_refused_naming_the_field(params, field, words):
 
 
 def test_unknown_mode_in_a_plan_request_names_the_field():
-    from reach.services.planner.__main__ import PLAN
+    from reach.services.planner.service import PLAN
     msg = codec.encode({"goal": {"target": [0.4, 0.2, 0.1]}, "params": {"mode": "magic"}})
     with pytest.raises(codec.MessageError) as e:
         codec.decode(msg, PLAN)
