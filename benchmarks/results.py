@@ -16,11 +16,12 @@ import os
 import platform
 import re
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from reach.services.common.store import atomic_write
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 INTRO = ("# Benchmarks\n\n"
@@ -87,22 +88,9 @@ def replace_section(text: str, name: str, new_section: str) -> str:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename (the
+    store's atomic write)."""
+    atomic_write(Path(path), text.encode("utf-8"))
 
 
 def write_section(name: str, markdown_table: str, meta: dict[str, Any] | None = None,
