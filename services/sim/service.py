@@ -1,12 +1,19 @@
 """The sim service: one MuJoCo arm, answering over Zenoh.
 
-    reach/sim/<id>/execute  {cmd: (T, 10) [q_cmd, qd_cmd] every task.dt, start?: (5,)}
+    reach/sim/<id>/execute  {cmd: (T, 10) [q_cmd, qd_cmd] every task.dt, start?: (5,),
+                             obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m}
                             -> {samples: (T, 23) a(t), hand: (T, 3) chest frame, t: (T,),
-                                final_q: (5,), final_hand: (3,), wall_s}
+                                final_q: (5,), final_hand: (3,), wall_s
+                                [, contacts, first_contact_s, max_penetration_m, contact_links]}
     reach/sim/<id>/fk       {q: (5,) or (K, 5)} -> {hand: (K, 3)}
     reach/sim/<id>/reset    {q?: (5,)} -> state
     reach/sim/<id>/state    {} -> {t, q, qd, hand, hand_head}
     reach/sim/<id>/stream   published while executing: {k, a}
+
+With ``obstacles`` (shared/wire/obstacles.py) that one execution runs in a scene with them (the
+sim goes back to the arm alone afterwards) and the reply adds the contact report: ``contacts``
+the control steps with an arm-obstacle contact, ``first_contact_s``, ``max_penetration_m``,
+``contact_links`` (shared/body/sim.py, Execution). Without the field nothing changes.
 """
 
 from __future__ import annotations
@@ -18,9 +25,11 @@ import numpy as np
 from reach.services.common.service import Port, Service
 from reach.shared import config
 from reach.shared.body.sim import Sim, SimState
-from reach.shared.wire import codec, keys
+from reach.shared.wire import codec, keys, obstacles
 
-EXECUTE = codec.Schema(required={"cmd": codec.Array((None, 10))}, optional={"start": codec.Array((5,))})
+EXECUTE = codec.Schema(required={"cmd": codec.Array((None, 10))},
+                       optional={"start": codec.Array((5,)), "obstacles": obstacles.OBSTACLES,
+                                 "margin": obstacles.MARGIN})
 FK = codec.Schema(required={"q": codec.Any_()})
 RESET = codec.Schema(optional={"q": codec.Array((5,))})
 STATE = codec.Schema()
@@ -55,7 +64,16 @@ class SimService(Service):
         def on_sample(k: int, a: np.ndarray) -> None:
             self.port.publish(self.stream_key, {"k": k, "a": a}, reliable=False)
 
-        return self.sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample).as_dict()
+        scene = obstacles.scene_of(req)
+        if scene is None:
+            return self.sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample).as_dict()
+        own = self.sim.scene
+        self.sim.set_scene(scene)
+        try:
+            ex = self.sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample)
+        finally:
+            self.sim.set_scene(own)  # the scene is the request's, for that execution only
+        return {**ex.as_dict(), **ex.contact_report()}
 
     def fk(self, req: dict[str, Any]) -> dict[str, Any]:
         # one configuration (5,) or a batch (K, 5)

@@ -133,6 +133,41 @@ def test_sim_execute_streams_every_sample(cfg):
     np.testing.assert_allclose(st["q"], out["final_q"])
 
 
+def test_sim_execute_with_obstacles_reports_contacts_then_goes_back(cfg):
+    from reach.shared.body import kinematics
+    qa, qb = np.array([0.2, -0.2, 0.0, 0.6, 0.0]), np.array([0.9, -0.6, -0.2, 1.4, 0.6])
+    t = np.arange(0.0, 2.0 + 1e-9, cfg.task.dt) / 2.0
+    pos = qa + (qb - qa) * (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None]
+    vel = (qb - qa) * ((30 * t**2 - 60 * t**3 + 30 * t**4) / 2.0)[:, None]
+    cmd = np.hstack([pos, vel])
+    mid = kinematics.fk_hand(cmd[len(cmd) // 2, :5])
+    box = {"box": {"centre": mid.tolist(), "half_size": [0.04, 0.04, 0.04]}}
+    svc = SimService(cfg, FakePort(), "3")
+    bare = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa})
+    assert "contacts" not in bare  # without obstacles the reply is as it was
+    hit = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa, "obstacles": [box], "margin": 0.01})
+    assert hit["contacts"] > 10 and hit["contact_links"] and hit["max_penetration_m"] > 0.0
+    assert 0.0 < hit["first_contact_s"] < 1.0
+    assert svc.sim.scene is None  # the scene was that execution's only
+    again = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa})
+    np.testing.assert_array_equal(again["samples"], bare["samples"])
+    empty = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa, "obstacles": []})
+    assert empty["contacts"] == 0 and empty["contact_links"] == [] and empty["first_contact_s"] is None
+    np.testing.assert_array_equal(empty["samples"], bare["samples"])
+
+
+@pytest.mark.parametrize("obstacles, margin, field", [
+    ([{"box": {"centre": [0.4, 0.2, 0.1], "half_size": [0.03, -0.04, 0.05]}}], 0.01, "obstacles[0].box.half_size"),
+    ([{"sphere": {"centre": [0.4, 0.0, 0.0]}}], 0.01, "obstacles[0].sphere.radius"),
+    ([{"cube": {}}], 0.01, "obstacles[0]"),
+    ({"box": {}}, 0.01, "obstacles"),
+    ([], -0.1, "margin"),
+])
+def test_sim_execute_bad_obstacles_name_the_field(sim, obstacles, margin, field):
+    e = error_of(sim, keys.sim(0, "execute"), {"cmd": np.zeros((10, 10)), "obstacles": obstacles, "margin": margin})
+    assert e.code == "bad_request" and e.field == field, e
+
+
 # --- planner ----------------------------------------------------------------------------------
 
 @pytest.fixture
