@@ -7,6 +7,7 @@ One concept per module:
   wavefront.py    the latency-coded wavefront (default mode's spreading)
   competition.py  Alg. 2's competition chi = lambda beta + F[r, n]
   images.py       StartImage, GoalImage
+  inhibition.py   obstacles in the map: inhibited neurons
   result.py       PlanResult, Reason
   modes/          the Mode protocol, one module per mode, the registry MODES (plan.mode)
   loop.py         ClosedLoop: default mode one step at a time (properties 3 and 4)
@@ -16,6 +17,7 @@ One concept per module:
   closed_loop.py  ClosedLoopReacher: the closed loop with a body
 """
 
+from reach.shared.planning import inhibition
 from reach.shared.planning.competition import choose
 from reach.shared.planning.eq3 import SCHEMES, spread_step, spread_step_semi_implicit
 from reach.shared.planning.graph import PlanGraph, as_graph

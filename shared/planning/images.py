@@ -38,6 +38,8 @@ class GoalImage:
     A mode reads the one it plans with; either may be None.
     target: (3,) m, chest frame, when the image was made for a Cartesian target (None: a goal
         state); radius: m, the radius of that image.
+    inhibited: (N,) bool over the map, the neurons an obstacle inhibits (shared/planning/
+        inhibition.py), for a mode that plans around obstacles; None: no obstacle.
     """
 
     neurons: np.ndarray
@@ -45,9 +47,12 @@ class GoalImage:
     gamma: np.ndarray | None = None
     target: np.ndarray | None = None
     radius: float | None = None
+    inhibited: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "neurons", as_idx(self.neurons))
+        if self.inhibited is not None:
+            object.__setattr__(self, "inhibited", np.asarray(self.inhibited, bool).ravel())
         if self.seed_waves is not None:
             object.__setattr__(self, "seed_waves", as_idx(self.seed_waves))
         if self.gamma is not None:

@@ -13,6 +13,11 @@ then answers a reach in the mode ``conf.mode`` names (shared/planning/modes):
 4. the neuron path decoded to A (``transform(W[r])``): motor commands and predicted sensations,
    played by the time law of shared/planning/time_law.py (smoothed first when the mode smooths).
 
+With a scene (``plan(..., scene=...)``) the neurons whose decoded hand lies inside an obstacle
+(plus the margin) are inhibited (shared/planning/inhibition.py): the start and goal images leave
+them out and the mode's spreading never passes them; a target inside an obstacle is refused
+(BadRequest naming ``obstacles``). Only modes with ``inhibits`` plan around obstacles.
+
 Plans may run concurrently from several threads on one ReachPlanner: each takes its own
 Scratch from the planner's pool.
 """
@@ -26,13 +31,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from reach.shared.body import arm, features, kinematics
+from reach.shared.body.scene import Scene
 from reach.shared.config import PlanConf
+from reach.shared.errors import BadRequest
 from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
-from reach.shared.planning import goals
+from reach.shared.planning import goals, inhibition
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.images import GoalImage
-from reach.shared.planning.modes import mode_of
+from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import smooth_path, time_law
@@ -57,6 +64,7 @@ class ReachPlan:
     mode: str
     timing_ms: dict[str, float] = field(default_factory=dict)
     result: PlanResult | None = None
+    inhibited: np.ndarray | None = None  # (k,) int64 the neurons the scene inhibited (None: no scene)
 
 
 def rest_state(q: np.ndarray) -> np.ndarray:
@@ -85,6 +93,18 @@ class ReachPlanner:
         self._q_scale = (lo, np.where(hi > lo, hi - lo, 1.0))
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
+        self._inhibited: dict[Scene, np.ndarray] = {}  # masks of the scenes seen (a few)
+
+    def inhibited(self, scene: Scene) -> np.ndarray:
+        """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
+        the margin); computed once per scene."""
+        mask = self._inhibited.get(scene)
+        if mask is None:
+            if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
+                self._inhibited.clear()
+            mask = inhibition.inhibited_mask(self.model.hand, self.model.connected, self.graph.n, scene)
+            self._inhibited[scene] = mask
+        return mask
 
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:
@@ -113,16 +133,19 @@ class ReachPlanner:
         _, rows = self.tree_movers.query((q - lo) / span, k=min(k, len(self.movers)))
         return self.movers[np.atleast_1d(rows)]
 
-    def goal_of_target(self, target: np.ndarray, conf: PlanConf) -> GoalImage:
+    def goal_of_target(self, target: np.ndarray, conf: PlanConf,
+                       inhibited: np.ndarray | None = None) -> GoalImage:
         """The image of completion of a Cartesian target (3,) m in the mode conf.mode; raises
         goals.Unreachable when no learned hand position lies within conf.reach_tolerance of it.
-        Its radius is conf.goal_radius, widened to 1.5 x the nearest hand's distance."""
+        Its radius is conf.goal_radius, widened to 1.5 x the nearest hand's distance.
+        inhibited: (N,) bool, neurons left out of the image (obstacles), carried by it."""
         target = np.asarray(target, np.float64)
         d_min, _ = self.tree_hand.query(target)
         if d_min > conf.reach_tolerance:
             raise goals.Unreachable(target, conf.reach_tolerance, float(d_min))
         radius = max(conf.goal_radius, 1.5 * float(d_min))
-        return mode_of(conf.mode).goal_image(self, target, radius, conf)
+        goal = mode_of(conf.mode).goal_image(self, target, radius, conf)
+        return goal if inhibited is None else inhibition.goal_image(goal, inhibited)
 
     def row(self, neurons: np.ndarray) -> np.ndarray:
         """Rows of model.connected / decoded / hand for connected neuron indices."""
@@ -131,16 +154,30 @@ class ReachPlanner:
     # -- planning -----------------------------------------------------------------------------
     def plan(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
              start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
-             record: bool = False) -> ReachPlan:
+             record: bool = False, scene: Scene | None = None) -> ReachPlan:
         """One reach from start_joints (5,) rad or start_state (23,) to a target (3,) m (chest
-        frame) or goal_state (23,), in the mode conf.mode (BadRequest for an unknown one)."""
+        frame) or goal_state (23,), in the mode conf.mode (BadRequest for an unknown one),
+        around the obstacles of ``scene`` (None or empty: none)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
+        mask = None
+        if scene:
+            if not getattr(mode, "inhibits", False):
+                raise BadRequest(f"obstacles: mode {conf.mode!r} does not plan around obstacles "
+                                 f"({' | '.join(m for m, x in MODES.items() if getattr(x, 'inhibits', False))} does)",
+                                 field="obstacles")
+            if target is not None:
+                inhibition.refuse_target(scene, target)
+            mask = self.inhibited(scene)
         start = mode.start_image(self, conf, start_joints, start_state)
+        if mask is not None:
+            start = inhibition.start_image(start, mask)
         if target is not None:
-            goal = self.goal_of_target(np.asarray(target, np.float64), conf)
+            goal = self.goal_of_target(np.asarray(target, np.float64), conf, inhibited=mask)
         elif goal_state is not None:
             goal = mode.goal_at(self.neuron_of_state(goal_state))
+            if mask is not None:
+                goal = inhibition.goal_image(goal, mask)
         else:
             raise ValueError("goal: give a target or a state")
         t1 = time.perf_counter()
@@ -171,4 +208,5 @@ class ReachPlanner:
                          planned_q=q_exec, commands=cmd, predicted_hand=pred, start_neuron=r0,
                          goal_neurons=goal.neurons, mode=conf.mode,
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
-                                        total=1e3 * (t3 - t0)), result=res)
+                                        total=1e3 * (t3 - t0)), result=res,
+                         inhibited=None if mask is None else np.flatnonzero(mask))

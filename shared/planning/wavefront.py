@@ -25,10 +25,12 @@ class Wavefront:
 
     scratch: the caller's Scratch; the wavefront writes its ``wave`` (the arrival waves, -1 =
     inactive) and ``stamp``, and reset() restores ``wave`` to -1.
+    blocked: (N,) bool, inhibited neurons (obstacles): never activated, so spreading does not
+    pass them and their beta stays 0; None: none.
     """
 
     def __init__(self, g: PlanGraph, idx: np.ndarray, seeds: np.ndarray, max_waves: int,
-                 scratch: Scratch, record: bool = False) -> None:
+                 scratch: Scratch, record: bool = False, blocked: np.ndarray | None = None) -> None:
         idx, seeds = as_idx(idx), as_idx(seeds)
         if idx.size != seeds.size:
             raise ValueError(f"goal idx ({idx.size}) and seed waves ({seeds.size}) differ in length")
@@ -41,6 +43,7 @@ class Wavefront:
         order = np.argsort(seeds, kind="stable")
         self.g, self.max_waves, self.wave, self.record = g, int(max_waves), scratch.wave, record
         self._stamp = scratch.stamp
+        self._blocked = blocked
         self._seed_idx, self._seed_w, self._next_seed = idx[order], seeds[order], 0
         self._seed_list, self._seed_n = self._seed_w.tolist(), int(idx.size)
         self.w = -1  # the last wave computed
@@ -71,6 +74,8 @@ class Wavefront:
             cand = np.concatenate([cand, self._seed_idx[ns:j].astype(np.int32)])
             self._next_seed = j
         cand = cand[self.wave[cand] < 0]
+        if self._blocked is not None:
+            cand = cand[~self._blocked[cand]]
         if cand.size > 1:
             cand = dedupe(cand, self._stamp)
         self.wave[cand] = w

@@ -29,6 +29,7 @@ class Mode(Protocol):
 
     name: str
     smooths: bool = False  # the decoded joint path is smoothed before execution (with plan.smooth)
+    inhibits: bool = False  # honours GoalImage.inhibited (plans around obstacles)
 
     def plan(self, graph: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
              scratch: Scratch | None = None, record: bool = False) -> PlanResult:

@@ -123,7 +123,9 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
     if scratch is None:
         scratch = Scratch(g.n)
-    wf = Wavefront(g, idx, seeds, conf.max_waves, scratch, record=record)
+    # obstacles: inhibited neurons never join the wavefront, so the walk (active neurons only)
+    # never fires them
+    wf = Wavefront(g, idx, seeds, conf.max_waves, scratch, record=record, blocked=goal.inhibited)
     t1 = time.perf_counter()
     try:
         if starts.size == 1:
@@ -163,6 +165,7 @@ class DefaultMode(Mode):
 
     name = "default"
     smooths = True
+    inhibits = True  # plans around obstacles (GoalImage.inhibited)
 
     def plan(self, graph: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
              scratch: Scratch | None = None, record: bool = False) -> PlanResult:
@@ -186,5 +189,5 @@ class DefaultMode(Mode):
             return result, goal
         wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
             conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
-        goal = planner.goal_of_target(goal.target, wide)
+        goal = planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited)
         return self.plan(planner.graph, start, goal, wide, scratch, record), goal
