@@ -3,13 +3,20 @@
     reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
                            start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
                            params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
-                           execute?: bool, sim?: int, record?: bool (default true: log to rerun when on)}
+                           execute?: bool, sim?: int, record?: bool (default true: log to rerun when on),
+                           obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m}
                           -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
                               model, timing_ms, start_neuron, n_goal_neurons, mode,
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
-                              [, executed_hand (T, 3), final_hand (3,), distance_m]}
+                              [, executed_hand (T, 3), final_hand (3,), distance_m]
+                              [, n_inhibited with obstacles; contacts, contact_links when also executed]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
 Vectors may be plain msgpack arrays. Errors: bad_request, no_model, unreachable, no_sim.
+With ``obstacles`` (shared/wire/obstacles.py) the plan goes around them (inhibited neurons,
+shared/planning/inhibition.py; default mode only), a target inside one plus the margin is a
+bad_request naming ``obstacles``, and ``execute`` runs the plan in a sim scene with the same
+obstacles: the reply adds ``contacts`` (control steps with an arm-obstacle contact) and
+``contact_links``.
 It reloads the model whenever the learner announces a new one.
 With a rerun recorder (REACH_RERUN_DIR / REACH_RERUN_PROXY, services/common/viz.py) each plan is
 logged: beta over the map step by step, the goal region, the target, the planned and executed
@@ -34,7 +41,7 @@ from reach.shared import config
 from reach.shared.body import features
 from reach.shared.errors import ReachError
 from reach.shared.planning import goals
-from reach.shared.wire import codec, keys
+from reach.shared.wire import codec, keys, obstacles
 
 if TYPE_CHECKING:
     from reach.shared.planning.reach_planner import ReachPlanner
@@ -49,7 +56,8 @@ PARAMS = codec.Schema(optional={
 GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
 START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
-                                                       "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool)})
+                                                       "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool),
+                                                       "obstacles": obstacles.OBSTACLES, "margin": obstacles.MARGIN})
 STATUS = codec.Schema()
 
 REC_BACKLOG = 4  # plans waiting to be logged to rerun, at most
@@ -155,27 +163,36 @@ class PlannerService(Service):
                 raise PlanError("no_sim", f"no start given and sim {sim} does not answer") from None
             start = {"joints": st["q"]}
         goal = req["goal"]
+        scene = obstacles.scene_of(req)
         try:
             rp = p.plan(conf, target=goal.get("target"), goal_state=goal.get("state"),
-                        start_joints=start.get("joints"), start_state=start.get("state"), record=rec is not None)
+                        start_joints=start.get("joints"), start_state=start.get("state"), record=rec is not None,
+                        scene=scene)
         except goals.Unreachable as e:
             raise PlanError("unreachable", str(e), "goal.target") from None
         out = dict(reached=bool(rp.reached), reason=rp.reason, steps=int(rp.steps), neurons=rp.neurons.astype(np.int64),
                    commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
                    timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
                    mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
+        if scene is not None:
+            out["n_inhibited"] = 0 if rp.inhibited is None else int(len(rp.inhibited))
         if req.get("execute"):
             q0 = rp.commands[0, :5]
+            ex_req = {"cmd": rp.commands, "start": q0}
+            if scene is not None:  # the sim executes in the same scene, for that execution
+                ex_req.update(obstacles.wire(scene))
             try:
-                ex = self.port.call(keys.sim(sim, "execute"), {"cmd": rp.commands, "start": q0}, timeout=60.0)
+                ex = self.port.call(keys.sim(sim, "execute"), ex_req, timeout=60.0)
             except NoReply:
                 raise PlanError("no_sim", f"sim {sim} does not answer") from None
             out.update(executed_hand=ex["hand"], final_hand=ex["final_hand"])
+            if scene is not None:
+                out.update(contacts=int(ex["contacts"]), contact_links=list(ex["contact_links"]))
             if "target" in goal:
                 out["distance_m"] = float(np.linalg.norm(ex["final_hand"] - goal["target"]))
         if rec is not None:
             if self.rec_slots.acquire(blocking=False):
-                self.rec_pool.submit(self._log_plan, rec, p, rp, goal.get("target"), out.get("executed_hand"))
+                self.rec_pool.submit(self._log_plan, rec, p, rp, goal.get("target"), out.get("executed_hand"), scene)
             else:
                 self.log.debug("rerun: logging behind, plan not logged")
         return out

@@ -197,6 +197,59 @@ def test_planner_bad_params(planner, msg, field, words):
     assert e.code == "bad_request" and e.field == field and words in e.message, e
 
 
+class SimPort(FakePort):
+    """Answers sim execute calls with a real Sim service (as a sim process would)."""
+
+    def __init__(self, sim_svc: SimService) -> None:
+        super().__init__()
+        self.sim_svc, self.calls = sim_svc, []
+
+    def call(self, key, msg=None, timeout=30.0):
+        self.calls.append((key, msg))
+        schema, fn = self.sim_svc.handlers()[key]
+        return fn(schema.check(codec.decode_raw(codec.encode(msg))))
+
+
+@pytest.fixture
+def planner_with_a_map(cfg, tmp_path, monkeypatch):
+    from reach.shared.planning.reach_planner import ReachPlanner
+    from test_inhibition import diamond_model
+    monkeypatch.setenv("REACH_HOME", str(tmp_path / "home"))
+    svc = PlannerService(cfg, SimPort(SimService(cfg, FakePort(), "0")))
+    svc.planner = ReachPlanner(diamond_model(), cfg.task.dt)
+    return svc
+
+
+BOX_ON_1 = [{"box": {"centre": [0.35, 0.0, 0.0], "half_size": [0.01, 0.01, 0.01]}}]
+
+
+def test_planner_refuses_a_target_inside_an_obstacle(planner_with_a_map):
+    msg = {"goal": {"target": [0.35, 0.0, 0.015]}, "start": {"joints": np.zeros(5)}, "record": False,
+           "obstacles": BOX_ON_1, "margin": 0.01}
+    e = error_of(planner_with_a_map, keys.PLANNER_PLAN, msg)
+    assert e.code == "bad_request" and e.field == "obstacles" and "inside" in e.message, e
+    from reach.shared.wire.obstacles import OBSTACLES
+    with pytest.raises(ReachError) as err:  # the method itself with a checked request, no codec
+        planner_with_a_map.plan({**msg, "goal": {"target": np.array([0.35, 0.0, 0.015])},
+                                 "obstacles": OBSTACLES.check(BOX_ON_1, "obstacles")})
+    assert err.value.field == "obstacles"
+    e = error_of(planner_with_a_map, keys.PLANNER_PLAN, {**msg, "obstacles": [{"sphere": {"centre": [0, 0, 0]}}]})
+    assert e.code == "bad_request" and e.field == "obstacles[0].sphere.radius", e
+
+
+def test_planner_plans_around_obstacles_and_the_sim_executes_with_them(planner_with_a_map):
+    msg = {"goal": {"target": [0.40, 0.0, 0.0]}, "start": {"joints": np.zeros(5)}, "record": False,
+           "params": {"start_group": 1, "start_fallback": 1, "smooth": False}, "execute": True}
+    free = reply(planner_with_a_map, keys.PLANNER_PLAN, msg)
+    assert free["neurons"].tolist() == [0, 1, 4] and "contacts" not in free and "n_inhibited" not in free
+    assert "obstacles" not in planner_with_a_map.port.calls[-1][1]
+    out = reply(planner_with_a_map, keys.PLANNER_PLAN, {**msg, "obstacles": BOX_ON_1, "margin": 0.01})
+    assert out["neurons"].tolist() == [0, 2, 3, 4] and out["n_inhibited"] == 1
+    key, sent = planner_with_a_map.port.calls[-1]
+    assert key == keys.sim(0, "execute") and sent["margin"] == 0.01 and sent["obstacles"] == BOX_ON_1
+    assert isinstance(out["contacts"], int) and isinstance(out["contact_links"], list)
+
+
 # --- babbler, learner, evaluator: what they refuse before any work -----------------------------
 
 def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatch):
