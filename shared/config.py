@@ -147,6 +147,11 @@ class PlanConf:
     max_waves: int = 400  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = 2.0  # neurons, Gaussian smoothing width (default mode)
+    # Obstacles (shared/planning/inhibition.py): a neuron is inhibited when its decoded hand lies
+    # within the scene's margin + hand_clearance of an obstacle. The map predicts a point, the
+    # hand is a body around it (the palm payload reaches ~5 cm from the hand point); no effect
+    # without obstacles.
+    hand_clearance: float = 0.0  # m
 
 
 @dataclass

@@ -52,7 +52,8 @@ PARAMS = codec.Schema(optional={
     "goal_radius": codec.Scalar(float, lo=1e-4, hi=1.0), "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000),
     "reach_tolerance": codec.Scalar(float, lo=1e-4, hi=1.0), "start_group": codec.Scalar(int, lo=1, hi=1000),
     "start_fallback": codec.Scalar(int, lo=1, hi=1000),
-    "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool), "smooth_sigma": codec.Scalar(float, lo=0.0)})
+    "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool), "smooth_sigma": codec.Scalar(float, lo=0.0),
+    "hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2)})
 GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
 START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
@@ -175,7 +176,7 @@ class PlannerService(Service):
                    timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
                    mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
         if scene is not None:
-            out["n_inhibited"] = 0 if rp.inhibited is None else int(len(rp.inhibited))
+            out["n_inhibited"] = 0 if rp.inhibited is None else int(rp.inhibited.sum())
         if req.get("execute"):
             q0 = rp.commands[0, :5]
             ex_req = {"cmd": rp.commands, "start": q0}

@@ -21,9 +21,10 @@ from reach.shared.errors import BadRequest
 from reach.shared.planning.images import GoalImage, StartImage
 
 
-def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene) -> np.ndarray:
+def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene,
+                   clearance: float = 0.0) -> np.ndarray:
     """(n,) bool: the neurons whose predicted body lies inside an obstacle of ``scene`` (plus its
-    margin).
+    margin and ``clearance`` m, the body's extent around the predicted point).
 
     body: (Nc, 3) or (Nc, K, 3) m, chest frame: K predicted body points per connected neuron (the
     hand: K = 1); a neuron is inhibited when any of its points is inside. connected: (Nc,) int64,
@@ -36,7 +37,7 @@ def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene
     mask = np.zeros(int(n), bool)
     if not scene or len(pts) == 0:
         return mask
-    inside = scene.inside(pts.reshape(-1, 3)).reshape(pts.shape[:2]).any(axis=1)
+    inside = scene.inside(pts.reshape(-1, 3), scene.margin + float(clearance)).reshape(pts.shape[:2]).any(axis=1)
     mask[np.asarray(connected, np.int64)[inside]] = True
     return mask
 

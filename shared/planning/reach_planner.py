@@ -64,7 +64,7 @@ class ReachPlan:
     mode: str
     timing_ms: dict[str, float] = field(default_factory=dict)
     result: PlanResult | None = None
-    inhibited: np.ndarray | None = None  # (k,) int64 the neurons the scene inhibited (None: no scene)
+    inhibited: np.ndarray | None = None  # (N,) bool the neurons the scene inhibited (None: no scene)
 
 
 def rest_state(q: np.ndarray) -> np.ndarray:
@@ -93,17 +93,18 @@ class ReachPlanner:
         self._q_scale = (lo, np.where(hi > lo, hi - lo, 1.0))
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
-        self._inhibited: dict[Scene, np.ndarray] = {}  # masks of the scenes seen (a few)
+        self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
 
-    def inhibited(self, scene: Scene) -> np.ndarray:
+    def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
-        the margin); computed once per scene."""
-        mask = self._inhibited.get(scene)
+        the margin and ``clearance`` m); computed once per scene and clearance."""
+        key = (scene, float(clearance))
+        mask = self._inhibited.get(key)
         if mask is None:
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
-            mask = inhibition.inhibited_mask(self.model.hand, self.model.connected, self.graph.n, scene)
-            self._inhibited[scene] = mask
+            mask = inhibition.inhibited_mask(self.model.hand, self.model.connected, self.graph.n, scene, clearance)
+            self._inhibited[key] = mask
         return mask
 
     # -- start and goal -----------------------------------------------------------------------
@@ -168,7 +169,7 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
-            mask = self.inhibited(scene)
+            mask = self.inhibited(scene, conf.hand_clearance)
         start = mode.start_image(self, conf, start_joints, start_state)
         if mask is not None:
             start = inhibition.start_image(start, mask)
@@ -209,4 +210,4 @@ class ReachPlanner:
                          goal_neurons=goal.neurons, mode=conf.mode,
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                                         total=1e3 * (t3 - t0)), result=res,
-                         inhibited=None if mask is None else np.flatnonzero(mask))
+                         inhibited=mask)

@@ -93,6 +93,9 @@ def test_mask_from_predicted_body_points():
     two = np.stack([hand, hand[::-1]], axis=1)  # (Nc, K=2, 3): any point inside inhibits
     assert np.flatnonzero(inhibition.inhibited_mask(two, np.array([1, 4, 6]), 8, scene)).tolist() == [4]
     assert not inhibition.inhibited_mask(hand, np.array([1, 4, 6]), 8, scene_from_obstacles([])).any()
+    # the hand's extent around the predicted point (plan.hand_clearance) grows the obstacle further
+    wide = inhibition.inhibited_mask(hand, np.array([1, 4, 6]), 8, scene, clearance=0.015)
+    assert np.flatnonzero(wide).tolist() == [4, 6]
 
 
 # --- ReachPlanner with a scene on a synthetic model -----------------------------------------------
@@ -126,7 +129,7 @@ def test_reach_planner_plans_around_the_box(diamond):
     assert free.neurons.tolist() == [0, 1, 4] and free.inhibited is None
     scene = scene_from_obstacles(BOX, margin=0.01)
     rp = diamond.plan(conf, target=HANDS[4], start_joints=q0, scene=scene)
-    assert rp.reached and rp.neurons.tolist() == [0, 2, 3, 4] and rp.inhibited.tolist() == [1]
+    assert rp.reached and rp.neurons.tolist() == [0, 2, 3, 4] and np.flatnonzero(rp.inhibited).tolist() == [1]
     # the start image drops an inhibited neuron: with the box on neuron 0 the start moves on
     conf2 = dataclasses.replace(conf, start_fallback=2)
     on0 = scene_from_obstacles([{"sphere": {"centre": [0.30, 0.0, 0.0], "radius": 0.005}}], margin=0.0)
