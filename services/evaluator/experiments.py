@@ -27,9 +27,10 @@ from reach.shared.babbling import babble
 from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
-from reach.shared.evaluation import replay, scoring, test_sets
+from reach.shared.evaluation import obstacle_scenes, replay, scoring, test_sets
 from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under its old name here
 from reach.shared.config import Config
+from reach.shared.errors import ReachError
 from reach.shared.learning.dataset import Dataset
 
 log = logging.getLogger("reach.evaluator")
@@ -47,17 +48,19 @@ class Experiment:
     expect: dict[str, Any] = field(default_factory=dict)
     train: int = 700
     test: int = 300
+    reaches: int | None = None  # per condition, at most (the obstacle experiment); None: every test goal
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
-                 "bundle.variant": "", "train_size": "train", "test_set": ""}.get(self.variable, self.variable)
+                 "bundle.variant": "", "train_size": "train", "test_set": "", "scene": ""}.get(self.variable,
+                                                                                              self.variable)
         if self.variable == "map.resolution_factor":
             return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
         return f"{short}={c}" if short else str(c)
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E8, obstacles) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -86,6 +89,13 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "
                          "segments where replay cannot", {}, **eight),
+        # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
+        "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
+                         [s.name for s in obstacle_scenes.SCENES], ["ae.latent_dim=6", "bundle.phi=3"],
+                         "not in the paper (its closing section): the planner avoids the obstacles the map sees "
+                         "at a fraction of the classical pipeline's planning time", {},
+                         reaches=4 if quick else 200, **(dict(train=400, test=60) if quick else
+                                                         dict(train=2400, test=1200))),
     }
 
 
@@ -117,17 +127,30 @@ class LocalBackend:
         version, _ = learn_and_store(cfg, self.home, dataset)
         return ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
 
-    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> dict[str, Any]:
+    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray,
+             scene: Any = None) -> dict[str, Any]:
         try:
-            rp = handle.plan(conf, target=target, start_joints=q0)
+            rp = handle.plan(conf, target=target, start_joints=q0, scene=scene)
         except goals.Unreachable as e:
             return dict(error="unreachable", message=str(e))
+        except ReachError as e:  # with obstacles: no goal or start neuron left outside them
+            if scene is None:
+                raise
+            return dict(error=e.code, message=str(e))
         return dict(reached=rp.reached, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
-                    path_q=rp.planned_q, path_latent=rp.path_latent, model=handle.model.version)
+                    path_q=rp.planned_q, path_latent=rp.path_latent, model=handle.model.version,
+                    timing_ms=dict(rp.timing_ms), inhibited=rp.inhibited)
 
-    def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
-        ex = self.sim.execute(cmd, start=start)
-        return dict(hand=ex.hand, final_hand=ex.final_hand)
+    def execute(self, cmd: np.ndarray, start: np.ndarray, scene: Any = None) -> dict[str, Any]:
+        if scene is None:
+            ex = self.sim.execute(cmd, start=start)
+            return dict(hand=ex.hand, final_hand=ex.final_hand)
+        self.sim.set_scene(scene)  # that execution only, as the sim service does
+        try:
+            ex = self.sim.execute(cmd, start=start)
+        finally:
+            self.sim.set_scene(None)
+        return dict(hand=ex.hand, final_hand=ex.final_hand, **ex.contact_report())
 
     def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
         m = handle.model
@@ -165,27 +188,37 @@ class ServiceBackend:
         from reach.services.common import store
         return dict(version=out["version"], manifest=store.model_manifest(self.home, out["version"]))
 
-    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> dict[str, Any]:
+    def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray,
+             scene: Any = None) -> dict[str, Any]:
         from reach.shared.wire import codec, keys
         params = {f.name: getattr(conf, f.name) for f in dataclasses.fields(conf)}
+        # record=False: the evaluator logs its own per-test view; the map activity of
+        # thousands of plans would swamp the recording (about 1.2 MB a plan)
+        msg = dict(goal={"target": target}, start={"joints": q0}, params=params, record=False)
+        if scene is not None:
+            msg.update(scene.to_dict())
         try:
-            # record=False: the evaluator logs its own per-test view; the map activity of
-            # thousands of plans would swamp the recording (about 1.2 MB a plan)
-            out = self._call(keys.PLANNER_PLAN, dict(goal={"target": target}, start={"joints": q0}, params=params,
-                                                     record=False), 60)
+            out = self._call(keys.PLANNER_PLAN, msg, 60)
         except codec.RemoteError as e:
-            if e.code == "unreachable":
-                return dict(error="unreachable", message=e.message)
+            if e.code == "unreachable" or (scene is not None and e.field == "obstacles"):
+                return dict(error=e.code, message=e.message)
             raise
         if out["model"] != handle["version"]:
             raise RuntimeError(f"planner answered with model {out['model']}, expected {handle['version']}")
         return dict(reached=out["reached"], steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
-                    predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"])
+                    predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"],
+                    timing_ms=out["timing_ms"])
 
-    def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
+    def execute(self, cmd: np.ndarray, start: np.ndarray, scene: Any = None) -> dict[str, Any]:
         from reach.shared.wire import keys
-        ex = self._call(keys.sim(self.sim_id, "execute"), dict(cmd=cmd, start=start), 60)
-        return dict(hand=ex["hand"], final_hand=ex["final_hand"])
+        msg = dict(cmd=cmd, start=start)
+        if scene is not None:
+            msg.update(scene.to_dict())
+        ex = self._call(keys.sim(self.sim_id, "execute"), msg, 60)
+        out = dict(hand=ex["hand"], final_hand=ex["final_hand"])
+        if scene is not None:
+            out.update({k: ex[k] for k in ("contacts", "first_contact_s", "max_penetration_m", "contact_links")})
+        return out
 
     def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
         from reach.services.common import store
@@ -252,6 +285,9 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
 def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[str, int, int], None] | None = None,
                    emit: Callable[[dict], None] | None = None) -> tuple[list[dict], dict]:
     """Every condition of ``exp``; returns (rows, extra: Table I and model figures per condition)."""
+    if exp.variable == "scene":  # the obstacle experiment runs its own methods per scene
+        from reach.services.evaluator.obstacles import run_obstacles
+        return run_obstacles(backend, cfg, exp, progress, emit)
     seed, tseed = cfg.babble.seed, cfg.babble.test_seed
     tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
     q_train = babble.start_poses(cfg, exp.starts)
@@ -293,7 +329,9 @@ def meta_for(exps: dict[str, Experiment], extras: dict[str, dict], run: dict) ->
                  expect=e.expect, notes=f"{e.starts} start(s), {e.train} training trajectories, {e.test} test goals; "
                                         f"fixed: {', '.join(e.fixed) or 'defaults'}")
         ex = extras.get(name, {})
-        if ex:
+        if "_tables" in ex:  # the experiment made its own tables (obstacles)
+            m["tables"] = ex["_tables"]
+        elif ex:
             m["tables"] = [dict(caption="Autoencoder and map per condition (Table I for E2; paper: 700 -> RMSE 0.049, "
                                         "variance 0.97)",
                                 columns=["condition", "test RMSE", "test explained variance", "neurons", "connected",

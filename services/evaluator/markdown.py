@@ -24,6 +24,7 @@ METHOD_NOTE = {
     "faithful": "literal Alg. 2 (faithful mode)",
     "oracle": "IK + minimum-jerk trajectory (upper bound)",
     "replay": "nearest babbled trajectory replayed",
+    "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, E8)",
 }
 
 

@@ -15,7 +15,7 @@ from reach.services.evaluator.report import main_table, write_report
 from reach.shared.config import Config, to_dict
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
-          "replay": (160, 60, 200, 255)}
+          "replay": (160, 60, 200, 255), "rrtconnect": (120, 120, 120, 255)}
 
 
 def resolve(names: list[str], quick: bool, sizes: dict | None = None,

@@ -1,0 +1,131 @@
+"""The obstacle experiment (E8): the learned planner around obstacles, side by side with the
+classical pipeline a MoveIt user would run (shared/baselines/rrtconnect.py) and the
+obstacle-blind oracle and replay, on the scenes of shared/evaluation/obstacle_scenes.py.
+
+Per scene (a condition): the eight-start model of E6's configuration, and the on-arc test goals
+from the babbled starts that the scene stands in the way of (start and goal on opposite sides of
+it, goal outside every obstacle plus the margin, the arm clear of the scene at the start), the
+first ``exp.reaches`` of them. Per reach, on the same start/goal pair:
+
+  planner     default mode with the scene's obstacles as inhibited neurons (plan ms: ReachPlan's total)
+  rrtconnect  IK + RRTConnect + shortcutting + time law (plan ms: the pipeline's total)
+  oracle      the test set's own trajectory (IK + minimum jerk), obstacle-blind
+  replay      the replay baseline, obstacle-blind
+
+Every method's commands are executed in a sim with the scene; the record adds the contact
+report (shared/evaluation/obstacle_table.py). The report's tables: per scene x method collided
+%, reached %, medians of end distance, joint path length, physical jerk and plan time; per scene
+the plan-time ratio rrtconnect / planner and the issue's planner goals on the pairs rrtconnect
+solved without contact.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from reach.shared import config
+from reach.shared.babbling import babble, task
+from reach.shared.baselines.rrtconnect import plan_rrtconnect
+from reach.shared.body import features, kinematics
+from reach.shared.body.collision import CollisionChecker
+from reach.shared.config import Config
+from reach.shared.evaluation import obstacle_scenes, obstacle_table, replay, scoring, test_sets
+from reach.shared.learning.dataset import Dataset
+
+METHODS = ("planner", "rrtconnect", "oracle", "replay")
+SEED_STRIDE = 100_000  # rrtconnect's seed: scene index x this + pair
+
+
+def _failed(method: str, exp: str, cond: str, k: int, target: np.ndarray, message: str, pair: int,
+            plan_ms: float | None) -> dict:
+    r = scoring.failed(method, exp, cond, k, target, message)
+    r.update(contacts=None, collided=None, contact_links=[], max_penetration_m=None, path_length_q=None,
+             plan_ms=plan_ms, pair=pair)
+    return r
+
+
+def reach_pairs(cfg: Config, spec: obstacle_scenes.SceneSpec, checker: CollisionChecker, test: Dataset,
+                q_starts: np.ndarray, n_starts: int, limit: int | None) -> list[int]:
+    """The test episodes the scene stands in the way of, from starts clear of it (first ``limit``)."""
+    ok = obstacle_scenes.usable_starts(checker.is_valid, q_starts)
+    idx = obstacle_scenes.straddling(cfg, spec, task.start_degs(cfg, n_starts), test.start_id, test.goal,
+                                     checker.scene)
+    idx = [int(k) for k in idx if ok[test.start_id[k]]]
+    return idx if limit is None else idx[:limit]
+
+
+def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.SceneSpec, handle: Any,
+              test: Dataset, q_starts: np.ndarray, train: Dataset, emit: Callable | None = None) -> list[dict]:
+    """Every method on every reach of one scene; returns the records."""
+    scene = spec.scene(cfg)
+    checker = CollisionChecker(cfg.robot, scene)
+    lo, hi = backend.model_norm(handle)
+    dt, name = cfg.task.dt, spec.name
+    rows: list[dict] = []
+    for pair, k in enumerate(reach_pairs(cfg, spec, checker, test, q_starts, exp.starts, exp.reaches)):
+        target, q0 = test.goal[k], q_starts[test.start_id[k]]
+        start_hand = kinematics.fk_hand(q0)
+        new: list[dict] = []
+
+        def scored(method, ex, path_q, cmd, plan_ms, **kw) -> dict:
+            r = scoring.score(method, exp.name, name, k, target, q0, ex, path_q, cmd, lo, hi, dt, start_hand, **kw)
+            r.update(obstacle_table.contact_fields(ex, cmd, plan_ms, pair), _executed=ex["hand"])
+            return r
+
+        p = backend.plan(handle, cfg.plan, target, q0, scene=scene)
+        if "error" in p:
+            new.append(_failed("planner", exp.name, name, k, target, p["message"], pair, None))
+        else:
+            ex = backend.execute(p["commands"], p["commands"][0, :5], scene)
+            new.append(scored("planner", ex, p["path_q"], p["commands"], p["timing_ms"]["total"], steps=p["steps"],
+                              path_latent=p["path_latent"], reached=bool(p["reached"])))
+            new[-1]["_planned"] = p["predicted_hand"]
+        cp = plan_rrtconnect(cfg, q0, target, scene, seed=si * SEED_STRIDE + pair, checker=checker)
+        if not cp.ok:
+            new.append(_failed("rrtconnect", exp.name, name, k, target, cp.reason, pair, cp.timing_ms["total"]))
+        else:
+            ex = backend.execute(cp.commands, q0, scene)
+            new.append(scored("rrtconnect", ex, cp.commands[:, :5], cp.commands, cp.timing_ms["total"], reached=True))
+        ocmd = test.episode(k)[:, features.MOTOR]
+        new.append(scored("oracle", backend.execute(ocmd, q0, scene), ocmd[:, :5], ocmd, None))
+        j = replay.choice(train, q_starts, q0, target)
+        rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
+        new.append(scored("replay", backend.execute(rcmd, q0, scene), rcmd[:, :5], rcmd, None))
+        for r in new:
+            arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
+            if emit:
+                emit(r, arrays)
+        rows += new
+    return rows
+
+
+def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, int], None] | None = None,
+                  emit: Callable | None = None) -> tuple[list[dict], dict]:
+    """Every scene of ``exp`` (exp.conditions: scene names); returns (rows, extra) where extra
+    holds the report's tables (``_tables``)."""
+    tr_name, train = backend.dataset("train", exp.train, exp.starts, cfg.babble.seed)
+    _, test = backend.dataset(test_sets.ON_ARC.kind, exp.test, exp.starts, cfg.babble.test_seed)
+    q_starts = babble.start_poses(cfg, exp.starts)
+    handle = backend.learn(config.override(cfg, exp.fixed), tr_name)
+    specs = obstacle_scenes.by_name()
+    rows: list[dict] = []
+    for si, name in enumerate(exp.conditions):
+        if progress:
+            progress(f"{exp.name} {name}", si, len(exp.conditions))
+        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit)
+    if progress:
+        progress(exp.name, len(exp.conditions), len(exp.conditions))
+    scenes = list(exp.conditions)
+    tables = [dict(caption="Obstacles: per scene and method (collided: executions with an arm-obstacle contact; "
+                           "reached: the plan says so, rrtconnect: found a path; oracle and replay are obstacle-blind)",
+                   columns=obstacle_table.COLUMNS, rows=obstacle_table.table(rows, scenes, METHODS)),
+              dict(caption="Obstacles: planning time and the planner's goals on the pairs rrtconnect solved without "
+                           "contact (goals: collided <= 2 %, reached >= 90 %, median end distance <= 1.5 cm; "
+                           "time ratio >= 10)",
+                   columns=obstacle_table.RATIO_COLUMNS, rows=obstacle_table.ratio_table(rows, scenes)),
+              dict(caption="Obstacles: the scenes (shared/evaluation/obstacle_scenes.py)",
+                   columns=["scene", "arc deg", "what", "margin (m)"],
+                   rows=[[s, specs[s].arc_deg, specs[s].what, specs[s].margin] for s in scenes])]
+    return rows, {"_tables": tables}

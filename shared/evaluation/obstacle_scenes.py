@@ -1,0 +1,100 @@
+"""The obstacle experiment's scenes, as data: five scenes placed on the babbling arc, and which
+reaches of a test set each one stands in the way of. Pure; no I/O.
+
+Every obstacle is given relative to the point of the arc at the scene's angle ``arc_deg``
+(centres, capsule ends: offsets (3,) m in chest axes: x forward, y left, z up); ``scene(cfg)``
+puts it on the configured arc. Where the arm is (babbled starts, arc radius 0.5 m at z 0.084 m,
+shoulder at (0, 0.185, 0.234), elbow below the arc plane near x 0.11, wrist ~0.39 m out at z
+0.033 m, palm 1 cm below the hand's height... see shared/babbling/task.py): every scene leaves
+the arm free at every babbled start (``usable_starts`` checks it) and sits between two of them,
+so that a reach from a start on one side of ``arc_deg`` to a goal on the other side has to pass
+it (``straddling``). The palm geom reaches ~5 cm beyond the hand point, so an obstacle on the arc
+does not fit between two neighbouring starts (12 deg, 10.5 cm apart): it sits AT a babbled start,
+which it rules out (``usable_starts``), 10.5 cm from the starts on either side.
+
+  box     a 5 cm cube on the arc (at the start at 8.6 deg)
+  wall    a 2 cm thin plate across the arc (at 8.6 deg), from 12 cm below the arc plane to 2 cm
+          above it: the hand has to go over it (mid-height)
+  pillar  a vertical capsule of 2.5 cm radius through the arc (at the start at 32.9 deg), 80 cm
+          tall: around it, not over it
+  shelf   a horizontal board 4 cm above the arc plane over the arc from about -24 to 4 deg (the
+          starts at -15.7 and -3.6 deg under it): the hand must keep low under it
+  gap     two thin plates across the arc (at 8.6 deg) with an 8.5 cm slot between them around
+          the hand's and the wrist's height: through the slot
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reach.shared.babbling import task
+from reach.shared.body.scene import DEFAULT_MARGIN_M, Scene, scene_from_obstacles
+from reach.shared.config import Config
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneSpec:
+    """One scene: ``obstacles`` in the wire form with centres / ends relative to the arc point at
+    ``arc_deg`` (deg); ``margin`` m, the planning clearance."""
+
+    name: str
+    arc_deg: float
+    obstacles: tuple[dict, ...]
+    margin: float = DEFAULT_MARGIN_M
+    what: str = ""
+
+    def scene(self, cfg: Config) -> Scene:
+        """The scene on the arc of ``cfg`` (chest frame, m)."""
+        p = task.arc_point(cfg, self.arc_deg)
+
+        def at(v) -> list[float]:
+            return (p + np.asarray(v, float)).tolist()
+
+        placed = []
+        for o in self.obstacles:
+            (kind, body), = o.items()
+            body = dict(body)
+            for k in ("centre", "from", "to"):
+                if k in body:
+                    body[k] = at(body[k])
+            placed.append({kind: body})
+        return scene_from_obstacles(placed, self.margin)
+
+
+SCENES: tuple[SceneSpec, ...] = (
+    SceneSpec(name="box", arc_deg=8.57, what="a 5 cm cube on the arc",
+              obstacles=({"box": {"centre": [0.0, 0.0, 0.0], "half_size": [0.025, 0.025, 0.025]}},)),
+    SceneSpec(name="wall", arc_deg=8.57, what="a thin plate across the arc, top 2 cm above it",
+              obstacles=({"box": {"centre": [0.02, 0.0, -0.05], "half_size": [0.08, 0.01, 0.07]}},)),
+    SceneSpec(name="pillar", arc_deg=32.86, what="a vertical capsule, r 2.5 cm, through the arc",
+              obstacles=({"capsule": {"from": [0.0, 0.0, -0.35], "to": [0.0, 0.0, 0.45], "radius": 0.025}},)),
+    SceneSpec(name="shelf", arc_deg=-10.0, what="a board 4 cm above the arc plane",
+              obstacles=({"box": {"centre": [0.0, 0.0, 0.05], "half_size": [0.12, 0.12, 0.01]}},)),
+    SceneSpec(name="gap", arc_deg=8.57, what="two plates across the arc, an 8.5 cm slot between them",
+              obstacles=({"box": {"centre": [0.01, 0.0, -0.144], "half_size": [0.09, 0.01, 0.08]}},
+                         {"box": {"centre": [0.01, 0.0, 0.101], "half_size": [0.09, 0.01, 0.08]}})),
+)
+
+
+def by_name() -> dict[str, SceneSpec]:
+    return {s.name: s for s in SCENES}
+
+
+def usable_starts(checker_valid, q_starts: np.ndarray) -> np.ndarray:
+    """(S,) bool: the starts (S, 5) rad at which the arm is clear of the scene (plus the margin);
+    checker_valid: q (5,) -> bool (collision.CollisionChecker.is_valid)."""
+    return np.array([bool(checker_valid(q)) for q in np.asarray(q_starts, float)])
+
+
+def straddling(cfg: Config, spec: SceneSpec, q_start_degs: np.ndarray, start_id: np.ndarray,
+               goals: np.ndarray, scene: Scene) -> np.ndarray:
+    """Indices (k,) of the reaches the scene stands in the way of: the start's arc angle
+    (q_start_degs[start_id], deg) and the goal's (goals (n, 3) m) on opposite sides of
+    ``spec.arc_deg``, the goal not inside an obstacle (plus the margin)."""
+    g_deg = task.arc_deg_of(cfg, np.asarray(goals, float))
+    s_deg = np.asarray(q_start_degs, float)[np.asarray(start_id, np.int64)]
+    across = (s_deg - spec.arc_deg) * (g_deg - spec.arc_deg) < 0
+    free = ~scene.inside(np.asarray(goals, float))
+    return np.flatnonzero(across & free)

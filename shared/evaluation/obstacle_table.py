@@ -1,0 +1,112 @@
+"""The obstacle experiment's numbers: what a reach record adds in a scene, and the table per
+scene x method with the planning-time ratio. Pure; no I/O.
+
+A record of the obstacle experiment is scoring.score's record plus: ``contacts`` (control steps
+of the execution with an arm-obstacle contact), ``collided`` (contacts > 0), ``contact_links``,
+``max_penetration_m``, ``path_length_q`` (rad, the length of the executed commands' joint path,
+sum of ||q_{k+1} - q_k||), ``plan_ms`` (the method's planning time, None for oracle and replay:
+they do not plan) and ``pair`` (the start/goal pair's index, the same for every method).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from reach.shared.evaluation.tables import as_float
+
+COLUMNS = ["scene", "method", "n", "collided %", "reached %", "end dist median (cm)", "path length q median (rad)",
+           "phys. jerk median (rad/s³)", "plan median (ms)"]
+
+
+def joint_path_length(q: np.ndarray) -> float:
+    """Length (rad) of a joint path q (T, 5): sum over k of ||q_{k+1} - q_k||."""
+    q = np.asarray(q, float)
+    return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+
+
+def contact_fields(ex: dict, cmd: np.ndarray, plan_ms: float | None, pair: int) -> dict:
+    """The fields a record adds in a scene, from the execution ``ex`` (with its contact report)
+    and the commands (T, 10) sent."""
+    c = int(ex.get("contacts", 0))
+    return dict(contacts=c, collided=c > 0, contact_links=list(ex.get("contact_links", [])),
+                max_penetration_m=float(ex.get("max_penetration_m", 0.0)),
+                path_length_q=joint_path_length(np.asarray(cmd)[:, :5]),
+                plan_ms=None if plan_ms is None else float(plan_ms), pair=int(pair))
+
+
+def _median(rows: list[dict], key: str, scale: float = 1.0) -> float | None:
+    v = np.array([as_float(r.get(key)) * scale for r in rows], float)
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else None
+
+
+def _pct(flags: list) -> float | None:
+    flags = [bool(f) for f in flags if f is not None]
+    return 100.0 * float(np.mean(flags)) if flags else None
+
+
+def cell(rows: list[dict]) -> dict:
+    """One scene x method: n, collided % (of the executed reaches), reached % (of the records that
+    say), medians of end distance (cm), joint path length (rad), physical jerk, plan time (ms)."""
+    ran = [r for r in rows if r.get("distance_m") is not None]
+    return dict(n=len(rows), collided_pct=_pct([r.get("collided") for r in ran]),
+                reached_pct=_pct([r.get("reached") for r in rows]),
+                distance_cm=_median(ran, "distance_m", 100.0), path_length_q=_median(ran, "path_length_q"),
+                physical_jerk=_median(ran, "physical_jerk"), plan_ms=_median(rows, "plan_ms"))
+
+
+def goals_check(rows: list[dict]) -> dict:
+    """The issue's planner goals on the pairs for which rrtconnect found a path (and executed it
+    without contact): the planner's collided % and reached % there, its median end distance
+    (cm), and n."""
+    ok = {r["pair"] for r in rows if r["method"] == "rrtconnect" and r.get("reached") and not r.get("collided")}
+    pl = [r for r in rows if r["method"] == "planner" and r["pair"] in ok]
+    c = cell(pl)
+    return dict(n=len(pl), collided_pct=c["collided_pct"], reached_pct=c["reached_pct"], distance_cm=c["distance_cm"])
+
+
+def time_ratio(rows: list[dict]) -> float | None:
+    """Median rrtconnect plan time / median planner plan time over the pairs both planned."""
+    t = {(r["method"], r["pair"]): r.get("plan_ms") for r in rows if r.get("plan_ms") is not None}
+    both = sorted({p for m, p in t if m == "planner"} & {p for m, p in t if m == "rrtconnect"})
+    if not both:
+        return None
+    pl = np.median([t[("planner", p)] for p in both])
+    return float(np.median([t[("rrtconnect", p)] for p in both]) / pl) if pl > 0 else None
+
+
+def table(rows: list[dict], scenes: Sequence[str], methods: Sequence[str]) -> list[list]:
+    """The report rows [scene, method, n, collided %, reached %, ...] (see COLUMNS)."""
+    out = []
+    for s in scenes:
+        rs = [r for r in rows if r["condition"] == s]
+        for m in methods:
+            mr = [r for r in rs if r["method"] == m]
+            if not mr:
+                continue
+            c = cell(mr)
+            out.append([s, m, c["n"], *(_round(c[k]) for k in ("collided_pct", "reached_pct", "distance_cm",
+                                                               "path_length_q", "physical_jerk", "plan_ms"))])
+    return out
+
+
+def ratio_table(rows: list[dict], scenes: Sequence[str]) -> list[list]:
+    """[scene, pairs, rrtconnect / planner median plan time, the planner's collided % / reached % /
+    median end distance on the pairs rrtconnect solved without contact]."""
+    out = []
+    for s in scenes:
+        rs = [r for r in rows if r["condition"] == s]
+        g = goals_check(rs)
+        out.append([s, len({r["pair"] for r in rs}), _round(time_ratio(rs)), g["n"], _round(g["collided_pct"]),
+                    _round(g["reached_pct"]), _round(g["distance_cm"])])
+    return out
+
+
+RATIO_COLUMNS = ["scene", "pairs", "plan time rrtconnect / planner (median)", "rrtconnect solved",
+                 "planner collided % there", "planner reached % there", "planner end dist median there (cm)"]
+
+
+def _round(v: float | None) -> float | None:
+    return None if v is None else round(float(v), 3)
