@@ -171,15 +171,73 @@ def cmd_learn(args, cfg) -> int:
     return 0
 
 
+def _plan_scene(args):
+    """The scene of ``reach plan --scene FILE [--margin M]`` (None without --scene)."""
+    if not getattr(args, "scene", None):
+        return None
+    import dataclasses
+    from pathlib import Path
+    from reach.shared.body.scene_file import scene_from_toml
+    scene = scene_from_toml(Path(args.scene).read_text())
+    return scene if args.margin is None else dataclasses.replace(scene, margin=float(args.margin))
+
+
+def cmd_plan_rrtconnect(args, cfg, scene) -> int:
+    """``reach plan --method rrtconnect``: the classical pipeline in this process (the reference),
+    executed on sim 0 with the scene when --execute."""
+    import numpy as np
+    from reach.shared.baselines.rrtconnect import plan_rrtconnect
+    if not args.start:
+        print("reach: --method rrtconnect needs --start (joints, rad)", file=sys.stderr)
+        return 2
+    cp = plan_rrtconnect(cfg, np.asarray(args.start), np.asarray(args.target), scene, seed=0)
+    t = cp.timing_ms
+    if not cp.ok:
+        print(f"reach: rrtconnect: {cp.reason} ({t['total']:.1f} ms)", file=sys.stderr)
+        return 1
+    out = dict(reached=True, method="rrtconnect", commands=cp.commands, path_q=cp.path_q, goal_q=cp.goal_q,
+               timing_ms=t)
+    if args.execute:
+        from reach.services.common.zenoh_io import call, open_session
+        from reach.shared.wire import keys
+        msg = {"cmd": cp.commands, "start": np.asarray(args.start, float)}
+        if scene is not None:
+            msg.update(scene.to_dict())
+        with open_session(cfg, connect_timeout_ms=5000) as session:
+            ex = call(session, keys.sim(0, "execute"), msg, timeout=60)
+        out.update(final_hand=ex["final_hand"], distance_m=float(np.linalg.norm(ex["final_hand"] - args.target)),
+                   **{k: ex[k] for k in ("contacts", "contact_links") if k in ex})
+    if args.json:
+        print(json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}))
+        return 0
+    print(f"rrtconnect: {len(cp.path_q)} vertices, {len(cp.commands)} commands ({cp.duration_s:.2f} s), planned in "
+          f"{t['total']:.1f} ms (ik {t['ik']:.1f}, solve {t['solve']:.1f}, simplify {t['simplify']:.1f}, "
+          f"time law {t['time_law']:.1f})")
+    if "distance_m" in out:
+        print(f"executed: final hand {np.round(out['final_hand'], 4).tolist()} m, {out['distance_m'] * 100:.2f} cm "
+              f"from the target" + (f", {out['contacts']} contact steps" if "contacts" in out else ""))
+    return 0
+
+
 def cmd_plan(args, cfg) -> int:
     import numpy as np
     from reach.services.common.zenoh_io import NoReply, call, open_session
+    from reach.shared.errors import ReachError
     from reach.shared.wire import codec, keys
+    try:
+        scene = _plan_scene(args)
+    except (OSError, ReachError) as e:
+        print(f"reach: --scene: {e}", file=sys.stderr)
+        return 2
+    if getattr(args, "method", "planner") == "rrtconnect":
+        return cmd_plan_rrtconnect(args, cfg, scene)
     req = {"goal": {"target": list(args.target)}, "execute": bool(args.execute)}
     if args.start:
         req["start"] = {"joints": list(args.start)}
     if args.mode:
         req["params"] = {"mode": args.mode}
+    if scene is not None:
+        req.update(scene.to_dict())
     with open_session(cfg, connect_timeout_ms=5000) as session:
         try:
             out = call(session, keys.PLANNER_PLAN, req, timeout=60)
@@ -197,6 +255,9 @@ def cmd_plan(args, cfg) -> int:
     print(f"predicted final hand {np.round(out['predicted_hand'][-1], 4).tolist()} m")
     if "distance_m" in out:
         print(f"executed: final hand {np.round(out['final_hand'], 4).tolist()} m, {out['distance_m'] * 100:.2f} cm from the target")
+    if "contacts" in out:
+        print(f"obstacles: {out.get('n_inhibited', 0)} neurons inhibited; executed with {out['contacts']} contact steps"
+              + (f" ({', '.join(out['contact_links'])})" if out["contact_links"] else ""))
     return 0
 
 
@@ -398,6 +459,10 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--mode", choices=("default", "faithful"))
     c.add_argument("--execute", action="store_true", help="execute on sim 0 and report the distance")
     c.add_argument("--json", action="store_true")
+    c.add_argument("--method", choices=("planner", "rrtconnect"), default="planner",
+                   help="rrtconnect: the classical pipeline (IK + RRTConnect + time law) in this process, as a reference")
+    c.add_argument("--scene", metavar="FILE", help="a TOML scene file of obstacles (shared/body/scene_file.py)")
+    c.add_argument("--margin", type=float, help="planning clearance (m), overrides the scene file's")
     c.set_defaults(fn=cmd_plan)
 
     c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
