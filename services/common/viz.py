@@ -12,6 +12,8 @@ Entities are named like paths:
     world/map/beta                  map activity during planning, at the neurons' decoded hands
     world/map/path, world/map/start the fired neurons' hands, the start neuron's
     world/goal/region               the goal group's decoded hands
+    world/obstacles/<i>             a plan's obstacles (boxes, spheres, capsules), when it has any
+    world/map/inhibited             the inhibited neurons' decoded hands (obstacles)
     world/tests/<exp>/<cond>/<test> the evaluator's goals and paths
     metrics/<name>                  scalars on the ``test`` timeline
 
@@ -163,7 +165,7 @@ class Recorder:
         self.n_frames += 1
 
     def plan(self, planner: Any, rp: Any, target: np.ndarray | None = None,
-             executed: np.ndarray | None = None) -> int:
+             executed: np.ndarray | None = None, scene: Any = None) -> int:
         """Log one plan (a shared.planner.ReachPlan from ``planner``, a ReachPlanner): the target,
         the goal region and the start, the map activity beta step by step (when it was planned
         with record=True), the chosen path, the executed hand path if given. Returns the plan's
@@ -209,7 +211,36 @@ class Recorder:
                                                            colors=[(40, 160, 40, 255)], radii=[0.003]))
         if executed is not None:
             self.executed(executed, k)
+        if scene:
+            self.obstacles(scene, getattr(rp, "inhibited", None), m)
         return k
+
+    def obstacles(self, scene: Any, inhibited: np.ndarray | None = None, model: Any = None) -> None:
+        """A scene's obstacles (shared/body/scene.py) on the current plan, and the decoded hands of
+        the neurons it inhibits (inhibited: (N,) bool; at most PLAN_POINTS of them, the same
+        hash subsample as the beta frames)."""
+        from reach.shared.body.scene import Box, Capsule, Sphere
+        rr, red = self.rr, (230, 60, 60, 110)
+        self.rec.log("world/obstacles", rr.Clear(recursive=True))
+        for i, o in enumerate(scene.obstacles):
+            path = f"world/obstacles/{i}"
+            if isinstance(o, Box):
+                self.rec.log(path, rr.Boxes3D(centers=[o.centre], half_sizes=[o.half_size], colors=[red],
+                                              fill_mode="solid"))
+            elif isinstance(o, Sphere):
+                self.rec.log(path, rr.Ellipsoids3D(centers=[o.centre], half_sizes=[[o.radius] * 3], colors=[red],
+                                                   fill_mode="solid"))
+            elif isinstance(o, Capsule):
+                a, b = np.asarray(o.start), np.asarray(o.end)
+                self.rec.log(path, rr.LineStrips3D([np.stack([a, b]).astype(np.float32)], radii=[o.radius],
+                                                   colors=[red]))
+        if inhibited is not None and model is not None:
+            idx = np.flatnonzero(inhibited)
+            if idx.size > self.plan_points:
+                idx = idx[_key(idx) < self.plan_points / idx.size]
+            rows, ok = _rows(model.connected, idx)
+            self.rec.log("world/map/inhibited", rr.Points3D(np.asarray(model.hand[rows[ok]], np.float32),
+                                                            colors=[(120, 20, 20, 200)], radii=0.003))
 
     def executed(self, hand: np.ndarray, plan: int | None = None) -> None:
         """The executed hand path (T, 3) of plan ``plan`` (default: the last one logged)."""
