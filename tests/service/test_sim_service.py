@@ -52,6 +52,24 @@ def test_fk_execute_reset_state(sims, session):
     np.testing.assert_allclose(r["q"], Q0, atol=1e-9)
 
 
+def test_execute_with_obstacles_reports_contacts(sims, session):
+    """An outside client places a box on the reach's path in the request: that execution runs in a
+    scene with it and reports the contacts; the next one, without obstacles, is the arm alone."""
+    cmd = reach_cmd()
+    mid = call(session, keys.sim(0, "fk"), {"q": cmd[len(cmd) // 2, :5]})["hand"][0]
+    box = {"box": {"centre": mid.tolist(), "half_size": [0.04, 0.04, 0.04]}}
+    free = call(session, keys.sim(0, "execute"), {"cmd": cmd, "start": Q0})
+    hit = call(session, keys.sim(0, "execute"), {"cmd": cmd, "start": Q0, "obstacles": [box], "margin": 0.01})
+    assert "contacts" not in free
+    assert hit["contacts"] > 10 and hit["contact_links"] and 0.0 < hit["first_contact_s"] < 2.0
+    assert hit["max_penetration_m"] > 0.0
+    again = call(session, keys.sim(0, "execute"), {"cmd": cmd, "start": Q0})
+    np.testing.assert_array_equal(again["samples"], free["samples"])
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.sim(0, "execute"), {"cmd": cmd, "obstacles": [{"sphere": {"centre": [0, 0, 0]}}]})
+    assert e.value.code == "bad_request" and e.value.field == "obstacles[0].sphere.radius", e.value
+
+
 @pytest.mark.parametrize("key, msg, words", [
     ("execute", {"cmd": np.zeros((10, 9))}, "wrong shape"),
     ("execute", {"cmd": np.full((10, 10), np.nan)}, "NaN"),
