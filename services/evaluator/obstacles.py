@@ -7,7 +7,8 @@ from the babbled starts that the scene stands in the way of (start and goal on o
 it, goal outside every obstacle plus the margin, the arm clear of the scene at the start), the
 first ``exp.reaches`` of them. Per reach, on the same start/goal pair:
 
-  planner     default mode with the scene's obstacles as inhibited neurons (plan ms: ReachPlan's total)
+  planner     default mode with the scene's obstacles as inhibited neurons, plan.hand_clearance from
+              the experiment's fixed settings (plan ms: ReachPlan's total)
   rrtconnect  IK + RRTConnect + shortcutting + time law (plan ms: the pipeline's total)
   oracle      the test set's own trajectory (IK + minimum jerk), obstacle-blind
   replay      the replay baseline, obstacle-blind
@@ -63,6 +64,7 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
     checker = CollisionChecker(cfg.robot, scene)
     lo, hi = backend.model_norm(handle)
     dt, name = cfg.task.dt, spec.name
+    plan_conf = config.override(cfg, exp.fixed).plan  # plan.hand_clearance among the fixed settings
     rows: list[dict] = []
     for pair, k in enumerate(reach_pairs(cfg, spec, checker, test, q_starts, exp.starts, exp.reaches)):
         target, q0 = test.goal[k], q_starts[test.start_id[k]]
@@ -74,7 +76,7 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
             r.update(obstacle_table.contact_fields(ex, cmd, plan_ms, pair), _executed=ex["hand"])
             return r
 
-        p = backend.plan(handle, cfg.plan, target, q0, scene=scene)
+        p = backend.plan(handle, plan_conf, target, q0, scene=scene)
         if "error" in p:
             new.append(_failed("planner", exp.name, name, k, target, p["message"], pair, None))
         else:

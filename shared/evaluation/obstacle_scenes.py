@@ -34,6 +34,12 @@ from reach.shared.body.scene import DEFAULT_MARGIN_M, Scene, scene_from_obstacle
 from reach.shared.config import Config
 
 
+# The planner's plan.hand_clearance in the obstacle experiment (m): the palm payload reaches ~5 cm
+# from the hand point the map predicts. Quick E8 (4 reaches per scene): 0 -> the planner's palm
+# touched in 7 of 20 reaches (19 reached); 0.03 -> 2 of 20, 16 reached; 0.05 -> 0 of 20, 10 reached.
+HAND_CLEARANCE_M = 0.03
+
+
 @dataclass(frozen=True, kw_only=True)
 class SceneSpec:
     """One scene: ``obstacles`` in the wire form with centres / ends relative to the arc point at
