@@ -1,0 +1,59 @@
+"""The obstacle experiment's data and numbers (shared/evaluation/obstacle_scenes.py,
+obstacle_table.py) and its registration (E8)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reach.services.evaluator import runner
+from reach.shared import config
+from reach.shared.babbling import babble, task
+from reach.shared.body.collision import CollisionChecker
+from reach.shared.evaluation import obstacle_scenes, obstacle_table
+
+
+def test_five_scenes_each_clear_of_every_babbled_start_but_the_one_it_sits_on():
+    cfg = config.load(None, [])
+    q = babble.start_poses(cfg, 8)
+    assert [s.name for s in obstacle_scenes.SCENES] == ["box", "wall", "pillar", "shelf", "gap"]
+    for spec in obstacle_scenes.SCENES:
+        scene = spec.scene(cfg)
+        assert scene.obstacles and scene.margin == spec.margin
+        ok = obstacle_scenes.usable_starts(CollisionChecker(cfg.robot, scene).is_valid, q)
+        assert ok.sum() >= 7, (spec.name, ok)
+
+
+def test_straddling_pairs_cross_the_scene_and_keep_goals_outside_it():
+    cfg = config.load(None, [])
+    spec = obstacle_scenes.by_name()["box"]
+    scene = spec.scene(cfg)
+    degs = task.start_degs(cfg, 8)
+    goals = task.arc_points(cfg, np.array([-30.0, 8.57, 20.0, 40.0, 0.0]))
+    start_id = np.array([7, 0, 0, 1, 2])  # 45 -> -30 across, 0 -> in the box, 0 -> 20 across, ...
+    idx = obstacle_scenes.straddling(cfg, spec, degs, start_id, goals, scene)
+    assert idx.tolist() == [0, 2, 3]
+
+
+def test_table_numbers_and_the_time_ratio():
+    def row(method, pair, collided, reached, d, ms):
+        return dict(condition="box", method=method, pair=pair, collided=collided, reached=reached, distance_m=d,
+                    path_length_q=1.0, physical_jerk=2.0, plan_ms=ms)
+
+    rows = [row("planner", 0, False, True, 0.01, 2.0), row("planner", 1, True, True, 0.03, 4.0),
+            row("rrtconnect", 0, False, True, 0.0, 40.0), row("rrtconnect", 1, False, True, 0.0, 20.0),
+            row("oracle", 0, True, None, 0.0, None), row("oracle", 1, False, None, 0.0, None)]
+    c = obstacle_table.cell([r for r in rows if r["method"] == "planner"])
+    assert c["collided_pct"] == 50.0 and c["reached_pct"] == 100.0 and np.isclose(c["distance_cm"], 2.0)
+    assert obstacle_table.time_ratio(rows) == 10.0  # median 30 ms / median 3 ms
+    g = obstacle_table.goals_check(rows)
+    assert g["n"] == 2 and g["collided_pct"] == 50.0
+    assert obstacle_table.joint_path_length(np.array([[0, 0, 0, 0, 0], [3, 4, 0, 0, 0], [3, 4, 0, 0, 1.0]])) == 6.0
+    t = obstacle_table.table(rows, ["box"], ("planner", "rrtconnect", "oracle", "replay"))
+    assert [r[1] for r in t] == ["planner", "rrtconnect", "oracle"] and t[2][4] is None  # oracle: no reached
+
+
+def test_E8_is_registered_with_quick_and_full_sizes():
+    quick, full = runner.resolve(["E8"], True)["E8"], runner.resolve(["e8"], False)["E8"]
+    assert quick.variable == full.variable == "scene" and quick.conditions == [s.name for s in obstacle_scenes.SCENES]
+    assert quick.reaches < 10 and full.reaches >= 200 and full.test >= 1000
+    assert any(f.startswith("plan.hand_clearance=") for f in full.fixed)
