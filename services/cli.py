@@ -187,10 +187,15 @@ def cmd_plan_rrtconnect(args, cfg, scene) -> int:
     executed on sim 0 with the scene when --execute."""
     import numpy as np
     from reach.shared.baselines.rrtconnect import plan_rrtconnect
+    from reach.shared.errors import ReachError
     if not args.start:
         print("reach: --method rrtconnect needs --start (joints, rad)", file=sys.stderr)
         return 2
-    cp = plan_rrtconnect(cfg, np.asarray(args.start), np.asarray(args.target), scene, seed=0)
+    try:
+        cp = plan_rrtconnect(cfg, np.asarray(args.start), np.asarray(args.target), scene, seed=0)
+    except ReachError as e:  # a target inside an obstacle, a start outside the limits
+        print(f"reach: {e}", file=sys.stderr)
+        return 2
     t = cp.timing_ms
     if not cp.ok:
         print(f"reach: rrtconnect: {cp.reason} ({t['total']:.1f} ms)", file=sys.stderr)
