@@ -96,6 +96,8 @@ def summarize(spec: Any, depth: int = 0) -> str:
         return "{" + ", ".join(fields) + "}"
     if isinstance(spec, codec.Array):
         return "(" + ", ".join("*" if s is None else str(s) for s in spec.shape) + ("," if len(spec.shape) == 1 else "") + ")"
+    if isinstance(getattr(spec, "summary", None), str):  # a field spec that says how it reads
+        return spec.summary
     if isinstance(spec, codec.Scalar):
         if spec.choices is not None:
             return "|".join(str(c) for c in spec.choices)

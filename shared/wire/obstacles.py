@@ -24,6 +24,8 @@ from reach.shared.wire import codec
 class Obstacles:
     """A list of wire obstacles -> a tuple of scene obstacles (Box, Sphere, Capsule)."""
 
+    summary = "[{box | sphere | capsule}]"  # the keys table's cell (services/registry.py)
+
     def check(self, value: Any, where: str) -> tuple[Obstacle, ...]:
         return scene_from_obstacles(value, DEFAULT_MARGIN_M, field=where or "obstacles").obstacles
 
