@@ -55,6 +55,23 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
     assert p["neurons"].dtype == np.int64 and len(p["neurons"]) >= 1
     assert p["reached"] and p["distance_m"] < 0.05
+    # obstacles travel in the request: a box on the executed hand path; the sim executes with it
+    mid = p["executed_hand"][len(p["executed_hand"]) // 2]
+    box = [{"box": {"centre": mid.tolist(), "half_size": [0.02, 0.02, 0.02]}}]
+    po = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                           "execute": True, "obstacles": box, "margin": 0.01,
+                                           "params": {"hand_clearance": 0.03}}, timeout=60)
+    assert po["n_inhibited"] > 0 and isinstance(po["contacts"], int) and isinstance(po["contact_links"], list)
+    blind = call(session, keys.sim(0, "execute"), {"cmd": p["commands"], "start": p["commands"][0, :5],
+                                                   "obstacles": box}, timeout=60)
+    assert blind["contacts"] > 0  # the box is on the free plan's path
+    print(f"\nobstacle plan: reached={po['reached']}, {po['contacts']} contact steps, "
+          f"{po.get('distance_m', float('nan')) * 100:.2f} cm; the free plan in the box's scene: {blind['contacts']}")
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                          "obstacles": [{"sphere": {"centre": target.tolist(), "radius": 0.02}}]},
+             timeout=30)
+    assert e.value.code == "bad_request" and e.value.field == "obstacles", e.value
     pf = call(session, keys.PLANNER_PLAN, {"goal": {"target": target}, "start": {"joints": q0},
                                            "params": {"mode": "faithful"}}, timeout=60)
     assert pf["mode"] == "faithful"
