@@ -31,8 +31,8 @@ def resolve(names: list[str], quick: bool, sizes: dict | None = None,
 
 def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
-    if names == ["all"]:
-        return exps
+    if names == ["all"]:  # the paper's protocol and E6; the obstacle experiment (E8) runs by its name
+        return {k: e for k, e in exps.items() if e.variable != "scene"}
     out = {}
     for n in names:
         key = n.upper()

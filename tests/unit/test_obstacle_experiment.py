@@ -57,3 +57,4 @@ def test_E8_is_registered_with_quick_and_full_sizes():
     assert quick.variable == full.variable == "scene" and quick.conditions == [s.name for s in obstacle_scenes.SCENES]
     assert quick.reaches < 10 and full.reaches >= 200 and full.test >= 1000
     assert any(f.startswith("plan.hand_clearance=") for f in full.fixed)
+    assert "E8" not in runner.resolve(["all"], True)  # all: the paper's protocol and E6, as before
