@@ -87,8 +87,8 @@ def table(rows: list[dict], scenes: Sequence[str], methods: Sequence[str]) -> li
             if not mr:
                 continue
             c = cell(mr)
-            out.append([s, m, c["n"], *(_round(c[k]) for k in ("collided_pct", "reached_pct", "distance_cm",
-                                                               "path_length_q", "physical_jerk", "plan_ms"))])
+            out.append([s, m, c["n"], *(_cell(c[k]) for k in ("collided_pct", "reached_pct", "distance_cm",
+                                                              "path_length_q", "physical_jerk", "plan_ms"))])
     return out
 
 
@@ -99,8 +99,8 @@ def ratio_table(rows: list[dict], scenes: Sequence[str]) -> list[list]:
     for s in scenes:
         rs = [r for r in rows if r["condition"] == s]
         g = goals_check(rs)
-        out.append([s, len({r["pair"] for r in rs}), _round(time_ratio(rs)), g["n"], _round(g["collided_pct"]),
-                    _round(g["reached_pct"]), _round(g["distance_cm"])])
+        out.append([s, len({r["pair"] for r in rs}), _cell(time_ratio(rs)), g["n"], _cell(g["collided_pct"]),
+                    _cell(g["reached_pct"]), _cell(g["distance_cm"])])
     return out
 
 
@@ -108,5 +108,7 @@ RATIO_COLUMNS = ["scene", "pairs", "plan time rrtconnect / planner (median)", "r
                  "planner collided % there", "planner reached % there", "planner end dist median there (cm)"]
 
 
-def _round(v: float | None) -> float | None:
-    return None if v is None else round(float(v), 3)
+def _cell(v: float | None) -> float | str:
+    """A table cell: the value rounded to 3 decimals, "–" where there is none (oracle and replay
+    do not plan; nothing ran)."""
+    return "–" if v is None else round(float(v), 3)

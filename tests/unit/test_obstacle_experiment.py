@@ -49,7 +49,7 @@ def test_table_numbers_and_the_time_ratio():
     assert g["n"] == 2 and g["collided_pct"] == 50.0
     assert obstacle_table.joint_path_length(np.array([[0, 0, 0, 0, 0], [3, 4, 0, 0, 0], [3, 4, 0, 0, 1.0]])) == 6.0
     t = obstacle_table.table(rows, ["box"], ("planner", "rrtconnect", "oracle", "replay"))
-    assert [r[1] for r in t] == ["planner", "rrtconnect", "oracle"] and t[2][4] is None  # oracle: no reached
+    assert [r[1] for r in t] == ["planner", "rrtconnect", "oracle"] and t[2][4] == "–"  # oracle: no reached
 
 
 def test_E8_is_registered_with_quick_and_full_sizes():
