@@ -61,7 +61,7 @@ def _checked(spec: Any, value: Any, where: str) -> Any:
 
 
 def plan_request(target: Sequence[float], start: Sequence[float] | None = None, params: dict | None = None,
-                 execute: bool = False) -> dict[str, Any]:
+                 execute: bool = False, scene: dict | None = None) -> dict[str, Any]:
     """The planner's request: ``target`` (3,) m in the chest frame, ``start`` (5,) joints in rad (None:
     the sim's current state), ``params`` PlanConf fields for this plan only (checked against
     ``codec.schema_of(PlanConf)``), ``execute`` on sim 0."""
@@ -71,6 +71,9 @@ def plan_request(target: Sequence[float], start: Sequence[float] | None = None, 
         req["start"] = {"joints": _checked(codec.Array((5,)), list(start), "start.joints").tolist()}
     if params:
         req["params"] = _checked(codec.schema_of(config.PlanConf), dict(params), "params")
+    if scene:  # {obstacles: [...], margin?: m}: checked by the scene parser, which names the field
+        from reach.shared.body.scene import scene_from_obstacles
+        req.update(scene_from_obstacles(scene.get("obstacles"), scene.get("margin", 0.01)).to_dict())
     return req
 
 
@@ -176,11 +179,11 @@ class Client:
                 sub.undeclare()
 
     def plan(self, target: Sequence[float], start: Sequence[float] | None = None, params: dict | None = None,
-             execute: bool = False) -> dict[str, Any]:
+             execute: bool = False, scene: dict | None = None) -> dict[str, Any]:
         """Plan a reach to ``target`` (see :func:`plan_request`); the planner's reply: reached, reason,
         steps, neurons (L,), commands (T, 10), predicted_hand (T, 3), ... and, executed, final_hand
         (3,) and distance_m."""
-        return self.call(keys.PLANNER_PLAN, plan_request(target, start, params, execute), TIMEOUTS["plan"])
+        return self.call(keys.PLANNER_PLAN, plan_request(target, start, params, execute, scene), TIMEOUTS["plan"])
 
     def babble(self, kind: str = "train", episodes: int | None = None, starts: int = 1, seed: int | None = None,
                progress: Progress | None = None) -> dict[str, Any]:

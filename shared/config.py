@@ -231,6 +231,11 @@ class PlanConf:
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
+    # Obstacles (shared/planning/inhibition.py): a neuron is inhibited when its decoded hand lies
+    # within the scene's margin + hand_clearance of an obstacle. The map predicts a point, the
+    # hand is a body around it (the palm payload reaches ~5 cm from the hand point); no effect
+    # without obstacles.
+    hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
 
 
 @dataclass

@@ -15,7 +15,7 @@ from reach.shared.config import Config, to_dict
 from reach.shared.env import Env
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
-          "replay": (160, 60, 200, 255)}
+          "replay": (160, 60, 200, 255), "rrtconnect": (120, 120, 120, 255)}
 
 
 def resolve(names: list[str], quick: bool, sizes: dict | None = None,
@@ -31,8 +31,8 @@ def resolve(names: list[str], quick: bool, sizes: dict | None = None,
 
 def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
-    if names == ["all"]:
-        return exps
+    if names == ["all"]:  # the paper's protocol and E6; the obstacle experiment (E8) runs by its name
+        return {k: e for k, e in exps.items() if e.variable != "scene"}
     out = {}
     for n in names:
         key = n.upper()

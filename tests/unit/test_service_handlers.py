@@ -133,6 +133,41 @@ def test_sim_execute_streams_every_sample(cfg):
     np.testing.assert_allclose(st["q"], out["final_q"])
 
 
+def test_sim_execute_with_obstacles_reports_contacts_then_goes_back(cfg):
+    from reach.shared.body import kinematics
+    qa, qb = np.array([0.2, -0.2, 0.0, 0.6, 0.0]), np.array([0.9, -0.6, -0.2, 1.4, 0.6])
+    t = np.arange(0.0, 2.0 + 1e-9, cfg.task.dt) / 2.0
+    pos = qa + (qb - qa) * (10 * t**3 - 15 * t**4 + 6 * t**5)[:, None]
+    vel = (qb - qa) * ((30 * t**2 - 60 * t**3 + 30 * t**4) / 2.0)[:, None]
+    cmd = np.hstack([pos, vel])
+    mid = kinematics.fk_hand(cmd[len(cmd) // 2, :5])
+    box = {"box": {"centre": mid.tolist(), "half_size": [0.04, 0.04, 0.04]}}
+    svc = SimService(cfg, FakePort(), "3")
+    bare = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa})
+    assert "contacts" not in bare  # without obstacles the reply is as it was
+    hit = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa, "obstacles": [box], "margin": 0.01})
+    assert hit["contacts"] > 10 and hit["contact_links"] and hit["max_penetration_m"] > 0.0
+    assert 0.0 < hit["first_contact_s"] < 1.0
+    assert svc.sim.scene is None  # the scene was that execution's only
+    again = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa})
+    np.testing.assert_array_equal(again["samples"], bare["samples"])
+    empty = reply(svc, keys.sim(3, "execute"), {"cmd": cmd, "start": qa, "obstacles": []})
+    assert empty["contacts"] == 0 and empty["contact_links"] == [] and empty["first_contact_s"] is None
+    np.testing.assert_array_equal(empty["samples"], bare["samples"])
+
+
+@pytest.mark.parametrize("obstacles, margin, field", [
+    ([{"box": {"centre": [0.4, 0.2, 0.1], "half_size": [0.03, -0.04, 0.05]}}], 0.01, "obstacles[0].box.half_size"),
+    ([{"sphere": {"centre": [0.4, 0.0, 0.0]}}], 0.01, "obstacles[0].sphere.radius"),
+    ([{"cube": {}}], 0.01, "obstacles[0]"),
+    ({"box": {}}, 0.01, "obstacles"),
+    ([], -0.1, "margin"),
+])
+def test_sim_execute_bad_obstacles_name_the_field(sim, obstacles, margin, field):
+    e = error_of(sim, keys.sim(0, "execute"), {"cmd": np.zeros((10, 10)), "obstacles": obstacles, "margin": margin})
+    assert e.code == "bad_request" and e.field == field, e
+
+
 # --- planner ----------------------------------------------------------------------------------
 
 @pytest.fixture
@@ -160,6 +195,59 @@ def test_planner_without_a_model(planner):
 def test_planner_bad_params(planner, msg, field, words):
     e = error_of(planner, keys.PLANNER_PLAN, msg)
     assert e.code == "bad_request" and e.field == field and words in e.message, e
+
+
+class SimPort(FakePort):
+    """Answers sim execute calls with a real Sim service (as a sim process would)."""
+
+    def __init__(self, sim_svc: SimService) -> None:
+        super().__init__()
+        self.sim_svc, self.calls = sim_svc, []
+
+    def call(self, key, msg=None, timeout=30.0):
+        self.calls.append((key, msg))
+        schema, fn = self.sim_svc.handlers()[key]
+        return fn(schema.check(codec.decode_raw(codec.encode(msg))))
+
+
+@pytest.fixture
+def planner_with_a_map(cfg, tmp_path, monkeypatch):
+    from reach.shared.planning.reach_planner import ReachPlanner
+    from test_inhibition import diamond_model
+    monkeypatch.setenv("REACH_HOME", str(tmp_path / "home"))
+    svc = PlannerService(cfg, SimPort(SimService(cfg, FakePort(), "0")))
+    svc.planner = ReachPlanner(diamond_model(), cfg.task.dt)
+    return svc
+
+
+BOX_ON_1 = [{"box": {"centre": [0.35, 0.0, 0.0], "half_size": [0.01, 0.01, 0.01]}}]
+
+
+def test_planner_refuses_a_target_inside_an_obstacle(planner_with_a_map):
+    msg = {"goal": {"target": [0.35, 0.0, 0.015]}, "start": {"joints": np.zeros(5)}, "record": False,
+           "obstacles": BOX_ON_1, "margin": 0.01}
+    e = error_of(planner_with_a_map, keys.PLANNER_PLAN, msg)
+    assert e.code == "bad_request" and e.field == "obstacles" and "inside" in e.message, e
+    from reach.shared.wire.obstacles import OBSTACLES
+    with pytest.raises(ReachError) as err:  # the method itself with a checked request, no codec
+        planner_with_a_map.plan({**msg, "goal": {"target": np.array([0.35, 0.0, 0.015])},
+                                 "obstacles": OBSTACLES.check(BOX_ON_1, "obstacles")})
+    assert err.value.field == "obstacles"
+    e = error_of(planner_with_a_map, keys.PLANNER_PLAN, {**msg, "obstacles": [{"sphere": {"centre": [0, 0, 0]}}]})
+    assert e.code == "bad_request" and e.field == "obstacles[0].sphere.radius", e
+
+
+def test_planner_plans_around_obstacles_and_the_sim_executes_with_them(planner_with_a_map):
+    msg = {"goal": {"target": [0.40, 0.0, 0.0]}, "start": {"joints": np.zeros(5)}, "record": False,
+           "params": {"start_group": 1, "start_fallback": 1, "smooth": False}, "execute": True}
+    free = reply(planner_with_a_map, keys.PLANNER_PLAN, msg)
+    assert free["neurons"].tolist() == [0, 1, 4] and "contacts" not in free and "n_inhibited" not in free
+    assert "obstacles" not in planner_with_a_map.port.calls[-1][1]
+    out = reply(planner_with_a_map, keys.PLANNER_PLAN, {**msg, "obstacles": BOX_ON_1, "margin": 0.01})
+    assert out["neurons"].tolist() == [0, 2, 3, 4] and out["n_inhibited"] == 1
+    key, sent = planner_with_a_map.port.calls[-1]
+    assert key == keys.sim(0, "execute") and sent["margin"] == 0.01 and sent["obstacles"] == BOX_ON_1
+    assert isinstance(out["contacts"], int) and isinstance(out["contact_links"], list)
 
 
 # --- babbler, learner, evaluator: what they refuse before any work -----------------------------
