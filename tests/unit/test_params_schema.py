@@ -18,10 +18,13 @@ HAND_TYPED = codec.Schema(optional={
     "start_group": codec.Scalar(int, lo=1, hi=1000), "start_fallback": codec.Scalar(int, lo=1, hi=1000),
     "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool),
     "smooth_sigma": codec.Scalar(float, lo=0.0)})
+# fields added since, with what the planner's wire accepts for them
+ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2)}
 
 
 def test_derived_schema_is_the_hand_typed_one():
-    assert codec.schema_of(config.PlanConf) == HAND_TYPED
+    derived = codec.schema_of(config.PlanConf)
+    assert derived == codec.Schema(optional={**HAND_TYPED.optional, **ADDED})
 
 
 def test_derived_schema_accepts_every_planconf_field():
