@@ -122,7 +122,7 @@ class LocalBackend:
             rp = handle.plan(conf, target=target, start_joints=q0)
         except goals.Unreachable as e:
             return dict(error="unreachable", message=str(e))
-        return dict(reached=rp.reached, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
+        return dict(reached=rp.reached, reason=rp.reason, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
                     path_q=rp.planned_q, path_latent=rp.path_latent, model=handle.model.version)
 
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
@@ -179,7 +179,7 @@ class ServiceBackend:
             raise
         if out["model"] != handle["version"]:
             raise RuntimeError(f"planner answered with model {out['model']}, expected {handle['version']}")
-        return dict(reached=out["reached"], steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
+        return dict(reached=out["reached"], reason=out.get("reason"), steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
                     predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"])
 
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
@@ -227,7 +227,8 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
                 continue
             ex = backend.execute(p["commands"], p["commands"][0, :5])
             rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi,
-                                      dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
+                                      dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"]),
+                                      p.get("reason")))
             rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"])
         # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
         ocmd = test.episode(k)[:, features.MOTOR]

@@ -46,6 +46,13 @@ def pct(v: Any) -> str:
     return "–" if not math.isfinite(v) else f"{100 * v:.0f} %"
 
 
+def failed_text(f: dict | None) -> str:
+    """A cell's failures (tables.failures) as "total (unreachable / no path / not reached)"."""
+    if not f:
+        return "–"
+    return f"{f['total']} ({f['unreachable']} / {f['no_path']} / {f['not_reached']})" if f["total"] else "0"
+
+
 def trend_sentence(t: dict, variable: str) -> str:
     """One sentence stating the trend ``t`` (shared/evaluation/trends.py trend) across ``variable``."""
     _, _, unit, label = METRICS[t["metric"]]
@@ -89,17 +96,20 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
         return L + ["", f"**No results for {exp} in this run.** Paper's trend: {e.get('trend') or '(not given)'}", ""]
     L += ["", "### Results", ""]
     head = (["condition", "method", "n", "dist mean (cm)", "median", "q1", "q3",
-             "jerk mean", "median", "q1", "q3"]
-            + [f"≤ {t:g} cm" for t in thresholds] + ["reached"])
+             "jerk n", "jerk mean", "median", "q1", "q3"]
+            + [f"≤ {t:g} cm" for t in thresholds] + ["reached", "failed (unreachable / no path / not reached)"])
     body = []
     for cell in e["table"]:
         d, j = cell["distance_cm"], cell["norm_jerk"]
         body.append([cell["condition"], cell["method"], cell["n"],
                      fmt(d["mean"]), fmt(d["median"]), fmt(d["q1"]), fmt(d["q3"]),
-                     fmt(j["mean"]), fmt(j["median"]), fmt(j["q1"]), fmt(j["q3"])]
+                     cell.get("n_jerk", j.get("n")), fmt(j["mean"]), fmt(j["median"]), fmt(j["q1"]), fmt(j["q3"])]
                     + [pct(cell["success"].get(metrics.success_key(t))) for t in thresholds]
-                    + [pct(cell["reached"])])
+                    + [pct(cell["reached"]), failed_text(cell.get("failures"))])
     L += table(head, body)
+    L += ["", "Jerk is scored only over reaches that happened: a planner's plan that did not reach its goal "
+              "(and a path too short for a third difference) has no jerk; *jerk n* says how many were scored, "
+              "*failed* counts the failures apart.", ""]
     L += ["", "Further measures (medians; physical jerk on the joint angles in rad/s³, steps and path "
               "length in A' for the learned planners, overshoot past the target along the reach):", ""]
     body = [[c["condition"], c["method"], fmt(c["physical_jerk"]["median"]), fmt(c["steps"]["median"]),

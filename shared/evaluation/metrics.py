@@ -25,6 +25,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+# A jerk needs a third difference: fewer samples than this have no jerk (NaN), not a jerk of 0
+# (a plan that never moved would otherwise score as the smoothest).
+MIN_JERK_SAMPLES = 4
+
 
 def end_effector_distance(target: np.ndarray, final_hand: np.ndarray) -> float:
     """Euclidean distance ``||target - final_hand||`` in metres.
@@ -63,7 +67,8 @@ def norm_jerk(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
        it is defined.
 
     q: (T, 5) joint angles in rad (commanded or measured). lo, hi: (5,) in rad, hi > lo.
-    Returns 0.0 for trajectories shorter than 4 samples. A constant-velocity or constant-
+    Returns NaN for trajectories shorter than MIN_JERK_SAMPLES (4) samples: no jerk is defined,
+    and 0 would score a reach that never moved as the smoothest. A constant-velocity or constant-
     acceleration trajectory has norm jerk 0; ``x(t) = t^3`` (unit step) has 6 at every point.
     """
     q = _check_traj(q)
@@ -72,8 +77,8 @@ def norm_jerk(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     span = hi - lo
     if np.any(~np.isfinite(span)) or np.any(span <= 0):
         raise ValueError("norm_jerk: need hi > lo for every joint")
-    if q.shape[0] < 4:
-        return 0.0
+    if q.shape[0] < MIN_JERK_SAMPLES:
+        return float("nan")
     return float(np.mean(_third_difference_norms((q - lo) / span)))
 
 
@@ -81,13 +86,13 @@ def physical_jerk(q: np.ndarray, dt: float) -> float:
     """Mean ``||d^3 q / dt^3||`` in rad/s^3 of a joint trajectory sampled every ``dt`` seconds.
 
     Third finite differences between consecutive samples divided by dt^3, norm over the joints,
-    mean over the T - 3 points. q: (T, 5) in rad; dt > 0 in s. Shorter than 4 samples: 0.0.
+    mean over the T - 3 points. q: (T, 5) in rad; dt > 0 in s. Shorter than 4 samples: NaN.
     """
     q = _check_traj(q)
     if not dt > 0:
         raise ValueError("physical_jerk: dt must be > 0")
-    if q.shape[0] < 4:
-        return 0.0
+    if q.shape[0] < MIN_JERK_SAMPLES:
+        return float("nan")
     return float(np.mean(_third_difference_norms(q)) / dt**3)
 
 

@@ -6,8 +6,14 @@ line): experiment, condition (its label, "phi=3"), method (``METHODS``), test (i
 m, chest frame), distance_m (end-effector distance after execution), norm_jerk (unitless, on the
 planned joint path, normalised with the model's lo/hi), physical_jerk (rad/s^3, on the executed
 commands' joint positions), steps (the plan's neuron steps, or None), path_length (in A', or None),
-overshoot_m, reached (bool, or None for the baselines). A plan that could not be made has None for
-every measure, reached False and an ``error`` message.
+overshoot_m, reached (bool, or None for the baselines), reason (the plan's reason: "goal",
+"no_path", "max_step", ..., or None for the baselines), jerk_scored (bool). A plan that could not be
+made has None for every measure, reached False and an ``error`` message.
+
+Jerk is a property of a reach that happened (issue 10, defect 1): a planner's reach that did not
+reach its goal (reached False: "no_path", "max_step", "stuck", ...) and a path with fewer than
+metrics.MIN_JERK_SAMPLES samples get None for every jerk, and jerk_scored False; their distance
+is still scored. The report counts them apart (tables.cell: n_jerk, failures).
 """
 
 from __future__ import annotations
@@ -26,7 +32,8 @@ METHODS = ("planner", "faithful", "oracle", "replay")
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,
           path_q: np.ndarray, cmd: np.ndarray, lo: np.ndarray, hi: np.ndarray, dt: float, start_hand: np.ndarray,
-          steps: int | None = None, path_latent: np.ndarray | None = None, reached: bool | None = None) -> dict:
+          steps: int | None = None, path_latent: np.ndarray | None = None, reached: bool | None = None,
+          reason: str | None = None) -> dict:
     """The record of one reach.
 
     target: (3,) m; q0: (5,) rad, the test start (unused by the measures, kept for the caller's
@@ -34,15 +41,22 @@ def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: n
     the planned joint path the norm jerk is taken on; cmd: (T, 10) [q, qd] commands sent, every
     ``dt`` s (physical jerk on cmd[:, :5]); lo, hi: (5,) rad, the model's normalisation of the
     commanded joint positions; start_hand: (3,) m, the hand at q0 (for the overshoot);
-    path_latent: (L, d) in A', or None.
+    path_latent: (L, d) in A', or None; reached: the planner's verdict (None for the baselines);
+    reason: the plan's reason (None for the baselines).
     """
     d = metrics.end_effector_distance(target, ex["final_hand"])
+    scored = reached is not False and len(path_q) >= metrics.MIN_JERK_SAMPLES
     return dict(experiment=exp, condition=cond, method=method, test=int(test), goal=[float(x) for x in target],
-                distance_m=float(d), norm_jerk=metrics.norm_jerk(path_q, lo, hi),
-                physical_jerk=metrics.physical_jerk(cmd[:, :5], dt), steps=steps,
+                distance_m=float(d), norm_jerk=_finite(metrics.norm_jerk(path_q, lo, hi)) if scored else None,
+                physical_jerk=_finite(metrics.physical_jerk(cmd[:, :5], dt)) if scored else None, steps=steps,
                 path_length=None if path_latent is None else metrics.path_length(path_latent),
                 overshoot_m=metrics.overshoot(np.asarray(ex["hand"]), start_hand, target),
-                reached=reached)
+                reached=reached, reason=reason, jerk_scored=bool(scored))
+
+
+def _finite(v: float) -> float | None:
+    """v, or None when it is NaN (the record is JSON: no NaN in it)."""
+    return float(v) if np.isfinite(v) else None
 
 
 def failed(method: str, exp: str, cond: str, test: int, target: np.ndarray, message: str) -> dict:
@@ -50,4 +64,4 @@ def failed(method: str, exp: str, cond: str, test: int, target: np.ndarray, mess
     measure, reached False, the reason in ``error``."""
     return dict(experiment=exp, condition=cond, method=method, test=test, goal=target.tolist(),
                 distance_m=None, norm_jerk=None, physical_jerk=None, steps=None, path_length=None,
-                overshoot_m=None, reached=False, error=message)
+                overshoot_m=None, reached=False, reason="unreachable", jerk_scored=False, error=message)

@@ -42,15 +42,34 @@ def column(rows: list[dict], key: str, scale: float = 1.0) -> np.ndarray:
     return np.array([as_float(r.get(key)) * scale for r in rows], dtype=float)
 
 
+def failures(rows: list[dict]) -> dict[str, int]:
+    """The planner failures of a cell, counted apart (issue 10, defect 1): ``{"total": ...,
+    "unreachable": no plan (no learned hand near the target), "no_path": no path from the start to
+    the goal, "not_reached": any other plan that did not reach its goal}``. Baselines (reached
+    None) never fail here."""
+    out = dict(total=0, unreachable=0, no_path=0, not_reached=0)
+    for r in rows:
+        if r.get("reached") is not False:
+            continue
+        out["total"] += 1
+        why = "unreachable" if r.get("error") else r.get("reason")
+        out[why if why in ("unreachable", "no_path") else "not_reached"] += 1
+    return out
+
+
 def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
     """Every number of one condition x method cell: n, summaries (metrics.summarize) of
     distance_cm, norm_jerk, physical_jerk, steps, path_length and overshoot_cm, success fractions
     within ``thresholds`` (cm), the reached fraction (None when no record says) and how many
-    records say."""
+    records say; n_jerk, how many reaches had their jerk scored (a failed plan has none, see
+    scoring.py), and the failures counted apart (:func:`failures`)."""
     d = column(rows, "distance_m")
     reached = [r.get("reached") for r in rows if r.get("reached") is not None]
+    nj = column(rows, "norm_jerk")
     return dict(
         n=len(rows),
+        n_jerk=int(np.isfinite(nj).sum()),
+        failures=failures(rows),
         distance_cm=metrics.summarize(d * 100.0),
         norm_jerk=metrics.summarize(column(rows, "norm_jerk")),
         physical_jerk=metrics.summarize(column(rows, "physical_jerk")),

@@ -43,8 +43,9 @@ def test_norm_jerk_mean_over_valid_points_and_short_trajectories():
     q = np.zeros((5, 5))
     q[3, 0] = 1.0  # third differences (points 0..1): [1, -3] -> norms 1, 3 -> mean 2
     assert metrics.norm_jerk(q, LO, HI) == pytest.approx(2.0)
-    assert metrics.norm_jerk(np.zeros((3, 5)), LO, HI) == 0.0
-    assert metrics.physical_jerk(np.zeros((3, 5)), 0.05) == 0.0
+    # issue 10, defect 1: a path too short for a third difference has no jerk, not jerk 0
+    assert math.isnan(metrics.norm_jerk(np.zeros((3, 5)), LO, HI))
+    assert math.isnan(metrics.physical_jerk(np.zeros((3, 5)), 0.05))
     with pytest.raises(ValueError):
         metrics.norm_jerk(q, HI, LO)
 

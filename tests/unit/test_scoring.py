@@ -1,0 +1,42 @@
+"""Scoring a reach (shared/evaluation/scoring.py) and a cell's counts (tables.cell): issue 10."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reach.shared.evaluation import scoring, tables
+
+LO, HI = np.full(5, -2.0), np.full(5, 2.0)
+
+
+def _reach(method: str, path_q: np.ndarray, reached, reason=None) -> dict:
+    t = np.linspace(0, 1, 41)[:, None]
+    cmd = np.hstack([0.3 * t**3 * np.ones((1, 5)), np.zeros((41, 5))])
+    ex = dict(hand=np.zeros((41, 3)), final_hand=np.array([0.01, 0.0, 0.0]))
+    return scoring.score(method, "E", "c", 0, np.zeros(3), np.zeros(5), ex, path_q, cmd, LO, HI, 0.05,
+                         np.zeros(3), 3, None, reached, reason)
+
+
+def test_a_failed_or_unmoved_plan_has_no_jerk():
+    """Defect 1: a plan that never moved (< 4 points) or did not reach is not scored as jerk 0."""
+    moved = np.cumsum(np.random.default_rng(0).normal(size=(20, 5)), axis=0) * 0.01
+    ok = _reach("planner", moved, True, "goal")
+    assert ok["jerk_scored"] and ok["norm_jerk"] > 0 and ok["physical_jerk"] > 0
+    short = _reach("faithful", np.zeros((2, 5)), True, "goal")
+    assert short["norm_jerk"] is None and short["physical_jerk"] is None and not short["jerk_scored"]
+    miss = _reach("faithful", moved, False, "no_path")
+    assert miss["norm_jerk"] is None and miss["distance_m"] == pytest.approx(0.01)
+    base = _reach("oracle", moved, None)
+    assert base["jerk_scored"]
+
+
+def test_cell_counts_scored_jerk_and_failures_apart():
+    moved = np.cumsum(np.ones((20, 5)) * 0.01, axis=0) ** 2
+    rows = [_reach("planner", moved, True, "goal"), _reach("planner", moved, False, "no_path"),
+            _reach("planner", moved, False, "max_step"), _reach("planner", np.zeros((1, 5)), True, "goal"),
+            scoring.failed("planner", "E", "c", 4, np.zeros(3), "unreachable")]
+    c = tables.cell(rows, (1.0,))
+    assert c["n"] == 5 and c["n_jerk"] == 1 and c["norm_jerk"]["n"] == 1
+    assert c["failures"] == dict(total=3, unreachable=1, no_path=1, not_reached=1)
+    assert c["distance_cm"]["n"] == 4
