@@ -5,11 +5,11 @@ seeds, so they give the same numbers (tests/service/test_evaluator.py).
 Per test goal and condition, four methods on the same goals (shared/evaluation/scoring.py):
 the default planner, the faithful Alg. 2, the oracle (the test set's own IK + minimum-jerk
 trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
-every method's commands in the sim; norm jerk is computed on the planned joint trajectory (planner
-and faithful: the joint path they command, one point per fired neuron, the paper's "points along
-a planned trajectory"; default mode after its smoothing; oracle/replay: their commands at dt),
-normalised with the model's min-max of the commanded joint positions, unit step
-(shared/evaluation/metrics.py); physical jerk (rad/s^3) on the executed commands. The test sets
+every method's commands in the sim; norm jerk is computed on what the arm executed, the commanded
+joint positions every task.dt, for every method alike, normalised with the model's min-max of the
+commanded joint positions, unit step (shared/evaluation/metrics.py); the learned planners also get
+the paper's per-neuron norm jerk of their planned joint path (path_jerk: one point per fired
+neuron, default mode after its smoothing); physical jerk (rad/s^3) on the executed commands. The test sets
 are in shared/evaluation/test_sets.py.
 """
 
@@ -233,14 +233,14 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
         ocmd = test.episode(k)[:, features.MOTOR]
         ex = dict(hand=test.episode_hand(k), final_hand=test.episode_hand(k)[-1])
-        rows.append(scoring.score("oracle", exp.name, label, k, target, q0, ex, ocmd[:, :5], ocmd, lo, hi, dt,
+        rows.append(scoring.score("oracle", exp.name, label, k, target, q0, ex, None, ocmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
         # replay: nearest babbled trajectory, from the test start
         j = replay.choice(train, q_train_starts, q0, target)
         rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
         ex = backend.execute(rcmd, q0)
-        rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, rcmd[:, :5], rcmd, lo, hi, dt,
+        rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, None, rcmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
         for r in rows[-4:]:

@@ -110,13 +110,15 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
     L += ["", "Jerk is scored only over reaches that happened: a planner's plan that did not reach its goal "
               "(and a path too short for a third difference) has no jerk; *jerk n* says how many were scored, "
               "*failed* counts the failures apart.", ""]
-    L += ["", "Further measures (medians; physical jerk on the joint angles in rad/s³, steps and path "
+    L += ["", "Further measures (medians; path jerk: the paper's norm jerk of the planned joint path, one point "
+              "per fired neuron, learned planners only, not comparable with the jerk column; physical jerk on the joint angles in rad/s³, steps and path "
               "length in A' for the learned planners, overshoot past the target along the reach):", ""]
-    body = [[c["condition"], c["method"], fmt(c["physical_jerk"]["median"]), fmt(c["steps"]["median"]),
+    body = [[c["condition"], c["method"], fmt((c.get("path_jerk") or {}).get("median")),
+             fmt(c["physical_jerk"]["median"]), fmt(c["steps"]["median"]),
              fmt(c["path_length"]["median"]), fmt(c["overshoot_cm"]["median"]), fmt(c["overshoot_cm"]["p90"]),
              fmt(c["distance_cm"]["p90"])]
             for c in e["table"]]
-    L += table(["condition", "method", "physical jerk (rad/s³)", "steps", "path length (A')",
+    L += table(["condition", "method", "path jerk per neuron (paper)", "physical jerk (rad/s³)", "steps", "path length (A')",
                 "overshoot (cm)", "overshoot p90 (cm)", "distance p90 (cm)"], body)
     for t in e.get("tables") or []:
         L += ["", f"*{t.get('caption', '')}*", ""]
@@ -161,8 +163,11 @@ def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
           "- **Norm jerk** (the paper's (1/f) Σ_t ||a⃛_t||): the 5 joint-angle features min-max normalised to "
           "[0, 1] with the model's normalisation of the commanded joint positions, third finite difference "
           "between consecutive samples with a unit step (no division by dt³), norm over the joints, mean over "
-          "the f − 3 points. This is the scale of the paper's 0.015 (lnr) / 0.02 (par). The physical jerk in "
-          "rad/s³ is in the further measures.",
+          "the f − 3 points. The *jerk* columns take it on what the arm executed, the commands every task.dt, "
+          "for every method alike; the *path jerk* column takes it on the planned joint path, one point per "
+          "fired neuron (the paper's \"points along a planned trajectory\", the scale of its 0.015 lnr / "
+          "0.02 par), for the learned planners only. Jerk is scored only over reaches that happened. The "
+          "physical jerk in rad/s³ is in the further measures.",
           f"- **Trend rule** (fixed, not tuned): over the ordered conditions, the medians are *flat* when a "
           f"Kruskal–Wallis test gives p ≥ {ALPHA} or they spread less than {100 * FLAT_REL:.0f} % of the "
           f"largest; otherwise *decreasing* / *increasing* by the sign of last − first (reported monotonic or "

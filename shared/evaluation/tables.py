@@ -59,7 +59,8 @@ def failures(rows: list[dict]) -> dict[str, int]:
 
 def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
     """Every number of one condition x method cell: n, summaries (metrics.summarize) of
-    distance_cm, norm_jerk, physical_jerk, steps, path_length and overshoot_cm, success fractions
+    distance_cm, norm_jerk (on the executed commands), path_jerk (per neuron, planned path),
+    physical_jerk, steps, path_length and overshoot_cm, success fractions
     within ``thresholds`` (cm), the reached fraction (None when no record says) and how many
     records say; n_jerk, how many reaches had their jerk scored (a failed plan has none, see
     scoring.py), and the failures counted apart (:func:`failures`)."""
@@ -72,6 +73,7 @@ def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
         failures=failures(rows),
         distance_cm=metrics.summarize(d * 100.0),
         norm_jerk=metrics.summarize(column(rows, "norm_jerk")),
+        path_jerk=metrics.summarize(column(rows, "path_jerk")),
         physical_jerk=metrics.summarize(column(rows, "physical_jerk")),
         steps=metrics.summarize(column(rows, "steps")),
         path_length=metrics.summarize(column(rows, "path_length")),
@@ -118,10 +120,14 @@ def experiment(name: str, rows: list[dict], em: dict, thresholds: Sequence[float
     tr: dict[str, dict] = {}
     for m in [m for m in methods if m in trends.LEARNED]:
         tr[m] = {}
-        for metric in ("distance", "jerk"):
+        for metric in ("distance", "jerk", "path_jerk"):
             key, scale, _, _ = trends.METRICS[metric]
             cells = {c: column(by[(c, m)], key, scale) for c in conds if (c, m) in by}
-            tr[m][metric] = trends.trend(metric, m, conds, cells, expect.get(metric))
+            if metric == "path_jerk" and not any(np.isfinite(v).any() for v in cells.values()):
+                continue  # records without a planned path (older results)
+            # the paper's jerk expectation is about its per-neuron measure: both jerks are held to it
+            want = expect.get(metric, expect.get("jerk") if metric == "path_jerk" else None)
+            tr[m][metric] = trends.trend(metric, m, conds, cells, want)
     return dict(title=title, trend=trend_text, variable=variable, conditions=conds, methods=methods,
                 notes=em.get("notes"), tables=em.get("tables"), table=table, trends=tr, figures=None), by
 

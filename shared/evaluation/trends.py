@@ -33,6 +33,8 @@ LEARNED = ("planner", "faithful")  # the methods whose trends are compared with 
 METRICS = {
     "distance": ("distance_m", 100.0, "cm", "end-effector distance"),
     "jerk": ("norm_jerk", 1.0, "", "norm jerk"),
+    # the paper's per-neuron norm jerk of the planned path (learned planners only)
+    "path_jerk": ("path_jerk", 1.0, "", "per-neuron path norm jerk"),
 }
 
 

@@ -24,10 +24,13 @@ def test_a_failed_or_unmoved_plan_has_no_jerk():
     ok = _reach("planner", moved, True, "goal")
     assert ok["jerk_scored"] and ok["norm_jerk"] > 0 and ok["physical_jerk"] > 0
     short = _reach("faithful", np.zeros((2, 5)), True, "goal")
-    assert short["norm_jerk"] is None and short["physical_jerk"] is None and not short["jerk_scored"]
+    # a path of 2 neurons has no per-neuron jerk; its executed commands (41 samples) have one
+    assert short["path_jerk"] is None and short["norm_jerk"] is not None
+    miss_short = _reach("faithful", np.zeros((2, 5)), False, "max_step")
+    assert miss_short["norm_jerk"] is None and miss_short["physical_jerk"] is None and not miss_short["jerk_scored"]
     miss = _reach("faithful", moved, False, "no_path")
     assert miss["norm_jerk"] is None and miss["distance_m"] == pytest.approx(0.01)
-    base = _reach("oracle", moved, None)
+    base = _reach("oracle", None, None)
     assert base["jerk_scored"]
 
 
@@ -37,6 +40,18 @@ def test_cell_counts_scored_jerk_and_failures_apart():
             _reach("planner", moved, False, "max_step"), _reach("planner", np.zeros((1, 5)), True, "goal"),
             scoring.failed("planner", "E", "c", 4, np.zeros(3), "unreachable")]
     c = tables.cell(rows, (1.0,))
-    assert c["n"] == 5 and c["n_jerk"] == 1 and c["norm_jerk"]["n"] == 1
+    assert c["n"] == 5 and c["n_jerk"] == 2 and c["norm_jerk"]["n"] == 2 and c["path_jerk"]["n"] == 1
     assert c["failures"] == dict(total=3, unreachable=1, no_path=1, not_reached=1)
     assert c["distance_cm"]["n"] == 4
+
+
+def test_every_method_gets_the_same_jerk_on_what_it_executed():
+    """Defect 2: norm_jerk is taken on the executed commands (every dt) whatever the method; the
+    per-neuron jerk of the planned path is its own field, for the planners only."""
+    few = np.linspace(0, 1, 6)[:, None] ** 3 * np.ones((1, 5))  # 6 neurons, very jerky per point
+    planner, oracle = _reach("planner", few, True, "goal"), _reach("oracle", None, None)
+    assert planner["norm_jerk"] == pytest.approx(oracle["norm_jerk"])
+    assert planner["path_jerk"] > 10 * planner["norm_jerk"]
+    assert oracle["path_jerk"] is None
+    c = tables.cell([planner, oracle], (1.0,))
+    assert c["path_jerk"]["n"] == 1 and c["norm_jerk"]["n"] == 2
