@@ -395,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("plan", help="plan a reach to a Cartesian target (chest frame, m)")
     c.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
     c.add_argument("--start", type=float, nargs=5, metavar="Q", help="start joints (rad); default: the sim's state")
-    c.add_argument("--mode", choices=("default", "faithful"))
+    c.add_argument("--mode", choices=("default", "faithful", "faithful-group"))
     c.add_argument("--execute", action="store_true", help="execute on sim 0 and report the distance")
     c.add_argument("--json", action="store_true")
     c.set_defaults(fn=cmd_plan)

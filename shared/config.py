@@ -129,7 +129,7 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: str = "default"  # default | faithful
+    mode: str = "default"  # default | faithful | faithful-group
     eta_B: float = 0.1
     tau_B: float = 1.0e3
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
@@ -281,8 +281,8 @@ def validate(cfg: Config) -> None:
     """Raise ConfigError on values that cannot work."""
     if cfg.bundle.variant not in ("lnr", "fix", "par"):
         raise ConfigError(f"bundle.variant: unknown variant {cfg.bundle.variant!r} (lnr|fix|par)")
-    if cfg.plan.mode not in ("default", "faithful"):
-        raise ConfigError(f"plan.mode: unknown mode {cfg.plan.mode!r} (default|faithful)")
+    if cfg.plan.mode not in ("default", "faithful", "faithful-group"):
+        raise ConfigError(f"plan.mode: unknown mode {cfg.plan.mode!r} (default|faithful|faithful-group)")
     if not 2 <= cfg.ae.latent_dim <= 10:
         raise ConfigError("ae.latent_dim: |A'| must lie in 2..10")
     if cfg.bundle.phi < 1:

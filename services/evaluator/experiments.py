@@ -2,14 +2,15 @@
 through the real services over Zenoh. Both backends call the same functional core with the same
 seeds, so they give the same numbers (tests/service/test_evaluator.py).
 
-Per test goal and condition, four methods on the same goals (shared/evaluation/scoring.py):
-the default planner, the faithful Alg. 2, the oracle (the test set's own IK + minimum-jerk
-trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
+Per test goal and condition, every method on the same goals (shared/evaluation/scoring.py):
+the default planner, the faithful Alg. 2 (one goal neuron) and its graded-goal-group variant, the
+oracle (the test set's own IK + minimum-jerk trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
 every method's commands in the sim; norm jerk is computed on what the arm executed, the commanded
 joint positions every task.dt, for every method alike, normalised with the model's min-max of the
 commanded joint positions, unit step (shared/evaluation/metrics.py); the learned planners also get
 the paper's per-neuron norm jerk of their planned joint path (path_jerk: one point per fired
-neuron, default mode after its smoothing); physical jerk (rad/s^3) on the executed commands. The test sets
+neuron, default mode after its smoothing); physical jerk (rad/s^3) on the executed commands. The
+test sets
 are in shared/evaluation/test_sets.py.
 """
 
@@ -33,6 +34,9 @@ from reach.shared.config import Config
 from reach.shared.learning.dataset import Dataset
 
 log = logging.getLogger("reach.evaluator")
+
+# (plan.mode, method) of the learned planners the evaluator runs on every test goal
+PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"))
 
 
 @dataclass
@@ -207,7 +211,7 @@ def _toml_value(v: Any) -> str:
 def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
                   emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
-    """All four methods on every test goal of one condition; returns (rows, model metrics)."""
+    """Every method on every test goal of one condition; returns (rows, model metrics)."""
     from reach.shared.body import kinematics
     label = exp.label(cond)
     if handle is None:
@@ -217,9 +221,10 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     dt = cfg.task.dt
     rows = []
     for k in range(test.n_episodes):
+        first = len(rows)
         target, q0 = test.goal[k], q_test_starts[test.start_id[k]]
         start_hand = kinematics.fk_hand(q0)
-        for mode, method in (("default", "planner"), ("faithful", "faithful")):
+        for mode, method in PLANNER_METHODS:
             conf = dataclasses.replace(cfg.plan, mode=mode)
             p = backend.plan(handle, conf, target, q0)
             if "error" in p:
@@ -243,7 +248,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, None, rcmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
-        for r in rows[-4:]:
+        for r in rows[first:]:
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
             if emit:
                 emit(r, arrays)

@@ -21,9 +21,11 @@ from reach.shared.evaluation.trends import ALPHA, FLAT_REL, METRICS
 
 METHOD_NOTE = {
     "planner": "our planner (default mode)",
-    "faithful": "literal Alg. 2 (faithful mode)",
+    "faithful": "literal Alg. 2 (faithful mode: one start neuron, one goal neuron, the paper's setup)",
+    "faithful-group": "Alg. 2 towards a graded goal group within the goal radius, stopping on any member",
     "oracle": "IK + minimum-jerk trajectory (upper bound)",
-    "replay": "nearest babbled trajectory replayed",
+    "replay": "nearest babbled trajectory replayed (its end lies on the arc, so off the arc it is capped at "
+              "the goal's distance from the arc by construction)",
 }
 
 

@@ -15,7 +15,7 @@ from reach.services.evaluator.report import main_table, write_report
 from reach.shared.config import Config, to_dict
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
-          "replay": (160, 60, 200, 255)}
+          "replay": (160, 60, 200, 255), "faithful-group": (200, 170, 40, 255)}
 
 
 def resolve(names: list[str], quick: bool, sizes: dict | None = None,
@@ -83,9 +83,9 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
             ent = f"world/tests/{base}/{row['test']}"
             rec.point(f"{ent}/target", np.asarray(row["goal"]), (255, 40, 40, 255), 0.006)
             if "_executed" in arrays:
-                rec.path3d(f"{ent}/{m}/executed", arrays["_executed"], COLORS[m])
+                rec.path3d(f"{ent}/{m}/executed", arrays["_executed"], COLORS.get(m, (128, 128, 128, 255)))
             if "_planned" in arrays:
-                rec.path3d(f"{ent}/{m}/planned", arrays["_planned"], COLORS[m][:3] + (120,), 0.002)
+                rec.path3d(f"{ent}/{m}/planned", arrays["_planned"], COLORS.get(m, (128, 128, 128))[:3] + (120,), 0.002)
 
     for name, exp in exps.items():
         rows, extra = X.run_experiment(backend, cfg, exp, progress=progress, emit=emit)

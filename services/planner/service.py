@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from reach.shared.planning.reach_planner import ReachPlanner
 
 PARAMS = codec.Schema(optional={
-    "mode": codec.Scalar(str, ("default", "faithful")), "eta_B": codec.Scalar(float, lo=0.0), "tau_B": codec.Scalar(float, lo=1e-9),
+    "mode": codec.Scalar(str, ("default", "faithful", "faithful-group")), "eta_B": codec.Scalar(float, lo=0.0), "tau_B": codec.Scalar(float, lo=1e-9),
     "lam": codec.Scalar(float), "max_step": codec.Scalar(int, lo=1, hi=100000), "spread_per_step": codec.Scalar(int, lo=1, hi=10000),
     "goal_radius": codec.Scalar(float, lo=1e-4, hi=1.0), "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000),
     "reach_tolerance": codec.Scalar(float, lo=1e-4, hi=1.0), "start_group": codec.Scalar(int, lo=1, hi=1000),

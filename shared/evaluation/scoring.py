@@ -25,12 +25,13 @@ import numpy as np
 
 from reach.shared.evaluation import metrics
 
-# The four methods on the same test goals:
+# The methods on the same test goals:
 #   planner   the default planning mode (plan_default)
-#   faithful  Alg. 2 as the paper writes it (plan_faithful)
+#   faithful  Alg. 2 as the paper writes it, one start and one goal neuron (plan_faithful)
 #   oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
 #   replay    the babbled trajectory chosen by replay.choice, replayed from the test start
-METHODS = ("planner", "faithful", "oracle", "replay")
+#   faithful-group  Alg. 2 towards a graded goal group (faithful mode before issue 10)
+METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group")
 
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,

@@ -51,6 +51,16 @@ def state_goal(model: Model, x: np.ndarray, tree_connected: cKDTree) -> int:
     return int(model.connected[int(k)])
 
 
+def nearest_hand_neuron(model: Model, target: np.ndarray, tree_hand: cKDTree) -> int:
+    """The paper's goal neuron for a Cartesian target (3,) m: the connected neuron whose decoded
+    hand position is nearest the target (faithful mode)."""
+    target = np.asarray(target, np.float64).ravel()
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise ValueError(f"target must be 3 finite coordinates, got {target}")
+    _, k = tree_hand.query(target)
+    return int(model.connected[int(k)])
+
+
 def _group(model: Model, target: np.ndarray, radius: float, tree_hand: cKDTree) -> tuple[np.ndarray, np.ndarray]:
     """(idx (k,) int64 sorted neuron indices, d (k,) float64 m) of the connected neurons whose hand
     lies within radius of target (3,); raises Unreachable when there is none."""

@@ -97,3 +97,19 @@ def test_images_are_frozen_and_typed():
     with pytest.raises(TypeError):
         GoalImage([3])  # keyword-only  # type: ignore[misc]
     assert StartImage.of(7).neurons.tolist() == [7]
+
+
+def test_faithful_goal_is_one_neuron_nearest_the_target_faithful_group_is_the_graded_group(model, monkeypatch):
+    """Issue 10, defect 4: faithful mode's goal is the paper's single goal neuron (the connected
+    neuron whose decoded hand is nearest the target); faithful-group keeps the graded group."""
+    rp = ReachPlanner(model)
+    target = np.array([0.30 + 0.02 * 5 + 0.004, 0.0, 0.0])  # neuron 5's hand is 4 mm away
+    conf = dataclasses.replace(PlanConf(), mode="faithful", goal_radius=0.05)
+    g = rp.goal_of_target(target, conf)
+    assert g.neurons.tolist() == [5] and g.gamma.tolist() == [1.0]
+    grp = rp.goal_of_target(target, dataclasses.replace(conf, mode="faithful-group"))
+    assert grp.neurons.size > 1 and 5 in grp.neurons.tolist() and np.all(grp.gamma > 0)
+    monkeypatch.setattr(rp, "start_neuron", lambda joints=None, state=None: 0)  # no encoder in this model
+    p = rp.plan(conf, target=target, start_joints=np.zeros(5))
+    assert p.reached and int(p.neurons[-1]) == 5 and p.goal_neurons.tolist() == [5]
+    assert mode_of("faithful-group").name == "faithful-group" and "faithful-group" in MODES

@@ -10,12 +10,14 @@ from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes.base import Mode
 from reach.shared.planning.modes.default import DefaultMode, plan_default
 from reach.shared.planning.modes.faithful import FaithfulMode, plan_faithful
+from reach.shared.planning.modes.faithful_group import FaithfulGroupMode
 from reach.shared.planning.result import PlanResult
 from reach.shared.planning.scratch import Scratch
 
 MODES: dict[str, Mode] = {
     "default": DefaultMode(),
     "faithful": FaithfulMode(),
+    "faithful-group": FaithfulGroupMode(),
 }
 
 
@@ -33,4 +35,4 @@ def plan(B: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf, scrat
     return mode_of(conf.mode).plan(as_graph(B), start, goal, conf, scratch, record)
 
 
-__all__ = ["MODES", "Mode", "DefaultMode", "FaithfulMode", "mode_of", "plan", "plan_default", "plan_faithful"]
+__all__ = ["MODES", "Mode", "DefaultMode", "FaithfulMode", "FaithfulGroupMode", "mode_of", "plan", "plan_default", "plan_faithful"]

@@ -149,8 +149,10 @@ def plan_faithful(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage
 
 
 class FaithfulMode(Mode):
-    """Alg. 2 as written: the paper's start (the connected neuron nearest the start state), a
-    goal activity gamma graded by distance to the target, the decoded path executed as it is."""
+    """Alg. 2 as written, with the paper's setup: one start neuron (the connected neuron nearest
+    the start state) and one goal neuron (the connected neuron whose decoded hand is nearest the
+    target, gamma = 1); the plan ends when it fires that neuron; the decoded path is executed as
+    it is. The graded goal group of earlier versions is the mode faithful-group."""
 
     name = "faithful"
     smooths = False
@@ -168,8 +170,10 @@ class FaithfulMode(Mode):
         return StartImage.of(planner.start_neuron(joints, state))
 
     def goal_image(self, planner, target, radius, conf) -> GoalImage:
-        idx, gamma = goals.target_gamma(planner.model, target, radius, planner.tree_hand)
-        return GoalImage(neurons=idx, gamma=gamma, target=target, radius=radius)
+        # the paper represents the goal by one neuron; radius only bounds reachability (the
+        # planner raised Unreachable before when no learned hand lies near the target)
+        return GoalImage.graded([goals.nearest_hand_neuron(planner.model, target, planner.tree_hand)],
+                                target=target, radius=radius)
 
     def goal_at(self, neuron: int) -> GoalImage:
         return GoalImage.graded([neuron])
