@@ -173,6 +173,10 @@ class EvalConf:
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
     off_arc_offsets: tuple[float, ...] = (0.03, -0.03)  # E6: m above/below, inside/outside
     seed: int = 7
+    # LWLR inverse-model baseline (shared/evaluation/inverse_models.py): k nearest babbled
+    # samples, Gaussian width in m
+    lwlr_k: int = 32
+    lwlr_bandwidth: float = 0.01
 
 
 @dataclass

@@ -10,8 +10,9 @@ joint positions every task.dt, for every method alike, normalised with the model
 commanded joint positions, unit step (shared/evaluation/metrics.py); the learned planners also get
 the paper's per-neuron norm jerk of their planned joint path (path_jerk: one point per fired
 neuron, default mode after its smoothing); physical jerk (rad/s^3) on the executed commands. The
-test sets
-are in shared/evaluation/test_sets.py.
+test sets are in shared/evaluation/test_sets.py. Two learned baselines fitted on the same
+babbled samples the model learned from, no oracle (shared/evaluation/inverse_models.py): the NN
+and the LWLR inverse model, each a minimum-jerk move from the test start executed in the sim.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from reach.shared.babbling import babble
 from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
-from reach.shared.evaluation import replay, scoring, test_sets
+from reach.shared.evaluation import inverse_models, replay, scoring, test_sets
 from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under its old name here
 from reach.shared.config import Config
 from reach.shared.learning.dataset import Dataset
@@ -219,6 +220,8 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         handle = backend.learn(ccfg, dataset)
     lo, hi = backend.model_norm(handle)
     dt = cfg.task.dt
+    babbled = inverse_models.babbled_samples(train)
+    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
     rows = []
     for k in range(test.n_episodes):
         first = len(rows)
@@ -248,6 +251,14 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, None, rcmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
+        # learned inverse models on the babbled samples: a joint goal, a minimum-jerk move from q0
+        for method, q_goal in (("nn", inverse_models.nn_goal(babbled, target)),
+                               ("lwlr", inverse_models.lwlr_goal(babbled, target, lwlr["k"], lwlr["bandwidth"]))):
+            icmd = inverse_models.commands(q0, q_goal, cfg)
+            ex = backend.execute(icmd, q0)
+            rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, None, icmd, lo, hi, dt,
+                                      start_hand))
+            rows[-1].update(_executed=ex["hand"])
         for r in rows[first:]:
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
             if emit:

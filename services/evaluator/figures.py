@@ -23,7 +23,7 @@ from reach.shared.evaluation.tables import column  # noqa: E402
 from reach.shared.evaluation.trends import METRICS  # noqa: E402
 
 COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red",
-          "faithful-group": "tab:olive"}
+          "faithful-group": "tab:olive", "nn": "tab:purple", "lwlr": "tab:brown"}
 N_BINS = 8  # goal-y bins of the *_vs_y figures
 LOG_RATIO = 20.0  # box plots go to a log axis when p95/p5 of the positive values exceeds this
 

@@ -22,6 +22,10 @@ from reach.shared.evaluation.trends import ALPHA, FLAT_REL, METRICS
 METHOD_NOTE = {
     "planner": "our planner (default mode)",
     "faithful": "literal Alg. 2 (faithful mode: one start neuron, one goal neuron, the paper's setup)",
+    "nn": "NN inverse model: the joints of the babbled sample (any time step) whose hand is nearest the target, "
+          "a minimum-jerk move from the start (learned from the babbling alone, no oracle)",
+    "lwlr": "LWLR inverse model: locally weighted linear regression hand → joints over the k babbled samples "
+            "nearest the target (Gaussian weights), a minimum-jerk move from the start (no oracle)",
     "faithful-group": "Alg. 2 towards a graded goal group within the goal radius, stopping on any member",
     "oracle": "IK + minimum-jerk trajectory (upper bound)",
     "replay": "nearest babbled trajectory replayed (its end lies on the arc, so off the arc it is capped at "

@@ -31,7 +31,9 @@ from reach.shared.evaluation import metrics
 #   oracle    IK + minimum-jerk trajectory, the generator of the babbling (an upper bound)
 #   replay    the babbled trajectory chosen by replay.choice, replayed from the test start
 #   faithful-group  Alg. 2 towards a graded goal group (faithful mode before issue 10)
-METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group")
+#   nn        NN inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
+#   lwlr      LWLR inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
+METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr")
 
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,
