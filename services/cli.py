@@ -235,6 +235,17 @@ def cmd_experiment(args, cfg) -> int:
     return 0
 
 
+def cmd_tune(args, cfg) -> int:
+    """Choose parameters on the validation goals (services/evaluator/tune.py), in this process."""
+    import time
+    from pathlib import Path
+    from reach.services.common.supervise import home_dir
+    from reach.services.evaluator import tune
+    out = Path(args.out or f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
+    print(tune.summary(tune.run(cfg, home_dir(cfg), out, args.quick), cfg, out))
+    return 0
+
+
 def _via_services(cfg, names, out, quick, keep_up=False):
     """Run experiments through the evaluator service, bringing the services up if needed."""
     from reach.services.common import supervise
@@ -407,6 +418,11 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
     c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
     c.set_defaults(fn=cmd_experiment)
+
+    c = sub.add_parser("tune", help="choose the default mode's and LWLR's parameters on the validation goals")
+    c.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
+    c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
+    c.set_defaults(fn=cmd_tune)
 
     c = sub.add_parser("view", help="open a run's recording in the rerun viewer, or the live stream")
     c.add_argument("run", nargs="?", help="run folder or .rrd file (default: connect to the live proxy)")

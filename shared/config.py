@@ -77,8 +77,13 @@ class TaskConf:
 class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
-    seed: int = 1
-    test_seed: int = 1001
+    seed: int = 1  # the training babbling
+    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation
+    # goals, the results are reported on the test goals, never looked at while choosing. The plan
+    # defaults were chosen on goals of seed 1001, so 1001 is the validation seed and the test
+    # seed is a fresh one.
+    test_seed: int = 3001
+    validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
     via_sigma: float = 0.25  # rad, spread of the random via-point offsets
     test_goals_one_start: int = 300
@@ -177,6 +182,8 @@ class EvalConf:
     # samples, Gaussian width in m
     lwlr_k: int = 32
     lwlr_bandwidth: float = 0.01
+    lwlr_choose: bool = True  # choose lwlr_k / lwlr_bandwidth per model on the validation goals
+    validation_goals: int = 100  # goals of the validation set (babble.validation_seed)
 
 
 @dataclass
@@ -297,6 +304,9 @@ def validate(cfg: Config) -> None:
         raise ConfigError("map.resolution_factor: must be > 0")
     if len(cfg.robot.kp) != 5 or len(cfg.robot.kv) != 5:
         raise ConfigError("robot.kp/kv: need 5 gains (J0..J4)")
+    if len({cfg.babble.seed, cfg.babble.test_seed, cfg.babble.validation_seed}) != 3:
+        raise ConfigError("babble.seed, babble.test_seed and babble.validation_seed must differ "
+                          "(training, testing and choosing parameters use separate goals)")
     if cfg.babble.starts not in (1, cfg.task.n_starts):
         raise ConfigError(f"babble.starts: 1 or {cfg.task.n_starts}")
     if cfg.task.dt <= 0 or cfg.robot.timestep <= 0:

@@ -211,8 +211,11 @@ def _toml_value(v: Any) -> str:
 
 def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
-                  emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
-    """Every method on every test goal of one condition; returns (rows, model metrics)."""
+                  emit: Callable[[dict], None] | None = None, handle: Any = None,
+                  validation: Dataset | None = None) -> tuple[list[dict], dict]:
+    """Every method on every test goal of one condition; returns (rows, model metrics and the
+    parameters chosen on the validation goals). validation: the goals of babble.validation_seed
+    that LWLR's k and bandwidth are chosen on (cfg.eval.lwlr_choose; None: the configured ones)."""
     from reach.shared.body import kinematics
     label = exp.label(cond)
     if handle is None:
@@ -221,7 +224,10 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     lo, hi = backend.model_norm(handle)
     dt = cfg.task.dt
     babbled = inverse_models.babbled_samples(train)
-    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
+    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth, chosen_on=None)
+    if cfg.eval.lwlr_choose and validation is not None:
+        lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
+        lwlr["chosen_on"] = f"{validation.n_episodes} validation goals, seed {cfg.babble.validation_seed}"
     rows = []
     for k in range(test.n_episodes):
         first = len(rows)
@@ -263,7 +269,15 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
             if emit:
                 emit(r, arrays)
-    return rows, backend.model_metrics(handle)
+    mm = dict(backend.model_metrics(handle))
+    mm.update(lwlr_k=lwlr["k"], lwlr_bandwidth=lwlr["bandwidth"], lwlr_val_cm=(
+        100 * lwlr["score_m"] if "score_m" in lwlr else None))
+    return rows, mm
+
+
+# per condition: the model's metrics (Table I) and the parameters chosen on the validation goals
+EXTRA_KEYS = ("test_rmse", "test_explained_variance", "n_neurons", "n_connected", "n_synapses", "seconds_total",
+              "lwlr_k", "lwlr_bandwidth", "lwlr_val_cm")
 
 
 def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[str, int, int], None] | None = None,
@@ -271,6 +285,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     """Every condition of ``exp``; returns (rows, extra: Table I and model figures per condition)."""
     seed, tseed = cfg.babble.seed, cfg.babble.test_seed
     tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
+    # the validation goals (on the arc, from the babbled starts): parameter choices only
+    n_val = min(cfg.eval.validation_goals, exp.test)
+    _, validation = backend.dataset("test", n_val, exp.starts, cfg.babble.validation_seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
     for ts in test_sets.for_variable(exp.variable):
@@ -293,10 +310,10 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
                 handle = backend.learn(ccfg, ds_name)
         else:
             test, q_test = tests[test_sets.ON_ARC.label]
-        r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle)
+        r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle,
+                              validation)
         rows += r
-        extra[exp.label(cond)] = {k: mm.get(k) for k in ("test_rmse", "test_explained_variance", "n_neurons",
-                                                          "n_connected", "n_synapses", "seconds_total")}
+        extra[exp.label(cond)] = {k: mm.get(k) for k in EXTRA_KEYS}
     if progress:
         progress(exp.name, total, total)
     return rows, extra
@@ -312,12 +329,12 @@ def meta_for(exps: dict[str, Experiment], extras: dict[str, dict], run: dict) ->
         ex = extras.get(name, {})
         if ex:
             m["tables"] = [dict(caption="Autoencoder and map per condition (Table I for E2; paper: 700 -> RMSE 0.049, "
-                                        "variance 0.97)",
+                                        "variance 0.97); LWLR's k and bandwidth chosen on the validation goals "
+                                        "(median forward-kinematics error there)",
                                 columns=["condition", "test RMSE", "test explained variance", "neurons", "connected",
-                                         "synapses", "learn s"],
-                                rows=[[c, *(_r(v.get(k)) for k in ("test_rmse", "test_explained_variance", "n_neurons",
-                                                                    "n_connected", "n_synapses", "seconds_total"))]
-                                      for c, v in ex.items()])]
+                                         "synapses", "learn s", "LWLR k", "LWLR bandwidth (m)",
+                                         "LWLR validation (cm)"],
+                                rows=[[c, *(_r(v.get(k)) for k in EXTRA_KEYS)] for c, v in ex.items()])]
         out["experiments"][name] = m
     return out
 

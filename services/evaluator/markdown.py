@@ -160,8 +160,14 @@ def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
     L = ["# reach: evaluation report (paper section VI)", ""]
     run = {k: v for k, v in meta.items() if k not in ("experiments", "run")}
     run.update(meta.get("run") or {})
+    seeds = run.pop("seeds", None)
     if run:
         L += ["## Run", ""] + [f"- {k}: {v}" for k, v in run.items()] + [""]
+    if seeds:
+        L += ["## Seeds and what each served", ""] + [f"- seed {s['seed']}: {s['role']}" for s in seeds] + [
+            "", "The default mode's parameters (plan.goal_radius, goal_seed_waves, start_group, smooth_sigma) are "
+                "the configured ones; `reach tune` re-chooses them on the validation goals by a fixed procedure "
+                "(shared/evaluation/tuning.py) and records the choice.", ""]
     L += ["## Metrics and the verdict rule", "",
           "- **End-effector distance**: ||g − g̃|| between the target and the hand after the planned commands "
           "ran in the simulator; reported in cm. Success within " + "/".join(f"{t:g}" for t in thresholds)

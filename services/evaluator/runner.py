@@ -13,6 +13,7 @@ import numpy as np
 from reach.services.evaluator import experiments as X
 from reach.services.evaluator.report import main_table, write_report
 from reach.shared.config import Config, to_dict
+from reach.shared.evaluation import tuning
 
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
           "replay": (160, 60, 200, 255), "faithful-group": (200, 170, 40, 255),
@@ -95,7 +96,8 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
     results.close()
     run_info = dict(started=time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(time.time() - (time.monotonic() - t0))),
                     seconds=round(time.monotonic() - t0, 1), backend=backend.name, quick=quick,
-                    experiments=list(exps), config=to_dict(cfg))
+                    experiments=list(exps), config=to_dict(cfg),
+                    seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed))
     summary = write_report(rows_all, out, X.meta_for(exps, extras, run_info))
     if rec is not None:
         rec.close()

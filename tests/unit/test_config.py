@@ -47,3 +47,12 @@ def test_cli_prints_whole_config_as_json():
     data = json.loads(out)
     assert data["bundle"]["phi"] == 6 and data["plan"]["lam"] == 1000.0
     assert len(data["features"]) == 23
+
+
+def test_training_validation_and_test_seeds_are_apart():
+    """Issue 10, defect 3: parameters are chosen on a validation seed used for nothing else."""
+    from reach.shared import config
+    cfg = config.Config()
+    assert len({cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed}) == 3
+    with pytest.raises(config.ConfigError, match="validation_seed"):
+        config.override(cfg, [f"babble.validation_seed={cfg.babble.test_seed}"])

@@ -1,0 +1,111 @@
+"""``reach tune``: choose the parameters on the validation goals, never on the test goals (issue 10,
+defect 3), by the fixed procedure of shared/evaluation/tuning.py, and record the choice.
+
+What it chooses, on the eight-start setup of E3b..E6 (the default configuration: |A'| = 6,
+phi = 3, lnr) learned from the training babbling (babble.seed):
+
+- the default mode's plan.goal_radius, goal_seed_waves, start_group and smooth_sigma
+  (tuning.PLAN_GRID), one at a time, each setting scored by the median end-effector distance
+  (cm) of the planner's executed reaches over the validation goals (babble.validation_seed); a
+  goal the planner cannot plan for scores as infinitely far;
+- LWLR's k and bandwidth (inverse_models.choose_lwlr; the experiments choose them again per
+  model, the same way).
+
+It writes ``tune.json`` (choice, every trial, seeds) and prints the ``--set`` overrides that
+apply the choice to an experiment run, e.g. ``reach --set plan.goal_radius=0.02 experiment all``.
+
+    python -m reach.services.evaluator.tune [--quick] [--out runs/tune]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from reach.shared import config
+from reach.shared.babbling import babble
+from reach.shared.evaluation import inverse_models, metrics, tuning
+
+
+def tune(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 100,
+         grid: dict[str, tuple] | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the choice (module docstring) through ``backend`` (experiments.LocalBackend or
+    ServiceBackend); returns the record written as tune.json."""
+    grid = dict(tuning.PLAN_GRID if grid is None else grid)
+    t0 = time.monotonic()
+    name, train_ds = backend.dataset("train", train, starts, cfg.babble.seed)
+    _, val = backend.dataset("test", validation, starts, cfg.babble.validation_seed)
+    handle = backend.learn(cfg, name)
+    q_starts = babble.start_poses(cfg, starts)
+
+    def score(settings: dict[str, Any]) -> float:
+        conf = dataclasses.replace(cfg.plan, mode="default", **settings)
+        d = []
+        for k in range(val.n_episodes):
+            target, q0 = val.goal[k], q_starts[val.start_id[k]]
+            p = backend.plan(handle, conf, target, q0)
+            if "error" in p:
+                d.append(np.inf)
+                continue
+            ex = backend.execute(p["commands"], p["commands"][0, :5])
+            d.append(100 * metrics.end_effector_distance(target, ex["final_hand"]))
+        s = float(np.median(d))
+        if progress:
+            progress(f"{settings} -> median {s:.3f} cm")
+        return s
+
+    base = {k: getattr(cfg.plan, k) for k in grid}
+    plan = tuning.one_at_a_time(base, grid, score)
+    lwlr = inverse_models.choose_lwlr(inverse_models.babbled_samples(train_ds), val.goal)
+    lwlr_rec = dict(k=lwlr["k"], bandwidth=lwlr["bandwidth"], validation_median_cm=100 * lwlr["score_m"],
+                    grid=[[k, b, 100 * s] for k, b, s in lwlr["grid"]])
+    sets = [f"plan.{k}={v}" for k, v in plan["choice"].items()] + [
+        f"eval.lwlr_k={lwlr['k']}", f"eval.lwlr_bandwidth={lwlr['bandwidth']}"]
+    version = handle.model.version if hasattr(handle, "model") else handle["version"]
+    return dict(setup=dict(starts=starts, train=train, validation_goals=val.n_episodes, dataset=name, model=version),
+                seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
+                plan=dict(plan, score_unit="median end-effector distance, cm, validation goals", configured=base),
+                lwlr=lwlr_rec, set=sets, seconds=round(time.monotonic() - t0, 1))
+
+
+def run(cfg: config.Config, home: Path, out: Path, quick: bool) -> dict[str, Any]:
+    """tune() in this process (LocalBackend); writes out/tune.json and returns its record."""
+    from reach.services.evaluator.experiments import LocalBackend
+    sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
+    rec = tune(LocalBackend(cfg, home), cfg, progress=lambda m: print("tune:", m, flush=True), **sizes)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tune.json").write_text(json.dumps(rec, indent=1))
+    return rec
+
+
+def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
+    """The choice in three lines: what was chosen, how to apply it, where the record is."""
+    return "\n".join([
+        f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
+        f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
+        f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m",
+        "apply with: reach " + " ".join(f"--set {s}" for s in rec["set"]) + " experiment ...",
+        f"record: {out / 'tune.json'}"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    from reach.services.common.cli_args import add_config_args, load_config
+    from reach.services.common.supervise import home_dir
+    p = argparse.ArgumentParser(prog="reach tune", description=__doc__.split("\n\n")[0])
+    add_config_args(p)
+    p.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
+    p.add_argument("--out", default=f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}")
+    args = p.parse_args(argv)
+    cfg = load_config(args)
+    print(summary(run(cfg, home_dir(cfg), Path(args.out), args.quick), cfg, Path(args.out)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
