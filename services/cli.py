@@ -200,6 +200,11 @@ def cmd_plan(args, cfg) -> int:
     return 0
 
 
+def _seeds(args) -> list[int] | None:
+    """--seeds 1,2,3 as a list (None when not given)."""
+    return [int(x) for x in args.seeds.split(",") if x.strip()] if getattr(args, "seeds", None) else None
+
+
 def cmd_experiment(args, cfg) -> int:
     from pathlib import Path
     from reach.services.common.supervise import home_dir
@@ -222,12 +227,13 @@ def cmd_experiment(args, cfg) -> int:
             bar.set_postfix_str(stage)
             bar.refresh()
 
-        summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress)
+        summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress,
+                             seeds=_seeds(args))
         bar.close()
         from reach.services.evaluator.report import main_table
         table = main_table(summary)
     else:
-        table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up)
+        table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up, seeds=_seeds(args))
         if table is None:
             return 1
     print(table)
@@ -246,7 +252,7 @@ def cmd_tune(args, cfg) -> int:
     return 0
 
 
-def _via_services(cfg, names, out, quick, keep_up=False):
+def _via_services(cfg, names, out, quick, keep_up=False, seeds=None):
     """Run experiments through the evaluator service, bringing the services up if needed."""
     from reach.services.common import supervise
     from reach.shared.wire import keys
@@ -257,7 +263,8 @@ def _via_services(cfg, names, out, quick, keep_up=False):
         supervise.up(cfg, sims=2)
         started = True
     try:
-        res = _call_service(cfg, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out)),
+        res = _call_service(cfg, keys.EVALUATOR_RUN, dict(experiments=names, quick=quick, out=str(out),
+                                                          **({"seeds": seeds} if seeds else {})),
                             keys.EVALUATOR_PROGRESS, "experiments", "evaluator", 12 * 3600)
         return None if res is None else res["table"]
     finally:
@@ -417,6 +424,8 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
     c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
+    c.add_argument("--seeds", help="babbling seeds to run each experiment with, e.g. 1,2,3 (the report gives "
+                                   "the spread between them; default: babble.seed)")
     c.set_defaults(fn=cmd_experiment)
 
     c = sub.add_parser("tune", help="choose the default mode's and LWLR's parameters on the validation goals")

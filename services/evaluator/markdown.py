@@ -1,5 +1,6 @@
 """The evaluator's report.md: per experiment a table (condition x method: n, distance and norm
-jerk mean/median/q1/q3, success within 1/2/5 cm, reached %), the figures, and the paper's trend
+jerk mean/median [95 % bootstrap interval]/q1/q3, success within 1/2/5 cm, reached %, failures),
+the spread between babbling seeds when a run has several, the figures, and the paper's trend
 beside ours with its verdict; and the sentence that states each trend (also in report.json).
 
 Text only: the numbers come from shared/evaluation (tables.py, trends.py).
@@ -52,6 +53,17 @@ def pct(v: Any) -> str:
     return "–" if not math.isfinite(v) else f"{100 * v:.0f} %"
 
 
+def med(summary: dict | None) -> str:
+    """A summary's median with its 95 % bootstrap interval: "0.740 [0.610, 0.880]"."""
+    if not summary:
+        return "–"
+    ci = summary.get("median_ci")
+    m = fmt(summary.get("median"))
+    if not ci or m == "–" or not all(math.isfinite(as_float(x)) for x in ci):
+        return m
+    return f"{m} [{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
 def failed_text(f: dict | None) -> str:
     """A cell's failures (tables.failures) as "total (unreachable / no path / not reached)"."""
     if not f:
@@ -101,31 +113,43 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
     if not e["table"]:
         return L + ["", f"**No results for {exp} in this run.** Paper's trend: {e.get('trend') or '(not given)'}", ""]
     L += ["", "### Results", ""]
-    head = (["condition", "method", "n", "dist mean (cm)", "median", "q1", "q3",
-             "jerk n", "jerk mean", "median", "q1", "q3"]
+    head = (["condition", "method", "n", "dist mean (cm)", "median [95 % CI]", "q1", "q3",
+             "jerk n", "jerk mean", "median [95 % CI]", "q1", "q3"]
             + [f"≤ {t:g} cm" for t in thresholds] + ["reached", "failed (unreachable / no path / not reached)"])
     body = []
     for cell in e["table"]:
         d, j = cell["distance_cm"], cell["norm_jerk"]
         body.append([cell["condition"], cell["method"], cell["n"],
-                     fmt(d["mean"]), fmt(d["median"]), fmt(d["q1"]), fmt(d["q3"]),
-                     cell.get("n_jerk", j.get("n")), fmt(j["mean"]), fmt(j["median"]), fmt(j["q1"]), fmt(j["q3"])]
+                     fmt(d["mean"]), med(d), fmt(d["q1"]), fmt(d["q3"]),
+                     cell.get("n_jerk", j.get("n")), fmt(j["mean"]), med(j), fmt(j["q1"]), fmt(j["q3"])]
                     + [pct(cell["success"].get(metrics.success_key(t))) for t in thresholds]
                     + [pct(cell["reached"]), failed_text(cell.get("failures"))])
     L += table(head, body)
     L += ["", "Jerk is scored only over reaches that happened: a planner's plan that did not reach its goal "
               "(and a path too short for a third difference) has no jerk; *jerk n* says how many were scored, "
               "*failed* counts the failures apart.", ""]
-    L += ["", "Further measures (medians; path jerk: the paper's norm jerk of the planned joint path, one point "
+    L += ["", "Further measures (medians [95 % bootstrap interval]; path jerk: the paper's norm jerk of the planned joint path, one point "
               "per fired neuron, learned planners only, not comparable with the jerk column; physical jerk on the joint angles in rad/s³, steps and path "
               "length in A' for the learned planners, overshoot past the target along the reach):", ""]
-    body = [[c["condition"], c["method"], fmt((c.get("path_jerk") or {}).get("median")),
-             fmt(c["physical_jerk"]["median"]), fmt(c["steps"]["median"]),
-             fmt(c["path_length"]["median"]), fmt(c["overshoot_cm"]["median"]), fmt(c["overshoot_cm"]["p90"]),
+    body = [[c["condition"], c["method"], med(c.get("path_jerk")),
+             med(c["physical_jerk"]), med(c["steps"]),
+             med(c["path_length"]), med(c["overshoot_cm"]), fmt(c["overshoot_cm"]["p90"]),
              fmt(c["distance_cm"]["p90"])]
             for c in e["table"]]
     L += table(["condition", "method", "path jerk per neuron (paper)", "physical jerk (rad/s³)", "steps", "path length (A')",
                 "overshoot (cm)", "overshoot p90 (cm)", "distance p90 (cm)"], body)
+    seeded = [c for c in e["table"] if c.get("seeds")]
+    if seeded:
+        seeds = list(seeded[0]["seeds"]["distance_cm"]["per_seed"])
+        L += ["", f"Spread between babbling seeds ({', '.join(seeds)}): the median per seed and the range "
+                  "(max − min) of those medians; the table above pools the seeds.", ""]
+        body = []
+        for c in seeded:
+            dd, jj = c["seeds"]["distance_cm"], c["seeds"]["norm_jerk"]
+            body.append([c["condition"], c["method"], *(fmt(dd["per_seed"].get(x)) for x in seeds), fmt(dd["range"]),
+                         *(fmt(jj["per_seed"].get(x)) for x in seeds), fmt(jj["range"])])
+        L += table(["condition", "method", *(f"dist seed {x} (cm)" for x in seeds), "dist range (cm)",
+                    *(f"jerk seed {x}" for x in seeds), "jerk range"], body)
     for t in e.get("tables") or []:
         L += ["", f"*{t.get('caption', '')}*", ""]
         L += table([str(c) for c in t.get("columns", [])], [[fmt(x) if isinstance(x, float) else x
@@ -180,6 +204,9 @@ def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
           "fired neuron (the paper's \"points along a planned trajectory\", the scale of its 0.015 lnr / "
           "0.02 par), for the learned planners only. Jerk is scored only over reaches that happened. The "
           "physical jerk in rad/s³ is in the further measures.",
+          "- **Intervals**: every median in the tables has its 95 % percentile-bootstrap interval in brackets "
+          "(1000 resamples of the cell's values, fixed seed). With several babbling seeds a cell pools them and "
+          "a second table gives each seed's median and their range.",
           f"- **Trend rule** (fixed, not tuned): over the ordered conditions, the medians are *flat* when a "
           f"Kruskal–Wallis test gives p ≥ {ALPHA} or they spread less than {100 * FLAT_REL:.0f} % of the "
           f"largest; otherwise *decreasing* / *increasing* by the sign of last − first (reported monotonic or "

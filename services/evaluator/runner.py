@@ -12,6 +12,7 @@ import numpy as np
 
 from reach.services.evaluator import experiments as X
 from reach.services.evaluator.report import main_table, write_report
+from reach.shared import config
 from reach.shared.config import Config, to_dict
 from reach.shared.evaluation import tuning
 
@@ -54,9 +55,11 @@ def default_out(names: list[str], quick: bool) -> Path:
 def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
         progress: Callable[[str, int, int], None] | None = None,
         publish: Callable[[dict], None] | None = None, sizes: dict | None = None,
-        conditions: list | None = None) -> dict[str, Any]:
+        conditions: list | None = None, seeds: list[int] | None = None) -> dict[str, Any]:
     """Run ``names`` (E1..E6, E3, all); write out/{results.jsonl, report.md, report.json, figures/,
-    recording.rrd}; return the report summary."""
+    recording.rrd}; return the report summary. seeds: babbling seeds (babble.seed) to run every
+    experiment with, one after the other (None: cfg's); every record says its ``babble_seed`` and
+    the report gives the spread between seeds."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     exps = resolve(names, quick, sizes, conditions)
@@ -89,14 +92,24 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
             if "_planned" in arrays:
                 rec.path3d(f"{ent}/{m}/planned", arrays["_planned"], COLORS.get(m, (128, 128, 128))[:3] + (120,), 0.002)
 
+    seed_list = [int(x) for x in seeds] if seeds else [cfg.babble.seed]
     for name, exp in exps.items():
-        rows, extra = X.run_experiment(backend, cfg, exp, progress=progress, emit=emit)
-        rows_all += rows
-        extras[name] = extra
+        extras[name] = {}
+        for seed in seed_list:
+            cfg_s = cfg if seed == cfg.babble.seed else config.override(cfg, [f"babble.seed={seed}"])
+
+            def emit_s(row: dict, arrays: dict, seed: int = seed) -> None:
+                row["babble_seed"] = seed
+                emit(row, arrays)
+
+            rows, extra = X.run_experiment(backend, cfg_s, exp, progress=progress, emit=emit_s)
+            rows_all += rows
+            extras[name].update(extra if len(seed_list) == 1 else
+                                {f"{c} (seed {seed})": v for c, v in extra.items()})
     results.close()
     run_info = dict(started=time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(time.time() - (time.monotonic() - t0))),
                     seconds=round(time.monotonic() - t0, 1), backend=backend.name, quick=quick,
-                    experiments=list(exps), config=to_dict(cfg),
+                    experiments=list(exps), config=to_dict(cfg), babble_seeds=seed_list,
                     seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed))
     summary = write_report(rows_all, out, X.meta_for(exps, extras, run_info))
     if rec is not None:

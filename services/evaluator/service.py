@@ -1,7 +1,7 @@
 """The evaluator service: the paper's experiments through the services.
 
     reach/evaluator/run       {experiments: ["E1", ..., "E6" | "E3" | "all"], quick?: bool, out?: dir,
-                               sizes?: {train, test}, conditions?: [...]}
+                               sizes?: {train, test}, conditions?: [...], seeds?: [int, ...]}
                               -> {out, seconds, table}   (report.md, report.json, figures/, recording.rrd)
     reach/evaluator/progress  {stage, done, total}
     reach/evaluator/metrics/<experiment>/<condition>/<test>/<method>   one message per method and test goal
@@ -25,7 +25,7 @@ from reach.shared.wire import codec, keys
 RUN = codec.Schema(required={"experiments": codec.Any_()},
                    optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0),
                              "sizes": codec.Schema(optional={"train": codec.Scalar(int, lo=1), "test": codec.Scalar(int, lo=1)}),
-                             "conditions": codec.Any_()})
+                             "conditions": codec.Any_(), "seeds": codec.Any_()})
 
 
 class EvaluatorService(Service):
@@ -71,5 +71,5 @@ class EvaluatorService(Service):
         if conditions is not None and not isinstance(conditions, list):
             raise codec.MessageError("conditions", "expected a list")
         summary = runner.run(backend, self.cfg, names, out, quick, progress=progress, publish=publish,
-                             sizes=req.get("sizes"), conditions=conditions)
+                             sizes=req.get("sizes"), conditions=conditions, seeds=req.get("seeds"))
         return dict(out=str(out), seconds=time.monotonic() - t0, table=main_table(summary))

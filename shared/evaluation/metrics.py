@@ -28,6 +28,10 @@ import numpy as np
 # A jerk needs a third difference: fewer samples than this have no jerk (NaN), not a jerk of 0
 # (a plan that never moved would otherwise score as the smoothest).
 MIN_JERK_SAMPLES = 4
+# Bootstrap intervals of medians (issue 10, defect 7): resamples and a fixed seed, so a report is
+# reproducible to the last digit.
+BOOTSTRAP_RESAMPLES = 1000
+BOOTSTRAP_SEED = 0
 
 
 def end_effector_distance(target: np.ndarray, final_hand: np.ndarray) -> float:
@@ -166,3 +170,23 @@ def summarize(values: Iterable[float | None]) -> dict[str, float]:
     out.update(mean=float(finite.mean()), median=float(med), q1=float(q1), q3=float(q3),
                p90=float(p90), std=float(finite.std()))
     return out
+
+
+def bootstrap_median_ci(values: Iterable[float | None], level: float = 0.95,
+                        resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Percentile bootstrap interval (lo, hi) of the median of ``values`` (NaN and None left out),
+    in their unit: ``resamples`` resamples with replacement drawn with numpy's default_rng(seed),
+    the (1 - level) / 2 and (1 + level) / 2 quantiles of their medians. One value: (v, v); none:
+    (NaN, NaN). 0 < level < 1."""
+    if not 0 < level < 1:
+        raise ValueError("bootstrap_median_ci: level must lie in (0, 1)")
+    v = np.array([np.nan if x is None else x for x in values], dtype=float).ravel()
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return float("nan"), float("nan")
+    if v.size == 1:
+        return float(v[0]), float(v[0])
+    rng = np.random.default_rng(seed)
+    med = np.median(v[rng.integers(0, v.size, size=(int(resamples), v.size))], axis=1)
+    lo, hi = np.quantile(med, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)

@@ -67,21 +67,56 @@ def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
     d = column(rows, "distance_m")
     reached = [r.get("reached") for r in rows if r.get("reached") is not None]
     nj = column(rows, "norm_jerk")
-    return dict(
+    out = dict(
         n=len(rows),
         n_jerk=int(np.isfinite(nj).sum()),
         failures=failures(rows),
-        distance_cm=metrics.summarize(d * 100.0),
-        norm_jerk=metrics.summarize(column(rows, "norm_jerk")),
-        path_jerk=metrics.summarize(column(rows, "path_jerk")),
-        physical_jerk=metrics.summarize(column(rows, "physical_jerk")),
-        steps=metrics.summarize(column(rows, "steps")),
-        path_length=metrics.summarize(column(rows, "path_length")),
-        overshoot_cm=metrics.summarize(column(rows, "overshoot_m", 100.0)),
+        distance_cm=summary(d * 100.0),
+        norm_jerk=summary(nj),
+        path_jerk=summary(column(rows, "path_jerk")),
+        physical_jerk=summary(column(rows, "physical_jerk")),
+        steps=summary(column(rows, "steps")),
+        path_length=summary(column(rows, "path_length")),
+        overshoot_cm=summary(column(rows, "overshoot_m", 100.0)),
         success=metrics.success_rates(d, thresholds),
         reached=(float(np.mean([bool(x) for x in reached])) if reached else None),
         n_reached_known=len(reached),
     )
+    spread = seed_spread(rows)
+    if spread:
+        out["seeds"] = spread
+    return out
+
+
+def summary(v: np.ndarray) -> dict:
+    """metrics.summarize of v plus ``median_ci``: the 95 % bootstrap interval [lo, hi] of its
+    median (metrics.bootstrap_median_ci: 1000 resamples, fixed seed)."""
+    out = metrics.summarize(v)
+    out["median_ci"] = list(metrics.bootstrap_median_ci(v))
+    return out
+
+
+# the per-seed medians a cell reports when its records come from several babbling seeds
+SEED_METRICS = (("distance_cm", "distance_m", 100.0), ("norm_jerk", "norm_jerk", 1.0))
+
+
+def seed_spread(rows: list[dict]) -> dict | None:
+    """With records from several babbling seeds (their ``babble_seed``): per metric of
+    SEED_METRICS the median per seed and the spread between seeds, ``{metric: {"per_seed":
+    {seed: median}, "min", "max", "range"}}``; None with one seed or none."""
+    seeds = sorted({r["babble_seed"] for r in rows if r.get("babble_seed") is not None})
+    if len(seeds) < 2:
+        return None
+    out = {}
+    for name, key, scale in SEED_METRICS:
+        per = {}
+        for s in seeds:
+            v = column([r for r in rows if r.get("babble_seed") == s], key, scale)
+            per[str(s)] = float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else float("nan")
+        vals = np.array([x for x in per.values() if np.isfinite(x)])
+        lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (float("nan"), float("nan"))
+        out[name] = dict(per_seed=per, min=lo, max=hi, range=hi - lo)
+    return out
 
 
 def by_experiment(results: list[dict]) -> dict[str, list[dict]]:

@@ -95,3 +95,17 @@ def test_summarize_nan_safe_and_empty():
     assert s["p90"] == pytest.approx(3.7) and s["std"] == pytest.approx(np.std([1, 2, 3, 4]))
     e = metrics.summarize([])
     assert e["n"] == 0 and all(math.isnan(e[k]) for k in ("mean", "median", "q1", "q3", "p90", "std"))
+
+
+def test_bootstrap_median_interval_is_seeded_covers_the_median_and_shrinks_with_n():
+    """Issue 10, defect 7: a 95 % percentile-bootstrap interval of the median, reproducible."""
+    rng = np.random.default_rng(5)
+    small, big = rng.normal(3.0, 1.0, 30), rng.normal(3.0, 1.0, 3000)
+    lo, hi = metrics.bootstrap_median_ci(small)
+    assert lo <= np.median(small) <= hi and (lo, hi) == metrics.bootstrap_median_ci(small)
+    blo, bhi = metrics.bootstrap_median_ci(list(big) + [None, float("nan")])
+    assert bhi - blo < (hi - lo) / 4 and blo < 3.0 + 0.1 and bhi > 3.0 - 0.1
+    assert metrics.bootstrap_median_ci([2.0]) == (2.0, 2.0)
+    assert all(math.isnan(x) for x in metrics.bootstrap_median_ci([]))
+    with pytest.raises(ValueError):
+        metrics.bootstrap_median_ci(small, level=1.0)

@@ -55,3 +55,22 @@ def test_every_method_gets_the_same_jerk_on_what_it_executed():
     assert oracle["path_jerk"] is None
     c = tables.cell([planner, oracle], (1.0,))
     assert c["path_jerk"]["n"] == 1 and c["norm_jerk"]["n"] == 2
+
+
+def test_cells_carry_median_intervals_and_the_spread_between_babbling_seeds():
+    """Defect 7: every summary has a bootstrap interval of its median; records of several
+    babbling seeds give per-seed medians and their spread."""
+    moved = np.cumsum(np.ones((20, 5)) * 0.01, axis=0) ** 2
+    rows = []
+    for s, off in ((1, 0.0), (2, 0.01), (3, 0.03)):
+        for k in range(5):
+            r = _reach("planner", moved, True, "goal")
+            r.update(distance_m=0.01 + off + 0.001 * k, babble_seed=s)
+            rows.append(r)
+    c = tables.cell(rows, (1.0,))
+    lo, hi = c["distance_cm"]["median_ci"]
+    assert lo <= c["distance_cm"]["median"] <= hi and len(c["steps"]["median_ci"]) == 2
+    sp = c["seeds"]["distance_cm"]
+    assert sp["per_seed"] == {"1": pytest.approx(1.2), "2": pytest.approx(2.2), "3": pytest.approx(4.2)}
+    assert sp["range"] == pytest.approx(3.0)
+    assert "seeds" not in tables.cell(rows[:5], (1.0,))
