@@ -418,7 +418,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--json", action="store_true")
     c.set_defaults(fn=cmd_plan)
 
-    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
+    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D) or all")
     c.add_argument("names", nargs="+", metavar="NAME")
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")

@@ -55,14 +55,15 @@ class Experiment:
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
-                 "bundle.variant": "", "train_size": "train", "test_set": ""}.get(self.variable, self.variable)
+                 "bundle.variant": "", "train_size": "train", "test_set": "",
+                 "bundle.eta_D": "eta_D"}.get(self.variable, self.variable)
         if self.variable == "map.resolution_factor":
             return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
         return f"{short}={c}" if short else str(c)
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E5b, eta_D) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -87,6 +88,10 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["ae.latent_dim=6", "bundle.phi=3"],
                          "same error; fix jerkiest, par jerkier than lnr (mean jerk 0.015 lnr, 0.02 par)",
                          {"distance": "flat", "jerk": {"order": ["lnr", "par", "fix"]}}, **eight),
+        "E5b": Experiment("E5b", "Varying the Hebbian rate eta_D of eq. 1 (beyond the paper's figures)", 8,
+                          "bundle.eta_D", [1.0, 0.1, 0.01], ["ae.latent_dim=6", "bundle.phi=3"],
+                          "the paper says only that eta_D is small; we use 1, which sets how large the summed weights "
+                          "F at hubs become (the reason given for replacing eq. 3 in the default mode)", {}, **eight),
         "E6": Experiment("E6", "Generalization: held-out starts, off-arc goals (beyond the paper)", 8, "test_set",
                          ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "

@@ -37,12 +37,13 @@ def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     if names == ["all"]:
         return exps
     out = {}
+    by_upper = {k.upper(): k for k in exps}  # E3a, E5b: names are case-insensitive
     for n in names:
         key = n.upper()
         if key == "E3":
             out.update({"E3a": exps["E3a"], "E3b": exps["E3b"]})
-        elif key in exps:
-            out[key] = exps[key]
+        elif key in by_upper:
+            out[by_upper[key]] = exps[by_upper[key]]
         else:
             raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, all")
     return out
