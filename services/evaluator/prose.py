@@ -1,0 +1,125 @@
+"""The results prose, generated from report.json so that it cannot drift from the numbers (issue
+10, defect 6): per experiment the paper's trend, each learned method's computed trends (direction,
+monotone or not, the medians, the verdict) and where the planner stands against the learned
+baselines; a markdown block between the markers the README includes it with.
+
+    python -m reach.services.evaluator.prose runs/X/report.json             # print the block
+    python -m reach.services.evaluator.prose runs/X/report.json --into README.md   # replace it there
+
+Text only; every number comes from report.json (services/evaluator/report.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from reach.services.evaluator.markdown import fmt, med
+from reach.shared.evaluation.tables import as_float
+
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+BASELINES = ("nn", "lwlr")  # the learned baselines the planner is held against
+METRIC_WORDS = {"distance": "end-effector distance", "jerk": "executed norm jerk",
+                "path_jerk": "per-neuron path jerk"}
+
+
+def _trend_text(t: dict) -> str:
+    if t.get("direction") is None:
+        return f"{METRIC_WORDS.get(t['metric'], t['metric'])}: no data"
+    meds = " → ".join(fmt(m) for m in t["medians"])
+    unit = " cm" if t["metric"] == "distance" else ""
+    d = t["direction"]
+    shape = d if d in ("flat", "non-monotonic") else f"{d}, {'monotone' if t.get('monotonic') else 'not monotone'}"
+    return (f"{METRIC_WORDS.get(t['metric'], t['metric'])} {shape} ({meds}{unit}; Kruskal–Wallis p = "
+            f"{t['kruskal_p']:.2g}); paper: {t['expect_text']} → **{t['verdict']}**")
+
+
+def _versus(e: dict) -> list[str]:
+    """Per condition, the planner's median distance against each learned baseline's."""
+    cells = {(c["condition"], c["method"]): c for c in e.get("table", [])}
+    out = []
+    for cond in e.get("conditions", []):
+        p = cells.get((cond, "planner"))
+        if p is None:
+            continue
+        pm = as_float(p["distance_cm"]["median"])
+        parts = []
+        for b in BASELINES:
+            c = cells.get((cond, b))
+            if c is None:
+                continue
+            bm = as_float(c["distance_cm"]["median"])
+            if not (math.isfinite(pm) and math.isfinite(bm)):
+                continue
+            if pm > bm:
+                how = f"planner loses by {fmt(pm - bm)} cm" + (f" ({pm / bm:.1f}×)" if bm > 0 else "")
+            else:
+                how = f"planner wins by {fmt(bm - pm)} cm"
+            parts.append(f"{b} {med(c['distance_cm'])} cm: {how}")
+        if parts:
+            out.append(f"  - {cond}: planner {med(p['distance_cm'])} cm; " + "; ".join(parts) + ".")
+    return out
+
+
+def render(report: dict) -> str:
+    """The markdown block (markers included) for the report.json content ``report``."""
+    run = (report.get("meta") or {}).get("run") or {}
+    L = [BEGIN, "",
+         f"*Generated from report.json by `python -m reach.services.evaluator.prose` (run started "
+         f"{run.get('started', '?')}, {run.get('seconds', '?')} s, backend {run.get('backend', '?')}"
+         f"{', quick sizes' if run.get('quick') else ''}); do not edit by hand. Medians with 95 % bootstrap "
+         f"intervals; verdicts by the report's fixed trend rule.*", ""]
+    for s in run.get("seeds") or []:
+        L.append(f"- seed {s['seed']}: {s['role']}")
+    if run.get("seeds"):
+        L.append("")
+    tally: dict[str, int] = {}
+    for exp, e in (report.get("experiments") or {}).items():
+        L.append(f"**{exp}: {e.get('title', exp)}.** Paper: {e.get('trend') or '(not given)'}")
+        if not e.get("table"):
+            L += ["", "No results in this run.", ""]
+            continue
+        L.append("")
+        for meth, tr in (e.get("trends") or {}).items():
+            for t in tr.values():
+                tally[t["verdict"]] = tally.get(t["verdict"], 0) + 1
+            L.append(f"- {meth}: " + "; ".join(_trend_text(t) for t in tr.values()) + ".")
+        vs = _versus(e)
+        if vs:
+            L += ["- planner against the learned baselines (median distance):"] + vs
+        L.append("")
+    if tally:
+        L.append("Verdicts over all experiments: " + ", ".join(f"{v} {k}" for k, v in sorted(tally.items())) + ".")
+        L.append("")
+    L.append(END)
+    return "\n".join(L)
+
+
+def splice(text: str, block: str) -> str:
+    """``text`` with the part between BEGIN and END (markers included) replaced by ``block``;
+    ValueError when the markers are missing or out of order."""
+    i, j = text.find(BEGIN), text.find(END)
+    if i < 0 or j < i:
+        raise ValueError(f"no {BEGIN} ... {END} block in the text")
+    return text[:i] + block + text[j + len(END):]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m reach.services.evaluator.prose", description=__doc__.split("\n\n")[0])
+    p.add_argument("report", help="report.json of a run")
+    p.add_argument("--into", help="a markdown file whose results block to replace (else: print the block)")
+    args = p.parse_args(argv)
+    block = render(json.loads(Path(args.report).read_text()))
+    if args.into:
+        f = Path(args.into)
+        f.write_text(splice(f.read_text(), block))
+    else:
+        print(block)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,47 @@
+"""The results prose generated from report.json (services/evaluator/prose.py): issue 10, defect 6."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from reach.services.evaluator import prose
+from reach.services.evaluator.markdown import fmt
+from reach.shared.evaluation import tables
+
+from test_report import synthetic_meta, synthetic_results
+
+
+def report_of(rows):
+    meta = synthetic_meta("decreasing")
+    meta["run"].update(started="now", seconds=1.0, backend="local",
+                       seeds=[dict(seed=1, role="training"), dict(seed=3001, role="test")])
+    e, _ = tables.experiment("E3a", rows, meta["experiments"]["E3a"], (1.0, 2.0, 5.0))
+    return {"meta": meta, "experiments": {"E3a": e}}
+
+
+def test_prose_states_the_computed_verdicts_and_medians_and_the_planner_against_baselines():
+    rows = synthetic_results()
+    for r in [r for r in rows if r["method"] == "oracle"]:
+        b = copy.deepcopy(r)
+        b.update(method="lwlr", distance_m=r["distance_m"] * 100)  # far worse than the planner
+        rows.append(b)
+    rep = report_of(rows)
+    text = prose.render(rep)
+    assert text.startswith(prose.BEGIN) and text.rstrip().endswith(prose.END)
+    t = rep["experiments"]["E3a"]["trends"]["planner"]["distance"]
+    assert " → ".join(fmt(m) for m in t["medians"]) in text and f"**{t['verdict']}**" in text
+    assert ("not monotone" in text) or ("monotone" in text)
+    assert "planner wins by" in text and "seed 3001: test" in text
+    # the prose follows the numbers: flip a verdict in the report and the text changes with it
+    rep["experiments"]["E3a"]["trends"]["planner"]["distance"]["verdict"] = "disagrees"
+    assert "**disagrees**" in prose.render(rep)
+
+
+def test_splice_replaces_only_the_block():
+    text = f"intro\n{prose.BEGIN}\nold\n{prose.END}\noutro\n"
+    out = prose.splice(text, f"{prose.BEGIN}\nnew\n{prose.END}")
+    assert out == f"intro\n{prose.BEGIN}\nnew\n{prose.END}\noutro\n"
+    with pytest.raises(ValueError):
+        prose.splice("no markers", "x")
