@@ -4,7 +4,8 @@
 goal) into
 
 - ``report.md``: per experiment a table (condition x method: n, distance and norm jerk
-  mean/median/q1/q3, success within 1/2/5 cm, reached %), the figures, and the paper's trend
+  mean/median [95 % bootstrap interval]/q1/q3, success within 1/2/5 cm, reached %, failures), the
+  figures, and the paper's trend
   beside ours, with a verdict "agrees" / "disagrees" computed from the numbers (markdown.py);
 - ``figures/<exp>_box.png`` (like Fig. 7a/b): box plots of norm jerk and distance per condition,
   the methods side by side; ``figures/<exp>_vs_y.png`` (like Fig. 7c/d): binned mean and std of
@@ -71,8 +72,10 @@ def write_report(results: list[dict], out_dir: Path, meta: dict) -> dict:
     The summary (also report.json) is ``{"meta": ..., "experiments": {exp: {"title", "trend",
     "variable", "conditions", "methods", "notes", "table": [cell, ...], "trends": {method:
     {"distance": trend, "jerk": trend}}, "figures": {...}}}}`` with one cell per condition x
-    method: n, distance_cm / norm_jerk / physical_jerk / steps / path_length / overshoot_cm
-    summaries (mean, median, q1, q3, p90, std, n, n_nan), success fractions, reached fraction.
+    method: n, n_jerk (reaches whose jerk was scored), failures (counted apart), distance_cm /
+    norm_jerk (executed) / path_jerk (per neuron, planned) / physical_jerk / steps / path_length /
+    overshoot_cm summaries (mean, median, median_ci (95 % bootstrap), q1, q3, p90, std, n, n_nan),
+    success fractions, reached fraction, and with several babbling seeds their spread (seeds).
     Numbers that are NaN appear as None.
     """
     out_dir = Path(out_dir)
@@ -106,7 +109,7 @@ def write_report(results: list[dict], out_dir: Path, meta: dict) -> dict:
 
 def main_table(report_json: dict | str | Path) -> str:
     """A short text table: experiment, condition, then mean distance (cm) / mean norm jerk per
-    method (planner, faithful, oracle, replay); "-" where a method did not run.
+    method (scoring.METHODS); "-" where a method did not run.
     ``report_json``: the summary dict of :func:`write_report` or a path to report.json."""
     rep = report_json if isinstance(report_json, dict) else json.loads(Path(report_json).read_text())
     exps = rep.get("experiments", {})

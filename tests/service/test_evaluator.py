@@ -7,9 +7,11 @@ import pytest
 from reach.services.common.zenoh_io import call, wait_alive
 from reach.services.evaluator import runner
 from reach.services.evaluator.experiments import LocalBackend
+from reach.shared.evaluation.scoring import METHODS
 from reach.shared.wire import codec, keys
 
 SIZES = {"train": 48, "test": 4}
+N_METHODS = len(METHODS)  # planner, faithful, oracle, replay, faithful-group, nn, lwlr
 
 
 def rows(path):
@@ -32,14 +34,14 @@ def test_services_and_local_give_the_same_numbers(procs, session, cfg, tmp_path)
     sub.undeclare()
     assert "E5" in res["table"] and (out / "report.md").exists() and (out / "report.json").exists()
     assert any((out / "figures").glob("*.png"))
-    assert len(metrics) == SIZES["test"] * 4 and metrics[0].startswith("reach/evaluator/metrics/E5/lnr/")
+    assert len(metrics) == SIZES["test"] * N_METHODS and metrics[0].startswith("reach/evaluator/metrics/E5/lnr/")
     local = tmp_path / "local"
     runner.run(LocalBackend(cfg, tmp_path / "home-local"), cfg, ["E5"], local, True, sizes=SIZES, conditions=["lnr"])
     a, b = rows(out), rows(local)
-    assert len(a) == len(b) == SIZES["test"] * 4
+    assert len(a) == len(b) == SIZES["test"] * N_METHODS
     for ra, rb in zip(a, b):
         assert (ra["method"], ra["test"]) == (rb["method"], rb["test"])
-        for k in ("distance_m", "norm_jerk", "steps", "reached"):
+        for k in ("distance_m", "norm_jerk", "path_jerk", "steps", "reached"):
             if isinstance(ra[k], float):
                 assert ra[k] == pytest.approx(rb[k], rel=1e-9, abs=1e-12), (k, ra, rb)
             else:

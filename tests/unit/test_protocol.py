@@ -44,15 +44,17 @@ def test_score_and_failed_records():
     r = scoring.score("planner", "E1", "d=3", 2, np.array([0.2, 0.03, 0.0]), np.zeros(5), ex, path, cmd,
                       np.zeros(5), np.ones(5), 0.05, np.zeros(3), steps=5, path_latent=np.array([[0.0, 0], [3, 4]]),
                       reached=True)
-    assert list(r) == ["experiment", "condition", "method", "test", "goal", "distance_m", "norm_jerk",
-                       "physical_jerk", "steps", "path_length", "overshoot_m", "reached"]
+    assert list(r) == ["experiment", "condition", "method", "test", "goal", "distance_m", "norm_jerk", "path_jerk",
+                       "physical_jerk", "steps", "path_length", "overshoot_m", "reached", "reason", "jerk_scored"]
+    # issue 10: norm_jerk on the executed commands, path_jerk on the planned path (the same here)
     assert r["distance_m"] == pytest.approx(0.03) and r["norm_jerk"] == pytest.approx(0.06)
+    assert r["path_jerk"] == pytest.approx(0.06) and r["jerk_scored"] is True
     assert r["physical_jerk"] == pytest.approx(0.06 / 0.05**3) and r["path_length"] == pytest.approx(5.0)
     assert r["overshoot_m"] > 0 and r["steps"] == 5 and r["reached"] is True
     f = scoring.failed("faithful", "E1", "d=3", 2, np.array([0.2, 0.0, 0.0]), "no learned hand near")
     assert f["reached"] is False and f["distance_m"] is None and f["error"] == "no learned hand near"
     assert set(r) | {"error"} == set(f)
-    assert scoring.METHODS == ("planner", "faithful", "oracle", "replay")
+    assert scoring.METHODS == ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr")
 
 
 def test_test_sets():
