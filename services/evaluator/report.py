@@ -5,8 +5,7 @@ goal) into
 
 - ``report.md``: per experiment a table (condition x method: n, distance and norm jerk
   mean/median [95 % bootstrap interval]/q1/q3, success within 1/2/5 cm, reached %, failures), the
-  figures, and the paper's trend
-  beside ours, with a verdict "agrees" / "disagrees" computed from the numbers (markdown.py);
+  figures, and the paper's trend beside ours, with a verdict "agrees" / "disagrees" computed from the numbers (markdown.py);
 - ``figures/<exp>_box.png`` (like Fig. 7a/b): box plots of norm jerk and distance per condition,
   the methods side by side; ``figures/<exp>_vs_y.png`` (like Fig. 7c/d): binned mean and std of
   both against the goal's y, one line per condition, for the planner (figures.py);
