@@ -76,7 +76,7 @@ def box(path: Path, exp: str, title: str, variable: str, conds: list[str], metho
     for ax, (metric, letter) in zip(axes, (("jerk", "a"), ("distance", "b"))):
         key, scale, unit, label = METRICS[metric]
         data = {(c, m): column(by.get((c, m), []), key, scale) for c in conds for m in methods}
-        ylabel = "norm jerk (unitless)" if metric == "jerk" else f"distance ({unit})"
+        ylabel = "norm jerk, executed (unitless)" if metric == "jerk" else f"distance ({unit})"
         logs[metric] = _box_panel(ax, conds, methods, data, ylabel, f"({letter}) {label.capitalize()}")
         ax.set_xlabel(variable)
     handles = [Patch(facecolor=COLORS.get(m, "grey"), alpha=0.75, label=m) for m in methods]
