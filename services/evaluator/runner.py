@@ -85,7 +85,8 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
             base = f"{row['experiment']}/{row['condition']}"
             m = row["method"]
             rec.scalar(f"metrics/{base}/{m}/distance_cm", 100 * row["distance_m"])
-            rec.scalar(f"metrics/{base}/{m}/norm_jerk", row["norm_jerk"])
+            if row.get("norm_jerk") is not None:  # a failed plan has no jerk (scoring.py)
+                rec.scalar(f"metrics/{base}/{m}/norm_jerk", row["norm_jerk"])
             ent = f"world/tests/{base}/{row['test']}"
             rec.point(f"{ent}/target", np.asarray(row["goal"]), (255, 40, 40, 255), 0.006)
             if "_executed" in arrays:
