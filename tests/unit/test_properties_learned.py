@@ -125,13 +125,20 @@ def test_default_moves_only_after_the_wavefront_reached_the_start(learned):
     assert stopped_at_start >= len(learned.pairs) // 3  # 7 of 12 when written
 
 
-def test_faithful_first_move_not_before_the_activity_can_have_reached(learned):
-    """Faithful mode (eq. 3, K updates per step): after t updates beta is non-zero only within
+# How many plans must move for the test to mean anything. Faithful mode's single goal neuron (the
+# paper's, issue 10) leaves most starts of this small map without a path (1 of 12 moved when
+# written); the graded group of faithful-group moved in more than 3.
+MIN_MOVED = {"faithful": 1, "faithful-group": 3}
+
+
+@pytest.mark.parametrize("mode", ["faithful", "faithful-group"])
+def test_faithful_first_move_not_before_the_activity_can_have_reached(learned, mode):
+    """Faithful modes (eq. 3, K updates per step): after t updates beta is non-zero only within
     t - 1 hops of the goal, so a move needs first_move_update >= the start's hop distance to the
     goal group (BFS). Plans that never move are allowed (the paper's failure modes), but some
     must move for the test to mean anything."""
     B = learned.rp.model.B
-    conf = dataclasses.replace(learned.cfg.plan, mode="faithful")
+    conf = dataclasses.replace(learned.cfg.plan, mode=mode)
     moved = []
     for s0, g1, _, _ in learned.pairs:
         p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0])
@@ -143,11 +150,11 @@ def test_faithful_first_move_not_before_the_activity_can_have_reached(learned):
             moved.append((res.first_move_update, hop))
         else:
             assert res.first_move_update == -1
-    print("\nfaithful (first_move_update, hops):", moved)
-    assert len(moved) >= 3
+    print(f"\n{mode} (first_move_update, hops):", moved)
+    assert len(moved) >= MIN_MOVED[mode]
 
 
-@pytest.mark.parametrize("mode", ["default", "faithful"])
+@pytest.mark.parametrize("mode", ["default", "faithful", "faithful-group"])
 def test_planned_paths_follow_synapses(learned, mode):
     """Every move a -> b of a plan is a synapse (B[a, b] > 0); default mode's path is also a
     shortest one in synapse hops between its ends (BFS)."""
