@@ -65,8 +65,8 @@ def tune(backend, cfg: config.Config, starts: int = 8, train: int = 2400, valida
     lwlr = inverse_models.choose_lwlr(inverse_models.babbled_samples(train_ds), val.goal)
     lwlr_rec = dict(k=lwlr["k"], bandwidth=lwlr["bandwidth"], validation_median_cm=100 * lwlr["score_m"],
                     grid=[[k, b, 100 * s] for k, b, s in lwlr["grid"]])
-    sets = [f"plan.{k}={v}" for k, v in plan["choice"].items()] + [
-        f"eval.lwlr_k={lwlr['k']}", f"eval.lwlr_bandwidth={lwlr['bandwidth']}"]
+    # LWLR needs no override: with eval.lwlr_choose the experiments choose it per model the same way
+    sets = [f"plan.{k}={v}" for k, v in plan["choice"].items()]
     version = handle.model.version if hasattr(handle, "model") else handle["version"]
     return dict(setup=dict(starts=starts, train=train, validation_goals=val.n_episodes, dataset=name, model=version),
                 seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
