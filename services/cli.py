@@ -242,6 +242,11 @@ def plan(cfg, target, start=None, mode=None, execute=False, as_json=False, scene
     return 0
 
 
+def _seeds(args) -> list[int] | None:
+    """--seeds 1,2,3 as a list (None when not given)."""
+    return [int(x) for x in args.seeds.split(",") if x.strip()] if getattr(args, "seeds", None) else None
+
+
 def cmd_experiment(args, cfg) -> int:
     from pathlib import Path
     from reach.services.common.supervise import home_dir
@@ -264,12 +269,13 @@ def cmd_experiment(args, cfg) -> int:
             bar.set_postfix_str(stage)
             bar.refresh()
 
-        summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress)
+        summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress,
+                             seeds=_seeds(args))
         bar.close()
         from reach.services.evaluator.report import main_table
         table = main_table(summary)
     else:
-        table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up)
+        table = _via_services(cfg, names, out, args.quick, keep_up=args.keep_up, seeds=_seeds(args))
         if table is None:
             return 1
     print(table)
@@ -292,7 +298,18 @@ def _is_experiment(name: str) -> bool:
     return True
 
 
-def _via_services(cfg, names, out, quick, keep_up=False):
+def cmd_tune(args, cfg) -> int:
+    """Choose parameters on the validation goals (services/evaluator/tune.py), in this process."""
+    import time
+    from pathlib import Path
+    from reach.services.common.supervise import home_dir
+    from reach.services.evaluator import tune
+    out = Path(args.out or f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
+    print(tune.summary(tune.run(cfg, home_dir(cfg), out, args.quick), cfg, out))
+    return 0
+
+
+def _via_services(cfg, names, out, quick, keep_up=False, seeds=None):
     """Run experiments through the evaluator service, bringing the services up if needed."""
     from reach.client import NoService, connect
     from reach.services.common import supervise
@@ -306,7 +323,7 @@ def _via_services(cfg, names, out, quick, keep_up=False):
         with connect(cfg) as c:
             bar, progress = _progress_bar("experiments")
             try:
-                return c.experiment(names, quick, str(out), progress=progress)["table"]
+                return c.experiment(names, quick, str(out), progress=progress, seeds=seeds)["table"]
             except NoService as e:
                 print(f"reach: {e}", file=sys.stderr)
                 return None
@@ -467,13 +484,20 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--margin", type=float, help="planning clearance (m), overrides the scene file's")
     c.set_defaults(fn=cmd_plan)
 
-    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
+    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D) or all")
     c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(_experiment_names, _is_experiment))
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
     c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
+    c.add_argument("--seeds", help="babbling seeds to run each experiment with, e.g. 1,2,3 (the report gives "
+                                   "the spread between them; default: babble.seed)")
     c.set_defaults(fn=cmd_experiment)
+
+    c = sub.add_parser("tune", help="choose the default mode's and LWLR's parameters on the validation goals")
+    c.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
+    c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
+    c.set_defaults(fn=cmd_tune)
 
     c = sub.add_parser("view", help="open a run's recording in the rerun viewer, or the live stream")
     c.add_argument("run", nargs="?", help="run folder or .rrd file (default: connect to the live proxy)")

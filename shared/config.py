@@ -161,8 +161,13 @@ class TaskConf:
 class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
-    seed: int = 1
-    test_seed: int = 1001
+    seed: int = 1  # the training babbling
+    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation
+    # goals, the results are reported on the test goals, never looked at while choosing. The plan
+    # defaults were chosen on goals of seed 1001, so 1001 is the validation seed and the test
+    # seed is a fresh one.
+    test_seed: int = 3001
+    validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
     via_sigma: float = 0.25  # rad, spread of the random via-point offsets
     test_goals_one_start: int = 300
@@ -213,7 +218,7 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: Literal["default", "faithful"] = field(default="default", metadata=meta(label="mode"))
+    mode: Literal["default", "faithful", "faithful-group"] = field(default="default", metadata=meta(label="mode"))
     eta_B: float = field(default=0.1, metadata=bound(0.0))
     tau_B: float = field(default=1.0e3, metadata=bound(1e-9, unit="s"))  # > 0
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
@@ -262,6 +267,12 @@ class EvalConf:
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
     off_arc_offsets: tuple[float, ...] = (0.03, -0.03)  # E6: m above/below, inside/outside
     seed: int = 7
+    # LWLR inverse-model baseline (shared/evaluation/inverse_models.py): k nearest babbled
+    # samples, Gaussian width in m
+    lwlr_k: int = 32
+    lwlr_bandwidth: float = 0.01
+    lwlr_choose: bool = True  # choose lwlr_k / lwlr_bandwidth per model on the validation goals
+    validation_goals: int = 100  # goals of the validation set (babble.validation_seed)
 
 
 @dataclass
@@ -399,6 +410,9 @@ def validate(cfg: Config) -> None:
             spec.check(getattr(section, name), f"{sec.name}.{name}")
     if len(cfg.robot.kp) != 5 or len(cfg.robot.kv) != 5:
         raise ConfigError("robot.kp/kv: need 5 gains (J0..J4)")
+    if len({cfg.babble.seed, cfg.babble.test_seed, cfg.babble.validation_seed}) != 3:
+        raise ConfigError("babble.seed, babble.test_seed and babble.validation_seed must differ "
+                          "(training, testing and choosing parameters use separate goals)")
     if cfg.babble.starts not in (1, cfg.task.n_starts):
         raise ConfigError(f"babble.starts: 1 or {cfg.task.n_starts}")
 

@@ -2,15 +2,17 @@
 through the real services over Zenoh. Both backends call the same functional core with the same
 seeds, so they give the same numbers (tests/service/test_evaluator.py).
 
-Per test goal and condition, four methods on the same goals (shared/evaluation/scoring.py):
-the default planner, the faithful Alg. 2, the oracle (the test set's own IK + minimum-jerk
-trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
-every method's commands in the sim; norm jerk is computed on the planned joint trajectory (planner
-and faithful: the joint path they command, one point per fired neuron, the paper's "points along
-a planned trajectory"; default mode after its smoothing; oracle/replay: their commands at dt),
-normalised with the model's min-max of the commanded joint positions, unit step
-(shared/evaluation/metrics.py); physical jerk (rad/s^3) on the executed commands. The test sets
-are in shared/evaluation/test_sets.py.
+Per test goal and condition, every method on the same goals (shared/evaluation/scoring.py):
+the default planner, the faithful Alg. 2 (one goal neuron) and its graded-goal-group variant, the
+oracle (the test set's own IK + minimum-jerk trajectory) and the replay baseline (shared/evaluation/replay.py). Distances come from executing
+every method's commands in the sim; norm jerk is computed on what the arm executed, the commanded
+joint positions every task.dt, for every method alike, normalised with the model's min-max of the
+commanded joint positions, unit step (shared/evaluation/metrics.py); the learned planners also get
+the paper's per-neuron norm jerk of their planned joint path (path_jerk: one point per fired
+neuron, default mode after its smoothing); physical jerk (rad/s^3) on the executed commands. The
+test sets are in shared/evaluation/test_sets.py. Two learned baselines fitted on the same
+babbled samples the model learned from, no oracle (shared/evaluation/inverse_models.py): the NN
+and the LWLR inverse model, each a minimum-jerk move from the test start executed in the sim.
 """
 
 from __future__ import annotations
@@ -27,13 +29,16 @@ from reach.shared.babbling import babble
 from reach.shared import config
 from reach.shared.body import features
 from reach.shared.planning import goals
-from reach.shared.evaluation import obstacle_scenes, replay, scoring, test_sets
+from reach.shared.evaluation import inverse_models, obstacle_scenes, replay, scoring, test_sets
 from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under its old name here
 from reach.shared.config import Config
 from reach.shared.errors import ReachError
 from reach.shared.learning.dataset import Dataset
 
 log = logging.getLogger("reach.evaluator")
+
+# (plan.mode, method) of the learned planners the evaluator runs on every test goal
+PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"))
 
 
 @dataclass
@@ -52,15 +57,15 @@ class Experiment:
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
-                 "bundle.variant": "", "train_size": "train", "test_set": "", "scene": ""}.get(self.variable,
-                                                                                              self.variable)
+                 "bundle.variant": "", "train_size": "train", "test_set": "", "scene": "",
+                 "bundle.eta_D": "eta_D"}.get(self.variable, self.variable)
         if self.variable == "map.resolution_factor":
             return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
         return f"{short}={c}" if short else str(c)
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 (and E8, obstacles) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E5b, eta_D; E8, obstacles) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -85,6 +90,10 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["ae.latent_dim=6", "bundle.phi=3"],
                          "same error; fix jerkiest, par jerkier than lnr (mean jerk 0.015 lnr, 0.02 par)",
                          {"distance": "flat", "jerk": {"order": ["lnr", "par", "fix"]}}, **eight),
+        "E5b": Experiment("E5b", "Varying the Hebbian rate eta_D of eq. 1 (beyond the paper's figures)", 8,
+                          "bundle.eta_D", [1.0, 0.1, 0.01], ["ae.latent_dim=6", "bundle.phi=3"],
+                          "the paper says only that eta_D is small; we use 1, which sets how large the summed weights "
+                          "F at hubs become (the reason given for replacing eq. 3 in the default mode)", {}, **eight),
         "E6": Experiment("E6", "Generalization: held-out starts, off-arc goals (beyond the paper)", 8, "test_set",
                          ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "
@@ -138,7 +147,7 @@ class LocalBackend:
             if scene is None:
                 raise
             return dict(error=e.code, message=str(e))
-        return dict(reached=rp.reached, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
+        return dict(reached=rp.reached, reason=rp.reason, steps=rp.steps, commands=rp.commands, predicted_hand=rp.predicted_hand,
                     path_q=rp.planned_q, path_latent=rp.path_latent, model=handle.model.version,
                     timing_ms=dict(rp.timing_ms), inhibited=rp.inhibited)
 
@@ -203,7 +212,7 @@ class ServiceBackend:
             raise
         if out["model"] != handle["version"]:
             raise RuntimeError(f"planner answered with model {out['model']}, expected {handle['version']}")
-        return dict(reached=out["reached"], steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
+        return dict(reached=out["reached"], reason=out.get("reason"), steps=out["steps"], commands=out["commands"], path_q=out["path_q"],
                     predicted_hand=out["predicted_hand"], path_latent=out["path_latent"], model=out["model"],
                     timing_ms=out["timing_ms"])
 
@@ -231,8 +240,11 @@ class ServiceBackend:
 
 def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
-                  emit: Callable[[dict], None] | None = None, handle: Any = None) -> tuple[list[dict], dict]:
-    """All four methods on every test goal of one condition; returns (rows, model metrics)."""
+                  emit: Callable[[dict], None] | None = None, handle: Any = None,
+                  validation: Dataset | None = None) -> tuple[list[dict], dict]:
+    """Every method on every test goal of one condition; returns (rows, model metrics and the
+    parameters chosen on the validation goals). validation: the goals of babble.validation_seed
+    that LWLR's k and bandwidth are chosen on (cfg.eval.lwlr_choose; None: the configured ones)."""
     from reach.shared.body import kinematics
     label = exp.label(cond)
     if handle is None:
@@ -240,11 +252,17 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         handle = backend.learn(ccfg, dataset)
     lo, hi = backend.model_norm(handle)
     dt = cfg.task.dt
+    babbled = inverse_models.babbled_samples(train)
+    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth, chosen_on=None)
+    if cfg.eval.lwlr_choose and validation is not None:
+        lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
+        lwlr["chosen_on"] = f"{validation.n_episodes} validation goals, seed {cfg.babble.validation_seed}"
     rows = []
     for k in range(test.n_episodes):
+        first = len(rows)
         target, q0 = test.goal[k], q_test_starts[test.start_id[k]]
         start_hand = kinematics.fk_hand(q0)
-        for mode, method in (("default", "planner"), ("faithful", "faithful")):
+        for mode, method in PLANNER_METHODS:
             conf = dataclasses.replace(cfg.plan, mode=mode)
             p = backend.plan(handle, conf, target, q0)
             if "error" in p:
@@ -252,26 +270,43 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
                 continue
             ex = backend.execute(p["commands"], p["commands"][0, :5])
             rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi,
-                                      dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
+                                      dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"]),
+                                      p.get("reason")))
             rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"])
         # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
         ocmd = test.episode(k)[:, features.MOTOR]
         ex = dict(hand=test.episode_hand(k), final_hand=test.episode_hand(k)[-1])
-        rows.append(scoring.score("oracle", exp.name, label, k, target, q0, ex, ocmd[:, :5], ocmd, lo, hi, dt,
+        rows.append(scoring.score("oracle", exp.name, label, k, target, q0, ex, None, ocmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
         # replay: nearest babbled trajectory, from the test start
         j = replay.choice(train, q_train_starts, q0, target)
         rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
         ex = backend.execute(rcmd, q0)
-        rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, rcmd[:, :5], rcmd, lo, hi, dt,
+        rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, None, rcmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
-        for r in rows[-4:]:
+        # learned inverse models on the babbled samples: a joint goal, a minimum-jerk move from q0
+        for method, q_goal in (("nn", inverse_models.nn_goal(babbled, target)),
+                               ("lwlr", inverse_models.lwlr_goal(babbled, target, lwlr["k"], lwlr["bandwidth"]))):
+            icmd = inverse_models.commands(q0, q_goal, cfg)
+            ex = backend.execute(icmd, q0)
+            rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, None, icmd, lo, hi, dt,
+                                      start_hand))
+            rows[-1].update(_executed=ex["hand"])
+        for r in rows[first:]:
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
             if emit:
                 emit(r, arrays)
-    return rows, backend.model_metrics(handle)
+    mm = dict(backend.model_metrics(handle))
+    mm.update(lwlr_k=lwlr["k"], lwlr_bandwidth=lwlr["bandwidth"], lwlr_val_cm=(
+        100 * lwlr["score_m"] if "score_m" in lwlr else None))
+    return rows, mm
+
+
+# per condition: the model's metrics (Table I) and the parameters chosen on the validation goals
+EXTRA_KEYS = ("test_rmse", "test_explained_variance", "n_neurons", "n_connected", "n_synapses", "seconds_total",
+              "lwlr_k", "lwlr_bandwidth", "lwlr_val_cm")
 
 
 def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[str, int, int], None] | None = None,
@@ -282,6 +317,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
         return run_obstacles(backend, cfg, exp, progress, emit)
     seed, tseed = cfg.babble.seed, cfg.babble.test_seed
     tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
+    # the validation goals (on the arc, from the babbled starts): parameter choices only
+    n_val = min(cfg.eval.validation_goals, exp.test)
+    _, validation = backend.dataset("test", n_val, exp.starts, cfg.babble.validation_seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
     for ts in test_sets.for_variable(exp.variable):
@@ -304,10 +342,10 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
                 handle = backend.learn(ccfg, ds_name)
         else:
             test, q_test = tests[test_sets.ON_ARC.label]
-        r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle)
+        r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle,
+                              validation)
         rows += r
-        extra[exp.label(cond)] = {k: mm.get(k) for k in ("test_rmse", "test_explained_variance", "n_neurons",
-                                                          "n_connected", "n_synapses", "seconds_total")}
+        extra[exp.label(cond)] = {k: mm.get(k) for k in EXTRA_KEYS}
     if progress:
         progress(exp.name, total, total)
     return rows, extra
@@ -325,12 +363,12 @@ def meta_for(exps: dict[str, Experiment], extras: dict[str, dict], run: dict) ->
             m["tables"] = ex["_tables"]
         elif ex:
             m["tables"] = [dict(caption="Autoencoder and map per condition (Table I for E2; paper: 700 -> RMSE 0.049, "
-                                        "variance 0.97)",
+                                        "variance 0.97); LWLR's k and bandwidth chosen on the validation goals "
+                                        "(median forward-kinematics error there)",
                                 columns=["condition", "test RMSE", "test explained variance", "neurons", "connected",
-                                         "synapses", "learn s"],
-                                rows=[[c, *(_r(v.get(k)) for k in ("test_rmse", "test_explained_variance", "n_neurons",
-                                                                    "n_connected", "n_synapses", "seconds_total"))]
-                                      for c, v in ex.items()])]
+                                         "synapses", "learn s", "LWLR k", "LWLR bandwidth (m)",
+                                         "LWLR validation (cm)"],
+                                rows=[[c, *(_r(v.get(k)) for k in EXTRA_KEYS)] for c, v in ex.items()])]
         out["experiments"][name] = m
     return out
 

@@ -22,7 +22,8 @@ from matplotlib.patches import Patch  # noqa: E402
 from reach.shared.evaluation.tables import column  # noqa: E402
 from reach.shared.evaluation.trends import METRICS  # noqa: E402
 
-COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red", "rrtconnect": "tab:purple"}
+COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red",
+          "rrtconnect": "tab:gray", "faithful-group": "tab:olive", "nn": "tab:purple", "lwlr": "tab:brown"}
 N_BINS = 8  # goal-y bins of the *_vs_y figures
 LOG_RATIO = 20.0  # box plots go to a log axis when p95/p5 of the positive values exceeds this
 
@@ -75,7 +76,7 @@ def box(path: Path, exp: str, title: str, variable: str, conds: list[str], metho
     for ax, (metric, letter) in zip(axes, (("jerk", "a"), ("distance", "b"))):
         key, scale, unit, label = METRICS[metric]
         data = {(c, m): column(by.get((c, m), []), key, scale) for c in conds for m in methods}
-        ylabel = "norm jerk (unitless)" if metric == "jerk" else f"distance ({unit})"
+        ylabel = "norm jerk, executed (unitless)" if metric == "jerk" else f"distance ({unit})"
         logs[metric] = _box_panel(ax, conds, methods, data, ylabel, f"({letter}) {label.capitalize()}")
         ax.set_xlabel(variable)
     handles = [Patch(facecolor=COLORS.get(m, "grey"), alpha=0.75, label=m) for m in methods]

@@ -25,6 +25,14 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+# A jerk needs a third difference: fewer samples than this have no jerk (NaN), not a jerk of 0
+# (a plan that never moved would otherwise score as the smoothest).
+MIN_JERK_SAMPLES = 4
+# Bootstrap intervals of medians (issue 10, defect 7): resamples and a fixed seed, so a report is
+# reproducible to the last digit.
+BOOTSTRAP_RESAMPLES = 1000
+BOOTSTRAP_SEED = 0
+
 
 def end_effector_distance(target: np.ndarray, final_hand: np.ndarray) -> float:
     """Euclidean distance ``||target - final_hand||`` in metres.
@@ -63,7 +71,8 @@ def norm_jerk(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
        it is defined.
 
     q: (T, 5) joint angles in rad (commanded or measured). lo, hi: (5,) in rad, hi > lo.
-    Returns 0.0 for trajectories shorter than 4 samples. A constant-velocity or constant-
+    Returns NaN for trajectories shorter than MIN_JERK_SAMPLES (4) samples: no jerk is defined,
+    and 0 would score a reach that never moved as the smoothest. A constant-velocity or constant-
     acceleration trajectory has norm jerk 0; ``x(t) = t^3`` (unit step) has 6 at every point.
     """
     q = _check_traj(q)
@@ -72,8 +81,8 @@ def norm_jerk(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     span = hi - lo
     if np.any(~np.isfinite(span)) or np.any(span <= 0):
         raise ValueError("norm_jerk: need hi > lo for every joint")
-    if q.shape[0] < 4:
-        return 0.0
+    if q.shape[0] < MIN_JERK_SAMPLES:
+        return float("nan")
     return float(np.mean(_third_difference_norms((q - lo) / span)))
 
 
@@ -81,13 +90,13 @@ def physical_jerk(q: np.ndarray, dt: float) -> float:
     """Mean ``||d^3 q / dt^3||`` in rad/s^3 of a joint trajectory sampled every ``dt`` seconds.
 
     Third finite differences between consecutive samples divided by dt^3, norm over the joints,
-    mean over the T - 3 points. q: (T, 5) in rad; dt > 0 in s. Shorter than 4 samples: 0.0.
+    mean over the T - 3 points. q: (T, 5) in rad; dt > 0 in s. Shorter than 4 samples: NaN.
     """
     q = _check_traj(q)
     if not dt > 0:
         raise ValueError("physical_jerk: dt must be > 0")
-    if q.shape[0] < 4:
-        return 0.0
+    if q.shape[0] < MIN_JERK_SAMPLES:
+        return float("nan")
     return float(np.mean(_third_difference_norms(q)) / dt**3)
 
 
@@ -161,3 +170,23 @@ def summarize(values: Iterable[float | None]) -> dict[str, float]:
     out.update(mean=float(finite.mean()), median=float(med), q1=float(q1), q3=float(q3),
                p90=float(p90), std=float(finite.std()))
     return out
+
+
+def bootstrap_median_ci(values: Iterable[float | None], level: float = 0.95,
+                        resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Percentile bootstrap interval (lo, hi) of the median of ``values`` (NaN and None left out),
+    in their unit: ``resamples`` resamples with replacement drawn with numpy's default_rng(seed),
+    the (1 - level) / 2 and (1 + level) / 2 quantiles of their medians. One value: (v, v); none:
+    (NaN, NaN). 0 < level < 1."""
+    if not 0 < level < 1:
+        raise ValueError("bootstrap_median_ci: level must lie in (0, 1)")
+    v = np.array([np.nan if x is None else x for x in values], dtype=float).ravel()
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return float("nan"), float("nan")
+    if v.size == 1:
+        return float(v[0]), float(v[0])
+    rng = np.random.default_rng(seed)
+    med = np.median(v[rng.integers(0, v.size, size=(int(resamples), v.size))], axis=1)
+    lo, hi = np.quantile(med, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)

@@ -42,25 +42,81 @@ def column(rows: list[dict], key: str, scale: float = 1.0) -> np.ndarray:
     return np.array([as_float(r.get(key)) * scale for r in rows], dtype=float)
 
 
+def failures(rows: list[dict]) -> dict[str, int]:
+    """The planner failures of a cell, counted apart (issue 10, defect 1): ``{"total": ...,
+    "unreachable": no plan (no learned hand near the target), "no_path": no path from the start to
+    the goal, "not_reached": any other plan that did not reach its goal}``. Baselines (reached
+    None) never fail here."""
+    out = dict(total=0, unreachable=0, no_path=0, not_reached=0)
+    for r in rows:
+        if r.get("reached") is not False:
+            continue
+        out["total"] += 1
+        why = "unreachable" if r.get("error") else r.get("reason")
+        out[why if why in ("unreachable", "no_path") else "not_reached"] += 1
+    return out
+
+
 def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
     """Every number of one condition x method cell: n, summaries (metrics.summarize) of
-    distance_cm, norm_jerk, physical_jerk, steps, path_length and overshoot_cm, success fractions
+    distance_cm, norm_jerk (on the executed commands), path_jerk (per neuron, planned path),
+    physical_jerk, steps, path_length and overshoot_cm, success fractions
     within ``thresholds`` (cm), the reached fraction (None when no record says) and how many
-    records say."""
+    records say; n_jerk, how many reaches had their jerk scored (a failed plan has none, see
+    scoring.py), and the failures counted apart (:func:`failures`)."""
     d = column(rows, "distance_m")
     reached = [r.get("reached") for r in rows if r.get("reached") is not None]
-    return dict(
+    nj = column(rows, "norm_jerk")
+    out = dict(
         n=len(rows),
-        distance_cm=metrics.summarize(d * 100.0),
-        norm_jerk=metrics.summarize(column(rows, "norm_jerk")),
-        physical_jerk=metrics.summarize(column(rows, "physical_jerk")),
-        steps=metrics.summarize(column(rows, "steps")),
-        path_length=metrics.summarize(column(rows, "path_length")),
-        overshoot_cm=metrics.summarize(column(rows, "overshoot_m", 100.0)),
+        n_jerk=int(np.isfinite(nj).sum()),
+        failures=failures(rows),
+        distance_cm=summary(d * 100.0),
+        norm_jerk=summary(nj),
+        path_jerk=summary(column(rows, "path_jerk")),
+        physical_jerk=summary(column(rows, "physical_jerk")),
+        steps=summary(column(rows, "steps")),
+        path_length=summary(column(rows, "path_length")),
+        overshoot_cm=summary(column(rows, "overshoot_m", 100.0)),
         success=metrics.success_rates(d, thresholds),
         reached=(float(np.mean([bool(x) for x in reached])) if reached else None),
         n_reached_known=len(reached),
     )
+    spread = seed_spread(rows)
+    if spread:
+        out["seeds"] = spread
+    return out
+
+
+def summary(v: np.ndarray) -> dict:
+    """metrics.summarize of v plus ``median_ci``: the 95 % bootstrap interval [lo, hi] of its
+    median (metrics.bootstrap_median_ci: 1000 resamples, fixed seed)."""
+    out = metrics.summarize(v)
+    out["median_ci"] = list(metrics.bootstrap_median_ci(v))
+    return out
+
+
+# the per-seed medians a cell reports when its records come from several babbling seeds
+SEED_METRICS = (("distance_cm", "distance_m", 100.0), ("norm_jerk", "norm_jerk", 1.0))
+
+
+def seed_spread(rows: list[dict]) -> dict | None:
+    """With records from several babbling seeds (their ``babble_seed``): per metric of
+    SEED_METRICS the median per seed and the spread between seeds, ``{metric: {"per_seed":
+    {seed: median}, "min", "max", "range"}}``; None with one seed or none."""
+    seeds = sorted({r["babble_seed"] for r in rows if r.get("babble_seed") is not None})
+    if len(seeds) < 2:
+        return None
+    out = {}
+    for name, key, scale in SEED_METRICS:
+        per = {}
+        for s in seeds:
+            v = column([r for r in rows if r.get("babble_seed") == s], key, scale)
+            per[str(s)] = float(np.median(v[np.isfinite(v)])) if np.isfinite(v).any() else float("nan")
+        vals = np.array([x for x in per.values() if np.isfinite(x)])
+        lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (float("nan"), float("nan"))
+        out[name] = dict(per_seed=per, min=lo, max=hi, range=hi - lo)
+    return out
 
 
 def by_experiment(results: list[dict]) -> dict[str, list[dict]]:
@@ -99,10 +155,14 @@ def experiment(name: str, rows: list[dict], em: dict, thresholds: Sequence[float
     tr: dict[str, dict] = {}
     for m in [m for m in methods if m in trends.LEARNED]:
         tr[m] = {}
-        for metric in ("distance", "jerk"):
+        for metric in ("distance", "jerk", "path_jerk"):
             key, scale, _, _ = trends.METRICS[metric]
             cells = {c: column(by[(c, m)], key, scale) for c in conds if (c, m) in by}
-            tr[m][metric] = trends.trend(metric, m, conds, cells, expect.get(metric))
+            if metric == "path_jerk" and not any(np.isfinite(v).any() for v in cells.values()):
+                continue  # records without a planned path (older results)
+            # the paper's jerk expectation is about its per-neuron measure: both jerks are held to it
+            want = expect.get(metric, expect.get("jerk") if metric == "path_jerk" else None)
+            tr[m][metric] = trends.trend(metric, m, conds, cells, want)
     return dict(title=title, trend=trend_text, variable=variable, conditions=conds, methods=methods,
                 notes=em.get("notes"), tables=em.get("tables"), table=table, trends=tr, figures=None), by
 

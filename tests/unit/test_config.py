@@ -58,7 +58,7 @@ def test_cli_prints_whole_config_as_json():
     (["robot.timestep=-1"], r"robot\.timestep: must be > 0"),
     (["plan.max_step=0"], r"plan\.max_step: must lie in 1\.\.100000"),
     (["plan.goal_radius=2"], r"plan\.goal_radius: must lie in"),
-    (["plan.mode=magic"], r"plan\.mode: unknown mode 'magic' \(default\|faithful\)"),
+    (["plan.mode=magic"], r"plan\.mode: unknown mode 'magic' \(default\|faithful\|faithful-group\)"),
     (["bundle.variant=wide"], r"bundle\.variant: unknown variant 'wide' \(lnr\|fix\|par\)"),
     (["map.resolution=hiRes"], r"map\.resolution: unknown Resolution function"),
     (["babble.starts=3"], r"babble\.starts: 1 or 8"),
@@ -82,7 +82,7 @@ def test_bounds_are_inclusive_and_defaults_fit_them():
 
 
 def test_choices_come_from_the_literal_types():
-    assert config.choices(config.PlanConf, "mode") == ("default", "faithful")
+    assert config.choices(config.PlanConf, "mode") == ("default", "faithful", "faithful-group")
     assert config.choices(config.BundleConf, "variant") == ("lnr", "fix", "par")
     assert config.choices(config.MapConf, "resolution") == ("medRes",)
     from reach.shared.learning import bundles
@@ -108,3 +108,12 @@ def test_flag_overrides_and_changed_round_trip():
     back = config.changed(base, c, ("ae", "map", "bundle"))
     assert back == ["ae.latent_dim=5", "ae.hidden=[16, 8]", "map.resolution_factor=2.0", "bundle.variant=fix"]
     assert config.override(base, back + ["plan.smooth=false"]) == c
+
+
+def test_training_validation_and_test_seeds_are_apart():
+    """Issue 10, defect 3: parameters are chosen on a validation seed used for nothing else."""
+    from reach.shared import config
+    cfg = config.Config()
+    assert len({cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed}) == 3
+    with pytest.raises(config.ConfigError, match="validation_seed"):
+        config.override(cfg, [f"babble.validation_seed={cfg.babble.test_seed}"])
