@@ -33,7 +33,7 @@ def test_bad_plan_arguments_name_the_field(kw, field):
 def test_babble_request_defaults_from_the_config():
     cfg = config.load()
     assert client.babble_request(cfg) == dict(episodes=700, starts=1, seed=1, kind="train")
-    assert client.babble_request(cfg, "test", starts=8) == dict(episodes=150 * 8, starts=8, seed=1001, kind="test")
+    assert client.babble_request(cfg, "test", starts=8) == dict(episodes=150 * 8, starts=8, seed=cfg.babble.test_seed, kind="test")
     assert client.babble_request(cfg, "test")["episodes"] == 300
     with pytest.raises(BadRequest, match="babble.starts: 1 or 8"):
         client.babble_request(cfg, starts=3)

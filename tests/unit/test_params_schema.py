@@ -19,7 +19,8 @@ HAND_TYPED = codec.Schema(optional={
     "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool),
     "smooth_sigma": codec.Scalar(float, lo=0.0)})
 # fields added since, with what the planner's wire accepts for them
-ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2)}
+ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
+         "mode": codec.Scalar(str, ("default", "faithful", "faithful-group"))}
 
 
 def test_derived_schema_is_the_hand_typed_one():
