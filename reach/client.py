@@ -83,6 +83,8 @@ def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None
     if kind not in babble.KINDS:
         raise BadRequest(f"kind: unknown kind {kind!r} ({'|'.join(babble.KINDS)})", field="kind")
     config.override(cfg, [config.assignment("babble.starts", starts)])  # 1 or task.n_starts
+    if episodes is not None and (not isinstance(episodes, int) or episodes < 1):  # 0 must not mean the default
+        raise BadRequest(f"episodes: expected an integer >= 1, got {episodes!r}", field="episodes")
     if seed is None:
         seed = cfg.babble.seed if kind == "train" else cfg.babble.test_seed
     episodes = episodes or (cfg.babble.episodes if kind == "train" else
@@ -129,8 +131,8 @@ def connect(cfg: Config | None = None, *, router: str | None = None, connect_tim
     try:
         session = open_session(cfg, connect_timeout_ms=connect_timeout_ms)
     except zenoh.ZError:
-        raise NoRouter(f"no Zenoh router answers at {cfg.zenoh.router} within {connect_timeout_ms} ms: "
-                       f"start the services with `reach up`") from None
+        raise NoRouter(f"no router at {cfg.zenoh.router}: run `reach up` (no Zenoh router answered within "
+                       f"{connect_timeout_ms} ms)") from None
     return Client(cfg, session)
 
 

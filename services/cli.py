@@ -127,15 +127,20 @@ def cmd_learn(args, cfg) -> int:
         from reach.services.common.supervise import home_dir
         from reach.services.common.pipeline import learn_and_store
         from tqdm import tqdm
-        bar = tqdm(total=100, desc="learn", unit="%")
+        bars = []  # made at the first progress message, so that an empty home fails in one line
 
         def progress(stage, frac):
-            bar.n = int(frac * 100)
-            bar.set_postfix_str(stage)
-            bar.refresh()
+            if not bars:
+                bars.append(tqdm(total=100, desc="learn", unit="%"))
+            bars[0].n = int(frac * 100)
+            bars[0].set_postfix_str(stage)
+            bars[0].refresh()
 
-        version, metrics = learn_and_store(lcfg, home_dir(cfg), args.dataset, progress)
-        bar.close()
+        try:
+            version, metrics = learn_and_store(lcfg, home_dir(cfg), args.dataset, progress)
+        finally:
+            for bar in bars:
+                bar.close()
     else:
         from reach.client import connect
         with connect(cfg) as c:
@@ -235,6 +240,7 @@ def _via_services(cfg, names, out, quick, keep_up=False):
     started = False
     if not supervise.is_up(home):
         print("bringing the services up ...", flush=True)
+        _sigterm_exits()  # so that the finally below brings them down on SIGTERM too
         supervise.up(cfg, sims=2)
         started = True
     try:
@@ -251,6 +257,29 @@ def _via_services(cfg, names, out, quick, keep_up=False):
         if started and not keep_up:
             supervise.down(cfg)
             print("services down", flush=True)
+
+
+def _sigterm_exits() -> None:
+    """SIGTERM raises SystemExit(143) in the main thread, so ``finally`` blocks run (bringing down
+    the services a command started) as they do on Ctrl-C."""
+    import signal
+
+    def handler(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, handler)
+
+
+RRD_MAGIC = b"RRF2"  # the first bytes of a rerun recording file
+
+
+def is_recording(path) -> bool:
+    """Whether ``path`` is a rerun recording (.rrd): its first bytes, not its name."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(RRD_MAGIC)) == RRD_MAGIC
+    except OSError:
+        return False
 
 
 def cmd_view(args, cfg) -> int:
@@ -273,7 +302,12 @@ def cmd_view(args, cfg) -> int:
         if p.is_dir():  # a run folder, or a REACH_RERUN_DIR of recordings
             rrds = [p / "recording.rrd"] if (p / "recording.rrd").exists() else sorted(p.glob("*.rrd"))
         if not rrds or not all(r.exists() for r in rrds):
-            print(f"reach: no recording at {p / 'recording.rrd' if p.is_dir() else p}", file=sys.stderr)
+            print(f"reach: no recording at {p / 'recording.rrd' if p.is_dir() else p}: give a run folder "
+                  f"(runs/<run>) or its recording.rrd", file=sys.stderr)
+            return 1
+        if bad := [r for r in rrds if not is_recording(r)]:
+            print(f"reach: {bad[0]} is not a recording (a rerun .rrd file): give a run folder (runs/<run>) "
+                  f"or its recording.rrd", file=sys.stderr)
             return 1
         src = [str(r) for r in rrds]
     else:
@@ -294,7 +328,9 @@ def cmd_view(args, cfg) -> int:
                 sk.bind(("127.0.0.1", 0))
                 grpc = sk.getsockname()[1]
             extra = ["--port", str(grpc), *src]
-        cmd = [exe, "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(args.web_port), *extra]
+        # --serve-web: serve the viewer over HTTP without trying to open a browser (--web-viewer
+        # would, and on a headless machine that fails or hangs)
+        cmd = [exe, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(args.web_port), *extra]
         url = quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
         print(f"reach: web viewer at http://127.0.0.1:{args.web_port}?url={url} (from another machine: "
               f"ssh -L {args.web_port}:127.0.0.1:{args.web_port} -L {grpc}:127.0.0.1:{grpc} HOST); Ctrl-C stops it",
@@ -331,6 +367,7 @@ def cmd_demo(args, cfg) -> int:
         print("reach: services already up; `reach down` first", file=sys.stderr)
         return 1
     print(f"bringing the services up (router, 2 sims, {', '.join(registry.supervised())}) ...", flush=True)
+    _sigterm_exits()
     supervise.up(cfg, sims=2)
     try:
         rc = sim_check(cfg, 0)
@@ -347,74 +384,155 @@ def cmd_demo(args, cfg) -> int:
     return rc
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="reach", description="learned, neurally plausible reaching (Mahoor et al.)")
-    add_config_args(p)
-    sub = p.add_subparsers(dest="cmd", required=True)
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a refusal in one line that says where the help is (not the usage block)."""
 
-    c = sub.add_parser("config", help="print the effective configuration")
-    c.add_argument("--json", action="store_true", help="one line of JSON")
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see `{self.prog} --help`)\n")
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps the description; keeps the examples (the epilog) line by line."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("examples:"):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+def _sub(sub, name: str, help: str, description: str, examples: str):
+    """A subcommand with a description (units included) and examples (the epilog)."""
+    return sub.add_parser(name, help=help, description=description, epilog="examples:\n" + examples,
+                          formatter_class=_HelpFormatter)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = _Parser(
+        prog="reach", description="learned, neurally plausible reaching (Mahoor et al., arXiv 1801.00293)",
+        epilog="examples:\n  reach up && reach babble --episodes 2400 --starts 8 && reach learn && "
+               "reach plan --target 0.45 0.35 0.084 --execute\n  reach experiment E6 --quick --local\n"
+               "  reach --set bundle.phi=6 experiment E5\n`reach COMMAND --help` describes each command.",
+        formatter_class=_HelpFormatter)
+    add_config_args(p)
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND", parser_class=_Parser)
+
+    c = _sub(sub, "config", "print the effective configuration",
+             "Print the effective configuration (defaults, then --config, then --set) as JSON, with the 23 "
+             "features of a(t) (units and ranges) and the task's geometry (chest frame, m).",
+             "  reach config\n  reach --set bundle.phi=6 config --json")
+    c.add_argument("--json", action="store_true", help="one line of JSON (default: indented)")
     c.set_defaults(fn=cmd_config)
 
-    c = sub.add_parser("up", help="start the router and services under supervisord")
-    c.add_argument("--sims", type=int, default=2)
+    c = _sub(sub, "up", "start the router and services under supervisord",
+             "Start the Zenoh router, SIMS MuJoCo sims and the services under supervisord (logs and the "
+             "supervisord socket under $REACH_HOME, default var/); waits until each announces itself.",
+             "  reach up\n  reach up --sims 4 --wait 120\n  reach up --only planner,learner")
+    c.add_argument("--sims", type=positive_int, default=2, help="how many sim processes (sim/0..N-1; default 2)")
     c.add_argument("--only", help=f"comma-separated services besides the sims, of {','.join(registry.supervised())} "
                                   f"(default: all)")
     c.add_argument("--wait", type=float, default=60.0, help="seconds to wait for liveliness (0: do not wait)")
     c.set_defaults(fn=cmd_up)
 
-    sub.add_parser("down", help="stop everything").set_defaults(fn=cmd_down)
-    sub.add_parser("status", help="supervisorctl status and liveliness tokens").set_defaults(fn=cmd_status)
+    _sub(sub, "down", "stop everything", "Stop the services and supervisord that `reach up` started.",
+         "  reach down").set_defaults(fn=cmd_down)
+    _sub(sub, "status", "supervisorctl status and liveliness tokens",
+         "Show supervisorctl's status and the services that announce themselves on Zenoh (exit 3: none).",
+         "  reach status").set_defaults(fn=cmd_status)
 
-    c = sub.add_parser("sim-check", help="fk and execute against a running sim")
-    c.add_argument("--id", type=int, default=0)
+    c = _sub(sub, "sim-check", "fk and execute against a running sim",
+             "Forward kinematics of one pose and a 2 s minimum-jerk reach executed on a running sim; prints "
+             "the hand (chest frame, m), the execution's speed and the final hand's distance (mm) from the fk.",
+             "  reach sim-check\n  reach sim-check --id 1")
+    c.add_argument("--id", type=int, default=0, help="which sim (sim/<id>; default 0)")
     c.set_defaults(fn=cmd_sim_check)
 
-    c = sub.add_parser("babble", help="motor babbling: a training set, or test goals with --test/--general")
-    c.add_argument("--episodes", type=int, help="episodes (default: 700, or the paper's test sizes)")
+    c = _sub(sub, "babble", "motor babbling: a training set, or test goals with --test/--kind",
+             "Motor babbling: random reaches from the start poses to goals on the arc (chest frame; the arc "
+             "is 0.50 m in radius, 0.15 m below the left shoulder), planned by the oracle (IK + minimum jerk "
+             "with a random via-point) and executed on every live sim; each episode is stored under "
+             "$REACH_HOME/data/<kind>-s<starts>-n<episodes>-seed<seed>/. A rerun resumes.",
+             "  reach babble --episodes 2400 --starts 8\n  reach babble --test --starts 8\n"
+             "  reach babble --kind heldout --starts 8\n  reach babble --local --episodes 200 --sims 2")
+    c.add_argument("--episodes", type=positive_int,
+                   help="episodes, >= 1 (default: babble.episodes for training, the paper's test sizes for "
+                        "test sets)")
     c.add_argument("--starts", type=int, default=1,
                    help=f"1 (fixed start) or task.n_starts ({config.TaskConf().n_starts}): babble.starts")
-    c.add_argument("--seed", type=int)
+    c.add_argument("--seed", type=int, help="episode i draws from default_rng([seed, i]) (default: babble.seed, "
+                                            "babble.test_seed for test sets)")
     g = c.add_mutually_exclusive_group()
     g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
     g.add_argument("--kind", choices=LazyChoices(_babble_kinds),
                    help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc")
     c.add_argument("--local", action="store_true", help="run in this process (no services needed)")
-    c.add_argument("--sims", type=int, default=1, help="with --local: sims in this process")
+    c.add_argument("--sims", type=positive_int, default=1, help="with --local: MuJoCo sims in this process "
+                                                                "(default 1)")
     c.set_defaults(fn=cmd_babble)
 
-    c = sub.add_parser("learn", help="the three passes on a dataset (default: the newest training set)")
-    c.add_argument("--dataset")
+    c = _sub(sub, "learn", "the three passes on a dataset (default: the newest training set)",
+             "The three passes of the paper's section V on a babbled dataset: the autoencoder (23 features "
+             "-> |A'|), the RBF neural map (resolution in medRes units) and the Hebbian bundles B (width phi); "
+             "the model is stored as $REACH_HOME/models/<version>/ and made CURRENT.",
+             "  reach learn\n  reach learn --latent-dim 6 --phi 3\n"
+             "  reach learn --local --dataset train-s8-n2400-seed1")
+    c.add_argument("--dataset", help="a stored dataset's name, e.g. train-s8-n2400-seed1 (default: the newest "
+                                     "training set)")
     add_flags(c, config.LEARN_FLAGS, {"latent_dim": "|A'|", "phi": "bundle width",
                                       "resolution_factor": "1, 2, 3 x medRes", "variant": "bundle formation"})
     c.add_argument("--local", action="store_true", help="learn in this process (no services needed)")
     c.set_defaults(fn=cmd_learn)
 
-    c = sub.add_parser("plan", help="plan a reach to a Cartesian target (chest frame, m)")
-    c.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
-    c.add_argument("--start", type=float, nargs=5, metavar="Q", help="start joints (rad); default: the sim's state")
+    c = _sub(sub, "plan", "plan a reach to a Cartesian target (chest frame, m)",
+             "Plan a reach with the CURRENT model to a target given in the chest frame in metres (x forward, "
+             "y left, z up; the left shoulder is at (0, 0.185, 0.234), the babbling arc at z = 0.084); with "
+             "--execute run it on sim 0 and report the final hand's distance from the target (cm).",
+             "  reach plan --target 0.45 0.35 0.084\n  reach plan --target 0.45 0.35 0.084 --execute\n"
+             "  reach plan --target 0.4 0.1 0.084 --mode faithful --json")
+    c.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
+                   help="the target in the chest frame, m (x forward, y left, z up)")
+    c.add_argument("--start", type=float, nargs=5, metavar="Q", help="start joints J0..J4 (rad); default: the "
+                                                                     "sim's state")
     c.add_argument("--mode", choices=config.choices(config.PlanConf, "mode"), help="plan.mode for this plan")
     c.add_argument("--execute", action="store_true", help="execute on sim 0 and report the distance")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--json", action="store_true", help="print the planner's whole reply as one line of JSON "
+                                                       "(arrays as lists; m, rad, ms)")
     c.set_defaults(fn=cmd_plan)
 
-    c = sub.add_parser("experiment", help="the paper's experiments: E1..E6, E3 (= E3a + E3b) or all")
-    c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(_experiment_names, _is_experiment))
+    c = _sub(sub, "experiment", "the paper's experiments: E1..E6, E3 (= E3a + E3b) or all",
+             "The paper's experiments (section VI) and E6, each method on the same test goals; writes "
+             "report.md, report.json, figures/, results.jsonl and recording.rrd to the run folder. NAME: "
+             "E1 (|A'|), E2 (training size), E3a/E3b (bundle width phi, one / eight starts), E3 (= E3a + E3b), "
+             "E4 (map resolution), E5 (bundle formation), E6 (held-out starts, off-arc goals), or all. "
+             "Distances in cm, norm jerk unitless.",
+             "  reach experiment E6 --quick --local\n  reach experiment E1 E2 --out runs/e1e2\n"
+             "  reach experiment all")
+    c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(_experiment_names, _is_experiment),
+                   help="E1, E2, E3a, E3b, E3, E4, E5, E6 or all")
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")
     c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
     c.set_defaults(fn=cmd_experiment)
 
-    c = sub.add_parser("view", help="open a run's recording in the rerun viewer, or the live stream")
+    c = _sub(sub, "view", "open a run's recording in the rerun viewer, or the live stream",
+             "Open a run's recording (RUN/recording.rrd, an .rrd, or every .rrd in a folder) in the rerun "
+             "viewer, or with no RUN connect to the live proxy that `reach up` supervises. --web serves the "
+             "web viewer on 127.0.0.1 without opening a browser (for a headless machine: forward the ports "
+             "over ssh).",
+             "  reach view runs/demo-20260101-120000\n  reach view --web runs/demo-20260101-120000\n  reach view")
     c.add_argument("run", nargs="?", help="run folder or .rrd file (default: connect to the live proxy)")
     c.add_argument("--proxy", help="live proxy URL (default: $REACH_RERUN_PROXY, else "
                                    "rerun+http://127.0.0.1:$REACH_RERUN_PORT/proxy, port 9876)")
     c.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 (no display needed)")
-    c.add_argument("--web-port", dest="web_port", type=int, default=9090)
+    c.add_argument("--web-port", dest="web_port", type=int, default=9090,
+                   help="the web viewer's HTTP port on 127.0.0.1 (default 9090)")
     c.set_defaults(fn=cmd_view)
 
-    c = sub.add_parser("demo", help="the main job: up, babble, learn, plan, evaluate, report, down")
+    c = _sub(sub, "demo", "the main job: up, babble, learn, plan, evaluate, report, down",
+             "The main job: bring the services up, check the sim, babble the eight-start configuration, "
+             "learn, evaluate E6 (distances in cm, norm jerk unitless), plan and execute one reach, write the "
+             "report and the recording to the run folder, print the summary table, bring everything down.",
+             "  reach demo\n  reach demo --quick --out runs/try")
     c.add_argument("--quick", action="store_true", help="small sizes (a few minutes)")
     c.add_argument("--out", help="run folder (default: runs/demo-<time>)")
     c.set_defaults(fn=cmd_demo)
@@ -422,8 +540,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         cfg = load_config(args)
-    except ValueError as e:
-        print(f"reach: configuration error: {e}", file=sys.stderr)
+    except OSError as e:  # --config FILE that cannot be read
+        print(f"reach: --config {args.config}: {e.strerror or e}: give a readable TOML file", file=sys.stderr)
+        return 2
+    except ValueError as e:  # a ConfigError, or TOML that does not parse (tomllib's error is a ValueError)
+        where = "" if isinstance(e, config.ConfigError) or not args.config else f" in {args.config}"
+        print(f"reach: configuration error{where}: {e}", file=sys.stderr)
         return 2
     try:
         return args.fn(args, cfg)
@@ -433,6 +555,17 @@ def main(argv: list[str] | None = None) -> int:
     except ReachError as e:  # no router, no service, an error reply: the message says what to do
         print(f"reach: {e}", file=sys.stderr)
         return 1
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (0 must not silently mean the default)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
 
 
 def _babble_kinds() -> tuple[str, ...]:

@@ -60,7 +60,7 @@ def test_experiment_request():
 def test_no_router_is_a_clear_error_within_the_connect_timeout():
     from conftest import free_port
     router = f"tcp/127.0.0.1:{free_port()}"
-    with pytest.raises(client.NoRouter, match="no Zenoh router answers at .* `reach up`") as e:
+    with pytest.raises(client.NoRouter, match="no router at .*: run `reach up`") as e:
         client.connect(config.load(), router=router, connect_timeout_ms=300)
     assert isinstance(e.value, ReachError) and e.value.code == "no_router"
 
