@@ -127,7 +127,11 @@ class LocalBackend:
 
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
         ex = self.sim.execute(cmd, start=start)
-        return dict(hand=ex.hand, final_hand=ex.final_hand)
+        return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q])
+
+    def recorded_plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> tuple:
+        """The plan again with record=True (its beta trace), for the recording only: (planner, ReachPlan)."""
+        return handle, handle.plan(conf, target=target, start_joints=q0, record=True)
 
     def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
         m = handle.model
@@ -182,7 +186,18 @@ class ServiceBackend:
     def execute(self, cmd: np.ndarray, start: np.ndarray) -> dict[str, Any]:
         from reach.shared.wire import keys
         ex = self._call(keys.sim(self.sim_id, "execute"), dict(cmd=cmd, start=start), 60)
-        return dict(hand=ex["hand"], final_hand=ex["final_hand"])
+        return dict(hand=ex["hand"], final_hand=ex["final_hand"], q=ex["samples"][:, features.Q])
+
+    def recorded_plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> tuple:
+        """The plan made again in this process with record=True on the same stored model, for the
+        recording only (the planner's reply carries no beta trace): (planner, ReachPlan)."""
+        from reach.services.common import store
+        from reach.shared.planning.reach_planner import ReachPlanner
+        cached = getattr(self, "_recorded_planner", None)
+        if cached is None or cached[0] != handle["version"]:
+            cached = (handle["version"], ReachPlanner(store.load_model(self.home, handle["version"]), self.cfg.task.dt))
+            self._recorded_planner = cached
+        return cached[1], cached[1].plan(conf, target=target, start_joints=q0, record=True)
 
     def model_norm(self, handle: Any) -> tuple[np.ndarray, np.ndarray]:
         from reach.services.common import store
@@ -219,7 +234,12 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
             ex = backend.execute(p["commands"], p["commands"][0, :5])
             rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, p["path_q"], p["commands"], lo, hi,
                                       dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"])))
-            rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"])
+            rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"], _q=ex.get("q"))
+            if k == 0 and method == "planner" and emit is not None and hasattr(backend, "recorded_plan"):
+                try:  # its map activity, for the recording (the numbers above come from the plan already made)
+                    rows[-1]["_recorded"] = backend.recorded_plan(handle, conf, target, q0)
+                except goals.Unreachable:
+                    pass
         # oracle: the test set's own trajectory is the oracle plan, already executed in the sim
         ocmd = test.episode(k)[:, features.MOTOR]
         ex = dict(hand=test.episode_hand(k), final_hand=test.episode_hand(k)[-1])

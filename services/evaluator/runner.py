@@ -45,6 +45,17 @@ def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     return out
 
 
+def _log_babbling(view, backend, exp: X.Experiment, cfg: Config) -> None:
+    """The experiment's training set on the recording's ``babble`` timeline, read from the store
+    (run_experiment has babbled or found it)."""
+    from reach.services.babbler.run import RunParams
+    from reach.services.common.store import DatasetStore
+    name = RunParams("train", exp.train, exp.starts, cfg.babble.seed).name()
+    store = DatasetStore(backend.home, name)
+    if (store.root / "dataset.npz").exists():
+        view.babble(name, store.load())
+
+
 def default_out(names: list[str], quick: bool) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{'-'.join(names)}{'-quick' if quick else ''}"
 
@@ -58,37 +69,30 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     exps = resolve(names, quick, sizes, conditions)
-    rec = None
+    rec = view = None
     if not (env := Env.from_environ()).rerun_off:
         from reach.services.common.viz import Recorder
+        from reach.services.evaluator.recording import EvalRecording
+        from reach.shared.evaluation.scoring import METHODS
         rec = Recorder(f"evaluate-{out.name}", out / "recording.rrd", env.rerun_proxy)
+        view = EvalRecording(rec, {k: [e.label(c) for c in e.conditions] for k, e in exps.items()}, tuple(METHODS))
+        view.scene(cfg, max(e.starts for e in exps.values()))
     t0 = time.monotonic()
     rows_all: list[dict] = []
     extras: dict[str, dict] = {}
-    counter = {"i": 0}
     results = open(out / "results.jsonl", "w")
 
     def emit(row: dict, arrays: dict) -> None:
         results.write(json.dumps(row) + "\n")
         if publish:
             publish(row)
-        if rec is not None and row.get("distance_m") is not None:
-            if row["method"] == "planner":
-                counter["i"] += 1
-            rec.time("test", counter["i"])
-            base = f"{row['experiment']}/{row['condition']}"
-            m = row["method"]
-            rec.scalar(f"metrics/{base}/{m}/distance_cm", 100 * row["distance_m"])
-            rec.scalar(f"metrics/{base}/{m}/norm_jerk", row["norm_jerk"])
-            ent = f"world/tests/{base}/{row['test']}"
-            rec.point(f"{ent}/target", np.asarray(row["goal"]), (255, 40, 40, 255), 0.006)
-            if "_executed" in arrays:
-                rec.path3d(f"{ent}/{m}/executed", arrays["_executed"], COLORS[m])
-            if "_planned" in arrays:
-                rec.path3d(f"{ent}/{m}/planned", arrays["_planned"], COLORS[m][:3] + (120,), 0.002)
+        if view is not None:
+            view.reach(row, arrays)
 
     for name, exp in exps.items():
         rows, extra = X.run_experiment(backend, cfg, exp, progress=progress, emit=emit)
+        if view is not None:
+            _log_babbling(view, backend, exp, cfg)
         rows_all += rows
         extras[name] = extra
     results.close()
@@ -96,8 +100,8 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
                     seconds=round(time.monotonic() - t0, 1), backend=backend.name, quick=quick,
                     experiments=list(exps), config=to_dict(cfg))
     summary = write_report(rows_all, out, X.meta_for(exps, extras, run_info))
-    if rec is not None:
-        rec.close()
+    if view is not None:
+        view.close()
     (out / "summary.txt").write_text(main_table(summary))
     return summary
 

@@ -1,0 +1,110 @@
+"""The evaluator's rerun recording, read back with rerun's chunk reader: one entity per
+condition / method / kind (never per test goal), the arm at every sample, the map activity on
+plan_step, the babbling on babble, the metrics named by experiment, condition and method, a
+blueprint, and a size that grows with the data, not with entities."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+rr = pytest.importorskip("rerun")
+
+from reach.services.common.viz import Recorder  # noqa: E402
+from reach.services.evaluator import recording  # noqa: E402
+from reach.shared import config  # noqa: E402
+from reach.shared.babbling import babble  # noqa: E402
+
+METHODS = ("planner", "faithful", "oracle", "replay")
+CONDS = ["on-arc", "held-out starts"]
+
+
+def read_rrd(path) -> dict[str, dict]:
+    """entity -> {rows, timelines, static}."""
+    out: dict[str, dict] = {}
+    for ch in rr.chunk.RrdReader(str(path)).stream().to_chunks():
+        e = out.setdefault(str(ch.entity_path), dict(rows=0, timelines=set(), static=False))
+        e["rows"] += ch.num_rows
+        e["timelines"] |= set(ch.timeline_names)
+        e["static"] |= ch.is_static
+    return out
+
+
+def fake_plan(rng, n_conn=500, waves=12):
+    """A planner and a recorded default-mode ReachPlan shaped like the real ones (hand in m)."""
+    connected = np.sort(rng.choice(5000, n_conn, replace=False))
+    model = SimpleNamespace(connected=connected, hand=rng.uniform(0.2, 0.5, (n_conn, 3)).astype(np.float32))
+    trace = [(w, connected[w * 30:(w + 1) * 30], np.full(30, 1 - w / 20)) for w in range(waves)]
+    rp = SimpleNamespace(result=SimpleNamespace(beta_trace=trace), mode="default", goal_neurons=connected[:5],
+                         start_neuron=int(connected[-1]), neurons=connected[::50], steps=waves,
+                         predicted_hand=rng.uniform(0.2, 0.5, (40, 3)))
+    return SimpleNamespace(model=model), rp
+
+
+def run_recording(path, n_tests: int, rng) -> None:
+    cfg = config.load()
+    rec = Recorder("t", path)
+    view = recording.EvalRecording(rec, {"E6": CONDS}, METHODS)
+    view.scene(cfg, 8)
+    q0 = babble.start_poses(cfg, 8)
+    for cond in CONDS:
+        for k in range(n_tests):
+            goal = rng.uniform(0.3, 0.5, 3)
+            for m in METHODS:
+                row = dict(experiment="E6", condition=cond, method=m, test=k, goal=goal.tolist(),
+                           distance_m=float(rng.uniform(0, 0.05)), norm_jerk=float(rng.uniform(0, 0.01)))
+                T = 60
+                arrays = dict(_executed=rng.uniform(0.2, 0.5, (T, 3)))
+                if m in ("planner", "faithful"):
+                    arrays["_planned"] = rng.uniform(0.2, 0.5, (T, 3))
+                if m == "planner":
+                    arrays["_q"] = q0[k % 8] + np.linspace(0, 0.3, T)[:, None]
+                    if k == 0:
+                        arrays["_recorded"] = fake_plan(rng)
+                view.reach(row, arrays)
+    ds = SimpleNamespace(n_episodes=50, episode_hand=lambda k: rng.uniform(0.2, 0.5, (80, 3)))
+    view.babble("train-s8-n50-seed1", ds)
+    view.close()
+
+
+def test_recording_reads_back_with_its_entities_timelines_and_blueprint(tmp_path):
+    path = tmp_path / "recording.rrd"
+    run_recording(path, 6, np.random.default_rng(0))
+    ents = read_rrd(path)
+    for cond in ("on-arc", "held-out\\ starts"):  # rerun escapes the space
+        base = f"/world/tests/E6/{cond}"
+        assert ents[f"{base}/target"]["rows"] >= 6
+        for m in METHODS:
+            assert f"{base}/{m}/executed" in ents
+            assert {"test"} <= ents[f"{base}/{m}/executed"]["timelines"]
+            for metric in ("distance_cm", "norm_jerk"):
+                assert f"/metrics/E6/{cond}/{m}/{metric}" in ents
+        assert f"{base}/planner/planned" in ents and f"{base}/faithful/planned" in ents
+        arm = ents[f"{base}/planner/arm"]
+        assert arm["rows"] == 6 * 60 and {"test", "sample"} <= arm["timelines"]  # every sample of each reach
+    # one entity per condition / method / kind: nothing per test goal
+    assert not [e for e in ents if e.rsplit("/", 1)[-1].isdigit()]
+    for e in ("/world/scene/arc", "/world/scene/starts", "/world/scene/start_arms", "/world/scene/torso"):
+        assert ents[e]["static"], e
+    for e in ("/world/map/beta", "/world/map/front", "/world/map/path", "/world/map/neurons"):
+        assert e in ents, e
+    assert {"plan", "plan_step"} <= ents["/world/map/beta"]["timelines"]
+    assert {"plan", "plan_step"} <= ents["/world/map/front"]["timelines"]
+    assert ents["/world/babble/train-s8-n50-seed1"]["rows"] == 50
+    assert "babble" in ents["/world/babble/train-s8-n50-seed1"]["timelines"]
+    # the test rows after a recorded plan do not carry the plan's timelines
+    assert "plan" not in ents["/world/tests/E6/on-arc/oracle/executed"]["timelines"]
+    reader = rr.chunk.RrdReader(str(path))
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+
+
+def test_size_grows_with_the_data_not_with_entities(tmp_path):
+    """Per test goal (4 methods, 60-sample paths, the arm) the file grows by a few kB; 20 tests
+    per condition stay far below the quick E6's 4.5 MB of one entity per test goal."""
+    small, large = tmp_path / "small.rrd", tmp_path / "large.rrd"
+    run_recording(small, 5, np.random.default_rng(1))
+    run_recording(large, 25, np.random.default_rng(1))
+    per_test = (large.stat().st_size - small.stat().st_size) / (2 * 20)
+    assert per_test < 8_000, per_test
+    assert large.stat().st_size < 1_000_000
+    assert len(read_rrd(large)) == len(read_rrd(small))
