@@ -12,8 +12,9 @@ Entities are named like paths:
     world/map/beta                  map activity during planning, at the neurons' decoded hands
     world/map/path, world/map/start the fired neurons' hands, the start neuron's
     world/goal/region               the goal group's decoded hands
-    world/tests/<exp>/<cond>/<test> the evaluator's goals and paths
-    metrics/<name>                  scalars on the ``test`` timeline
+    world/map/front                 the neurons each wave activated (the evaluator's recording)
+    world/tests/..., world/scene/..., metrics/...   the evaluator's run recording, one entity per
+                                    condition / method / kind: services/evaluator/recording.py
 
 Planning (``Recorder.plan``) uses three sequence timelines: ``plan`` (the request, counted per
 recorder, so several plans stay apart), ``plan_step`` (the wave / step within that plan) and

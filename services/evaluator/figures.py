@@ -2,8 +2,8 @@
 
 - ``<exp>_box.png`` (like Fig. 7a/b): box plots of norm jerk and distance per condition, the
   methods side by side;
-- ``<exp>_vs_y.png`` (like Fig. 7c/d): binned mean and std of both against the goal's y, one
-  line per condition, for one method (the planner).
+- ``<exp>_vs_y.png`` (like Fig. 7c/d): binned median and quartiles of both against the goal's y,
+  one line per condition, for one method (the planner).
 
 ``by`` maps (condition, method) to that cell's result records (shared/evaluation/tables.py).
 """
@@ -22,17 +22,34 @@ from matplotlib.patches import Patch  # noqa: E402
 from reach.shared.evaluation.tables import column  # noqa: E402
 from reach.shared.evaluation.trends import METRICS  # noqa: E402
 
+# the experiments' variables in words (x labels, report text)
+VARIABLE_LABELS = {"test_set": "test set", "train_size": "training trajectories (babbled reaches)",
+                   "ae.latent_dim": "|A'| (latent dimensions)", "bundle.phi": "bundle width φ",
+                   "map.resolution_factor": "map resolution (× medRes)", "bundle.variant": "bundle formation"}
+
+
+def variable_label(variable: str) -> str:
+    """An experiment's variable in words ("test set" for test_set), else the variable itself."""
+    return VARIABLE_LABELS.get(variable, variable)
+
+
 COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red"}
 N_BINS = 8  # goal-y bins of the *_vs_y figures
 LOG_RATIO = 20.0  # box plots go to a log axis when p95/p5 of the positive values exceeds this
 
 
 def _box_panel(ax, conds, methods, data, ylabel, title):
+    """Box plots of ``data`` ((condition, method) -> values) on ``ax``; a symmetric log axis when the
+    positive values span more than LOG_RATIO (p95 / p5): linear from 0 up to the smallest positive
+    value's decade, logarithmic above, so zeros sit at 0 as themselves (never clipped to a floor
+    that would look like data). The number of zeros is written under each box that has any.
+    Returns whether the axis is symlog."""
     m = len(methods)
     w = 0.8 / max(m, 1)
     allpos = np.concatenate([v[v > 0] for v in data.values() if v.size] or [np.array([])])
     log = allpos.size > 1 and np.percentile(allpos, 95) / max(np.percentile(allpos, 5), 1e-300) > LOG_RATIO
-    floor = float(allpos.min()) / 2 if allpos.size else 1e-6
+    linthresh = 10.0 ** np.floor(np.log10(float(allpos.min()))) if allpos.size else 1e-6
+    zeros = []
     for j, meth in enumerate(methods):
         vals, pos = [], []
         for i, c in enumerate(conds):
@@ -40,8 +57,10 @@ def _box_panel(ax, conds, methods, data, ylabel, title):
             v = v[np.isfinite(v)]
             if v.size == 0:
                 continue
-            vals.append(np.maximum(v, floor) if log else v)
+            vals.append(v)
             pos.append(i + (j - (m - 1) / 2) * w)
+            if log and (nz := int(np.sum(v <= 0))):
+                zeros.append((pos[-1], nz, v.size, meth))
         if not vals:
             continue
         bp = ax.boxplot(vals, positions=pos, widths=w * 0.85, patch_artist=True, manage_ticks=False,
@@ -55,8 +74,12 @@ def _box_panel(ax, conds, methods, data, ylabel, title):
     ax.set_xticklabels(conds, rotation=0 if len(conds) < 6 else 30)
     ax.set_xlim(-0.6, len(conds) - 0.4)
     if log:
-        ax.set_yscale("log")
-        ylabel += " (log scale)"
+        ax.set_yscale("symlog", linthresh=linthresh, linscale=0.5)
+        ax.set_ylim(bottom=0)
+        ylabel += f" (symlog: linear below {linthresh:.0e})"
+        for x, nz, n, meth in zeros:
+            ax.annotate(f"{nz}/{n}\n= 0", (x, 0), xytext=(0, 3), textcoords="offset points", ha="center",
+                        va="bottom", fontsize=6.5, color=COLORS.get(meth, "grey"))
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(axis="y", alpha=0.3, which="both" if log else "major")
@@ -77,7 +100,7 @@ def box(path: Path, exp: str, title: str, variable: str, conds: list[str], metho
         data = {(c, m): column(by.get((c, m), []), key, scale) for c in conds for m in methods}
         ylabel = "norm jerk (unitless)" if metric == "jerk" else f"distance ({unit})"
         logs[metric] = _box_panel(ax, conds, methods, data, ylabel, f"({letter}) {label.capitalize()}")
-        ax.set_xlabel(variable)
+        ax.set_xlabel(variable_label(variable))
     handles = [Patch(facecolor=COLORS.get(m, "grey"), alpha=0.75, label=m) for m in methods]
     fig.suptitle(f"{exp}: {title}")
     fig.legend(handles=handles, loc="outside lower center", ncol=len(methods), frameon=False)
@@ -116,15 +139,19 @@ def vs_y(path: Path, exp: str, title: str, conds: list[str], method: str, by: di
                 v, y = column(rows, key, scale), ys[c]
                 ok = np.isfinite(v) & np.isfinite(y)
                 idx = np.clip(np.digitize(y[ok], edges) - 1, 0, N_BINS - 1)
-                mean = np.array([v[ok][idx == b].mean() if np.any(idx == b) else np.nan for b in range(N_BINS)])
-                # no error bar for a bin holding a single goal
-                std = np.array([v[ok][idx == b].std() if np.sum(idx == b) > 1 else np.nan for b in range(N_BINS)])
+                # median and quartiles per bin (never below 0 as a mean - std would go); no bar
+                # for a bin holding a single goal
+                q = np.full((3, N_BINS), np.nan)
+                for b in range(N_BINS):
+                    vb = v[ok][idx == b]
+                    if vb.size:
+                        q[:, b] = np.percentile(vb, [25, 50, 75]) if vb.size > 1 else [vb[0]] * 3
                 off = (i - (k - 1) / 2) * width * 0.6 / max(k, 1)
-                ax.errorbar(centres + off, mean, yerr=std, marker="o", markersize=4, capsize=3,
-                            linewidth=1.3, label=c)
+                ax.errorbar(centres + off, q[1], yerr=np.vstack([q[1] - q[0], q[2] - q[1]]), marker="o",
+                            markersize=4, capsize=3, linewidth=1.3, label=c)
             u = f" ({unit})" if unit else " (normalised, unit step)"
             ax.set_xlabel("goal y (m, chest frame, + = robot's left)")
-            ax.set_ylabel(f"{label}{u}: mean ± std")
+            ax.set_ylabel(f"{label}{u}: median, quartiles")
             ax.set_title(f"({letter}) {label.capitalize()} vs goal y, {method}")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8, title="condition", title_fontsize=8, loc="best", framealpha=0.6)

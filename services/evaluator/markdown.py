@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from reach.services.evaluator.figures import N_BINS
+from reach.services.evaluator.figures import N_BINS, variable_label
 from reach.shared.evaluation import metrics
 from reach.shared.evaluation.scoring import METHODS
 from reach.shared.evaluation.tables import as_float
-from reach.shared.evaluation.trends import ALPHA, FLAT_REL, METRICS
+from reach.shared.evaluation.trends import ALPHA, FLAT_REL, METRICS, UNORDERED
 
 METHOD_NOTE = {
     "planner": "our planner (default mode)",
@@ -54,7 +54,14 @@ def trend_sentence(t: dict, variable: str) -> str:
         return f"{method}: fewer than two conditions with {label} values; no trend."
     u = f" {unit}" if unit else ""
     path = " → ".join(fmt(m) for m in t["medians"])
-    if t["direction"] == "flat":
+    if t.get("ordered") is False:  # categories without an order: whether they differ, no direction
+        hi_c, lo_c = use[int(np.argmax(t["medians"]))], use[int(np.argmin(t["medians"]))]
+        how = (f"the {variable_label(variable)}s differ (Kruskal–Wallis p = {t['kruskal_p']:.2g}); highest at "
+               f"{hi_c}, lowest at {lo_c}" if t["direction"] == "differs" else
+               f"no difference between the {variable_label(variable)}s (Kruskal–Wallis p = {t['kruskal_p']:.2g}, "
+               f"medians within {100 * t['spread_rel']:.0f} % of each other)")
+        how += "; no increasing / decreasing: the conditions have no order"
+    elif t["direction"] == "flat":
         how = (f"flat (medians within {100 * t['spread_rel']:.0f} % of each other"
                + (f", no significant difference, Kruskal–Wallis p = {t['kruskal_p']:.2g})"
                   if t["kruskal_p"] >= ALPHA else f"; Kruskal–Wallis p = {t['kruskal_p']:.2g})"))
@@ -67,8 +74,23 @@ def trend_sentence(t: dict, variable: str) -> str:
                else f"non-monotonic, same median first and last (Kruskal–Wallis p = {t['kruskal_p']:.2g})")
         lo_c = use[int(np.argmin(t["medians"]))]
         how += f"; lowest at {lo_c}"
-    return (f"{method} median {label} across {variable} ({', '.join(use)}): {path}{u}; {how}. "
+    return (f"{method} median {label} across {variable_label(variable)} ({', '.join(use)}): {path}{u}; {how}. "
             f"Expected: {t['expect_text']} → **{t['verdict']}**.")
+
+
+def toml(cfg: dict) -> str:
+    """A configuration as config.to_dict gives it ({section: {key: value}}) as TOML text, the
+    format of config.to_toml; a value outside a section becomes a comment."""
+    from reach.shared.config import toml_value
+    lines = []
+    for section, values in cfg.items():
+        if not isinstance(values, dict):
+            lines.append(f"# {section} = {values!r}")
+            continue
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
+        lines.append("")
+    return "\n".join(lines)
 
 
 def table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -82,7 +104,8 @@ def table(header: list[str], rows: list[list[str]]) -> list[str]:
 def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
     """The section of one experiment (its summary ``e``, as in report.json) as lines."""
     L = [f"## {exp}: {e['title']}", ""]
-    L.append(f"Variable: **{e['variable']}**; conditions in order: {', '.join(e['conditions']) or '–'}.")
+    L.append(f"Variable: **{variable_label(e['variable'])}** (`{e['variable']}`); conditions"
+             f"{' (no order)' if e['variable'] in UNORDERED else ' in order'}: {', '.join(e['conditions']) or '–'}.")
     if e.get("notes"):
         L += ["", str(e["notes"])]
     if not e["table"]:
@@ -115,13 +138,14 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
     f = e["figures"]
     L += ["", "### Figures", "", f"![{exp} box plots]({f['box']})", "",
           f"*{exp}, box plots (like the paper's Fig. 7a/b). (a) Norm jerk and (b) end-effector distance (cm) "
-          f"of every test goal per condition of {e['variable']}; methods side by side in colour "
+          f"of every test goal per condition of {variable_label(e['variable'])}; methods side by side in colour "
           f"({', '.join(e['methods'])}). Boxes: quartiles; line: median; whiskers: 1.5 IQR; dots: outliers."
-          + (" Log axis where marked (the methods differ by orders of magnitude; values ≤ 0 drawn at half the "
-             "smallest positive value)." if any(f["log"].values()) else "")
+          + (" Symmetric log axis where marked (the methods differ by orders of magnitude): linear from 0 to the "
+             "smallest positive value's decade, so zeros sit at 0; the count of zeros is written above 0 under "
+             "each box that has any." if any(f["log"].values()) else "")
           + "*", "",
           f"![{exp} against goal y]({f['vs_y']})", "",
-          f"*{exp}, against the goal's y (like the paper's Fig. 7c/d): mean ± std of (c) norm jerk and "
+          f"*{exp}, against the goal's y (like the paper's Fig. 7c/d): median and quartiles of (c) norm jerk and "
           f"(d) end-effector distance (cm) of the {f['vs_y_method']} in {N_BINS} equal bins of the goal's y "
           f"(chest frame, + = the robot's left, across the torso); one line per condition, slightly offset "
           f"in x so the error bars do not overlap; a bin with one goal has no bar, an empty bin breaks the line.*", ""]
@@ -130,7 +154,8 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
     for meth, tr in e["trends"].items():
         for metric, t in tr.items():
             rows.append([metric, meth, t["expect_text"], t.get("direction") or "–",
-                         "yes" if t.get("monotonic") else ("–" if t.get("direction") is None else "no"),
+                         "yes" if t.get("monotonic") else ("–" if t.get("direction") is None
+                                                           or t.get("monotonic") is None else "no"),
                          f"**{t['verdict']}**"])
     L += table(["metric", "method", "paper (expected)", "ours", "monotonic", "verdict"], rows)
     L += ["", "**Ours:**", ""] + [f"- {t['sentence']}" for tr in e["trends"].values() for t in tr.values()]
@@ -142,8 +167,14 @@ def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
     L = ["# reach: evaluation report (paper section VI)", ""]
     run = {k: v for k, v in meta.items() if k not in ("experiments", "run")}
     run.update(meta.get("run") or {})
+    cfg = run.pop("config", None)
     if run:
         L += ["## Run", ""] + [f"- {k}: {v}" for k, v in run.items()] + [""]
+    if isinstance(cfg, dict):
+        L += ["## Configuration", "", "The whole configuration of the run as TOML (`reach --config FILE` loads it):",
+              "", "```toml", toml(cfg).rstrip(), "```", ""]
+    elif cfg is not None:
+        L += [f"- config: {cfg}", ""]
     L += ["## Metrics and the verdict rule", "",
           "- **End-effector distance**: ||g − g̃|| between the target and the hand after the planned commands "
           "ran in the simulator; reported in cm. Success within " + "/".join(f"{t:g}" for t in thresholds)
@@ -156,7 +187,9 @@ def report(summary: dict, meta: dict, thresholds: Sequence[float]) -> str:
           f"- **Trend rule** (fixed, not tuned): over the ordered conditions, the medians are *flat* when a "
           f"Kruskal–Wallis test gives p ≥ {ALPHA} or they spread less than {100 * FLAT_REL:.0f} % of the "
           f"largest; otherwise *decreasing* / *increasing* by the sign of last − first (reported monotonic or "
-          f"not). A verdict compares that with the direction the paper reports: agrees or disagrees.",
+          f"not). A verdict compares that with the direction the paper reports: agrees or disagrees. Conditions "
+          f"without an order (E6's test sets) get no direction: they *differ* (Kruskal–Wallis p < {ALPHA} and a "
+          f"spread of at least {100 * FLAT_REL:.0f} %) or are *flat*.",
           "- Methods: " + "; ".join(f"{m}: {METHOD_NOTE[m]}" for m in METHODS) + ".", ""]
     L += ["## Summary of verdicts", ""]
     rows = [[exp, meth, metric, t["expect_text"], t.get("direction") or "–", f"**{t['verdict']}**"]

@@ -5,10 +5,11 @@ goal) into
 
 - ``report.md``: per experiment a table (condition x method: n, distance and norm jerk
   mean/median/q1/q3, success within 1/2/5 cm, reached %), the figures, and the paper's trend
-  beside ours, with a verdict "agrees" / "disagrees" computed from the numbers (markdown.py);
+  beside ours, with a verdict "agrees" / "disagrees" computed from the numbers (no direction
+  across unordered conditions such as E6's test sets), the configuration as TOML (markdown.py);
 - ``figures/<exp>_box.png`` (like Fig. 7a/b): box plots of norm jerk and distance per condition,
-  the methods side by side; ``figures/<exp>_vs_y.png`` (like Fig. 7c/d): binned mean and std of
-  both against the goal's y, one line per condition, for the planner (figures.py);
+  the methods side by side; ``figures/<exp>_vs_y.png`` (like Fig. 7c/d): binned median and
+  quartiles of both against the goal's y, one line per condition, for the planner (figures.py);
 - ``report.json``: every number of the tables and the verdicts (NaN written as null).
 
 The numbers and the verdict rule are in shared/evaluation (tables.py, trends.py); the result rows

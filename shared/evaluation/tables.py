@@ -103,6 +103,8 @@ def experiment(name: str, rows: list[dict], em: dict, thresholds: Sequence[float
             key, scale, _, _ = trends.METRICS[metric]
             cells = {c: column(by[(c, m)], key, scale) for c in conds if (c, m) in by}
             tr[m][metric] = trends.trend(metric, m, conds, cells, expect.get(metric))
+            if variable in trends.UNORDERED or em.get("ordered") is False:  # no direction across categories
+                tr[m][metric] = trends.unordered(tr[m][metric])
     return dict(title=title, trend=trend_text, variable=variable, conditions=conds, methods=methods,
                 notes=em.get("notes"), tables=em.get("tables"), table=table, trends=tr, figures=None), by
 

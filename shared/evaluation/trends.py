@@ -69,6 +69,23 @@ def classify(samples: list[np.ndarray]) -> dict:
                 direction=direction, monotonic=bool(monotonic))
 
 
+# Variables whose conditions have no order (E6's test sets): no increasing / decreasing there,
+# only whether the conditions differ (see :func:`unordered`).
+UNORDERED = frozenset({"test_set"})
+
+
+def unordered(t: dict) -> dict:
+    """A trend of :func:`trend` over conditions without an order: direction "differs" where the
+    rule would give a direction (Kruskal-Wallis p < ALPHA and a spread of the medians of at
+    least FLAT_REL), else "flat"; monotonic and change_rel do not apply (None). The medians,
+    the p-value and the spread stay as computed."""
+    if t.get("direction") is None:
+        return t
+    differs = t["kruskal_p"] < ALPHA and t["spread_rel"] >= FLAT_REL
+    out = dict(t, direction="differs" if differs else "flat", monotonic=None, change_rel=None, ordered=False)
+    return out
+
+
 def expect_text(expect: Any) -> str:
     """The paper's expectation in words ("decreasing", "lowest at phi=3", "–" for none)."""
     if expect is None:
