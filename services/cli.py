@@ -237,13 +237,13 @@ def _via_services(cfg, names, out, quick, keep_up=False):
     from reach.client import NoService, connect
     from reach.services.common import supervise
     home = supervise.home_dir(cfg)
-    started = False
-    if not supervise.is_up(home):
+    started = not supervise.is_up(home)
+    if started:
         print("bringing the services up ...", flush=True)
         _sigterm_exits()  # so that the finally below brings them down on SIGTERM too
-        supervise.up(cfg, sims=2)
-        started = True
     try:
+        if started:  # inside the try: a SIGTERM while they come up brings them down as well
+            supervise.up(cfg, sims=2)
         with connect(cfg) as c:
             bar, progress = _progress_bar("experiments")
             try:
@@ -368,8 +368,8 @@ def cmd_demo(args, cfg) -> int:
         return 1
     print(f"bringing the services up (router, 2 sims, {', '.join(registry.supervised())}) ...", flush=True)
     _sigterm_exits()
-    supervise.up(cfg, sims=2)
     try:
+        supervise.up(cfg, sims=2)
         rc = sim_check(cfg, 0)
         table = _via_services(cfg, names, out, args.quick, keep_up=True)
         plan(cfg, [0.45, 0.35, 0.084], execute=True)

@@ -155,3 +155,28 @@ def test_every_subcommand_has_a_description_and_examples_and_every_flag_a_help(c
     assert "chest frame in metres" in plan
     exp = " ".join(subs["experiment"].format_help().split())
     assert all(n in exp for n in ("E1", "E2", "E3a", "E3b", "E4", "E5", "E6", "all"))
+
+
+@pytest.mark.parametrize("when", ["coming up", "running"])
+def test_experiment_that_brought_the_stack_up_brings_it_down_on_sigterm(monkeypatch, tmp_path, no_router, when):
+    """`reach experiment` without --local starts the services when none are up; killed with
+    SIGTERM (while they come up, or during the run) it brings them down (no supervisord left)."""
+    from reach.services.common import supervise
+    calls = []
+    old = signal.getsignal(signal.SIGTERM)
+
+    def term(*a, **k):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler raises here
+
+    monkeypatch.setattr(supervise, "is_up", lambda home: False)
+    monkeypatch.setattr(supervise, "up", term if when == "coming up" else lambda *a, **k: calls.append("up"))
+    monkeypatch.setattr(supervise, "down", lambda cfg: calls.append("down") or True)
+    if when == "running":
+        monkeypatch.setattr(client, "connect", lambda *a, **k: term())
+    try:
+        with pytest.raises(SystemExit) as e:
+            cli.main(["--set", f"zenoh.router={no_router}", "experiment", "E6", "--quick", "--out", str(tmp_path)])
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert e.value.code == 128 + signal.SIGTERM and calls[-1] == "down"
