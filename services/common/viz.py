@@ -14,8 +14,9 @@ Entities are named like paths:
     world/goal/region               the goal group's decoded hands
     world/obstacles/<i>             a plan's obstacles (boxes, spheres, capsules), when it has any
     world/map/inhibited             the inhibited neurons' decoded hands (obstacles)
-    world/tests/<exp>/<cond>/<test> the evaluator's goals and paths
-    metrics/<name>                  scalars on the ``test`` timeline
+    world/map/front                 the neurons each wave activated (the evaluator's recording)
+    world/tests/..., world/scene/..., metrics/...   the evaluator's run recording, one entity per
+                                    condition / method / kind: services/evaluator/recording.py
 
 Planning (``Recorder.plan``) uses three sequence timelines: ``plan`` (the request, counted per
 recorder, so several plans stay apart), ``plan_step`` (the wave / step within that plan) and

@@ -163,6 +163,8 @@ def experiment(name: str, rows: list[dict], em: dict, thresholds: Sequence[float
             # the paper's jerk expectation is about its per-neuron measure: both jerks are held to it
             want = expect.get(metric, expect.get("jerk") if metric == "path_jerk" else None)
             tr[m][metric] = trends.trend(metric, m, conds, cells, want)
+            if variable in trends.UNORDERED or em.get("ordered") is False:  # no direction across categories
+                tr[m][metric] = trends.unordered(tr[m][metric])
     return dict(title=title, trend=trend_text, variable=variable, conditions=conds, methods=methods,
                 notes=em.get("notes"), tables=em.get("tables"), table=table, trends=tr, figures=None), by
 
