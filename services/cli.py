@@ -602,7 +602,13 @@ def main(argv: list[str] | None = None) -> int:
                                    "the spread between them; default: babble.seed)")
     c.set_defaults(fn=cmd_experiment)
 
-    c = sub.add_parser("tune", help="choose the default mode's and LWLR's parameters on the validation goals")
+    c = _sub(sub, "tune", "choose the default mode's and LWLR's parameters on the validation goals",
+             "Score a small grid of the default mode's parameters (plan.goal_radius in m, goal_seed_waves, "
+             "start_group, smooth_sigma in neurons), one at a time, by the median end distance (cm) on the "
+             "validation goals (babble.validation_seed, used for nothing else), in this process; prints the "
+             "choice as --set overrides and writes tune.json. Reported experiments use the configured values "
+             "unless you pass those overrides.",
+             "  reach tune --quick\n  reach tune --out runs/tune")
     c.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
     c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
     c.set_defaults(fn=cmd_tune)
