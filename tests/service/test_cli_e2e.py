@@ -32,12 +32,13 @@ def test_quick_demo_through_the_services(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1500)  # about 6.5 min on a quiet 2-core machine with the seven methods
 def test_all_experiments_quick_in_one_process(tmp_path):
     out = tmp_path / "all"
     r = reach(tmp_path, "experiment", "all", "--quick", "--local", "--out", str(out))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rep = json.loads((out / "report.json").read_text())
-    assert set(rep["experiments"]) == {"E1", "E2", "E3a", "E3b", "E4", "E5", "E6"}
+    assert set(rep["experiments"]) == {"E1", "E2", "E3a", "E3b", "E4", "E5", "E5b", "E6"}  # E8 runs by name
     md = (out / "report.md").read_text()
     assert "Paper" in md and ("agrees" in md or "disagrees" in md)
     for e in rep["experiments"]:
