@@ -73,7 +73,7 @@ def classify(samples: list[np.ndarray]) -> dict:
 
 # Variables whose conditions have no order (E6's test sets): no increasing / decreasing there,
 # only whether the conditions differ (see :func:`unordered`).
-UNORDERED = frozenset({"test_set"})
+UNORDERED = frozenset({"test_set", "scene"})  # E6 test sets, E8 obstacle scenes
 
 
 def unordered(t: dict) -> dict:

@@ -87,3 +87,18 @@ def test_x_labels_are_words():
     assert figures.variable_label("train_size").startswith("training trajectories")
     assert figures.variable_label("bundle.phi") == "bundle width φ"
     assert figures.variable_label("something.else") == "something.else"
+
+
+def test_obstacle_scenes_get_no_direction_either(tmp_path):
+    """E8's scenes are categories too: no increasing / decreasing across them."""
+    from reach.services.evaluator import report
+    from reach.shared import config
+    rows = e6_rows()
+    for r in rows:
+        r["experiment"] = "E8"
+    meta = {"experiments": {"E8": {"title": "Obstacles", "variable": "scene", "conditions": TEST_SETS,
+                                   "trend": "not in the paper", "expect": {}}},
+            "run": {"quick": True, "config": config.to_dict(config.load())}}
+    summary = report.write_report(rows, tmp_path, meta)
+    trends = [t for tr in summary["experiments"]["E8"]["trends"].values() for t in tr.values()]
+    assert trends and all(t["direction"] in ("differs", "flat") for t in trends)
