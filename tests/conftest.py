@@ -93,3 +93,15 @@ def session(cfg):
     from reach.services.common.zenoh_io import open_session
     with open_session(cfg, connect_timeout_ms=10000) as s:
         yield s
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of ``reach ARGV`` run in this process (argparse refusals
+    included)."""
+    from reach.services import cli
+    try:
+        rc = cli.main(list(argv))
+    except SystemExit as e:  # argparse refusals
+        rc = e.code
+    out = capsys.readouterr()
+    return rc, out.out, out.err

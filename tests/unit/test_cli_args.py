@@ -3,17 +3,12 @@ refused before anything runs, naming section.key."""
 
 import pytest
 
+from conftest import run_cli
 from reach.services import cli
 from reach.services.common.cli_args import LazyChoices
 
 
-def run(capsys, *argv):
-    try:
-        rc = cli.main(list(argv))
-    except SystemExit as e:  # argparse refusals
-        rc = e.code
-    out = capsys.readouterr()
-    return rc, out.out, out.err
+run = run_cli
 
 
 @pytest.mark.parametrize("argv, words", [

@@ -10,17 +10,12 @@ import time
 import pytest
 
 from reach import client
+from conftest import run_cli
 from reach.services import cli
 from reach.shared.errors import BadRequest
 
 
-def run(capsys, *argv):
-    try:
-        rc = cli.main(list(argv))
-    except SystemExit as e:  # argparse refusals
-        rc = e.code
-    out = capsys.readouterr()
-    return rc, out.out, out.err
+run = run_cli
 
 
 def lines(text: str) -> list[str]:
