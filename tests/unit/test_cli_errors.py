@@ -11,7 +11,7 @@ import pytest
 
 from reach import client
 from conftest import run_cli
-from reach.services import cli
+from reach.services import cli, commands
 from reach.shared.errors import BadRequest
 
 
@@ -88,7 +88,7 @@ def test_view_of_a_file_that_is_no_recording_says_so(capsys, tmp_path):
 def test_view_web_serves_without_opening_a_browser(capsys, tmp_path, monkeypatch):
     import subprocess
     rrd = tmp_path / "recording.rrd"
-    rrd.write_bytes(cli.RRD_MAGIC + bytes(64))
+    rrd.write_bytes(commands.RRD_MAGIC + bytes(64))
     calls = []
     monkeypatch.setattr(subprocess, "call", lambda cmd, env=None: calls.append(cmd) or 0)
     rc, out, err = run(capsys, "view", "--web", "--web-port", "9123", str(tmp_path))
@@ -106,7 +106,7 @@ def test_sigterm_runs_finally_blocks(monkeypatch):
     old = signal.getsignal(signal.SIGTERM)
     ran = []
     try:
-        cli._sigterm_exits()
+        commands.sigterm_exits()
         with pytest.raises(SystemExit) as e:
             try:
                 os.kill(os.getpid(), signal.SIGTERM)
