@@ -20,10 +20,11 @@ class Encoder:
     that never encodes never pays for it) and kept; safe to share between threads.
     """
 
-    def __init__(self, model: Model) -> None:
+    def __init__(self, model: Model, autoencoder: Autoencoder | None = None) -> None:
+        """``autoencoder``: the model's autoencoder when the caller already has it (learn's cache)."""
         self.model = model
         self.minmax = MinMax(np.asarray(model.norm_lo, np.float64), np.asarray(model.norm_hi, np.float64))
-        self._ae: Autoencoder | None = None
+        self._ae: Autoencoder | None = autoencoder
         self._lock = threading.Lock()
 
     @property

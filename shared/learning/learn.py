@@ -35,6 +35,7 @@ from reach.shared.learning.autoencoder import (Autoencoder, MinMax, ae_from_nump
 from reach.shared.learning.bundles import accumulate, bundle_events, connected_neurons, sample_times
 from reach.shared.config import Config, to_dict
 from reach.shared.learning.dataset import Dataset
+from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
 from reach.shared.learning.neural_map import (NeuralMap, augment, centres_of, default_scale, expand_cells, grid_cells, med_res, to_unit, unique_rows)
 
@@ -199,16 +200,9 @@ def neural_map(model: Model) -> NeuralMap:
 
 def encode_states(model: Model, A: np.ndarray) -> np.ndarray:
     """Physical motor-sensory states A (n, 23) (or (23,)) -> augmented unit inputs X (n, d + 1)."""
-    ae, mm, _ = _cached(model)
-    A = np.asarray(A, np.float64)
-    one = A.ndim == 1
-    X = augment(to_unit(encode(ae, mm.apply(np.atleast_2d(A))), model.scale))
-    return X[0] if one else X
+    return Encoder(model, _cached(model)[0]).encode(A)
 
 
 def decode_neurons(model: Model, idx: np.ndarray) -> np.ndarray:
     """Neuron indices (n,) -> decoded states (n, 23) float64 in physical units of A."""
-    ae, mm, _ = _cached(model)
-    idx = np.asarray(idx, np.int64)
-    Z = model.W[idx, 1:].astype(np.float64) / model.scale
-    return mm.invert(decode(ae, Z.reshape(len(idx), -1)))
+    return Encoder(model, _cached(model)[0]).decode(idx)
