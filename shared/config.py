@@ -262,6 +262,19 @@ class ClosedLoopConf:
 
 
 @dataclass
+class CorrectConf:
+    """Corrective submovements after the main move (shared/planning/corrections.py); the values
+    were chosen on the validation goals (babble.validation_seed), docs/measurements/corrections.md."""
+
+    budget: int = field(default=5, metadata=bound(0, unit="submovements"))  # after the main move, at most
+    tol_m: float = field(default=0.0005, metadata=bound(0, lo_open=True, unit="m"))  # stop when the seen error is below
+    k: int = field(default=1024, metadata=bound(6))  # neurons in the local forward model
+    duration_s: float = field(default=0.5, metadata=bound(0, lo_open=True, unit="s"))  # of one submovement
+    damping: float = field(default=0.01, metadata=bound(0, unit="m"))  # damped least squares (mu)
+    max_step: float = field(default=0.2, metadata=bound(0, lo_open=True, unit="rad"))  # largest joint change of one
+
+
+@dataclass
 class EvalConf:
     quick: bool = False
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
@@ -291,6 +304,7 @@ class Config:
     bundle: BundleConf = field(default_factory=BundleConf)
     plan: PlanConf = field(default_factory=PlanConf)
     loop: ClosedLoopConf = field(default_factory=ClosedLoopConf)
+    correct: CorrectConf = field(default_factory=CorrectConf)
     eval: EvalConf = field(default_factory=EvalConf)
     paths: PathsConf = field(default_factory=PathsConf)
 
