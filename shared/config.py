@@ -262,6 +262,15 @@ class ClosedLoopConf:
 
 
 @dataclass
+class StreamConf:
+    """The sim's streamed control (shared/body/stream.py, services/sim/service.py)."""
+
+    clock: Literal["realtime", "lockstep", "off"] = "realtime"  # how a streaming sim's time passes
+    watchdog_steps: int = field(default=3, metadata=bound(1, unit="control steps"))  # no fresh command: hold
+    max_push: float = field(default=6.0, metadata=bound(0, lo_open=True, unit="rad/s"))  # largest |dq| of one push
+
+
+@dataclass
 class CorrectConf:
     """Corrective submovements after the main move (shared/planning/corrections.py); the values
     were chosen on the validation goals (babble.validation_seed), docs/measurements/corrections.md."""
@@ -305,6 +314,7 @@ class Config:
     plan: PlanConf = field(default_factory=PlanConf)
     loop: ClosedLoopConf = field(default_factory=ClosedLoopConf)
     correct: CorrectConf = field(default_factory=CorrectConf)
+    stream: StreamConf = field(default_factory=StreamConf)
     eval: EvalConf = field(default_factory=EvalConf)
     paths: PathsConf = field(default_factory=PathsConf)
 

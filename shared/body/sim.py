@@ -321,7 +321,7 @@ class Sim:
     # -- execution
 
     def execute(self, cmd: np.ndarray, start: np.ndarray | None = None,
-                on_sample: Callable[[int, np.ndarray], None] | None = None) -> Execution:
+                on_sample: Callable[[int, np.ndarray], None] | None = None, settle: bool = True) -> Execution:
         """Run cmd (T, 10) sampled every cfg.task.dt; return the sampled trajectory.
 
         With ``start`` (5,) the sim is reset there first, else it continues from its current
@@ -329,7 +329,9 @@ class Sim:
         the start); ``on_sample(k, a_k)`` is called as each sample is taken. After the last
         sample the last position command is held at zero velocity for robot.settle_s, and the
         final state is reported. Bad input raises CommandError and leaves the sim as it was
-        (an exception from on_sample stops the execution where it is).
+        (an exception from on_sample stops the execution where it is). ``settle=False`` leaves out
+        the hold: the arm keeps moving as the last row asked (a streamed or closed-loop caller
+        continues it with the next command), and the final state is the last sample's.
 
         Without ``start``, cmd[0] should match the current pose: the servos are not ramped.
         """
@@ -371,7 +373,7 @@ class Sim:
         # Settle: hold the last position, zero velocity.
         ctrl_view[:N_J] = cmd[-1, :N_J]
         ctrl_view[N_J:] = 0.0
-        if self.settle_ticks:
+        if self.settle_ticks and settle:
             if watch is None:
                 mujoco.mj_step(m, d, nstep=self.settle_ticks * self.substeps)
             else:

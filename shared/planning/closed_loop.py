@@ -81,7 +81,7 @@ class SimBody:
     the settle, so the arm is still afterwards (the hand moves < 0.3 mm over a further 1 s hold;
     in about 1 of 40 reaches the forearm roll J4 is left in a period-2 velocity chatter of
     ~1.4 rad/s that does not move it: its force-limited velocity servo in the robot model, not
-    this loop). ``act`` zeroes the Sim's ``settle_ticks`` for the call and restores it.
+    this loop). ``act`` runs ``Sim.execute(cmd, settle=False)``.
     """
 
     def __init__(self, sim) -> None:
@@ -92,12 +92,7 @@ class SimBody:
         return features.assemble(s.q[None], s.qd[None], s.q[None], s.qd[None], s.hand_head[None])[0]
 
     def act(self, cmd: np.ndarray) -> None:
-        keep = self.sim.settle_ticks
-        self.sim.settle_ticks = 0
-        try:
-            self.sim.execute(cmd)
-        finally:
-            self.sim.settle_ticks = keep
+        self.sim.execute(cmd, settle=False)
 
     def rest(self, q: np.ndarray) -> None:
         stop = np.concatenate([np.asarray(q, np.float64), np.zeros(5)])
@@ -171,6 +166,13 @@ class ClosedLoopReacher:
         self._lo, self._span = lo, np.where(hi > lo, hi - lo, 1.0)
         self._q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5)
         self._sens_pred = (m.decoded[:, self._pos].astype(np.float64) - lo) / self._span  # (Nc, 8)
+
+    @property
+    def last_neuron(self) -> int | None:
+        """The current neuron of the last step of the running (or last) ``run``: what the sensed
+        state was read as (None before the first step)."""
+        tr = getattr(self, "trace", None)
+        return tr.events[-1].current if tr is not None and tr.events else None
 
     # -- goal -----------------------------------------------------------------------------------
     def set_target(self, target: np.ndarray | None) -> None:
@@ -248,7 +250,7 @@ class ClosedLoopReacher:
         ran the competition, "approach" / "reenter" on the steps that kept commanding a neuron
         the sensation has not confirmed yet.
         """
-        trace = LoopTrace()
+        trace = self.trace = LoopTrace()
         last: np.ndarray | None = None  # efference copy: [q_cmd, qd_cmd] sent last
         moved = np.zeros(5)  # |the last command's step| per joint: how far the arm may lag behind it
         target: int | None = None  # the neuron being commanded (the competition's last winner)

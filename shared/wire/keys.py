@@ -1,7 +1,10 @@
 """Every Zenoh key expression of reach, in one place.
 
-    reach/sim/<id>/{execute,fk,reset,state}   queryables of one sim
+    reach/sim/<id>/{execute,fk,reset,state,push}   queryables of one sim
     reach/sim/<id>/stream                     state samples while executing (telemetry)
+    reach/sim/<id>/state                      also published: the streamed state, every control step
+    reach/sim/<id>/command                    streamed commands (latest wins)
+    reach/reacher/{goal,status}               the closed-loop reacher: set/change/stop a goal; its status
     reach/babbler/{run,progress,episode}      babble runs; progress; one message per stored episode
     reach/learner/{train,model,announce,progress,online}
     reach/planner/{plan,status}
@@ -15,7 +18,7 @@ ROOT = "reach"
 
 
 def sim(sim_id: int | str, what: str) -> str:
-    assert what in ("execute", "fk", "reset", "state", "stream"), what
+    assert what in ("execute", "fk", "reset", "state", "stream", "command", "push"), what
     return f"{ROOT}/sim/{sim_id}/{what}"
 
 
@@ -32,6 +35,9 @@ LEARNER_PROGRESS = f"{ROOT}/learner/progress"
 
 PLANNER_PLAN = f"{ROOT}/planner/plan"
 PLANNER_STATUS = f"{ROOT}/planner/status"
+
+REACHER_GOAL = f"{ROOT}/reacher/goal"
+REACHER_STATUS = f"{ROOT}/reacher/status"
 
 EVALUATOR_RUN = f"{ROOT}/evaluator/run"
 EVALUATOR_PROGRESS = f"{ROOT}/evaluator/progress"
