@@ -48,6 +48,7 @@ SERVICES: tuple[Entry, ...] = (
     Entry(name="babbler", module="reach.services.babbler", cls="BabblerService"),
     Entry(name="learner", module="reach.services.learner", cls="LearnerService"),
     Entry(name="planner", module="reach.services.planner", cls="PlannerService"),
+    Entry(name="reacher", module="reach.services.reacher", cls="ReacherService"),
     Entry(name="evaluator", module="reach.services.evaluator", cls="EvaluatorService"),
 )
 

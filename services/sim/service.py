@@ -14,7 +14,7 @@
 Streamed control (shared/body/stream.py; config ``stream.clock``):
     reach/sim/<id>/command  subscribed: {q: (5,), qd: (5,), seq?: int, from?: (10,)} the motor state
                             at the end of the next control step; the newest wins
-    reach/sim/<id>/state    published every control step: {t, k, q, qd, hand, hand_head, a (23,),
+    reach/sim/<id>/state    published every control step: {sim, t, k, q, qd, hand, hand_head, a (23,),
                             cmd_seq, holding, rejected, rejected_count, pushes, missed}
 On the ``realtime`` clock (what ``reach up`` starts) a control step passes every task.dt of wall
 time; ``missed`` counts the steps that finished after their deadline. On ``lockstep`` one step
@@ -106,7 +106,7 @@ class SimService(Service):
 
     def _publish_step(self) -> None:
         st = self.streamer.step()
-        st["missed"] = self.missed
+        st["missed"], st["sim"] = self.missed, self.instance
         self.port.publish(self.state_key, st, reliable=False)  # latest wins: a late state is worthless
 
     def _realtime(self) -> None:

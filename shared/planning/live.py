@@ -1,15 +1,18 @@
 """A live reach: the closed loop on the map, goal changes and stops from outside, then corrective
 submovements; the node logic of the reacher service, with no transport in it.
 
-The body is three callables (shared/planning/closed_loop.py): ``sense() -> a (23,)``,
-``act(cmd (T, 10))`` (continue from where the arm is, one task.dt per row after the first) and
-``rest(q (5,))`` (hold q until still). In this process they are a ``SimBody``; in the reacher
-service they stream over Zenoh (services/reacher/body.py). ``poll()`` returns the newest goal event
+The body is two callables (shared/planning/closed_loop.py): ``sense() -> a (23,)`` and
+``act(cmd (T, 10))`` (continue from where the arm is, one task.dt per row after the first); the
+arm is brought to rest by commanding the pose at zero velocity for ``hold_steps`` control steps
+(0.5 s, the sim's own settle), one step at a time so that a status goes out at each. In this
+process they are a ``SimBody``'s; in the reacher service they stream over Zenoh
+(services/reacher/body.py). ``poll()`` returns the newest goal event
 from outside, or None: ``Goal(target)`` sets or changes the target, ``Goal(None)`` removes it.
 
 Phases (published through ``status`` at every control step and once at the end):
 ``moving`` (the main closed-loop move; a changed goal restarts spreading inside the same loop,
-property 3), ``correcting`` (submovements on the error seen, shared/planning/corrections.py; a
+property 3), ``stopping`` (the goal was removed: the activity decays), ``settling`` (the main
+move's end, held until still), ``correcting`` (submovements on the error seen, shared/planning/corrections.py; a
 goal change there starts a new main move from where the arm is), and the end: ``arrived``,
 ``stopped`` (the goal was removed: the loop's activity decays and the arm comes to rest) or
 ``failed`` (no path, stuck, out of steps, or the body stopped answering).
@@ -47,16 +50,15 @@ class _NewGoal(Exception):
 class Body:
     sense: Callable[[], np.ndarray]
     act: Callable[[np.ndarray], None]
-    rest: Callable[[np.ndarray], None]
 
 
 class LiveReach:
     """Runs reaches one at a time on a model; ``run(target)`` returns the final status."""
 
     def __init__(self, planner: ReachPlanner, plan: PlanConf, loop: ClosedLoopConf, correct: CorrectConf,
-                 dt: float, max_steps: int = 300) -> None:
+                 dt: float, max_steps: int = 300, hold_steps: int = 10) -> None:
         self.p, self.plan_conf, self.loop_conf, self.correct_conf = planner, plan, loop, correct
-        self.dt, self.max_steps = dt, max_steps
+        self.dt, self.max_steps, self.hold_steps = dt, max_steps, hold_steps
         self.corrector = Corrector(planner.model, correct, dt)
 
     def run(self, target: np.ndarray, body: Body, poll: Callable[[], Goal | None],
@@ -82,6 +84,15 @@ class LiveReach:
             status(st)
             return st
 
+        def hold(phase: str) -> Callable[[np.ndarray], None]:
+            def rest(q: np.ndarray) -> None:
+                row = np.r_[np.asarray(q, np.float64), np.zeros(5)]
+                for _ in range(self.hold_steps):
+                    body.act(np.vstack([row, row]))
+                    sense()
+                    report(phase, neuron=None)
+            return rest
+
         while True:
             reacher = ClosedLoopReacher(self.p, self.plan_conf, self.dt, self.loop_conf)
             reacher.set_target(target)
@@ -104,7 +115,7 @@ class LiveReach:
                     step += 1
                     report("stopping" if removed["at"] is not None else "moving", neuron=r.last_neuron)
 
-            trace = reacher.run(sense, body.act, self.max_steps, on_step, rest=body.rest)
+            trace = reacher.run(sense, body.act, self.max_steps, on_step, rest=hold("settling"))
             moves += trace.moves
             sense()
             if removed["at"] is not None:
@@ -115,8 +126,8 @@ class LiveReach:
             try:
                 a = seen["a"]
                 tr = self.corrector.run(a[features.Q], arm.head_to_chest(a[features.VISION]), target,
-                                        self._execute(body, sense, poll, lambda: report("correcting",
-                                                                                         neuron=None)))
+                                        self._execute(body, sense, poll, lambda: report("correcting", neuron=None),
+                                                      hold("correcting")))
                 subs += tr.n
                 return report("arrived", reason=tr.stopped)
             except _NewGoal as e:
@@ -127,7 +138,8 @@ class LiveReach:
                 target = np.asarray(e.goal.target, np.float64)
 
     def _execute(self, body: Body, sense: Callable[[], np.ndarray], poll: Callable[[], Goal | None],
-                 tick: Callable[[], Any]) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+                 tick: Callable[[], Any], rest: Callable[[np.ndarray], None]
+                 ) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
         """A submovement executor for the corrector: one control step at a time, a goal event
         interrupting it (the arm is brought to rest where it is first)."""
 
@@ -135,12 +147,12 @@ class LiveReach:
             for i in range(1, len(cmd)):
                 ev = poll()
                 if ev is not None:
-                    body.rest(cmd[i - 1, :5])
+                    rest(cmd[i - 1, :5])
                     raise _NewGoal(ev)
                 body.act(cmd[i - 1:i + 1])
                 sense()
                 tick()
-            body.rest(cmd[-1, :5])
+            rest(cmd[-1, :5])
             a = sense()
             return a[features.Q], arm.head_to_chest(a[features.VISION])
 

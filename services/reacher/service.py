@@ -1,0 +1,163 @@
+"""The reacher service: live closed-loop reaches on a streaming sim, goals set from outside.
+
+    reach/reacher/goal    {target: [x, y, z]} (chest frame, m) starts a reach on sim 0 (or ``sim``),
+                          or changes its goal while it runs; {stop: true} removes the goal;
+                          optional ``params`` (plan), ``corrections`` (a submovement budget, 0: none)
+                          -> {accepted: true, reach: n}
+                          errors as the planner's: unreachable, bad_request, no_model, no_sim
+    reach/reacher/status  published every control step while a goal is set and once at its end:
+                          {reach, phase: moving|stopping|settling|correcting|arrived|stopped|failed,
+                           distance_m, hand, target, neuron, submovements, moves, step, reason?,
+                           late, loop_ms_p99}
+
+It uses the map only (shared/planning/live.py): no FK, no IK; ``distance_m`` is what the robot
+sees, the hand the sim streams against the target. The loop runs on a thread of its own, fed by the
+sim's ``reach/sim/<id>/state`` and sending ``reach/sim/<id>/command`` (services/reacher/body.py),
+so the goal query answers at once. It reloads the model when the learner announces one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from typing import Any
+
+import numpy as np
+
+from reach.services.common import store
+from reach.services.common.service import Port, Service
+from reach.services.common.supervise import home_dir
+from reach.services.common.zenoh_io import NoReply
+from reach.services.planner.service import PARAMS, PlanError
+from reach.services.reacher.body import NoState, StreamBody
+from reach.shared import config
+from reach.shared.planning import goals
+from reach.shared.planning.live import Body, Goal, LiveReach
+from reach.shared.wire import codec, keys
+
+GOAL = codec.Schema(optional={"target": codec.Array((3,)), "stop": codec.Scalar(bool), "sim": codec.Scalar(int, lo=0),
+                              "params": PARAMS, "corrections": codec.Scalar(int, lo=0, hi=50)})
+
+
+class ReacherService(Service):
+    name = "reacher"
+    description = "live closed-loop reaches on a streaming sim; goals set, changed and removed from outside"
+    torch_threads = 1
+
+    @classmethod
+    def queryables(cls, instance: str) -> dict[str, tuple[codec.Schema, str]]:
+        return {keys.REACHER_GOAL: (GOAL, "goal")}
+
+    @classmethod
+    def publishes(cls, instance: str) -> dict[str, str]:
+        return {keys.REACHER_STATUS: "{reach, phase, distance_m, neuron, submovements, ...} every control step "
+                                     "while a goal is set, and once at the end",
+                keys.sim("<id>", "command"): "{q, qd, seq, from} one per control step while reaching"}
+
+    @classmethod
+    def subscribes(cls, instance: str) -> dict[str, str]:
+        return {keys.LEARNER_ANNOUNCE: "on_announce", "reach/sim/*/state": "on_state"}
+
+    def __init__(self, cfg: config.Config, port: Port, instance: str | int = "0") -> None:
+        super().__init__(cfg, port, instance)
+        self.home = home_dir(cfg)
+        self.live: LiveReach | None = None
+        self.lock = threading.Lock()
+        self.events: list[Goal] = []  # goal events for the running reach, newest last
+        self.thread: threading.Thread | None = None
+        self.sim_id: int | None = None
+        self.bodies: dict[str, StreamBody] = {}  # by sim id
+        self.n = 0
+
+    # -- the model -----------------------------------------------------------------------------
+    def load(self, version: str | None = None) -> None:
+        from reach.shared.planning.reach_planner import ReachPlanner
+        try:
+            m = store.load_model(self.home, version)
+        except FileNotFoundError:
+            return
+        c = self.cfg
+        self.live = LiveReach(ReachPlanner(m, c.task.dt), c.plan, c.loop, c.correct, c.task.dt)
+        self.log.info("model %s loaded", m.version)
+
+    def on_announce(self, msg: dict[str, Any]) -> None:
+        self.load(msg["version"])
+
+    # -- the sims ------------------------------------------------------------------------------
+    def body(self, sim: int) -> StreamBody:
+        b = self.bodies.get(str(sim))
+        if b is None:
+            b = self.bodies[str(sim)] = StreamBody(
+                lambda msg: self.port.publish(keys.sim(sim, "command"), msg),
+                lambda: self.port.call(keys.sim(sim, "state"), {}, timeout=2.0), self.cfg.task.dt)
+        return b
+
+    def on_state(self, msg: dict[str, Any]) -> None:
+        b = self.bodies.get(str(msg.get("sim", "")))
+        if b is not None:
+            b.on_state(msg)
+
+    # -- handlers ------------------------------------------------------------------------------
+    def goal(self, req: dict[str, Any]) -> dict[str, Any]:
+        if ("target" in req) == bool(req.get("stop")):
+            raise codec.MessageError("target", "give a target [x, y, z] or stop: true, not both or neither")
+        with self.lock:
+            running = self.thread is not None and self.thread.is_alive()
+            if req.get("stop"):
+                if running:
+                    self.events.append(Goal(None))
+                return dict(accepted=running, reach=self.n)
+            if self.live is None:
+                self.load()
+            if self.live is None:
+                raise PlanError("no_model", "no model loaded: run `reach learn` first")
+            target = req["target"]
+            conf = dataclasses.replace(self.cfg.plan, **req.get("params", {}))
+            try:
+                self.live.p.goal_of_target(target, conf)
+            except goals.Unreachable as e:
+                raise PlanError("unreachable", str(e), "target") from None
+            sim = int(req.get("sim", 0))
+            if running:
+                if sim != self.sim_id:
+                    raise codec.MessageError("sim", f"a reach is running on sim {self.sim_id}: stop it first")
+                self.events.append(Goal(np.asarray(target, np.float64)))
+                return dict(accepted=True, reach=self.n)
+            body = self.body(sim)
+            try:
+                body.begin()
+            except NoReply:
+                raise PlanError("no_sim", f"sim {sim} does not answer") from None
+            self.n += 1
+            self.events, self.sim_id = [], sim
+            budget = req.get("corrections", self.cfg.correct.budget)
+            live = LiveReach(self.live.p, conf, self.cfg.loop, dataclasses.replace(self.cfg.correct, budget=budget),
+                             self.cfg.task.dt)
+            self.thread = threading.Thread(target=self._reach, args=(live, body, np.asarray(target), self.n),
+                                           daemon=True, name=f"reach-{self.n}")
+            self.thread.start()
+            return dict(accepted=True, reach=self.n)
+
+    def _poll(self) -> Goal | None:
+        with self.lock:
+            if not self.events:
+                return None
+            ev = self.events[-1]  # the newest goal wins
+            self.events.clear()
+            return ev
+
+    def _reach(self, live: LiveReach, body: StreamBody, target: np.ndarray, n: int) -> None:
+        def status(st: dict[str, Any]) -> None:
+            lat = body.latency_ms[-200:]
+            st.update(reach=n, sim=self.sim_id, late=body.late,
+                      loop_ms_p99=float(np.percentile(lat, 99)) if lat else None)
+            self.port.publish(keys.REACHER_STATUS, {k: v for k, v in st.items() if v is not None})
+
+        try:
+            live.run(target, Body(body.sense, body.act), self._poll, status)
+        except (NoState, RuntimeError) as e:
+            self.log.warning("reach %d failed: %s", n, e)
+            status(dict(phase="failed", reason=str(e)))
+        except Exception as e:  # a bug: say so on the status key, keep serving
+            self.log.exception("reach %d: internal error", n)
+            status(dict(phase="failed", reason=f"internal: {type(e).__name__}: {e}"))
