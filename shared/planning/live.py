@@ -80,7 +80,7 @@ class LiveReach:
             hand = arm.head_to_chest(seen["a"][features.VISION]) if "a" in seen else None
             st = dict(phase=phase, target=None if target is None else target.copy(), step=step,
                       distance_m=None if hand is None or target is None else float(np.linalg.norm(hand - target)),
-                      hand=hand, submovements=subs, moves=moves, **extra)
+                      hand=hand, submovements=subs, **{"moves": moves, **extra})
             status(st)
             return st
 
@@ -100,20 +100,22 @@ class LiveReach:
 
             def on_step(k: int, r: ClosedLoopReacher) -> None:
                 nonlocal target, step
-                ev = poll()
+                ev, event = poll(), {}
                 if ev is not None:
                     if ev.target is None:
                         r.set_target(None)
-                        removed["at"] = k
+                        removed["at"], event = k, {"event": "stop"}
                     else:
                         try:
                             r.set_target(ev.target)
-                            target = np.asarray(ev.target, np.float64)
+                            target, event = np.asarray(ev.target, np.float64), {"event": "goal"}
                         except Exception as e:  # an unreachable new goal: keep the old one, say so
-                            report("moving", neuron=r.last_neuron, warning=str(e))
-                if k:
-                    step += 1
-                    report("stopping" if removed["at"] is not None else "moving", neuron=r.last_neuron)
+                            event = {"event": "refused", "warning": str(e)}
+                if k or event:
+                    step += 1 if k else 0
+                    # moves so far, before this step's: a status with ``event`` marks where it took effect
+                    report("stopping" if removed["at"] is not None else "moving", neuron=r.last_neuron,
+                           moves=moves + r.trace.moves, **event)
 
             trace = reacher.run(sense, body.act, self.max_steps, on_step, rest=hold("settling"))
             moves += trace.moves

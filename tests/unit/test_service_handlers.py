@@ -64,8 +64,9 @@ def sim(cfg):
 # --- declarations -----------------------------------------------------------------------------
 
 def test_declared_keys_and_methods():
-    assert set(SimService.queryables("3")) == {keys.sim(3, w) for w in ("execute", "fk", "reset", "state")}
-    assert list(SimService.publishes("3")) == [keys.sim(3, "stream")]
+    assert set(SimService.queryables("3")) == {keys.sim(3, w) for w in ("execute", "fk", "reset", "state", "push")}
+    assert list(SimService.publishes("3")) == [keys.sim(3, "stream"), keys.sim(3, "state")]
+    assert list(SimService.subscribes("3")) == [keys.sim(3, "command")]
     assert SimService.queryables("3")[keys.sim(3, "execute")][0] is EXECUTE
     assert set(PlannerService.queryables("0")) == {keys.PLANNER_PLAN, keys.PLANNER_STATUS}
     assert PlannerService.queryables("0")[keys.PLANNER_PLAN][0] is PLAN
@@ -127,7 +128,7 @@ def test_sim_execute_streams_every_sample(cfg):
     cmd = np.hstack([np.tile(Q0, (20, 1)), np.zeros((20, 5))])
     out = reply(svc, keys.sim(2, "execute"), {"cmd": cmd, "start": Q0})
     assert out["samples"].shape == (20, 23) and out["hand"].shape == (20, 3) and out["final_q"].shape == (5,)
-    assert {k for k, _ in port.published} == {keys.sim(2, "stream")}
+    assert {k for k, _ in port.published} == {keys.sim(2, "stream")}  # no clock runs: start() was not called
     assert [m["k"] for _, m in port.published] == list(range(len(port.published))) and len(port.published) >= 1
     st = reply(svc, keys.sim(2, "state"), {})
     np.testing.assert_allclose(st["q"], out["final_q"])

@@ -1,0 +1,207 @@
+"""The closed loop over Zenoh: real router, sims and reacher processes on loopback.
+
+A module fixture babbles a small eight-start dataset and learns a model in this process (as
+tests/unit/test_properties_learned.py does), stores it in a home the services read, and starts a
+router, sim 0 on the lockstep clock (deterministic, fast), sim 1 on the real-time clock, and the
+reacher. The tests then talk only Zenoh: goals on reach/reacher/goal, status from
+reach/reacher/status, pushes on reach/sim/0/push, the hand from the sim's state.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from conftest import Procs, free_port
+from reach.services.babbler.run import RunParams, run_local
+from reach.services.common import store
+from reach.services.common.pipeline import learn_and_store
+from reach.services.common.zenoh_io import call, open_session, wait_alive
+from reach.shared import config
+from reach.shared.babbling import babble
+from reach.shared.planning.reach_planner import ReachPlanner
+from reach.shared.wire import codec, keys
+from reach_pairs import draw_pairs
+
+OVERRIDES = ["ae.max_updates=600"]
+ENDS = ("arrived", "stopped", "failed")
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("reacher")
+    cfg = config.load(overrides=OVERRIDES)
+    home = tmp / "home"
+    s = run_local(cfg, home, RunParams("train", 240, 8, 11))
+    learn_and_store(cfg, home, s.dataset)
+    procs = Procs(tmp, free_port())
+    procs.start("router", "reach.services.router")
+    procs.start("sim-0", "reach.services.sim", "--id", "0", sets=["stream.clock=lockstep"])
+    procs.start("sim-1", "reach.services.sim", "--id", "1")
+    procs.start("reacher", "reach.services.reacher", sets=OVERRIDES)
+    ccfg = config.load(None, procs.sets + OVERRIDES)
+    try:
+        with open_session(ccfg, connect_timeout_ms=10000) as session:
+            wait_alive(session, [("sim", "0"), ("sim", "1"), ("reacher", "0")], timeout=90)
+            rp = ReachPlanner(store.load_model(home), cfg.task.dt)
+            yield dict(cfg=cfg, session=session, procs=procs, pairs=draw_pairs(cfg, rp, 6, seed=123),
+                       qs=babble.start_poses(cfg, 8))
+    finally:
+        procs.stop_all()
+
+
+class Statuses:
+    def __init__(self, session) -> None:
+        self.items: list[dict] = []
+        self.sub = session.declare_subscriber(keys.REACHER_STATUS,
+                                              lambda s: self.items.append(codec.decode_raw(s.payload.to_bytes())))
+
+    def wait(self, pred, timeout: float = 60.0) -> dict:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for st in list(self.items):
+                if pred(st):
+                    return st
+            time.sleep(0.005)
+        raise AssertionError(f"no such status within {timeout} s; last: {self.items[-1:] or None}")
+
+    def end(self, reach: int) -> dict:
+        return self.wait(lambda s: s["reach"] == reach and s["phase"] in ENDS)
+
+    def close(self) -> None:
+        self.sub.undeclare()
+
+
+def _start(st, s0: int, target, sim: int = 0) -> int:
+    call(st["session"], keys.sim(sim, "reset"), {"q": st["qs"][s0]})
+    return call(st["session"], keys.REACHER_GOAL, {"target": np.asarray(target), "sim": sim})["reach"]
+
+
+def _hand(st, sim: int = 0) -> np.ndarray:
+    return call(st["session"], keys.sim(sim, "state"))["hand"]
+
+
+def test_a_live_reach_arrives_with_corrective_submovements(stack):
+    """Phases moving -> settling -> correcting -> arrived; the status's distance is what the sim
+    shows; submovements bring the hand nearer than the main move left it."""
+    sts = Statuses(stack["session"])
+    try:
+        main, final = [], []
+        for s0, g1, _, _ in stack["pairs"][:4]:
+            n = _start(stack, s0, g1)
+            end = sts.end(n)
+            mine = [x for x in sts.items if x["reach"] == n]
+            phases = [x["phase"] for x in mine]
+            assert phases[0] == "moving" and end["phase"] == "arrived", (phases[-3:], end)
+            settled = [x for x in mine if x["phase"] == "settling"][-1]
+            d = np.linalg.norm(_hand(stack) - g1)
+            assert abs(end["distance_m"] - d) < 1e-9
+            main.append(settled["distance_m"])
+            final.append(d)
+            assert end["submovements"] <= stack["cfg"].correct.budget + 1
+        print(f"\nlive: main move median {100 * np.median(main):.2f} cm -> {100 * np.median(final):.3f} cm")
+        assert np.median(final) < min(0.005, np.median(main) / 3)
+    finally:
+        sts.close()
+
+
+def test_goal_changed_over_zenoh_mid_way_is_sought(stack):
+    sts = Statuses(stack["session"])
+    try:
+        for s0, g1, g2, _ in stack["pairs"][:3]:
+            n = _start(stack, s0, g1)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            assert call(stack["session"], keys.REACHER_GOAL, {"target": g2})["reach"] == n
+            end = sts.end(n)
+            hand = _hand(stack)
+            assert end["phase"] == "arrived"
+            np.testing.assert_allclose(end["target"], g2)
+            assert np.linalg.norm(hand - g2) < 0.02 and np.linalg.norm(hand - g1) > 3 * np.linalg.norm(hand - g2)
+    finally:
+        sts.close()
+
+
+def test_goal_removed_over_zenoh_stops_the_arm_within_two_moves(stack):
+    sts = Statuses(stack["session"])
+    try:
+        for s0, g1, _, _ in stack["pairs"][:3]:
+            n = _start(stack, s0, g1)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            call(stack["session"], keys.REACHER_GOAL, {"stop": True})
+            end = sts.end(n)
+            assert end["phase"] == "stopped"
+            mine = [x for x in sts.items if x["reach"] == n]
+            at = next(x for x in mine if x.get("event") == "stop")  # where the loop took the stop
+            last = [x for x in mine if x["phase"] in ("moving", "stopping")][-1]
+            assert last["moves"] - at["moves"] <= 2, (at, last)  # release_steps - 1 more moves at most
+            h = _hand(stack)
+            time.sleep(0.3)
+            assert np.linalg.norm(_hand(stack) - h) < 1e-3  # lockstep: nothing moves without commands
+    finally:
+        sts.close()
+
+
+def test_a_push_from_outside_is_absorbed(stack):
+    sts = Statuses(stack["session"])
+    try:
+        d = []
+        for s0, g1, _, _ in stack["pairs"][:3]:
+            n = _start(stack, s0, g1)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            before = call(stack["session"], keys.sim(0, "state"))["q"]
+            assert call(stack["session"], keys.sim(0, "push"), {"dq": [2.0, -1.5, 0.0, 1.0, 0.0]})["pushes"] >= 1
+            end = sts.end(n)
+            assert end["phase"] == "arrived"
+            d.append(np.linalg.norm(_hand(stack) - g1))
+            assert before.shape == (5,)
+        assert max(d) < 0.02
+    finally:
+        sts.close()
+
+
+def test_watchdog_on_the_realtime_clock_holds_a_silent_client(stack):
+    """A client streams 10 commands to sim 1 (real time) and goes silent: the sim holds the arm
+    still (state ``holding``), the hand moves < 1 mm over the next second."""
+    s = stack["session"]
+    q0 = stack["qs"][2]
+    call(s, keys.sim(1, "reset"), {"q": q0})
+    states: list[dict] = []
+    sub = s.declare_subscriber(keys.sim(1, "state"), lambda m: states.append(codec.decode_raw(m.payload.to_bytes())))
+    try:
+        pub = s.declare_publisher(keys.sim(1, "command"))
+        q = q0.copy()
+        for k in range(10):
+            q = q + np.r_[0.4 * 0.05, 0, 0, 0, 0]
+            pub.put(codec.encode({"q": q, "qd": [0.4, 0, 0, 0, 0], "seq": 1000 + k}))
+            time.sleep(0.05)
+        time.sleep(0.6)
+        assert any(x["cmd_seq"] >= 1000 and not x["holding"] for x in states)
+        assert states[-1]["holding"]
+        h = states[-1]["hand"]
+        time.sleep(1.0)
+        assert np.linalg.norm(states[-1]["hand"] - h) < 1e-3
+        # a command outside the limits is refused, reported, and the arm keeps holding
+        pub.put(codec.encode({"q": q + np.r_[0, 2.0, 0, 0, 0], "qd": np.zeros(5), "seq": 2000}))
+        time.sleep(0.3)
+        assert "limit" in (states[-1]["rejected"] or "") and states[-1]["holding"] and states[-1]["cmd_seq"] < 2000
+        pub.undeclare()
+    finally:
+        sub.undeclare()
+
+
+def test_goal_errors_name_the_problem(stack):
+    s = stack["session"]
+    for msg, code, field in (({"target": [2.0, 2.0, 2.0]}, "unreachable", "target"),
+                             ({}, "bad_request", "target"),
+                             ({"target": [0.3, 0.1, 0.0], "stop": True}, "bad_request", "target"),
+                             ({"target": [0.3, 0.1, 0.0], "sim": 7}, None, None),
+                             ({"target": [0.3, "x", 0.0]}, "bad_request", "target")):
+        with pytest.raises(codec.RemoteError) as e:
+            call(s, keys.REACHER_GOAL, msg, timeout=10)
+        if code is not None:
+            assert e.value.code == code and e.value.field == field, (msg, e.value)
+        else:  # an arc target on a sim nobody runs: no_sim (or unreachable, if the small map misses it)
+            assert e.value.code in ("no_sim", "unreachable"), e.value
+    assert call(s, keys.REACHER_GOAL, {"stop": True})["accepted"] is False  # nothing to stop
