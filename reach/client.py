@@ -225,3 +225,50 @@ class Client:
         if start is not None:
             req["start"] = np.asarray(start, np.float64)
         return self.call(keys.sim(sim, "execute"), req, TIMEOUTS["sim"])
+
+    # -- live reaching (the reacher service and the sims' streams) --------------------------------
+    def goal(self, target: Sequence[float] | None, sim: int = 0, corrections: int | None = None,
+             params: dict | None = None) -> dict[str, Any]:
+        """Start a live reach to ``target`` (3,) m (chest frame) on sim ``sim``, or change the goal
+        of the running one; ``None`` removes the goal (the arm stops). {accepted, reach}."""
+        if target is None:
+            return self.call(keys.REACHER_GOAL, {"stop": True}, TIMEOUTS["sim"])
+        req: dict[str, Any] = {"target": _checked(codec.Array((3,)), target, "target"), "sim": int(sim)}
+        if corrections is not None:
+            req["corrections"] = int(corrections)
+        if params:
+            req["params"] = params
+        return self.call(keys.REACHER_GOAL, req, TIMEOUTS["sim"])
+
+    def reach(self, target: Sequence[float], sim: int = 0, corrections: int | None = None,
+              on_status: Callable[[dict[str, Any]], None] | None = None, timeout: float = 120.0) -> dict[str, Any]:
+        """A live closed-loop reach to ``target``, waited for: the reacher's final status {phase:
+        arrived|stopped|failed, distance_m (what the robot sees), submovements, ...};
+        ``on_status`` sees every status on the way."""
+        import threading
+        done = threading.Event()
+        box: dict[str, Any] = {}
+        mine: dict[str, int] = {}
+
+        def on(sample: Any) -> None:
+            st = codec.decode_raw(sample.payload.to_bytes())
+            if st.get("reach") != mine.get("reach"):  # another reach's, or before the goal's reply
+                return
+            if on_status is not None:
+                on_status(st)
+            if st.get("phase") in ("arrived", "stopped", "failed"):
+                box["end"] = st
+                done.set()
+
+        sub = self.session.declare_subscriber(keys.REACHER_STATUS, on)
+        try:
+            mine["reach"] = int(self.goal(target, sim, corrections)["reach"])
+            if not done.wait(timeout):
+                raise ReachError(f"the reach did not end within {timeout} s", code="timeout")
+            return box["end"]
+        finally:
+            sub.undeclare()
+
+    def push(self, dq: Sequence[float], sim: int = 0) -> dict[str, Any]:
+        """Push the arm of sim ``sim``: add the joint-velocity impulse dq (5,) rad/s now. {pushes}."""
+        return self.call(keys.sim(sim, "push"), {"dq": _checked(codec.Array((5,)), dq, "dq")}, TIMEOUTS["sim"])

@@ -130,6 +130,31 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--margin", type=float, help="planning clearance (m), overrides the scene file's")
     c.set_defaults(fn=commands.cmd_plan)
 
+    c = _sub(sub, "reach", "a live closed-loop reach on a streaming sim (the reacher service)",
+             "A live reach: the reacher runs the closed loop on the map against the sim's streamed state "
+             "(no FK, no IK), then corrective submovements on the hand error the robot sees; prints each "
+             "phase and the end (distance in cm, as the sim reports the hand). Another `reach reach` while "
+             "one runs changes its goal; --stop removes it (the arm stops within two moves).",
+             "  reach reach --target 0.45 0.35 0.084\n  reach reach --target 0.4 0.3 0.1 --corrections 0\n"
+             "  reach reach --stop")
+    g = c.add_mutually_exclusive_group(required=True)
+    g.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="the target in the chest frame, m (x forward, y left, z up)")
+    g.add_argument("--stop", action="store_true", help="remove the running reach's goal")
+    c.add_argument("--sim", type=int, default=0, help="which sim (default 0)")
+    c.add_argument("--corrections", type=int, help="submovement budget (default: correct.budget; 0: none)")
+    c.add_argument("--no-wait", dest="no_wait", action="store_true", help="set the goal and return")
+    c.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the end (default 120)")
+    c.set_defaults(fn=commands.cmd_reach)
+
+    c = _sub(sub, "push", "push a sim's arm: a joint-velocity impulse now",
+             "Add a joint-velocity impulse (rad/s, joints J0..J4) to a streaming sim's arm, as a push from "
+             "outside; a live reach absorbs it (property 4).",
+             "  reach push --dq 2 0 0 0 0\n  reach push --dq 0 -1.5 0 1 0 --sim 1")
+    c.add_argument("--dq", type=float, nargs=5, required=True, metavar="DQ", help="rad/s per joint J0..J4")
+    c.add_argument("--sim", type=int, default=0, help="which sim (default 0)")
+    c.set_defaults(fn=commands.cmd_push)
+
     c = _sub(sub, "experiment", "the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D), E8 (obstacles) or all",
              "The paper's experiments (section VI) and E6, each method on the same test goals; writes "
              "report.md, report.json, figures/, results.jsonl and recording.rrd to the run folder. NAME: "

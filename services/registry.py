@@ -114,8 +114,9 @@ def key_rows(sim_id: str = "<id>") -> list[tuple[str, str, str, str]]:
     for name, cls in classes:
         rows += [(k, "queryable", summarize(schema), name) for k, (schema, _) in cls.queryables(sim_id).items()]
         rows += [(k, "publisher", summary, name) for k, summary in cls.publishes(sim_id).items()]
-        rows += [(k, "subscriber", f"as the {publisher[k]} publishes it" if k in publisher else "", name)
-                 for k in cls.subscribes(sim_id)]
+        for k in cls.subscribes(sim_id):
+            who = publisher.get(k) or publisher.get(k.replace("*", sim_id))  # reach/sim/*/state: every sim's
+            rows.append((k, "subscriber", f"as the {who} publishes it" if who else "", name))
     return rows
 
 

@@ -154,13 +154,14 @@ class LocalBackend:
     def execute(self, cmd: np.ndarray, start: np.ndarray, scene: Any = None) -> dict[str, Any]:
         if scene is None:
             ex = self.sim.execute(cmd, start=start)
-            return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q])
+            return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q], final_q=ex.final_q)
         self.sim.set_scene(scene)  # that execution only, as the sim service does
         try:
             ex = self.sim.execute(cmd, start=start)
         finally:
             self.sim.set_scene(None)
-        return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q], **ex.contact_report())
+        return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q], final_q=ex.final_q,
+                    **ex.contact_report())
 
     def recorded_plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray) -> tuple:
         """The plan again with record=True (its beta trace), for the recording only: (planner, ReachPlan)."""
@@ -172,6 +173,10 @@ class LocalBackend:
 
     def model_metrics(self, handle: Any) -> dict[str, Any]:
         return dict(handle.model.metrics)
+
+    def corrector(self, handle: Any, cfg: Config) -> Any:
+        from reach.shared.planning.corrections import Corrector
+        return Corrector(handle.model, cfg.correct, cfg.task.dt)
 
 
 class ServiceBackend:
@@ -226,7 +231,7 @@ class ServiceBackend:
         if scene is not None:
             msg.update(scene.to_dict())
         ex = self._call(keys.sim(self.sim_id, "execute"), msg, 60)
-        out = dict(hand=ex["hand"], final_hand=ex["final_hand"], q=ex["samples"][:, features.Q])
+        out = dict(hand=ex["hand"], final_hand=ex["final_hand"], q=ex["samples"][:, features.Q], final_q=ex["final_q"])
         if scene is not None:
             out.update({k: ex[k] for k in ("contacts", "first_contact_s", "max_penetration_m", "contact_links")})
         return out
@@ -250,6 +255,12 @@ class ServiceBackend:
     def model_metrics(self, handle: Any) -> dict[str, Any]:
         return dict(handle["manifest"]["metrics"])
 
+    def corrector(self, handle: Any, cfg: Config) -> Any:
+        """The corrector on the stored model (the robot's side; the sim executes over Zenoh)."""
+        from reach.services.common import store
+        from reach.shared.planning.corrections import Corrector
+        return Corrector(store.load_model(self.home, handle["version"]), cfg.correct, cfg.task.dt)
+
 
 # --- the runner -------------------------------------------------------------------------------
 
@@ -268,6 +279,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     lo, hi = backend.model_norm(handle)
     dt = cfg.task.dt
     babbled = inverse_models.babbled_samples(train)
+    corr = backend.corrector(handle, cfg)
     lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth, chosen_on=None)
     if cfg.eval.lwlr_choose and validation is not None:
         lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
@@ -288,6 +300,8 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
                                       dt, start_hand, p["steps"], p["path_latent"], bool(p["reached"]),
                                       p.get("reason")))
             rows[-1].update(_executed=ex["hand"], _planned=p["predicted_hand"], _q=ex.get("q"))
+            if method == "planner":
+                rows.append(_corrected(backend, corr, exp.name, label, k, target, q0, p, ex, lo, hi, dt, start_hand))
             if k == 0 and method == "planner" and emit is not None and hasattr(backend, "recorded_plan"):
                 try:  # its map activity, for the recording (the numbers above come from the plan already made)
                     rows[-1]["_recorded"] = backend.recorded_plan(handle, conf, target, q0)
@@ -322,6 +336,29 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     mm.update(lwlr_k=lwlr["k"], lwlr_bandwidth=lwlr["bandwidth"], lwlr_val_cm=(
         100 * lwlr["score_m"] if "score_m" in lwlr else None))
     return rows, mm
+
+
+def _corrected(backend, corr, exp: str, label: str, k: int, target: np.ndarray, q0: np.ndarray, p: dict, ex: dict,
+               lo: np.ndarray, hi: np.ndarray, dt: float, start_hand: np.ndarray) -> dict:
+    """The planner's executed move followed by corrective submovements (shared/planning/
+    corrections.py) on the hand the sim reports; each submovement one execute from where the arm
+    rests. Scored on the whole: the commands of the move and of every submovement, in order."""
+    cmds, hands, end = [p["commands"]], [ex["hand"]], [ex["final_hand"]]
+
+    def execute(cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        e = backend.execute(cmd, cmd[0, :5])
+        cmds.append(cmd)
+        hands.append(e["hand"])
+        end[0] = e["final_hand"]
+        return e["final_q"], e["final_hand"]
+
+    tr = corr.run(ex["final_q"], ex["final_hand"], target, execute)
+    final = dict(hand=np.vstack(hands), final_hand=end[0])
+    row = scoring.score("corrected", exp, label, k, target, q0, final, p["path_q"], np.vstack(cmds), lo, hi, dt,
+                        start_hand, p["steps"], p["path_latent"], bool(p["reached"]), p.get("reason"))
+    row.update(submovements=tr.n, corrections=tr.stopped)
+    row.update(_executed=final["hand"])
+    return row
 
 
 # per condition: the model's metrics (Table I) and the parameters chosen on the validation goals

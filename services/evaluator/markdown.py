@@ -31,6 +31,8 @@ METHOD_NOTE = {
     "oracle": "IK + minimum-jerk trajectory (upper bound)",
     "replay": "nearest babbled trajectory replayed (its end lies on the arc, so off the arc it is capped at "
               "the goal's distance from the arc by construction)",
+    "corrected": "the planner's move, then corrective submovements planned from the map on the hand error the "
+                 "robot sees (a local forward model over the neurons nearest its joints; config [correct])",
     "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, E8)",
 }
 

@@ -4,13 +4,19 @@
                            start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
                            params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
                            execute?: bool, sim?: int, record?: bool (default true: log to rerun when on),
-                           obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m}
+                           obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m,
+                           corrections?: int (with execute: a submovement budget, default 0)}
                           -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
                               model, timing_ms, start_neuron, n_goal_neurons, mode,
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]
+                              [, submovements, main_distance_m: with corrections]
                               [, n_inhibited with obstacles; contacts, contact_links when also executed]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
+With ``corrections`` > 0 and ``execute``, the executed move is followed by up to that many corrective
+submovements planned from the map on the hand error the sim reports (shared/planning/corrections.py,
+config [correct]); ``distance_m`` is then where the last one left the hand, ``main_distance_m``
+where the move alone did, and ``executed_hand`` covers them all.
 Vectors may be plain msgpack arrays. Errors: bad_request, no_model, unreachable, no_sim.
 With ``obstacles`` (shared/wire/obstacles.py) the plan goes around them (inhibited neurons,
 shared/planning/inhibition.py; default mode only), a target inside one plus the margin is a
@@ -51,7 +57,8 @@ GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array(
 START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
                                                        "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool),
-                                                       "obstacles": obstacles.OBSTACLES, "margin": obstacles.MARGIN})
+                                                       "obstacles": obstacles.OBSTACLES, "margin": obstacles.MARGIN,
+                                                       "corrections": codec.Scalar(int, lo=0, hi=50)})
 STATUS = codec.Schema()
 
 REC_BACKLOG = 4  # plans waiting to be logged to rerun, at most
@@ -85,6 +92,7 @@ class PlannerService(Service):
         self.rec_tried = False
         self.rec_pool: ThreadPoolExecutor | None = None
         self.rec_slots = threading.BoundedSemaphore(REC_BACKLOG)
+        self.corrector: tuple[str, Any] | None = None  # (model version, Corrector), built on first use
 
     # -- the model ---------------------------------------------------------------------------
 
@@ -184,12 +192,38 @@ class PlannerService(Service):
                 out.update(contacts=int(ex["contacts"]), contact_links=list(ex["contact_links"]))
             if "target" in goal:
                 out["distance_m"] = float(np.linalg.norm(ex["final_hand"] - goal["target"]))
+                if req.get("corrections"):
+                    self._correct(p, out, ex, goal["target"], sim, int(req["corrections"]))
         if rec is not None:
             if self.rec_slots.acquire(blocking=False):
                 self.rec_pool.submit(self._log_plan, rec, p, rp, goal.get("target"), out.get("executed_hand"), scene)
             else:
                 self.log.debug("rerun: logging behind, plan not logged")
         return out
+
+    def _correct(self, p: "ReachPlanner", out: dict[str, Any], ex: dict[str, Any], target: np.ndarray, sim: int,
+                 budget: int) -> None:
+        """Corrective submovements after the executed move, each one execute on the sim from where
+        the arm rests (open loop between them, the seen hand between them)."""
+        from reach.shared.planning.corrections import Corrector
+        if self.corrector is None or self.corrector[0] != p.model.version:
+            self.corrector = (p.model.version, Corrector(p.model, self.cfg.correct, self.cfg.task.dt))
+        corr = self.corrector[1]
+        hands = [ex["hand"]]
+
+        def execute(cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            try:
+                e = self.port.call(keys.sim(sim, "execute"), {"cmd": cmd, "start": cmd[0, :5]}, timeout=60.0)
+            except NoReply:
+                raise PlanError("no_sim", f"sim {sim} does not answer") from None
+            hands.append(e["hand"])
+            out["final_hand"] = e["final_hand"]
+            return e["final_q"], e["final_hand"]
+
+        conf = dataclasses.replace(corr.conf, budget=budget)
+        tr = corr.with_conf(conf).run(ex["final_q"], ex["final_hand"], target, execute)
+        out.update(main_distance_m=out["distance_m"], distance_m=float(tr.final_error_m), submovements=tr.n,
+                   executed_hand=np.vstack(hands))
 
     def status(self, req: dict[str, Any]) -> dict[str, Any]:
         p = self.planner or (self.load() or self.planner)

@@ -33,7 +33,8 @@ from reach.shared.evaluation import metrics
 #   faithful-group  Alg. 2 towards a graded goal group (faithful mode before issue 10)
 #   nn        NN inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
 #   lwlr      LWLR inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
-METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr")
+#   corrected the planner's move, then corrective submovements on the error seen (corrections.py)
+METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected")
 
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,

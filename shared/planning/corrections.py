@@ -86,6 +86,12 @@ class Corrector:
         self._hand = np.asarray(model.hand, np.float64)  # (Nc, 3) m, chest frame
         self._tree = cKDTree(self._q)
 
+    def with_conf(self, conf: CorrectConf) -> "Corrector":
+        """The same map (its tree shared, not rebuilt) under other tunables (a request's budget)."""
+        other = object.__new__(Corrector)
+        other.conf, other.dt, other._q, other._hand, other._tree = conf, self.dt, self._q, self._hand, self._tree
+        return other
+
     def jacobian(self, q0: np.ndarray) -> np.ndarray:
         """The local forward model's J (3, 5) at joints q0 (5,), from the k nearest neurons."""
         _, rows = self._tree.query(np.asarray(q0, np.float64), k=min(self.conf.k, len(self._q)))

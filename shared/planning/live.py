@@ -84,13 +84,18 @@ class LiveReach:
             status(st)
             return st
 
+        def tick(phase: str) -> None:  # one control step outside the competition's loop
+            nonlocal step
+            step += 1
+            report(phase, neuron=None)
+
         def hold(phase: str) -> Callable[[np.ndarray], None]:
             def rest(q: np.ndarray) -> None:
                 row = np.r_[np.asarray(q, np.float64), np.zeros(5)]
                 for _ in range(self.hold_steps):
                     body.act(np.vstack([row, row]))
                     sense()
-                    report(phase, neuron=None)
+                    tick(phase)
             return rest
 
         while True:
@@ -128,7 +133,7 @@ class LiveReach:
             try:
                 a = seen["a"]
                 tr = self.corrector.run(a[features.Q], arm.head_to_chest(a[features.VISION]), target,
-                                        self._execute(body, sense, poll, lambda: report("correcting", neuron=None),
+                                        self._execute(body, sense, poll, lambda: tick("correcting"),
                                                       hold("correcting")))
                 subs += tr.n
                 return report("arrived", reason=tr.stopped)

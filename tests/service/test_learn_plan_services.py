@@ -55,6 +55,13 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
     assert p["neurons"].dtype == np.int64 and len(p["neurons"]) >= 1
     assert p["reached"] and p["distance_m"] < 0.05
+    # the same plan with corrective submovements, scored on the hand the sim reports
+    pc = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                           "execute": True, "corrections": 3}, timeout=60)
+    assert pc["main_distance_m"] == pytest.approx(p["distance_m"], abs=1e-9) and 0 <= pc["submovements"] <= 4
+    # no worse than the move alone: a submovement that made it worse is undone (back to within 0.1 mm)
+    assert pc["distance_m"] <= pc["main_distance_m"] + 1e-4
+    assert pc["distance_m"] == pytest.approx(float(np.linalg.norm(pc["final_hand"] - target)), abs=1e-9)
     # obstacles travel in the request: a box on the executed hand path; the sim executes with it
     mid = p["executed_hand"][len(p["executed_hand"]) // 2]
     box = [{"box": {"centre": mid.tolist(), "half_size": [0.02, 0.02, 0.02]}}]

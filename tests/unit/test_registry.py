@@ -12,12 +12,13 @@ BEGIN, END = "<!-- keys:begin -->", "<!-- keys:end -->"
 
 def test_programs_sims_first_then_the_services():
     progs = registry.programs(2)
-    assert [p.name for p in progs] == ["sim-0", "sim-1", "babbler", "learner", "planner", "evaluator"]
+    assert [p.name for p in progs] == ["sim-0", "sim-1", "babbler", "learner", "planner", "reacher",
+                                      "evaluator"]
     assert progs[1].args == ("--id", "1") and progs[1].module == "reach.services.sim"
     assert all(p.priority == 20 for p in progs[:2]) and all(p.priority == 30 for p in progs[2:])
     assert [p.name for p in registry.programs(1, ("planner",))] == ["sim-0", "planner"]
     assert [p.name for p in registry.programs(3, ("none",))] == ["sim-0", "sim-1", "sim-2"]
-    assert registry.supervised() == ("babbler", "learner", "planner", "evaluator")
+    assert registry.supervised() == ("babbler", "learner", "planner", "reacher", "evaluator")
 
 
 def test_keys_table_lists_every_declared_key():
