@@ -20,7 +20,8 @@ class Scratch:
 
     wave: (n,) int32, the wavefront's arrival wave of each neuron, -1 = inactive.
     fired: (n,) bool, the refractory neurons of one plan (Alg. 2's fired_neurons).
-    stamp: (n,) int32, de-duplication without sorting (any content: written before it is read).
+    queue: (n,) int32, the wavefront's active neurons in arrival order (any content: written before
+    it is read).
     Every user restores wave to -1 and fired to False before it lets go (``clean`` checks).
     """
 
@@ -28,7 +29,7 @@ class Scratch:
         self.n = int(n)
         self.wave = np.full(self.n, -1, np.int32)
         self.fired = np.zeros(self.n, bool)
-        self.stamp = np.zeros(self.n, np.int32)
+        self.queue = np.zeros(self.n, np.int32)
 
     @property
     def clean(self) -> bool:

@@ -32,14 +32,6 @@ def row_positions(indptr: np.ndarray, rows: np.ndarray, ends: np.ndarray | None 
     return np.arange(total, dtype=I64) + np.repeat(starts - (cs - lens), lens)
 
 
-def dedupe(idx: np.ndarray, stamp: np.ndarray) -> np.ndarray:
-    """idx with duplicates removed (the last occurrence kept), O(len) with a scratch array
-    ``stamp`` (N,) int32 whose content does not matter."""
-    k = np.arange(idx.size, dtype=np.int32)
-    stamp[idx] = k  # the last write wins for a repeated neuron
-    return idx[stamp[idx] == k]
-
-
 def submatrix(B: sp.csr_matrix, R: np.ndarray) -> sp.csr_matrix:
     """B[R][:, R] for sorted unique R (m,), as an (m, m) float64 CSR, in O(nnz of the rows R)."""
     pos = row_positions(B.indptr, R)

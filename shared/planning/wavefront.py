@@ -2,8 +2,9 @@
 
 A neuron's activation encodes its ARRIVAL ORDER (a latency code, beta_i = 1 - wave_i /
 (max_waves + 1)), so beta keeps a gradient everywhere instead of saturating as eq. 3's does, and
-spreading can stop as soon as it reaches the start. One wave is a sparse row gather on B.T over
-the frontier (no loop over neurons), so a plan touches only the part of the map it activates.
+spreading can stop as soon as it reaches the start. The waves run in a compiled kernel
+(shared/planning/kernels.py) over the frontier's predecessors, so a plan touches only the part of
+the map it activates and pays no interpreter overhead per wave.
 """
 
 from __future__ import annotations
@@ -12,7 +13,16 @@ import numpy as np
 
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.scratch import Scratch
-from reach.shared.planning.sparse import EMPTY, I64, as_idx, dedupe, row_positions
+from reach.shared.planning.sparse import EMPTY, I64, as_idx
+
+_NONE_BLOCKED = np.zeros(0, bool)
+
+
+def compiled_kernels():
+    """The compiled kernels, imported on the first plan (numba loads in about 0.4 s; processes that
+    import the planning package without planning do not pay it)."""
+    from reach.shared.planning import kernels
+    return kernels
 
 
 class Wavefront:
@@ -24,9 +34,11 @@ class Wavefront:
     beta_i = 1 - wave_i / (max_waves + 1) in (0, 1], 0 where inactive.
 
     scratch: the caller's Scratch; the wavefront writes its ``wave`` (the arrival waves, -1 =
-    inactive) and ``stamp``, and reset() restores ``wave`` to -1.
+    inactive) and ``queue`` (the active neurons in arrival order, each wave a contiguous run), and
+    reset() restores ``wave`` to -1.
     blocked: (N,) bool, inhibited neurons (obstacles): never activated, so spreading does not
     pass them and their beta stays 0; None: none.
+    record: keep ``trace``, (wave, its neurons (k,) int64 in arrival order, their beta (k,)) per wave.
     """
 
     def __init__(self, g: PlanGraph, idx: np.ndarray, seeds: np.ndarray, max_waves: int,
@@ -42,89 +54,73 @@ class Wavefront:
             raise ValueError("seed waves must be >= 0")
         order = np.argsort(seeds, kind="stable")
         self.g, self.max_waves, self.wave, self.record = g, int(max_waves), scratch.wave, record
-        self._stamp = scratch.stamp
-        self._blocked = blocked
+        self._queue = scratch.queue
+        self._blocked = _NONE_BLOCKED if blocked is None else np.asarray(blocked, bool)
         self._seed_idx, self._seed_w, self._next_seed = idx[order], seeds[order], 0
-        self._seed_list, self._seed_n = self._seed_w.tolist(), int(idx.size)
         self.w = -1  # the last wave computed
-        self.frontier = EMPTY
-        self.touched: list[np.ndarray] = []
-        self.n_touched = 0
+        self._head = self._tail = 0  # queue[head:tail]: the frontier (the last wave's neurons)
         self.trace: list[tuple[int, np.ndarray, np.ndarray]] = []
+
+    @property
+    def frontier(self) -> np.ndarray:
+        """The last wave's neurons (k,) int32 (a copy)."""
+        return self._queue[self._head:self._tail].copy()
+
+    @property
+    def n_touched(self) -> int:
+        """How many neurons are active."""
+        return self._tail
 
     @property
     def exhausted(self) -> bool:
         """No wave can activate anything more."""
-        return self.frontier.size == 0 and self._next_seed >= self._seed_idx.size
+        return self._head == self._tail and self._next_seed >= self._seed_idx.size
+
+    def _spread(self, targets: np.ndarray, limit: int, max_new: int | None) -> tuple[str, int]:
+        """Waves until a target is active, exhaustion, wave ``limit`` or ``max_new`` waves
+        (kernels.spread, same checks in the same order); returns (status, the first active target
+        or -1). With ``record``, one wave per kernel call, so that each wave lands in the trace."""
+        k = compiled_kernels()
+        P = self.g.P
+        step = -1 if max_new is None else int(max_new)
+        if self.record and step != 0:
+            step = 1
+        done = 0
+        while True:
+            w0 = self.w
+            code, self._head, self._tail, self.w, self._next_seed, hit = k.spread(
+                P.indptr, P.indices, self.wave, self._queue, self._head, self._tail, self.w,
+                self._seed_idx, self._seed_w, self._next_seed, self._blocked, targets, limit, step)
+            if not self.record:
+                return k.STATUS[code], int(hit)
+            if self.w > w0 and self._tail > self._head:
+                new = self._queue[self._head:self._tail].astype(I64)
+                self.trace.append((self.w, new, self.beta(new)))
+            done += self.w - w0
+            # code 3: one wave ran and nothing stops the spreading: go on unless max_new ran
+            if code != 3 or (max_new is not None and done >= max_new):
+                return k.STATUS[code], int(hit)
 
     def advance(self) -> np.ndarray:
-        """Compute wave w + 1; return its new neurons (k,) int32."""
-        w = self.w + 1
-        g = self.g
-        f = self.frontier
-        P = g.P
-        if f.size == 1:  # chains: a slice, no gather
-            r = int(f[0])
-            cand = P.indices[P.indptr[r]:P.indptr[r + 1]]
-        else:
-            cand = P.indices[row_positions(P.indptr, f, g.p_ends)]  # predecessors i: B[i, f] > 0
-        ns = self._next_seed
-        if ns < self._seed_n and self._seed_list[ns] <= w:  # goal neurons seeded at this wave
-            j = int(np.searchsorted(self._seed_w, w, side="right"))
-            cand = np.concatenate([cand, self._seed_idx[ns:j].astype(np.int32)])
-            self._next_seed = j
-        cand = cand[self.wave[cand] < 0]
-        if self._blocked is not None:
-            cand = cand[~self._blocked[cand]]
-        if cand.size > 1:
-            cand = dedupe(cand, self._stamp)
-        self.wave[cand] = w
-        self.frontier, self.w = cand, w
-        if cand.size:
-            self.touched.append(cand)
-            self.n_touched += cand.size
-            if self.record:
-                self.trace.append((w, cand.astype(I64), self.beta(cand)))
-        return cand
+        """Compute wave w + 1 (unless exhausted); return its new neurons (k,) int32."""
+        w0 = self.w
+        self._spread(EMPTY, self.w + 1, 1)
+        return self.frontier if self.w > w0 else EMPTY.astype(np.int32)
 
     def run_until(self, target: int, max_new_waves: int | None = None) -> str:
         """Spread until ``target`` is active: "reached", "no_path", "max_waves" or "waiting"
         (when ``max_new_waves`` waves ran without reaching it)."""
-        done = 0
-        while self.wave[target] < 0:
-            if self.exhausted:
-                return "no_path"
-            if self.w >= self.max_waves:
-                return "max_waves"
-            if max_new_waves is not None and done >= max_new_waves:
-                return "waiting"
-            self.advance()
-            done += 1
-        return "reached"
+        return self._spread(as_idx(target), self.max_waves, max_new_waves)[0]
 
     def run_until_any(self, targets: np.ndarray, max_new_waves: int | None = None) -> tuple[str, int]:
         """Spread until any of ``targets`` (k,) is active; returns (status, the first of them, in
         the given order, that is active, or -1)."""
-        targets = as_idx(targets)
-        done = 0
-        while True:
-            act = self.wave[targets] >= 0
-            if act.any():
-                return "reached", int(targets[int(np.argmax(act))])
-            if self.exhausted:
-                return "no_path", -1
-            if self.w >= self.max_waves:
-                return "max_waves", -1
-            if max_new_waves is not None and done >= max_new_waves:
-                return "waiting", -1
-            self.advance()
-            done += 1
+        return self._spread(as_idx(targets), self.max_waves, max_new_waves)
 
     def run_all(self, max_hops: int) -> np.ndarray:
         """Spread until exhausted or wave ``max_hops``; return the active neurons, sorted (m,)."""
-        while not self.exhausted and self.w < max_hops:
-            self.advance()
-        return np.sort(np.concatenate(self.touched)) if self.touched else EMPTY
+        self._spread(EMPTY, int(max_hops), None)
+        return np.sort(self._queue[:self._tail].astype(I64))
 
     def beta(self, idx: np.ndarray) -> np.ndarray:
         """Latency-coded beta of neurons idx (k,): 1 - wave / (max_waves + 1), 0 if inactive."""
@@ -133,9 +129,8 @@ class Wavefront:
 
     def reset(self) -> None:
         """Restore the wave buffer to all -1 (O(touched))."""
-        if self.touched:
-            self.wave[np.concatenate(self.touched)] = -1
-        self.touched, self.frontier, self.n_touched = [], EMPTY, 0
+        self.wave[self._queue[:self._tail]] = -1
+        self._head = self._tail = 0
 
 
 def path_exists(g: PlanGraph, start: int, goal: np.ndarray, scratch: Scratch) -> bool:

@@ -19,60 +19,35 @@ import scipy.sparse as sp
 
 from reach.shared.config import PlanConf
 from reach.shared.planning import goals
-from reach.shared.planning.competition import choose
 from reach.shared.planning.graph import PlanGraph, as_graph
 from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes.base import Mode
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import I64
-from reach.shared.planning.wavefront import Wavefront
+from reach.shared.planning.wavefront import Wavefront, compiled_kernels
 
 
-def _walk(g: PlanGraph, start: int, wf: Wavefront, goal_set: set[int], lam: float,
-          max_steps: int, scratch: Scratch) -> tuple[list[int], Reason]:
-    """Alg. 2's competition from start on the wavefront's latency code, until a local source.
+def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam: float,
+          max_steps: int, scratch: Scratch) -> tuple[np.ndarray, Reason]:
+    """Alg. 2's competition from start on the wavefront's latency code, until a local source
+    (compiled: kernels.walk).
 
     Per step: chi_n = lambda beta_n + F[r, n] over the active successors n of r, written on the
     waves (beta_n = 1 - wave_n q, q = 1 / (max_waves + 1)) as F[r, n] - lambda q wave_n + lambda,
     argmax. Refractoriness cannot bind on a static latency code (beta rises strictly along the
     walk, so no neuron comes twice); should the winner have fired already, that step is run by the
-    general competition (competition.choose) with the refractory set. Stops at a goal neuron with no
-    successor of higher beta ("goal"), at a neuron with no candidate ("stuck"), or after max_steps
-    moves ("max_step"). Returns (path, reason).
+    general competition (competition.choose's rule) with the refractory set. Stops at a goal neuron
+    with no successor of higher beta ("goal"), at a neuron with no candidate ("stuck"), or after
+    max_steps moves ("max_step"). goals_sorted: the goal neurons, sorted unique. Returns (path (L,) int64,
+    reason).
     """
-    indptr, indices, data, wave = g.B.indptr, g.B.indices, g.B.data, wf.wave
-    lq = lam / (wf.max_waves + 1.0)
-    path, seen = [int(start)], {int(start)}
-    while True:
-        r = path[-1]
-        lo, hi = indptr[r], indptr[r + 1]
-        n = -1
-        if hi > lo:
-            succ = indices[lo:hi]
-            wv = wave[succ]
-            chi = data[lo:hi] - lq * wv  # chi - lambda
-            chi[wv < 0] = -np.inf  # beta = 0: no candidate
-            k = int(chi.argmax())
-            if wv[k] >= 0:
-                n = int(succ[k])
-        if n in seen:  # cannot happen on a static latency code; kept for safety
-            fired = scratch.fired
-            fired[np.asarray(path, I64)] = True
-            try:
-                n, _ = choose(g, r, wf.beta, fired, lam)
-            finally:
-                fired[np.asarray(path, I64)] = False
-        if r in goal_set and (n < 0 or wave[n] >= wave[r]):  # no successor of higher beta
-            return path, "goal"
-        if n < 0:
-            return path, "stuck"
-        if len(path) > max_steps:
-            return path, "max_step"
-        path.append(n)
-        seen.add(n)
-
-
+    k = compiled_kernels()
+    B = g.B
+    buf = np.empty(max_steps + 2, I64)
+    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, scratch.fired, goals_sorted, int(start),
+                     float(lam), wf.max_waves + 1.0, int(max_steps), buf)
+    return buf[:n], k.REASON[code]
 
 
 def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage, conf: PlanConf,
@@ -117,7 +92,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
     if goal.seed_waves is None:
         raise ValueError("default mode needs the goal's seed waves")
     idx, seeds = goal.neurons, goal.seed_waves
-    goal_set = set(idx.tolist())
+    goals_sorted = np.unique(idx)
     starts = start.neurons
     if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
@@ -145,7 +120,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
             path, reason = [r0], status
         else:
             cap = max(int(conf.max_step), int(wf.wave[r0]) + 1)  # binds only if F can outvote beta
-            path, reason = _walk(g, r0, wf, goal_set, conf.lam, cap, scratch)
+            path, reason = _walk(g, r0, wf, goals_sorted, conf.lam, cap, scratch)
         waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
     finally:
         wf.reset()
