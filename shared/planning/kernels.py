@@ -114,8 +114,8 @@ def walk(indptr, indices, data, wave, fired, goals, start, lam, mw1, max_steps, 
 
     indptr, indices, data: CSR of B (row r = successors n, F[r, n]). wave (N,) int32: arrival
     waves. fired (N,) bool, all False on entry and on return (used as the walk's visited set).
-    goals: sorted unique goal neurons. lam: lambda; mw1: max_waves + 1.0. path: (>= max_steps + 2,)
-    int64 output. Returns (path length, reason code). The greedy step uses chi - lambda =
+    goals: the goal neurons, sorted (repeats allowed). lam: lambda; mw1: max_waves + 1.0.
+    path: (>= max_steps + 2,) int64 output. Returns (path length, reason code). The greedy step uses chi - lambda =
     F[r, n] - (lam / mw1) wave_n, the numpy code's exact arithmetic; a winner that fired already
     (only possible when F can outvote beta) is replaced by _choose with the refractory set.
     """

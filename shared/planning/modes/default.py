@@ -39,7 +39,7 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam
     walk, so no neuron comes twice); should the winner have fired already, that step is run by the
     general competition (competition.choose's rule) with the refractory set. Stops at a goal neuron
     with no successor of higher beta ("goal"), at a neuron with no candidate ("stuck"), or after
-    max_steps moves ("max_step"). goals_sorted: the goal neurons, sorted unique. Returns (path (L,) int64,
+    max_steps moves ("max_step"). goals_sorted: the goal neurons, sorted. Returns (path (L,) int64,
     reason).
     """
     k = compiled_kernels()
@@ -92,7 +92,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
     if goal.seed_waves is None:
         raise ValueError("default mode needs the goal's seed waves")
     idx, seeds = goal.neurons, goal.seed_waves
-    goals_sorted = np.unique(idx)
+    goals_sorted = np.sort(idx)  # the walk's goal test: a binary search (np.unique took 0.5 ms)
     starts = start.neurons
     if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
