@@ -1,0 +1,277 @@
+"""Issue 14's planning figures, each beside its baseline from the same run, into docs/benchmarks.md
+(section plan_core).
+
+    .venv/bin/python benchmarks/bench_plan_core.py --model /tmp/rh/home          # learned model
+    .venv/bin/python benchmarks/bench_plan_core.py --sizes 1e5,1e6               # synthetic maps
+    .venv/bin/python benchmarks/bench_plan_core.py --model HOME --sizes 1e5,1e6,1e7
+
+Per map (a learned model's held-out goals with their babbled starts, or a synthetic bundle map's
+held-out tasks, tests/synth_maps.py):
+
+- core: plan_default (spreading + walk) on the start image and goal image ReachPlanner makes,
+  best of --reps per plan, median and p99 over the plans;
+- floor: a compiled breadth-first search over the same part of the map, from scipy.sparse.csgraph:
+  ``dijkstra(B.T, indices=goal neurons, unweighted=True, min_only=True, limit=the start's wave)``,
+  i.e. hop distances from the goal group backwards, stopped at the hop count the wavefront needed
+  to reach the start (best of --reps, median); ratio = core / floor, per plan, median;
+- whole: ReachPlanner.plan (start and goal images, spreading, walk, decode, time law) on a model;
+- faithful: plan_faithful on --faithful plans (the whole plan on a model, the core on a synthetic map);
+- concurrency (model, or the first synthetic map): --threads threads plan the same list of goals
+  at once on one planner (each plan takes its own Scratch from the pool) against one thread;
+  throughput ratio, and whether every answer equals the serial one.
+
+Not collected by pytest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import csgraph
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bench_plan import load_tests, machine_note  # noqa: E402
+from results import table, write_section  # noqa: E402
+
+from reach.shared.config import PlanConf  # noqa: E402
+from reach.shared.planning import (GoalImage, PlanGraph, Scratch, ScratchPool, StartImage, Wavefront,  # noqa: E402
+                                   plan_default, plan_faithful)
+
+FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plan_scaling.png"
+COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "floor med",
+           "ratio", "whole med", "whole p99", "faithful med")
+
+
+def best(fn, reps: int) -> float:
+    """Fastest of reps calls of fn(), s."""
+    t = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        t = min(t, time.perf_counter() - t0)
+    return t
+
+
+def floor_search(P64, goal: GoalImage, hops: int):
+    """The floor: csgraph's compiled BFS from the goal group backwards (P64: B.T as float64 CSR,
+    csgraph's own dtype, so that no call converts it), limited to ``hops``; returns its (N,) hop
+    distances."""
+    return csgraph.dijkstra(P64, directed=True, indices=goal.neurons, unweighted=True, min_only=True,
+                            limit=float(hops))
+
+
+def scanned_synapses(g: PlanGraph, s: StartImage, gl: GoalImage, conf: PlanConf, scratch: Scratch,
+                     indeg: np.ndarray) -> int:
+    """The synapses plan_default's spreading scans for this plan (the in-degrees of the neurons it
+    activates, on a wavefront run as plan_default runs it)."""
+    wf = Wavefront(g, gl.neurons, gl.seed_waves, conf.max_waves, scratch, blocked=gl.inhibited)
+    try:
+        wf.run_until_any(s.neurons[:max(1, int(conf.start_group))])
+        return int(indeg[scratch.queue[:wf.n_touched]].sum())
+    finally:
+        wf.reset()
+
+
+def plot_scaling(rows: list[dict], path: Path) -> None:
+    """Core latency against scanned synapses, per plan, log-log, one colour per map."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for r in rows:
+        x, y = r["points"]
+        ax.loglog(np.maximum(x, 1), 1e3 * np.asarray(y), ".", ms=3, alpha=0.6, label=f"{r['map']} (N = {r['N']:.1e})")
+    ax.set_xlabel("synapses the spreading scanned (one plan)")
+    ax.set_ylabel("core: spreading + walk (ms)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"figure: {path}")
+
+
+def core_rows(g: PlanGraph, work: list[tuple[StartImage, GoalImage]], conf: PlanConf, reps: int) -> dict:
+    """Core vs floor over the plans ``work`` (start image, goal image)."""
+    scratch = Scratch(g.n)
+    P64 = g.P.astype(np.float64)
+    indeg = np.diff(g.P.indptr)
+    core, floor, ratio, touched, waves, reached, syn = [], [], [], [], [], 0, []
+    for s, gl in work:
+        r = plan_default(g, s, gl, conf, scratch)
+        c = best(lambda: plan_default(g, s, gl, conf, scratch), reps)
+        core.append(c)
+        syn.append(scanned_synapses(g, s, gl, conf, scratch, indeg))
+        touched.append(r.touched)
+        waves.append(r.waves)
+        reached += r.reason == "goal"
+        if r.reason == "goal":
+            f = best(lambda: floor_search(P64, gl, r.waves - 1), reps)
+            floor.append(f)
+            ratio.append(c / f)
+    core = np.array(core)
+    print(f"  core (spreading + walk), best of {reps}: median {1e3 * np.median(core):.3f} ms, p99 "
+          f"{1e3 * np.percentile(core, 99):.3f} ms; reached {reached}/{len(work)}; touched median "
+          f"{np.median(touched):.0f}, waves median {np.median(waves):.0f}")
+    print(f"  floor (csgraph BFS from the goal group, limit = the start's wave), best of {reps}: median "
+          f"{1e3 * np.median(floor):.3f} ms; ratio core / floor per plan: median {np.median(ratio):.2f} "
+          f"(p90 {np.percentile(ratio, 90):.2f})")
+    return {"N": g.n, "synapses": g.B.nnz, "plans": len(work), "touched": np.median(touched), "points": (syn, core),
+            "waves": np.median(waves), "core med": np.median(core), "core p99": np.percentile(core, 99),
+            "floor med": np.median(floor), "ratio": np.median(ratio)}
+
+
+def concurrency(plan_one, n_items: int, threads: int) -> tuple[float, bool]:
+    """(throughput with ``threads`` threads / with one, all answers equal the serial ones).
+    plan_one(k) plans item k and returns a comparable answer."""
+    serial = [plan_one(k) for k in range(n_items)]  # also the warm-up
+    t0 = time.perf_counter()
+    again = [plan_one(k) for k in range(n_items)]
+    t1 = time.perf_counter() - t0
+    out: list[list] = [[] for _ in range(threads)]
+    barrier = threading.Barrier(threads)
+
+    def worker(i: int) -> None:
+        barrier.wait()
+        out[i] = [plan_one(k) for k in range(n_items)]  # every thread plans every item
+
+    ts = [threading.Thread(target=worker, args=(i,)) for i in range(threads)]
+    t0, c0 = time.perf_counter(), time.process_time()
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    tn, cores = time.perf_counter() - t0, (time.process_time() - c0) / (time.perf_counter() - t0)
+    same = again == serial and all(o == serial for o in out)
+    ratio = (threads * n_items / tn) / (n_items / t1)
+    # cores: this process's CPU time / wall time while the threads ran, i.e. how many cores it got
+    # (on a shared machine other jobs may hold the second core)
+    print(f"  concurrency: 1 thread {n_items / t1:.0f} plans/s, {threads} threads {threads * n_items / tn:.0f} plans/s "
+          f"(ratio {ratio:.2f}, the process got {cores:.2f} cores); answers identical to serial: {same}")
+    return ratio, same, cores
+
+
+def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: int) -> tuple[dict, tuple]:
+    import torch
+    torch.set_num_threads(1)
+    from reach.services.common import store
+    from reach.shared import config
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+    m = store.load_model(home, None)
+    rp = ReachPlanner(m)
+    name, G, Q = load_tests(home, None, n_tests)
+    conf = config.load().plan
+    print(f"\n== model {m.version}: N = {m.n_neurons:,}, {m.B.nnz:,} synapses; the first {len(G)} goals of {name}")
+    k_start = int(conf.start_group * conf.start_fallback)
+    work = [(StartImage.of(rp.start_group(q, None, k_start)), rp.goal_of_target(t, conf)) for t, q in zip(G, Q)]
+    for k in range(min(10, len(G))):  # warm-up: torch, caches, the compiled kernels
+        rp.plan(conf, target=G[k], start_joints=Q[k])
+    row = core_rows(rp.graph, work, conf, reps)
+    whole = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
+    print(f"  whole ReachPlanner.plan, best of {reps}: median {1e3 * np.median(whole):.3f} ms, p99 "
+          f"{1e3 * np.percentile(whole, 99):.3f} ms")
+    cf = dataclasses.replace(conf, mode="faithful")
+    tf = np.array([best(lambda: rp.plan(cf, target=t, start_joints=q), 1) for t, q in zip(G[:n_faithful], Q[:n_faithful])])
+    print(f"  faithful, whole plan ({tf.size} goals, once each): median {1e3 * np.median(tf):.2f} ms")
+    row.update({"map": f"model {m.version[-6:]}", "whole med": np.median(whole), "whole p99": np.percentile(whole, 99),
+                "faithful med": np.median(tf)})
+
+    def one(k: int):
+        p = rp.plan(conf, target=G[k], start_joints=Q[k])
+        return p.neurons.tolist(), p.reason, p.commands.tobytes()
+
+    return row, concurrency(one, min(len(G), 100), threads)
+
+
+def bench_size(n: int, n_plans: int, n_faithful: int, reps: int, threads: int, seed: int) -> tuple[dict, tuple]:
+    from synth_maps import held_out_tasks, sized_map
+    t0 = time.perf_counter()
+    m = sized_map(n, seed)
+    g = PlanGraph(m.B)
+    print(f"\n== synthetic {n:.0e}: N = {m.n:,}, {m.B.nnz:,} synapses; built in {time.perf_counter() - t0:.1f} s")
+    S, G = held_out_tasks(m, n_plans, seed + 1000)
+    conf = PlanConf()
+    work = [(StartImage.of(int(s)), GoalImage.seeded([int(q)])) for s, q in zip(S, G)]
+    row = core_rows(g, work, conf, reps)
+    scratch = Scratch(g.n)
+    tf = np.array([plan_faithful(g, StartImage.of(int(s)), GoalImage.graded([int(q)]), conf, scratch).timing["total"]
+                   for s, q in zip(S[:n_faithful], G[:n_faithful])])
+    if tf.size:
+        print(f"  faithful core ({tf.size} plans): median {1e3 * np.median(tf):.2f} ms")
+    row.update({"map": f"synth {n:.0e}", "faithful med": np.median(tf) if tf.size else np.nan})
+    pool = ScratchPool(g.n)
+
+    def one(k: int):
+        with pool.take() as s:
+            r = plan_default(g, work[k][0], work[k][1], conf, s)
+        return r.neurons.tolist(), r.reason, r.waves, r.touched
+
+    return row, concurrency(one, len(work), threads)
+
+
+def cell(c: str, v) -> str:
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return "-"
+    if c == "map":
+        return str(v)
+    if c in ("N", "synapses", "plans", "touched", "waves"):
+        return f"{int(v):,}"
+    if c == "ratio":
+        return f"{v:.2f}"
+    return f"{1e3 * v:.3f}" if "core" in c or "floor" in c or "whole" in c else f"{1e3 * v:.2f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--model", type=Path, help="a REACH_HOME with a CURRENT model and a packed test dataset")
+    ap.add_argument("--tests", type=int, default=300, help="held-out goals of the model (the first N)")
+    ap.add_argument("--sizes", default="", help="comma-separated neuron counts of synthetic maps, e.g. 1e5,1e6,1e7")
+    ap.add_argument("--plans", type=int, default=200, help="plans per synthetic map")
+    ap.add_argument("--faithful", type=int, default=20, help="faithful plans per map")
+    ap.add_argument("--faithful-max", type=float, default=2e6,
+                    help="no faithful plans on synthetic maps above this many neurons (9 s a plan at 8.6e6)")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    note = machine_note()
+    print(note)
+    rows, conc = [], []
+    if a.model is not None:
+        r, c = bench_model(a.model, a.tests, a.faithful, a.reps, a.threads)
+        rows.append(r)
+        conc.append((r["map"], *c))
+    for n in [int(float(s)) for s in a.sizes.split(",") if s.strip()]:
+        r, c = bench_size(n, a.plans, a.faithful if n <= a.faithful_max else 0, a.reps, a.threads, a.seed)
+        rows.append(r)
+        conc.append((r["map"], *c))
+    if not rows:
+        raise SystemExit("nothing to measure: give --model and/or --sizes")
+    body = table(COLUMNS, [[cell(c, r.get(c)) for c in COLUMNS] for r in rows])
+    body += "\n\n" + table(("map", f"{a.threads} threads / 1, throughput", "cores the process got (CPU / wall)",
+                            "answers identical to serial"),
+                           [[mp, f"{x:.2f}", f"{c:.2f}", "yes" if same else "NO"] for mp, x, same, c in conc])
+    plot_scaling(rows, FIGURE)
+    print("\n" + body)
+    write_section("plan_core", body, dict(title="plan_core (issue 14: core vs a compiled BFS, whole plan, faithful, "
+                                                "concurrency)", note=(
+        "ms, wall-clock. core = plan_default (spreading + walk), best of --reps per plan, median / p99 over the "
+        "plans; floor = scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's "
+        "wave), the compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, "
+        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); faithful = "
+        f"explicit K=1, median (whole plan on a model, core on a synthetic map). Per plan, core latency against "
+        f"the synapses the spreading scanned, log-log: [figures/plan_scaling.png](figures/plan_scaling.png). {note}.")))
+
+
+if __name__ == "__main__":
+    main()
