@@ -16,7 +16,9 @@ held-out tasks, tests/synth_maps.py):
   to reach the start (best of --reps, median); ratio = core / floor, per plan, median;
 - whole: ReachPlanner.plan (start and goal images, spreading, walk, decode, time law) on a model;
 - faithful: plan_faithful on --faithful plans (the whole plan on a model, the core on a synthetic map);
-- concurrency (model, or the first synthetic map): --threads threads plan the same list of goals
+- memory: the prepared map (B, B.T) and one Scratch, in bytes of their arrays, and the process's
+  resident memory after the map's plans;
+- concurrency, per map: --threads threads plan the same list of goals
   at once on one planner (each plan takes its own Scratch from the pool) against one thread;
   throughput ratio, and whether every answer equals the serial one.
 
@@ -47,7 +49,7 @@ from reach.shared.planning import (GoalImage, PlanGraph, Scratch, ScratchPool, S
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plan_scaling.png"
 COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "floor med",
-           "ratio", "whole med", "whole p99", "faithful med")
+           "ratio", "whole med", "whole p99", "faithful med", "graph+scratch MiB", "RSS GiB")
 
 
 def best(fn, reps: int) -> float:
@@ -58,6 +60,19 @@ def best(fn, reps: int) -> float:
         fn()
         t = min(t, time.perf_counter() - t0)
     return t
+
+
+def planner_bytes(g: PlanGraph) -> int:
+    """Bytes of the prepared map (B and B.T) and one Scratch (wave, queue int32; fired bool)."""
+    arrays = (g.B.data, g.B.indices, g.B.indptr, g.P.data, g.P.indices, g.P.indptr)
+    return sum(a.nbytes for a in arrays) + 9 * g.n
+
+
+def rss_bytes() -> int:
+    """This process's resident memory now (Linux /proc/self/statm)."""
+    import os
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
 def floor_search(P64, goal: GoalImage, hops: int):
@@ -184,7 +199,9 @@ def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: i
     tf = np.array([best(lambda: rp.plan(cf, target=t, start_joints=q), 1) for t, q in zip(G[:n_faithful], Q[:n_faithful])])
     print(f"  faithful, whole plan ({tf.size} goals, once each): median {1e3 * np.median(tf):.2f} ms")
     row.update({"map": f"model {m.version[-6:]}", "whole med": np.median(whole), "whole p99": np.percentile(whole, 99),
-                "faithful med": np.median(tf)})
+                "faithful med": np.median(tf), "graph+scratch MiB": planner_bytes(rp.graph), "RSS GiB": rss_bytes()})
+    print(f"  memory: graph + one scratch {planner_bytes(rp.graph) / 2**20:.0f} MiB; process resident "
+          f"{rss_bytes() / 2**30:.2f} GiB (model, k-d trees, torch included)")
 
     def one(k: int):
         p = rp.plan(conf, target=G[k], start_joints=Q[k])
@@ -208,7 +225,10 @@ def bench_size(n: int, n_plans: int, n_faithful: int, reps: int, threads: int, s
                    for s, q in zip(S[:n_faithful], G[:n_faithful])])
     if tf.size:
         print(f"  faithful core ({tf.size} plans): median {1e3 * np.median(tf):.2f} ms")
-    row.update({"map": f"synth {n:.0e}", "faithful med": np.median(tf) if tf.size else np.nan})
+    row.update({"map": f"synth {n:.0e}", "faithful med": np.median(tf) if tf.size else np.nan,
+                "graph+scratch MiB": planner_bytes(g), "RSS GiB": rss_bytes()})
+    print(f"  memory: graph + one scratch {planner_bytes(g) / 2**20:.0f} MiB; process resident "
+          f"{rss_bytes() / 2**30:.2f} GiB (the map's builder and the earlier maps' leftovers included)")
     pool = ScratchPool(g.n)
 
     def one(k: int):
@@ -228,6 +248,10 @@ def cell(c: str, v) -> str:
         return f"{int(v):,}"
     if c == "ratio":
         return f"{v:.2f}"
+    if c == "graph+scratch MiB":
+        return f"{v / 2**20:.0f}"
+    if c == "RSS GiB":
+        return f"{v / 2**30:.2f}"
     return f"{1e3 * v:.3f}" if "core" in c or "floor" in c or "whole" in c else f"{1e3 * v:.2f}"
 
 
