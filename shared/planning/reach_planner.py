@@ -38,8 +38,8 @@ from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
 from reach.shared.planning import goals, inhibition
 from reach.shared.planning.graph import PlanGraph
-from reach.shared.planning.images import GoalImage
-from reach.shared.planning.modes import MODES, mode_of
+from reach.shared.planning.images import GoalImage, StartImage
+from reach.shared.planning.modes import MODES, mode_of, plan_default
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import smooth_path, time_law
@@ -94,6 +94,16 @@ class ReachPlanner:
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """One trivial plan (a mover to itself), so that the compiled kernels are loaded (or, on a
+        fresh checkout, compiled: seconds) for this graph's array types now and not in the first
+        request."""
+        if self.movers.size:
+            m0 = int(self.movers[0])
+            with self.scratch.take() as s:
+                plan_default(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
