@@ -42,6 +42,7 @@ def main() -> None:
     ap.add_argument("--model", type=Path, required=True, help="a REACH_HOME with a CURRENT model")
     ap.add_argument("--tests", type=int, default=300, help="held-out goals (the first N of the test dataset)")
     ap.add_argument("--top", type=int, default=15)
+    ap.add_argument("--sort", default="tottime", help="pstats order of the function list (tottime, cumulative)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -74,7 +75,7 @@ def main() -> None:
     print("share of the profiled ReachPlanner.plan:")
     for k, v in parts.items():
         print(f"  {k:40s} {100 * v / total:5.1f} %  {1e3 * v / len(G):6.2f} ms per plan")
-    st.sort_stats("tottime").print_stats(a.top)
+    st.sort_stats(a.sort).print_stats(a.top)
 
 
 if __name__ == "__main__":

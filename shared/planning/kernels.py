@@ -154,3 +154,11 @@ def walk(indptr, indices, data, wave, fired, goals, start, lam, mw1, max_steps, 
     for i in range(L):
         fired[path[i]] = False
     return L, reason
+
+
+@numba.njit(cache=True, nogil=True)
+def clear(wave, queue, tail):
+    """wave[queue[:tail]] = -1 without the GIL (a reset is random writes over the touched part:
+    about a tenth of a plan on the eight-start model, which concurrent plans can overlap)."""
+    for i in range(tail):
+        wave[queue[i]] = -1

@@ -129,7 +129,8 @@ class Wavefront:
 
     def reset(self) -> None:
         """Restore the wave buffer to all -1 (O(touched))."""
-        self.wave[self._queue[:self._tail]] = -1
+        if self._tail:
+            compiled_kernels().clear(self.wave, self._queue, self._tail)
         self._head = self._tail = 0
 
 
