@@ -55,7 +55,9 @@ class Wavefront:
         order = np.argsort(seeds, kind="stable")
         self.g, self.max_waves, self.wave, self.record = g, int(max_waves), scratch.wave, record
         self._queue = scratch.queue
-        self._blocked = _NONE_BLOCKED if blocked is None else np.asarray(blocked, bool)
+        self._blocked = _NONE_BLOCKED if blocked is None else np.ascontiguousarray(blocked, bool)
+        if blocked is not None and self._blocked.shape != (g.n,):
+            raise ValueError(f"blocked must be ({g.n},) bool, got shape {self._blocked.shape}")
         self._seed_idx, self._seed_w, self._next_seed = idx[order], seeds[order], 0
         self.w = -1  # the last wave computed
         self._head = self._tail = 0  # queue[head:tail]: the frontier (the last wave's neurons)
@@ -80,6 +82,8 @@ class Wavefront:
         """Waves until a target is active, exhaustion, wave ``limit`` or ``max_new`` waves
         (kernels.spread, same checks in the same order); returns (status, the first active target
         or -1). With ``record``, one wave per kernel call, so that each wave lands in the trace."""
+        if targets.size and (targets.min() < 0 or targets.max() >= self.g.n):
+            raise ValueError("target neuron index out of range")  # the kernel does not check bounds
         k = compiled_kernels()
         P = self.g.P
         step = -1 if max_new is None else int(max_new)

@@ -201,3 +201,15 @@ def test_sliced_spreading_and_trace_equal_the_reference(world):
             [(w, sorted(n.tolist())) for w, n in ref.trace]
         wf.reset()
         assert (wf.wave == -1).all()
+
+
+def test_indices_are_checked_before_the_kernel_runs(world):
+    """The compiled kernels do not check bounds: the wavefront refuses what would read outside."""
+    m, g, S, G = world
+    wf = Wavefront(g, np.array([G[0]]), np.array([0]), 400, Scratch(g.n))
+    with pytest.raises(ValueError, match="out of range"):
+        wf.run_until(g.n)
+    with pytest.raises(ValueError, match="out of range"):
+        wf.run_until_any(np.array([S[0], -1]))
+    with pytest.raises(ValueError, match="blocked"):
+        Wavefront(g, np.array([G[0]]), np.array([0]), 400, Scratch(g.n), blocked=np.zeros(g.n - 1, bool))
