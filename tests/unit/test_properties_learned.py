@@ -125,6 +125,30 @@ def test_default_moves_only_after_the_wavefront_reached_the_start(learned):
     assert stopped_at_start >= len(learned.pairs) // 3  # 7 of 12 when written
 
 
+def test_compiled_default_mode_equals_the_numpy_reference_on_the_learned_map(learned):
+    """The compiled wavefront and walk (shared/planning/kernels.py) give the neuron paths, reasons,
+    waves and touched counts of the numpy code they replaced (tests/unit/test_planning_kernels.py's
+    reference), on the start images and goal images ReachPlanner makes on a learned map (the
+    configured goal image and the widened one it re-plans with after no path)."""
+    from test_planning_kernels import ref_plan
+    from reach.shared.planning import Scratch, StartImage, plan_default
+    rp, conf = learned.rp, learned.cfg.plan
+    wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
+        conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+    scratch, moved = Scratch(rp.graph.n), 0
+    for s0, g1, g2, s1 in learned.pairs:
+        for q, target in ((learned.qs[s0], g1), (learned.qs[s1], g2)):
+            starts = rp.start_group(q, None, conf.start_group * conf.start_fallback)
+            for c in (conf, wide):
+                goal = rp.goal_of_target(target, c)
+                r = plan_default(rp.graph, StartImage.of(starts), goal, c, scratch)
+                path, reason, waves, touched = ref_plan(rp.graph, starts, goal, c)
+                assert (r.neurons.tolist(), r.reason, r.waves, r.touched) == (list(path), reason, waves, touched)
+                moved += r.steps > 0
+    assert moved >= len(learned.pairs)  # plans that move: the walks are compared, not only the waves
+    assert scratch.clean
+
+
 # How many plans must move for the test to mean anything. Faithful mode's single goal neuron (the
 # paper's, issue 10) leaves most starts of this small map without a path (1 of 12 moved when
 # written); the graded group of faithful-group moved in more than 3.
