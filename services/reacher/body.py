@@ -33,6 +33,8 @@ class StreamBody:
         self._seq = 0
         self.late = 0  # commands that missed the control step they were sent for
         self.latency_ms: list[float] = []  # state received -> next command sent, per command
+        self.first_ms: float | None = None  # the same for a reach's first command (its planning included)
+        self._first = False
         self._t_state = 0.0
 
     # -- from the sim ---------------------------------------------------------------------------
@@ -52,6 +54,7 @@ class StreamBody:
                 self._t_state = time.perf_counter()
             # commands are numbered after what the sim applied last, so cmd_seq compares
             self._seq = max(self._seq, int(self._latest.get("cmd_seq", -1)) + 1)
+            self._first, self.first_ms = True, None
             return self._latest
 
     def _wait(self, pred: Callable[[dict[str, Any]], bool]) -> dict[str, Any]:
@@ -78,7 +81,11 @@ class StreamBody:
             seq = self._seq
             with self._cond:
                 k0 = self._latest.get("k", 0) if self._latest else 0
-                self.latency_ms.append(1e3 * (time.perf_counter() - self._t_state))
+                ms = 1e3 * (time.perf_counter() - self._t_state)
+                if self._first:  # the goal's spreading and read-out are in this one: kept apart
+                    self.first_ms, self._first = ms, False
+                else:
+                    self.latency_ms.append(ms)
             self.publish({"q": cmd[i, :5], "qd": cmd[i, 5:], "seq": seq, "from": cmd[i - 1]})
             st = self._wait(lambda s: int(s.get("cmd_seq", -1)) >= seq or
                             (s.get("rejected") and int(s.get("k", 0)) > k0))

@@ -8,7 +8,10 @@
     reach/reacher/status  published every control step while a goal is set and once at its end:
                           {reach, phase: moving|stopping|settling|correcting|arrived|stopped|failed,
                            distance_m, hand, target, neuron, submovements, moves, step, reason?,
-                           late, loop_ms_p99}
+                           event? (goal | stop: the step a goal event took effect), late (commands
+                           that missed their control step), loop_ms (sensed state -> command, the
+                           last command), loop_ms_p99 (over the last 200), first_ms (the reach's
+                           first command, its goal's spreading included)}
 
 It uses the map only (shared/planning/live.py): no FK, no IK; ``distance_m`` is what the robot
 sees, the hand the sim streams against the target. The loop runs on a thread of its own, fed by the
@@ -149,8 +152,8 @@ class ReacherService(Service):
     def _reach(self, live: LiveReach, body: StreamBody, target: np.ndarray, n: int) -> None:
         def status(st: dict[str, Any]) -> None:
             lat = body.latency_ms[-200:]
-            st.update(reach=n, sim=self.sim_id, late=body.late,
-                      loop_ms_p99=float(np.percentile(lat, 99)) if lat else None)
+            st.update(reach=n, sim=self.sim_id, late=body.late, first_ms=body.first_ms,
+                      loop_ms=lat[-1] if lat else None, loop_ms_p99=float(np.percentile(lat, 99)) if lat else None)
             self.port.publish(keys.REACHER_STATUS, {k: v for k, v in st.items() if v is not None})
 
         try:
