@@ -8,7 +8,8 @@
 Requests are checked here before they are sent (the same schema and configuration rules the
 services apply), so a bad argument fails at once with a BadRequest naming the field. Errors are
 ReachError subclasses: ``NoRouter`` (no Zenoh router to connect to), ``NoService`` (no service
-answers on the key), ``ServiceError`` (an error reply; ``code`` and ``field`` are the remote ones).
+answers on the key), ``ServiceError`` (an error reply; ``code`` and ``field`` are the remote ones),
+``Busy`` (a ServiceError: the service's queue is full, retry after ``retry_after_s`` s).
 A ``progress`` callback gets ``(done, total, stage)`` from the service's progress messages, each
 None when the message leaves it out; it runs on a Zenoh thread, so it must not block.
 """
@@ -49,6 +50,17 @@ class ServiceError(ReachError):
 
     def __str__(self) -> str:
         return f"[{self.code}] {self.message}"
+
+
+class Busy(ServiceError):
+    """The service's queue is full (code ``busy``): nothing was done; retry after
+    ``retry_after_s`` seconds, the service's hint."""
+
+    code = "busy"
+
+    def __init__(self, message: str, retry_after_s: float | None = None) -> None:
+        super().__init__(message, code="busy")
+        self.retry_after_s = retry_after_s
 
 
 # --- requests (pure: checked here, no session needed) -------------------------------------------
@@ -181,6 +193,8 @@ class Client:
             who = key.split("/")[1]
             raise NoService(f"no {who} answers: start the services with `reach up`") from None
         except codec.RemoteError as e:
+            if e.code == "busy":
+                raise Busy(e.message, e.retry_after_s) from None
             raise ServiceError(e.message, code=e.code, field=e.field) from None
         finally:
             if sub is not None:

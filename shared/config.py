@@ -120,6 +120,16 @@ class ZenohConf:
     # Short lease so a hung service is noticed within ~2 s (zenoh's default lease takes ~8 s).
     lease_ms: int = 2000
     query_timeout_s: float = 30.0
+    # Queries waiting for a service's workers, at most: past it a query is answered `busy` at
+    # once with retry_after_s = busy_retry_s (a flood must not grow memory without bound).
+    queue_max: int = field(default=64, metadata=bound(1, unit="queries"))
+    # Subscriber messages are never answered busy: their own queue drops the oldest past this
+    # (large: the learner's online updates take every babbled episode, bursts included).
+    sub_queue_max: int = field(default=4096, metadata=bound(1, unit="messages"))
+    busy_retry_s: float = field(default=0.5, metadata=bound(0, lo_open=True, unit="s"))
+    # A request payload larger than this is refused (bad_request) before it is decoded; the
+    # largest legitimate one (a 60 s execute, 1200 x 10 float64) is about 100 kB.
+    max_request_bytes: int = field(default=8 * 2**20, metadata=bound(64, unit="bytes"))
 
 
 @dataclass

@@ -44,12 +44,15 @@ class Service:
 
     ``per_sim``: one process per sim id (``--id N``, keys under reach/sim/<N>/).
     ``torch_threads``: set before the service is built (1 on a small machine; None: leave it).
+    ``workers``: threads that serve its queries (services/common/zenoh_io.py): 1 unless every
+    handler is safe to run concurrently (a service owning one MuJoCo sim is not).
     """
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     per_sim: ClassVar[bool] = False
     torch_threads: ClassVar[int | None] = None
+    workers: ClassVar[int] = 1
 
     def __init__(self, cfg: config.Config, port: Port, instance: str | int = "0") -> None:
         self.cfg, self.port, self.instance = cfg, port, str(instance)

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import json
 import logging
-import queue
 import signal
 import threading
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -104,13 +104,15 @@ class ZenohPort:
     def __init__(self, session: zenoh.Session) -> None:
         self.session = session
         self._pubs: dict[str, Any] = {}
+        self._lock = threading.Lock()  # a service with several workers publishes from each
 
     def publish(self, key: str, msg: dict[str, Any], reliable: bool = True) -> None:
         """Publish ``msg``; reliable data blocks under congestion, telemetry may be dropped."""
-        pub = self._pubs.get(key)
-        if pub is None:
-            cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
-            pub = self._pubs[key] = self.session.declare_publisher(key, congestion_control=cc)
+        with self._lock:
+            pub = self._pubs.get(key)
+            if pub is None:
+                cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
+                pub = self._pubs[key] = self.session.declare_publisher(key, congestion_control=cc)
         pub.put(codec.encode(msg))
 
     def call(self, key: str, msg: dict[str, Any] | None = None, timeout: float = 30.0) -> dict[str, Any]:
@@ -129,32 +131,79 @@ class ZenohPort:
 
 
 class _Loop:
-    """Queryables and subscribers of one service, served on one worker thread."""
+    """Queryables and subscribers of one service, served on ``svc.workers`` worker threads.
 
-    def __init__(self, svc: Service, session: zenoh.Session, stop: threading.Event) -> None:
+    Queries wait in a queue of at most ``zenoh.queue_max``: one past it is answered at once with
+    code ``busy`` and ``retry_after_s`` (``zenoh.busy_retry_s``), so a flood costs no memory beyond
+    the bound and a caller learns at once that it should come back. A payload over
+    ``zenoh.max_request_bytes`` is refused in the Zenoh callback, before it is copied or decoded.
+    Subscriber messages are never answered busy: they have their own queue
+    (``zenoh.sub_queue_max``), which drops the oldest message past it (logged), and are served in
+    order, one at a time, ahead of queries. With one worker everything a service does runs on that
+    one thread, which a service owning one MuJoCo sim relies on.
+    """
+
+    def __init__(self, svc: Service, session: zenoh.Session, stop: threading.Event, zc: Any) -> None:
         self.svc, self.session, self.stop = svc, session, stop
-        self.queue: queue.Queue = queue.Queue()
+        self.queue_max, self.retry_s, self.max_bytes = zc.queue_max, zc.busy_retry_s, zc.max_request_bytes
+        self.cond = threading.Condition()
+        self.queries: deque = deque()
+        self.subs: deque = deque(maxlen=zc.sub_queue_max)
+        self.sub_active = False  # a worker is serving a subscriber message (they go one at a time)
+        self.busy = self.dropped = 0  # counts, for the log
         self.entities: list[Any] = []
 
     def declare(self) -> None:
         for key, (schema, fn) in self.svc.handlers().items():
             self.entities.append(self.session.declare_queryable(
-                key, lambda q, h=(key, schema, fn): self.queue.put(("query", q, h))))
+                key, lambda q, h=(key, schema, fn): self.on_query(q, h)))
         for key, fn in self.svc.subscribers().items():
             self.entities.append(self.session.declare_subscriber(
-                key, lambda s, fn=fn: self.queue.put(("sub", s.payload.to_bytes(), fn))))
+                key, lambda s, fn=fn: self.on_sample(s.payload.to_bytes(), fn)))
         self.entities.append(self.session.liveliness().declare_token(keys.alive(self.svc.name, self.svc.instance)))
 
-    def serve_one(self, item: Any) -> None:
-        kind, obj, h = item
-        if kind == "sub":
-            try:
-                h(codec.decode_raw(obj))
-            except Exception:
-                self.svc.log.exception("subscriber on failed")
+    # -- Zenoh callbacks: never block, never decode --------------------------------------------
+
+    def on_query(self, query: zenoh.Query, h: tuple) -> None:
+        size = len(query.payload) if query.payload is not None else 0
+        try:
+            codec.check_size(size, self.max_bytes)
+        except codec.MessageError as e:
+            self.svc.log.warning("rejected request on %s: %s", h[0], e)
+            self._refuse(query, codec.encode_error(e.code, str(e), e.field))
             return
+        with self.cond:
+            if len(self.queries) < self.queue_max:
+                self.queries.append((query, h))
+                self.cond.notify()
+                return
+            self.busy += 1
+            n = self.busy
+        if n == 1 or n % 1000 == 0:
+            self.svc.log.warning("busy: %d queries waiting, %d answered busy so far", self.queue_max, n)
+        self._refuse(query, codec.encode_error(
+            "busy", f"{self.svc.name} is busy: {self.queue_max} requests already waiting (zenoh.queue_max); "
+                    f"retry in {self.retry_s:g} s", "", retry_after_s=self.retry_s))
+
+    def on_sample(self, payload: bytes, fn: Any) -> None:
+        with self.cond:
+            if len(self.subs) == self.subs.maxlen:
+                self.dropped += 1
+                if self.dropped == 1 or self.dropped % 1000 == 0:
+                    self.svc.log.warning("subscriber queue full (zenoh.sub_queue_max = %d): %d oldest dropped",
+                                         self.subs.maxlen, self.dropped)
+            self.subs.append((payload, fn))
+            self.cond.notify()
+
+    @staticmethod
+    def _refuse(query: zenoh.Query, reply: bytes) -> None:
+        with query:
+            query.reply_err(reply)
+
+    # -- workers -------------------------------------------------------------------------------
+
+    def serve_query(self, query: zenoh.Query, h: tuple) -> None:
         key, schema, fn = h
-        query = obj
         with query:
             ok, reply = answer(self.svc.log, key, schema, fn,
                                query.payload.to_bytes() if query.payload is not None else None)
@@ -163,13 +212,33 @@ class _Loop:
             else:
                 query.reply_err(reply)
 
+    def next_item(self) -> tuple[str, Any] | None:
+        """The next subscriber message (unless another worker serves one) or query; None on stop."""
+        with self.cond:
+            while not self.stop.is_set():
+                if self.subs and not self.sub_active:
+                    self.sub_active = True
+                    return "sub", self.subs.popleft()
+                if self.queries:
+                    return "query", self.queries.popleft()
+                self.cond.wait(0.2)
+        return None
+
     def worker(self) -> None:
-        while not self.stop.is_set():
-            try:
-                item = self.queue.get(timeout=0.2)
-            except queue.Empty:
+        while (item := self.next_item()) is not None:
+            kind, obj = item
+            if kind == "query":
+                self.serve_query(*obj)
                 continue
-            self.serve_one(item)
+            payload, fn = obj
+            try:
+                fn(codec.decode_raw(payload))
+            except Exception:
+                self.svc.log.exception("subscriber failed")
+            finally:
+                with self.cond:
+                    self.sub_active = False
+                    self.cond.notify()
 
     def undeclare(self) -> None:
         for e in reversed(self.entities):
@@ -177,12 +246,19 @@ class _Loop:
                 e.undeclare()
             except Exception:
                 pass
+        with self.cond:  # queries still waiting get an answer, not a timeout
+            left, self.queries = list(self.queries), deque()
+        for query, _ in left:
+            try:
+                self._refuse(query, codec.encode_error("unavailable", f"{self.svc.name} is stopping"))
+            except Exception:
+                pass
 
 
 def serve(cls: type[Service], cfg: Config, instance: str | int = "0") -> None:
     """Run one service process: open the session, build ``cls`` on its port, ``start()``, declare
-    its queryables, subscribers and liveliness token, serve until SIGTERM/SIGINT, then undeclare,
-    close the session and ``close()`` the service."""
+    its queryables, subscribers and liveliness token, serve on ``cls.workers`` threads until
+    SIGTERM/SIGINT, then undeclare, close the session and ``close()`` the service."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -193,15 +269,18 @@ def serve(cls: type[Service], cfg: Config, instance: str | int = "0") -> None:
     try:
         svc = cls(cfg, port, instance)
         svc.start()
-        loop = _Loop(svc, session, stop)
+        loop = _Loop(svc, session, stop, cfg.zenoh)
         loop.declare()
-        worker = threading.Thread(target=loop.worker, daemon=True, name=f"{svc.name}-worker")
-        worker.start()
-        svc.log.info("%s/%s serving %s", svc.name, svc.instance, list(svc.handlers()))
+        workers = [threading.Thread(target=loop.worker, daemon=True, name=f"{svc.name}-worker-{i}")
+                   for i in range(max(1, svc.workers))]
+        for w in workers:
+            w.start()
+        svc.log.info("%s/%s serving %s on %d worker(s)", svc.name, svc.instance, list(svc.handlers()), len(workers))
         while not stop.is_set():
             stop.wait(0.5)
         svc.log.info("%s/%s stopping", svc.name, svc.instance)
-        worker.join(timeout=5.0)
+        for w in workers:
+            w.join(timeout=5.0)
     finally:
         if loop is not None:
             loop.undeclare()

@@ -96,8 +96,17 @@ def decode_raw(payload: bytes) -> dict[str, Any]:
     return msg
 
 
-def encode_error(code: str, message: str, field: str = "") -> bytes:
-    return encode({"error": {"code": code, "message": message, "field": field}})
+def encode_error(code: str, message: str, field: str = "", **extra: Any) -> bytes:
+    """An error reply; ``extra`` adds fields to the error map (``busy``: ``retry_after_s``)."""
+    return encode({"error": {"code": code, "message": message, "field": field, **extra}})
+
+
+def check_size(n: int, limit: int) -> None:
+    """Refuse a payload of ``n`` bytes over ``limit`` bytes before anything decodes it (field
+    ``payload``), so an oversized request costs no more memory than its bytes."""
+    if n > limit:
+        raise MessageError("payload", f"request of {n} bytes is over the limit of {limit} bytes "
+                                      f"(zenoh.max_request_bytes)")
 
 
 # --- schemas ----------------------------------------------------------------------------
@@ -244,14 +253,16 @@ def check_reply(msg: dict[str, Any]) -> dict[str, Any]:
     """Raise RemoteError if ``msg`` is an error reply."""
     if "error" in msg:
         e = msg["error"]
-        raise RemoteError(e.get("code", "error"), e.get("message", ""), e.get("field", ""))
+        retry = e.get("retry_after_s")
+        raise RemoteError(e.get("code", "error"), e.get("message", ""), e.get("field", ""),
+                          float(retry) if isinstance(retry, (int, float)) else None)
     return msg
 
 
 class RemoteError(RuntimeError):
-    """An error reply from a service."""
+    """An error reply from a service; ``retry_after_s`` (s) comes with code ``busy``."""
 
-    def __init__(self, code: str, message: str, field: str = ""):
+    def __init__(self, code: str, message: str, field: str = "", retry_after_s: float | None = None):
         super().__init__(f"[{code}] {message}")
-        self.code, self.message, self.field = code, message, field
+        self.code, self.message, self.field, self.retry_after_s = code, message, field, retry_after_s
 

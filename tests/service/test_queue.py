@@ -1,0 +1,134 @@
+"""The bounded work queue (services/common/zenoh_io.py ``_Loop``): queries past the bound are
+answered ``busy`` with a retry hint, subscriber messages keep flowing (the oldest dropped past
+theirs), a flood of large requests does not grow a real sim's memory and the service answers
+correctly afterwards."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from reach.client import Busy, Client
+from reach.services.common.service import Service
+from reach.services.common.zenoh_io import ZenohPort, _Loop, call, wait_alive
+from reach.shared import config
+from reach.shared.wire import codec, keys
+
+HOLD_KEY = "reach/test/hold"
+NOTE_KEY = "reach/test/note"
+
+
+class Holder(Service):
+    """A service whose one handler waits until the test lets it go: the queue's state is then
+    known exactly, whatever the machine's speed."""
+
+    name = "holder"
+
+    def __init__(self, cfg, port, instance="0"):
+        super().__init__(cfg, port, instance)
+        self.entered, self.release = threading.Event(), threading.Event()
+        self.notes: list[int] = []
+
+    @classmethod
+    def queryables(cls, instance):
+        return {HOLD_KEY: (codec.Schema(optional={"n": codec.Scalar(int)}), "hold")}
+
+    @classmethod
+    def subscribes(cls, instance):
+        return {NOTE_KEY: "note"}
+
+    def hold(self, req):
+        self.entered.set()
+        self.release.wait(30)
+        return {"n": req.get("n", 0)}
+
+    def note(self, msg):
+        self.notes.append(msg["i"])
+
+
+def _until(cond, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, "condition not reached"
+        time.sleep(0.02)
+
+
+def test_past_the_bound_queries_get_busy_and_subscriber_messages_drop_the_oldest(cfg, session):
+    from reach.services.common.zenoh_io import open_session
+    cfg = config.override(cfg, ["zenoh.queue_max=2", "zenoh.sub_queue_max=3", "zenoh.busy_retry_s=0.25"])
+    stop = threading.Event()
+    with open_session(cfg, connect_timeout_ms=10000) as svc_session:
+        svc = Holder(cfg, ZenohPort(svc_session))
+        loop = _Loop(svc, svc_session, stop, cfg.zenoh)
+        loop.declare()
+        worker = threading.Thread(target=loop.worker, daemon=True)
+        worker.start()
+        try:
+            wait_alive(session, [("holder", "0")], timeout=20)
+            first = session.get(HOLD_KEY, payload=codec.encode({"n": 1}), timeout=30)
+            assert svc.entered.wait(20)  # the worker holds query 1: nothing else runs
+            queued = [session.get(HOLD_KEY, payload=codec.encode({"n": n}), timeout=30) for n in (2, 3)]
+            _until(lambda: len(loop.queries) == 2)
+            with pytest.raises(codec.RemoteError) as e:  # the bound is reached: an answer at once
+                call(session, HOLD_KEY, {"n": 4}, timeout=10)
+            assert e.value.code == "busy" and e.value.retry_after_s == 0.25
+            assert "zenoh.queue_max" in e.value.message and "retry in 0.25 s" in e.value.message
+            with pytest.raises(Busy) as b:  # the client's error for it
+                Client(cfg, session).call(HOLD_KEY, {"n": 5}, timeout=10)
+            assert b.value.code == "busy" and b.value.retry_after_s == 0.25 and "busy" in str(b.value)
+            pub = session.declare_publisher(NOTE_KEY)
+            for i in range(8):  # never refused: past sub_queue_max the oldest go
+                pub.put(codec.encode({"i": i}))
+            _until(lambda: loop.dropped == 5)
+            svc.release.set()
+            replies = [next(iter(r)) for r in [first, *queued]]
+            assert [codec.decode_raw(r.ok.payload.to_bytes())["n"] for r in replies] == [1, 2, 3]
+            _until(lambda: len(svc.notes) == 3)
+            assert svc.notes == [5, 6, 7]
+            assert call(session, HOLD_KEY, {"n": 9}, timeout=10)["n"] == 9  # serving as before
+            pub.undeclare()
+        finally:
+            svc.release.set()
+            stop.set()
+            worker.join(timeout=5)
+            loop.undeclare()
+
+
+def _vm_hwm_kb(pid: int) -> int:
+    """Peak resident set size of ``pid`` (kB), from /proc/<pid>/status."""
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+    raise AssertionError("no VmHWM")
+
+
+def test_a_flood_of_large_requests_gets_busy_and_does_not_grow_a_sims_memory(procs, session):
+    """400 fk requests of 0.5 MB each at once on a sim bounded at 2 waiting: most are answered
+    busy at once, the sim's peak memory grows by less than half the flood's 200 MB, and it answers
+    a valid request correctly afterwards. (Measured: +75 MB for 200 or 400 requests, what Zenoh
+    buffers in flight; unbounded, 200 requests took +132 MB and 400 would take more.)"""
+    p = procs.start("sim-0", "reach.services.sim", "--id", "0", sets=["zenoh.queue_max=2"])
+    wait_alive(session, [("sim", "0")], timeout=60)
+    q = np.tile([0.3, -0.3, 0.2, 0.8, 0.3], (12_500, 1))  # 0.5 MB of float64
+    want = call(session, keys.sim(0, "fk"), {"q": q[:1]})["hand"][0]
+    before = _vm_hwm_kb(p.pid)
+    payload = codec.encode({"q": q})
+    pending = [session.get(keys.sim(0, "fk"), payload=payload, timeout=120) for _ in range(400)]
+    ok = busy = 0
+    for handler in pending:
+        r = next(iter(handler))
+        if r.ok is not None:
+            np.testing.assert_allclose(codec.decode_raw(r.ok.payload.to_bytes())["hand"][-1], want)
+            ok += 1
+        else:
+            err = codec.decode_raw(r.err.payload.to_bytes())["error"]
+            assert err["code"] == "busy" and err["retry_after_s"] == 0.5, err
+            busy += 1
+    grown_mb = (_vm_hwm_kb(p.pid) - before) / 1024
+    print(f"\nflood: {ok} answered, {busy} busy, sim peak RSS +{grown_mb:.1f} MB")
+    assert ok >= 1 and busy >= 1 and ok + busy == 400
+    assert grown_mb < 100, grown_mb
+    np.testing.assert_allclose(call(session, keys.sim(0, "fk"), {"q": q[0]})["hand"][0], want)
