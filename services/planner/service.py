@@ -68,6 +68,9 @@ class PlannerService(Service):
     name = "planner"
     description = "plan reaches with the current model"
     torch_threads = 1
+    # independent plans run side by side: each takes its own Scratch from the ReachPlanner's pool,
+    # and a plan keeps the ReachPlanner it started with when a new model is loaded meanwhile
+    workers = 4
 
     @classmethod
     def queryables(cls, instance: str) -> dict[str, tuple[codec.Schema, str]]:
@@ -85,6 +88,7 @@ class PlannerService(Service):
         self.rec_tried = False
         self.rec_pool: ThreadPoolExecutor | None = None
         self.rec_slots = threading.BoundedSemaphore(REC_BACKLOG)
+        self.lock = threading.Lock()  # the workers load the model and make the recorder once
 
     # -- the model ---------------------------------------------------------------------------
 
@@ -101,7 +105,9 @@ class PlannerService(Service):
 
     def current(self) -> "ReachPlanner":
         if self.planner is None:
-            self.load()
+            with self.lock:
+                if self.planner is None:
+                    self.load()
         if self.planner is None:
             raise PlanError("no_model", "no model loaded: run `reach learn` first")
         return self.planner
@@ -115,6 +121,10 @@ class PlannerService(Service):
         """The rerun recorder, made at the first plan (the proxy is up by then); None when off.
         Plans are logged on a thread of their own, so the reply never waits for rerun; when it
         falls behind by more than a few plans, further plans go unlogged until it catches up."""
+        with self.lock:
+            return self._recorder()
+
+    def _recorder(self) -> viz.Recorder | None:
         if not self.rec_tried:
             self.rec_tried = True
             try:
@@ -192,8 +202,9 @@ class PlannerService(Service):
         return out
 
     def status(self, req: dict[str, Any]) -> dict[str, Any]:
-        p = self.planner or (self.load() or self.planner)
-        if p is None:
+        try:
+            p = self.current()
+        except PlanError:
             return dict(model=None)
         m = p.model
         return dict(model=m.version, n_neurons=m.n_neurons, n_connected=int(len(m.connected)), n_synapses=m.n_synapses)

@@ -1,10 +1,11 @@
 """The bounded work queue (services/common/zenoh_io.py ``_Loop``): queries past the bound are
 answered ``busy`` with a retry hint, subscriber messages keep flowing (the oldest dropped past
-theirs), a flood of large requests does not grow a real sim's memory and the service answers
-correctly afterwards."""
+theirs), a flood of large requests does not grow a real sim's memory, the service answers
+correctly afterwards, and the planner's concurrent answers are its serial ones."""
 
 from __future__ import annotations
 
+import shutil
 import threading
 import time
 
@@ -15,6 +16,7 @@ from reach.client import Busy, Client
 from reach.services.common.service import Service
 from reach.services.common.zenoh_io import ZenohPort, _Loop, call, wait_alive
 from reach.shared import config
+from reach.shared.babbling import babble, task
 from reach.shared.wire import codec, keys
 
 HOLD_KEY = "reach/test/hold"
@@ -132,3 +134,39 @@ def test_a_flood_of_large_requests_gets_busy_and_does_not_grow_a_sims_memory(pro
     assert ok >= 1 and busy >= 1 and ok + busy == 400
     assert grown_mb < 100, grown_mb
     np.testing.assert_allclose(call(session, keys.sim(0, "fk"), {"q": q[0]})["hand"][0], want)
+
+
+@pytest.fixture
+def planner(procs, session, tiny_models):
+    shutil.copytree(tiny_models, procs.tmp / "home" / "models")
+    procs.start("planner", "reach.services.planner")
+    wait_alive(session, [("planner", "0")], timeout=90)
+    return procs
+
+
+def plan_requests(cfg, n: int) -> list[dict]:
+    starts = babble.start_poses(cfg, 8)
+    targets = task.arc_points(cfg, np.linspace(20, 160, n))
+    return [{"goal": {"target": targets[k].tolist()}, "start": {"joints": starts[k % 8].tolist()},
+             "params": {"mode": "faithful" if k % 5 == 4 else "default"}} for k in range(n)]
+
+
+def outcome(handler) -> tuple:
+    """What a plan reply says, timings left out: the path and commands, or the error."""
+    r = next(iter(handler))
+    if r.ok is None:
+        e = codec.decode_raw(r.err.payload.to_bytes())["error"]
+        return "error", e["code"], e["message"], e["field"]
+    m = codec.decode_raw(r.ok.payload.to_bytes())
+    return m["reached"], m["reason"], m["neurons"].tolist(), m["commands"].tobytes(), m["mode"]
+
+
+def test_the_planner_answers_concurrent_requests_as_it_answers_them_one_by_one(planner, session, cfg):
+    reqs = plan_requests(cfg, 24)
+    ask = lambda r: session.get(keys.PLANNER_PLAN, payload=codec.encode(r), timeout=60)  # noqa: E731
+    serial = [outcome(ask(r)) for r in reqs]
+    assert sum(o[0] != "error" and len(o[2]) > 1 for o in serial) >= 3  # plans that moved (a tiny model)
+    for _ in range(2):  # all at once: the planner's workers take them side by side
+        pending = [ask(r) for r in reqs]
+        assert [outcome(h) for h in pending] == serial
+    assert "on 4 worker(s)" in planner.log("planner")
