@@ -1,0 +1,43 @@
+"""Limits of a deployment, on real processes: a request over zenoh.max_request_bytes is refused
+before it is decoded, naming its size and the limit."""
+
+from __future__ import annotations
+
+
+import numpy as np
+import pytest
+
+from reach.services.common.zenoh_io import call, wait_alive
+from reach.shared import config
+from reach.shared.wire import codec, keys
+
+Q0 = [0.3, -0.3, 0.2, 0.8, 0.3]
+
+
+@pytest.fixture
+def sim(procs, session):
+    procs.start("sim-0", "reach.services.sim", "--id", "0", sets=["zenoh.max_request_bytes=100000"])
+    wait_alive(session, [("sim", "0")], timeout=60)
+    return procs
+
+
+def test_a_request_over_the_size_limit_is_refused_naming_size_and_limit(sim, session):
+    big = codec.encode({"q": np.tile(Q0, (5000, 1))})  # 200 kB, over the 100 kB limit
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.sim(0, "fk"), {"q": np.tile(Q0, (5000, 1))})
+    assert e.value.code == "bad_request" and e.value.field == "payload"
+    assert f"{len(big)} bytes" in e.value.message and "limit of 100000 bytes" in e.value.message
+    assert "zenoh.max_request_bytes" in e.value.message
+    assert "rejected request on reach/sim/0/fk" in sim.log("sim-0")
+    # just under the limit it is served, and the sim keeps serving
+    assert call(session, keys.sim(0, "fk"), {"q": np.tile(Q0, (2000, 1))})["hand"].shape == (2000, 3)
+
+
+def test_the_default_limit_refuses_a_huge_execute(procs, session):
+    procs.start("sim-1", "reach.services.sim", "--id", "1")
+    wait_alive(session, [("sim", "1")], timeout=60)
+    limit = config.ZenohConf().max_request_bytes
+    with pytest.raises(codec.RemoteError) as e:  # 9 MB of commands, past the 8 MiB default
+        call(session, keys.sim(1, "execute"), {"cmd": np.zeros((120_000, 10))}, timeout=30)
+    assert e.value.field == "payload" and f"limit of {limit} bytes" in e.value.message
+    assert call(session, keys.sim(1, "state"))["q"].shape == (5,)
