@@ -64,12 +64,18 @@ def _unpack_nd(m: dict, where: str = "") -> np.ndarray:
             raise ValueError(f"dtype {dt} not allowed")
         # copy: np.frombuffer views are read-only and tied to the payload
         return np.frombuffer(m["data"], dtype=dt).reshape(shape).copy()
-    except (KeyError, TypeError, ValueError) as e:
-        raise MessageError(where, f"malformed array ({e})") from None
+    except Exception as e:  # noqa: BLE001 - numpy raises many kinds (OverflowError for an inf size, ...)
+        raise MessageError(where, f"malformed array ({short(e, 200)})") from None
 
 
 def _object_hook(m: dict) -> Any:
-    return _unpack_nd(m) if _is_nd(m) else m
+    # a malformed array stays a map: the schema's Array field then refuses it naming its field
+    if _is_nd(m):
+        try:
+            return _unpack_nd(m)
+        except MessageError:
+            return m
+    return m
 
 
 def encode(msg: dict[str, Any]) -> bytes:
@@ -85,9 +91,9 @@ def decode_raw(payload: bytes) -> dict[str, Any]:
     except MessageError:
         raise
     except Exception as e:  # msgpack raises several types
-        raise MessageError("", f"not a msgpack message ({type(e).__name__}: {e})") from None
+        raise MessageError("payload", f"not a msgpack message ({type(e).__name__}: {e})") from None
     if not isinstance(msg, dict):
-        raise MessageError("", f"a message must be a map, got {type(msg).__name__}")
+        raise MessageError("payload", f"a message must be a map, got {type(msg).__name__}")
     if "v" not in msg:
         raise MessageError("v", "missing schema version")
     if msg["v"] != SCHEMA_VERSION:
@@ -97,8 +103,20 @@ def decode_raw(payload: bytes) -> dict[str, Any]:
 
 
 def encode_error(code: str, message: str, field: str = "", **extra: Any) -> bytes:
-    """An error reply; ``extra`` adds fields to the error map (``busy``: ``retry_after_s``)."""
-    return encode({"error": {"code": code, "message": message, "field": field, **extra}})
+    """An error reply; ``extra`` adds fields to the error map (``busy``: ``retry_after_s``).
+    The message and field are cut to MAX_MESSAGE / MAX_FIELD characters: a request's huge
+    string quoted back must not make a huge reply."""
+    return encode({"error": {"code": code, "message": short(message, MAX_MESSAGE), "field": short(field, MAX_FIELD),
+                             **extra}})
+
+
+MAX_MESSAGE, MAX_FIELD = 2000, 200  # characters of an error reply's message and field
+
+
+def short(text: str, limit: int = 80) -> str:
+    """``text`` cut to ``limit`` characters (an ellipsis and the full length say it was cut)."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def check_size(n: int, limit: int) -> None:
@@ -169,7 +187,7 @@ class Scalar:
             if not np.isfinite(value):
                 raise MessageError(where, "NaN or inf")
         if self.choices is not None and value not in self.choices:
-            raise MessageError(where, f"unknown value {value!r}; one of {list(self.choices)}")
+            raise MessageError(where, f"unknown value {short(repr(value))}; one of {list(self.choices)}")
         if (self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
                 or self.hi is not None and value > self.hi):
             raise MessageError(where, f"{value!r} outside {'(' if self.lo_open else '['}{self.lo}, {self.hi}]")
@@ -201,7 +219,7 @@ class Schema:
                 continue
             if k not in self.required and k not in self.optional:
                 known = sorted([*self.required, *self.optional])
-                raise MessageError(_join(where, str(k)), f"unknown field (known: {', '.join(known) or 'none'})")
+                raise MessageError(_join(where, short(str(k), 60)), f"unknown field (known: {', '.join(known) or 'none'})")
         for k, spec in self.required.items():
             if k not in value:
                 raise MessageError(_join(where, k), "missing field")
