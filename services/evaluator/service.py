@@ -19,12 +19,14 @@ from reach.services.common.supervise import home_dir
 from reach.services.evaluator import runner
 from reach.services.evaluator.experiments import ServiceBackend
 from reach.services.evaluator.report import main_table
+from reach.services.evaluator.requests import MAX_EPISODES, check_run
 from reach.shared import config
 from reach.shared.wire import codec, keys
 
 RUN = codec.Schema(required={"experiments": codec.Any_()},
                    optional={"quick": codec.Scalar(bool), "out": codec.Scalar(str), "sim": codec.Scalar(int, lo=0),
-                             "sizes": codec.Schema(optional={"train": codec.Scalar(int, lo=1), "test": codec.Scalar(int, lo=1)}),
+                             "sizes": codec.Schema(optional={"train": codec.Scalar(int, lo=1, hi=MAX_EPISODES),
+                                                             "test": codec.Scalar(int, lo=1, hi=MAX_EPISODES)}),
                              "conditions": codec.Any_(), "seeds": codec.Any_()})
 
 
@@ -48,15 +50,8 @@ class EvaluatorService(Service):
         self.home = home_dir(cfg)
 
     def run(self, req: dict[str, Any]) -> dict[str, Any]:
-        names = req["experiments"]
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or not names:
-            raise codec.MessageError("experiments", "expected a non-empty list of names (E1..E6, E3, all)")
-        quick = bool(req.get("quick", False))
-        try:
-            runner.resolve(names, quick)
-        except ValueError as e:
-            raise codec.MessageError("experiments", str(e)) from None
-        out = Path(req.get("out") or runner.default_out(names, quick)).resolve()
+        r = check_run(self.cfg, req)  # every field, before any work
+        names, quick, out = r.names, r.quick, r.out
         backend = ServiceBackend(self.cfg, self.home, self.port.session, sim=req.get("sim", 0))
         t0 = time.monotonic()
 
@@ -67,9 +62,6 @@ class EvaluatorService(Service):
             self.port.publish(keys.evaluator_metrics(row["experiment"], row["condition"].replace("|", "").replace("'", ""),
                                                      f"{row['test']}/{row['method']}"), row)
 
-        conditions = req.get("conditions")
-        if conditions is not None and not isinstance(conditions, list):
-            raise codec.MessageError("conditions", "expected a list")
         summary = runner.run(backend, self.cfg, names, out, quick, progress=progress, publish=publish,
-                             sizes=req.get("sizes"), conditions=conditions, seeds=req.get("seeds"))
+                             sizes=req.get("sizes"), conditions=r.conditions, seeds=r.seeds)
         return dict(out=str(out), seconds=time.monotonic() - t0, table=main_table(summary))
