@@ -107,18 +107,22 @@ def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
     return rc, out.out, out.err
 
 
-@pytest.fixture(scope="session")
-def tiny_models(tmp_path_factory) -> Path:
-    """The models folder of a stored tiny model (60 babbled episodes from the eight starts, a
-    300-update autoencoder), made once per session; copy it into a service's REACH_HOME."""
+def make_tiny_models(home: Path) -> Path:
+    """Store a tiny model under ``home`` (60 babbled episodes from the eight starts, a
+    300-update autoencoder); return its models folder (copy it into a service's REACH_HOME)."""
     from reach.services.babbler.run import RunParams, run_local
     from reach.services.common import store
     from reach.services.common.store import DatasetStore
     from reach.shared import config
     from reach.shared.learning.learn import learn
-    home = tmp_path_factory.mktemp("tiny-model") / "home"
     cfg = config.load(None, ["ae.max_updates=300"])
     p = RunParams("train", 60, 8, cfg.babble.seed)
     run_local(cfg, home, p)
     store.save_model(home, learn(DatasetStore(home, p.name()).load(), cfg))
     return home / "models"
+
+
+@pytest.fixture(scope="session")
+def tiny_models(tmp_path_factory) -> Path:
+    """The models folder of a tiny stored model, made once per session (make_tiny_models)."""
+    return make_tiny_models(tmp_path_factory.mktemp("tiny-model") / "home")
