@@ -28,14 +28,16 @@ def learn_and_store(cfg: config.Config, home: Path, dataset: str | None,
     atomically and make it CURRENT; returns (version, metrics with the model's path)."""
     from reach.shared.learning.learn import learn
     names = store.list_datasets(home, "train")
+    if dataset is not None:
+        store.check_name(dataset, "dataset")
     name = dataset or (names[0] if names else None)
     if name is None:
-        raise NoDataset("no training dataset stored yet: run `reach babble` first")
+        raise NoDataset("no training dataset stored yet: run `reach babble` first", field="dataset")
     ds_store = store.DatasetStore(home, name)
     try:
         ds = ds_store.load()
     except (FileNotFoundError, store.DatasetError) as e:
-        raise NoDataset(f"dataset {name!r}: {e}") from None
+        raise NoDataset(f"dataset {name!r}: {e}", field="dataset") from None
     model = learn(ds, cfg, progress=progress, checksum=ds_store.checksum())
     model.metrics.update(dataset=name, latent_dim=cfg.ae.latent_dim, phi=cfg.bundle.phi, variant=cfg.bundle.variant,
                          resolution_factor=cfg.map.resolution_factor)

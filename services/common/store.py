@@ -16,6 +16,7 @@ import hashlib
 import io
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -207,6 +208,20 @@ def list_datasets(home: Path, kind: str | None = None) -> list[str]:
 
 
 # --- models ---------------------------------------------------------------------------------
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,199}")
+
+
+def check_name(name: str, field: str) -> str:
+    """``name`` if it is a plain dataset or model name (letters, digits, ``.``, ``_``, ``-``; no
+    path separator, not hidden, at most 200 characters); else BadRequest naming ``field``. A
+    request's name never leaves the data and model folders."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        shown = repr(name) if len(repr(name)) <= 80 else repr(name)[:80] + "..."
+        raise BadRequest(f"{field}: {shown} is not a dataset or model name (letters, digits, '.', '_', '-')",
+                         field=field)
+    return name
+
 
 def models_root(home: Path) -> Path:
     return Path(home) / "models"

@@ -100,10 +100,12 @@ class LearnerService(Service):
         return dict(version=version, metrics=plain(metrics))
 
     def manifest(self, req: dict[str, Any]) -> dict[str, Any]:
+        if req.get("version") is not None:
+            store.check_name(req["version"], "version")
         try:
             return dict(manifest=store.model_manifest(self.home, req.get("version")))
         except FileNotFoundError as e:
-            raise NotFound(str(e), code="no_model") from None
+            raise NotFound(str(e), code="no_model", field="version") from None
 
     def on_episode(self, ep: dict[str, Any]) -> None:
         if not self.cfg.bundle.online or store.current_version(self.home) is None:
