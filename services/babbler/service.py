@@ -21,7 +21,8 @@ from reach.shared.babbling import babble
 from reach.shared.wire import codec, keys
 
 RUN = codec.Schema(required={"episodes": codec.Scalar(int, lo=1, hi=100000), "starts": codec.Scalar(int)},
-                   optional={"seed": codec.Scalar(int), "kind": codec.Scalar(str, babble.KINDS)})
+                   # numpy's generators take no negative seed (fuzzing found it an internal error)
+                   optional={"seed": codec.Scalar(int, lo=0, hi=2**63 - 1), "kind": codec.Scalar(str, babble.KINDS)})
 
 PROGRESS_PERIOD_S = 0.05  # progress messages at most this often (and the last one always)
 
