@@ -113,7 +113,8 @@ class PlannerService(Service):
         return self.planner
 
     def on_announce(self, msg: dict[str, Any]) -> None:
-        self.load(msg["version"])
+        # anyone may publish here: a version that is no plain name never becomes a path
+        self.load(store.check_name(msg.get("version"), "version"))
 
     # -- rerun -------------------------------------------------------------------------------
 
