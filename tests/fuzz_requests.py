@@ -94,7 +94,8 @@ def nd(shape: list[int], dtype: str = "<f8", data: bytes | None = None) -> dict[
 
 bad_nd = st.one_of(st.builds(nd, st.lists(st.integers(-3, 7), max_size=3), st.sampled_from(["<U4", "|O", "<c16", "V8",
                                                                                               "bogus", "<f8"]),
-                             st.binary(max_size=64)),
+                             # never a whole number of float64s: "<f8" with random bytes could be valid
+                             st.binary(max_size=64).filter(lambda b: len(b) % 8 != 0)),
                    st.fixed_dictionaries({"nd": st.just(1), "dtype": junk, "shape": junk, "data": junk}))
 
 
@@ -119,8 +120,8 @@ def bad_scalar(spec: codec.Scalar, name: str) -> st.SearchStrategy:
             lo = int(math.ceil(spec.lo)) - 1 if spec.type is int else spec.lo
             out.append(num(max_value=lo, min_value=-2**63) if spec.type is int else
                        num(max_value=spec.lo, exclude_max=not spec.lo_open))
-        if spec.hi is not None:
-            out.append(num(min_value=int(spec.hi) + 1, max_value=2**63 - 1) if spec.type is int else
+        if spec.hi is not None and spec.hi < 2**64 - 1:  # msgpack's integers end at 2^64 - 1
+            out.append(num(min_value=int(spec.hi) + 1, max_value=2**64 - 1) if spec.type is int else
                        num(min_value=spec.hi, exclude_min=True))
         if name in ("seed", "starts", "sim") and spec.lo is None:  # no negative seeds, no 5 starts
             out.append(st.integers(-2**63, -1) if name != "starts" else
@@ -159,8 +160,11 @@ def bad_any(name: str) -> st.SearchStrategy:
     if name == "experiments":
         return st.one_of(not_a(list), st.just([]), st.lists(st.one_of(junk_scalar, st.text(max_size=6)), min_size=1,
                                                              max_size=3).filter(lambda v: not _known_exps(v)))
-    if name == "conditions":
-        return st.one_of(not_a(list), st.lists(st.one_of(junk, huge, st.integers(100, 10**6)), min_size=1, max_size=3))
+    if name == "conditions":  # for E1 (|A'| in [2, 10]); a number as text ("5") is a valid condition
+        not_scalar = st.one_of(junk, huge).filter(lambda v: isinstance(v, bool) or not isinstance(v, (int, float, str)))
+        letters = st.text(alphabet="abcdefghijklmopqrstuvwxyz", min_size=1, max_size=8)  # no n: no "nan", "inf"
+        return st.one_of(not_a(list), st.lists(st.one_of(not_scalar, letters, st.integers(11, 10**6),
+                                                         st.integers(-10**6, 1)), min_size=1, max_size=3))
     if name == "seeds":
         return st.one_of(not_a(list), st.lists(st.one_of(not_a(int), st.integers(-2**63, -1)), min_size=1, max_size=3))
     if name == "set":
