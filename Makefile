@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test quick-demo bench install clean down
+.PHONY: demo test quick-demo bench campaign install clean down
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -29,6 +29,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_babble.py
 	$(BIN)/python benchmarks/bench_learn.py
 	$(BIN)/python benchmarks/bench_plan.py --sizes 1e5,3e5,1e6
+
+# issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times
+campaign: $(STAMP)
+	$(BIN)/python benchmarks/campaign_fuzz.py
+	$(BIN)/python benchmarks/campaign_kill.py
 
 down: $(STAMP)
 	$(BIN)/reach down
