@@ -96,7 +96,7 @@ def decode_raw(payload: bytes) -> dict[str, Any]:
         raise MessageError("payload", f"a message must be a map, got {type(msg).__name__}")
     if "v" not in msg:
         raise MessageError("v", "missing schema version")
-    if msg["v"] != SCHEMA_VERSION:
+    if type(msg["v"]) is not int or msg["v"] != SCHEMA_VERSION:  # true and 1.0 equal 1 in Python
         raise MessageError("v", f"schema version {msg['v']!r} not supported (this end speaks {SCHEMA_VERSION})",
                            code="version")
     return msg

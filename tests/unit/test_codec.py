@@ -60,8 +60,13 @@ def test_version_and_envelope_errors():
     assert e.value.code == "version"
     with pytest.raises(MessageError, match="not a msgpack"):
         codec.decode(b"\xc1\xc1", PLAN)
-    with pytest.raises(MessageError, match="must be a map"):
+    with pytest.raises(MessageError, match="must be a map") as e:
         codec.decode(msgpack.packb([1, 2]), PLAN)
+    assert e.value.field == "payload"
+    for v in (True, 1.0):  # equal to 1 in Python, but not the version
+        with pytest.raises(MessageError) as e:
+            codec.decode(msgpack.packb({"v": v, "goal": {"target": [1, 2, 3]}}), PLAN)
+        assert e.value.code == "version" and e.value.field == "v"
 
 
 def test_error_reply_roundtrip():
