@@ -288,7 +288,9 @@ def valid_answer(session: Any, name: str) -> Any:
     if name.startswith("sim/"):
         return call(session, keys.sim(0, "fk"), {"q": Q0})["hand"].tolist()
     if name == "babbler/run":
-        return call(session, keys.BABBLER_RUN, {"episodes": 2, "starts": 1, "seed": 5}, timeout=120)["episodes"]
+        # a test set: a training set would become the learner's default dataset
+        return call(session, keys.BABBLER_RUN, {"episodes": 2, "starts": 1, "seed": 5, "kind": "test"},
+                    timeout=120)["episodes"]
     if name == "learner/train":
         return call(session, keys.LEARNER_MODEL, {})["manifest"]["version"]
     if name.startswith("planner/"):
