@@ -20,7 +20,7 @@ import zenoh
 
 from reach.services.common.service import Service, answer
 from reach.shared.wire import codec, keys
-from reach.shared.config import Config
+from reach.shared.config import Config, ZenohConf
 
 log = logging.getLogger("reach.zenoh")
 
@@ -143,7 +143,7 @@ class _Loop:
     one thread, which a service owning one MuJoCo sim relies on.
     """
 
-    def __init__(self, svc: Service, session: zenoh.Session, stop: threading.Event, zc: Any) -> None:
+    def __init__(self, svc: Service, session: zenoh.Session, stop: threading.Event, zc: ZenohConf) -> None:
         self.svc, self.session, self.stop = svc, session, stop
         self.queue_max, self.retry_s, self.max_bytes = zc.queue_max, zc.busy_retry_s, zc.max_request_bytes
         self.cond = threading.Condition()
