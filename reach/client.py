@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -129,8 +130,8 @@ def experiment_request(names: Sequence[str], quick: bool = False, out: str | Non
     if isinstance(names, str) or not names or not all(isinstance(n, str) for n in names):
         raise BadRequest("experiments: expected a non-empty list of names (E1..E6, E3, all)", field="experiments")
     req: dict[str, Any] = dict(experiments=list(names), quick=bool(quick))
-    if out is not None:
-        req["out"] = str(out)
+    if out is not None:  # the evaluator takes absolute folders only (it does not know our cwd)
+        req["out"] = str(Path(out).resolve())
     if seeds:
         if not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds):
             raise BadRequest("seeds: expected a list of integers", field="seeds")

@@ -80,6 +80,10 @@ def check_run(cfg: Config, req: dict[str, Any], default_out: Path | None = None)
             if not isinstance(s, int) or isinstance(s, bool) or not 0 <= s < 2**32:
                 raise codec.MessageError(f"seeds[{i}]", f"expected an integer in [0, 2^32), got {codec.short(repr(s))}")
     out = req.get("out")
+    if out is not None and ("\x00" in out or not Path(out).is_absolute()):
+        # a relative folder would resolve against the evaluator's working directory, which the
+        # caller does not know ("../../../../etc" wrote a report into /etc: fuzzing found it)
+        raise codec.MessageError("out", f"expected an absolute folder, got {codec.short(repr(out))}")
     try:
         path = Path(out).resolve() if out else Path(default_out or runner.default_out(names, quick)).resolve()
         path.mkdir(parents=True, exist_ok=True)
