@@ -68,7 +68,8 @@ def main() -> int:
                   f"{back.max():.2f}", f"{np.median(rec):.2f} / {rec.max():.2f}",
                   f"{sum(r[2] for r in rows)}/{len(rows)}"]])
     note = ("supervisord: autorestart, startsecs=1 (deploy/supervisord.conf via services/common/supervise.py). The "
-            "recovery time is mostly the new process's start (imports, the model load) and its liveliness.")
+            "recovery time includes the new process's start (imports, the model load) and its liveliness "
+            "token (not broken down here).")
     if not args.no_write:
         write_section("planner_kill", tab, {"title": "planner killed mid-query (issue 15)", "note": note})
     return 0 if rows and all(r[2] for r in rows) and back.max() < K.DEADLINE_S else 1
