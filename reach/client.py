@@ -8,7 +8,8 @@
 Requests are checked here before they are sent (the same schema and configuration rules the
 services apply), so a bad argument fails at once with a BadRequest naming the field. Errors are
 ReachError subclasses: ``NoRouter`` (no Zenoh router to connect to), ``NoService`` (no service
-answers on the key), ``ServiceError`` (an error reply; ``code`` and ``field`` are the remote ones).
+answers on the key), ``ServiceError`` (an error reply; ``code`` and ``field`` are the remote ones),
+``Busy`` (a ServiceError: the service's queue is full, retry after ``retry_after_s`` s).
 A ``progress`` callback gets ``(done, total, stage)`` from the service's progress messages, each
 None when the message leaves it out; it runs on a Zenoh thread, so it must not block.
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,6 +51,17 @@ class ServiceError(ReachError):
 
     def __str__(self) -> str:
         return f"[{self.code}] {self.message}"
+
+
+class Busy(ServiceError):
+    """The service's queue is full (code ``busy``): nothing was done; retry after
+    ``retry_after_s`` seconds, the service's hint."""
+
+    code = "busy"
+
+    def __init__(self, message: str, retry_after_s: float | None = None) -> None:
+        super().__init__(message, code="busy")
+        self.retry_after_s = retry_after_s
 
 
 # --- requests (pure: checked here, no session needed) -------------------------------------------
@@ -117,8 +130,8 @@ def experiment_request(names: Sequence[str], quick: bool = False, out: str | Non
     if isinstance(names, str) or not names or not all(isinstance(n, str) for n in names):
         raise BadRequest("experiments: expected a non-empty list of names (E1..E6, E3, all)", field="experiments")
     req: dict[str, Any] = dict(experiments=list(names), quick=bool(quick))
-    if out is not None:
-        req["out"] = str(out)
+    if out is not None:  # the evaluator takes absolute folders only (it does not know our cwd)
+        req["out"] = str(Path(out).resolve())
     if seeds:
         if not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds):
             raise BadRequest("seeds: expected a list of integers", field="seeds")
@@ -181,6 +194,8 @@ class Client:
             who = key.split("/")[1]
             raise NoService(f"no {who} answers: start the services with `reach up`") from None
         except codec.RemoteError as e:
+            if e.code == "busy":
+                raise Busy(e.message, e.retry_after_s) from None
             raise ServiceError(e.message, code=e.code, field=e.field) from None
         finally:
             if sub is not None:
