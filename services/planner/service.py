@@ -75,6 +75,9 @@ class PlannerService(Service):
     name = "planner"
     description = "plan reaches with the current model"
     torch_threads = 1
+    # independent plans run side by side: each takes its own Scratch from the ReachPlanner's pool,
+    # and a plan keeps the ReachPlanner it started with when a new model is loaded meanwhile
+    workers = 4
 
     @classmethod
     def queryables(cls, instance: str) -> dict[str, tuple[codec.Schema, str]]:
@@ -93,6 +96,7 @@ class PlannerService(Service):
         self.rec_pool: ThreadPoolExecutor | None = None
         self.rec_slots = threading.BoundedSemaphore(REC_BACKLOG)
         self.corrector: tuple[str, Any] | None = None  # (model version, Corrector), built on first use
+        self.lock = threading.Lock()  # the workers load the model and make the recorder once
 
     # -- the model ---------------------------------------------------------------------------
 
@@ -109,13 +113,16 @@ class PlannerService(Service):
 
     def current(self) -> "ReachPlanner":
         if self.planner is None:
-            self.load()
+            with self.lock:
+                if self.planner is None:
+                    self.load()
         if self.planner is None:
             raise PlanError("no_model", "no model loaded: run `reach learn` first")
         return self.planner
 
     def on_announce(self, msg: dict[str, Any]) -> None:
-        self.load(msg["version"])
+        # anyone may publish here: a version that is no plain name never becomes a path
+        self.load(store.check_name(msg.get("version"), "version"))
 
     # -- rerun -------------------------------------------------------------------------------
 
@@ -123,6 +130,10 @@ class PlannerService(Service):
         """The rerun recorder, made at the first plan (the proxy is up by then); None when off.
         Plans are logged on a thread of their own, so the reply never waits for rerun; when it
         falls behind by more than a few plans, further plans go unlogged until it catches up."""
+        with self.lock:
+            return self._recorder()
+
+    def _recorder(self) -> viz.Recorder | None:
         if not self.rec_tried:
             self.rec_tried = True
             try:
@@ -206,9 +217,10 @@ class PlannerService(Service):
         """Corrective submovements after the executed move, each one execute on the sim from where
         the arm rests (open loop between them, the seen hand between them)."""
         from reach.shared.planning.corrections import Corrector
-        if self.corrector is None or self.corrector[0] != p.model.version:
-            self.corrector = (p.model.version, Corrector(p.model, self.cfg.correct, self.cfg.task.dt))
-        corr = self.corrector[1]
+        with self.lock:  # several workers: build it once per model; a built Corrector is read-only
+            if self.corrector is None or self.corrector[0] != p.model.version:
+                self.corrector = (p.model.version, Corrector(p.model, self.cfg.correct, self.cfg.task.dt))
+            corr = self.corrector[1]
         hands = [ex["hand"]]
 
         def execute(cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -226,8 +238,9 @@ class PlannerService(Service):
                    executed_hand=np.vstack(hands))
 
     def status(self, req: dict[str, Any]) -> dict[str, Any]:
-        p = self.planner or (self.load() or self.planner)
-        if p is None:
+        try:
+            p = self.current()
+        except PlanError:
             return dict(model=None)
         m = p.model
         return dict(model=m.version, n_neurons=m.n_neurons, n_connected=int(len(m.connected)), n_synapses=m.n_synapses)
