@@ -26,7 +26,7 @@ from reach.shared.wire import codec, keys
 Q0 = [0.3, -0.3, 0.2, 0.8, 0.3]
 CMD = [Q0 + [0.0] * 5] * 3  # a valid execute: hold Q0 for three samples
 SIZE_LIMIT = 1 << 20  # zenoh.max_request_bytes of the fuzzed services (1 MiB: oversize is cheap)
-SERVICES = ("sim", "babbler", "learner", "planner", "evaluator")
+SERVICES = ("sim", "babbler", "learner", "planner", "evaluator", "reacher")
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,8 @@ def targets(out_dir: str) -> dict[str, Target]:
     from reach.services.evaluator.service import RUN as EVALUATE
     from reach.services.learner.service import TRAIN
     from reach.services.planner.service import PLAN, STATUS
-    from reach.services.sim.service import EXECUTE, FK, RESET, STATE
+    from reach.services.reacher.service import GOAL
+    from reach.services.sim.service import EXECUTE, FK, PUSH, RESET, STATE
     plan = {"goal": {"target": [0.45, 0.35, 0.084]}, "start": {"joints": Q0}, "params": {"mode": "default"},
             "execute": False, "record": False,
             "obstacles": [{"sphere": {"centre": [0.2, 0.0, 0.5], "radius": 0.02}}], "margin": 0.01}
@@ -55,6 +56,7 @@ def targets(out_dir: str) -> dict[str, Target]:
         "sim/fk": Target("sim", keys.sim(0, "fk"), {"q": Q0}, FK),
         "sim/reset": Target("sim", keys.sim(0, "reset"), {"q": Q0}, RESET),
         "sim/state": Target("sim", keys.sim(0, "state"), {}, STATE),
+        "sim/push": Target("sim", keys.sim(0, "push"), {"dq": [0.5, 0.0, 0.0, 0.0, 0.0]}, PUSH),
         "babbler/run": Target("babbler", keys.BABBLER_RUN, {"episodes": 2, "starts": 1, "seed": 5, "kind": "train"},
                               BABBLE),
         "learner/train": Target("learner", keys.LEARNER_TRAIN, {"dataset": "none-such", "latent_dim": 5, "phi": 3,
@@ -65,6 +67,9 @@ def targets(out_dir: str) -> dict[str, Target]:
         "evaluator/run": Target("evaluator", keys.EVALUATOR_RUN,
                                 {"experiments": ["E1"], "quick": True, "out": out_dir, "sim": 0,
                                  "sizes": {"train": 10, "test": 5}, "conditions": [3], "seeds": [1]}, EVALUATE),
+        "reacher/goal": Target("reacher", keys.REACHER_GOAL, {"target": [0.45, 0.35, 0.084], "sim": 0,
+                                                               "params": {"mode": "default"}, "corrections": 0},
+                               GOAL),
     }
 
 
@@ -285,6 +290,10 @@ def valid_answer(session: Any, name: str) -> Any:
     answers correctly). The evaluator's is its answer to an unknown experiment (a full run takes
     minutes): it shows the service still serves."""
     from reach.services.common.zenoh_io import call
+    if name == "reacher/goal":
+        # stop when none runs: not accepted, and the count of reaches shows that no bad request began one
+        r = call(session, keys.REACHER_GOAL, {"stop": True})
+        return r["accepted"], r["reach"]
     if name.startswith("sim/"):
         return call(session, keys.sim(0, "fk"), {"q": Q0})["hand"].tolist()
     if name == "babbler/run":

@@ -84,7 +84,8 @@ class ReacherService(Service):
         self.log.info("model %s loaded", m.version)
 
     def on_announce(self, msg: dict[str, Any]) -> None:
-        self.load(msg["version"])
+        # anyone may publish here: a version that is no plain name never becomes a path
+        self.load(store.check_name(msg.get("version"), "version"))
 
     # -- the sims ------------------------------------------------------------------------------
     def body(self, sim: int) -> StreamBody:
@@ -130,7 +131,8 @@ class ReacherService(Service):
             try:
                 body.begin()
             except NoReply:
-                raise PlanError("no_sim", f"sim {sim} does not answer") from None
+                self.bodies.pop(str(sim), None)  # a sim that never answered leaves nothing behind
+                raise PlanError("no_sim", f"sim {sim} does not answer", "sim") from None
             self.n += 1
             self.events, self.sim_id = [], sim
             budget = req.get("corrections", self.cfg.correct.budget)

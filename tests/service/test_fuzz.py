@@ -1,5 +1,5 @@
 """Fuzzing every queryable of the real services with hypothesis (tests/fuzz_requests.py): 112 bad
-requests per queryable, about 1,000 in all; each gets an error reply that names the field (or
+requests per queryable, about 1,200 in all; each gets an error reply that names the field (or
 the payload), none is ``internal``, and afterwards the service answers a valid request correctly
 and its process is still the one that started. benchmarks/campaign_fuzz.py runs 10,000."""
 
@@ -14,7 +14,7 @@ from conftest import Procs, free_port
 from reach.services.common.zenoh_io import open_session, wait_alive
 from reach.shared import config
 
-PER_TARGET = 112  # x 9 queryables = 1,008 requests
+PER_TARGET = 112  # x 11 queryables = 1,232 requests
 
 
 @pytest.fixture(scope="module")
