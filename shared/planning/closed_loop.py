@@ -156,7 +156,8 @@ class ClosedLoopReacher:
         self.step_vel = lc.step_vel
         self.loop = ClosedLoop(planner.graph, conf, release_steps=lc.release_steps)
         self.active = np.zeros(0, np.int64)
-        self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates
+        self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates (built on need)
+        self._active_row = np.zeros(0, bool)  # over connected rows: active for the current goal
         self._tree_all: cKDTree | None = None  # over all connected neurons (built on first use)
         m = planner.model
         # The positional sensations a neuron predicts: its decoded joint positions and hand (head
@@ -186,12 +187,30 @@ class ClosedLoopReacher:
             return
         self.loop.set_goal(self.p.goal_of_target(np.asarray(target, np.float64), self.conf))
         self.active = self.loop.active_neurons(self.conf.max_waves)
-        if not self.active.size:
-            self._tree = None
-        elif self.readout == "latent":
-            self._tree = cKDTree(self.p.model.W[self.active].astype(np.float64))
-        else:
-            self._tree = cKDTree(self._sens_pred[self.p.row(self.active)])
+        # The active neurons' own tree is built only when a read-out needs it (see relocalise):
+        # building it took 66-142 ms on the eight-start model, a goal change's whole control step.
+        self._tree = None
+        self._active_row = np.zeros(len(self.p.model.connected), bool)
+        self._active_row[self.p.row(self.active)] = True
+
+    def _active_tree(self) -> cKDTree:
+        if self._tree is None:
+            x = self.p.model.W[self.active] if self.readout == "latent" else self._sens_pred[self.p.row(self.active)]
+            self._tree = cKDTree(np.asarray(x, np.float64))
+        return self._tree
+
+    def _nearest_active(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, neurons) of the k active neurons nearest x, nearest first. Most read-outs
+        find k active ones among the 4k nearest connected neurons (the tree every goal shares):
+        exact, and no tree to build per goal; otherwise the active neurons' own tree."""
+        n = len(self._active_row)
+        d, i = self._connected_tree().query(x, k=min(4 * k, n))
+        d, i = np.atleast_1d(d), np.atleast_1d(i)
+        on = self._active_row[i]
+        if int(on.sum()) >= k:
+            return d[on][:k], self.p.model.connected[i[on][:k]]
+        d, j = self._active_tree().query(x, k=k)
+        return np.atleast_1d(d), self.active[np.atleast_1d(j)]
 
     # -- reading the sensed state -----------------------------------------------------------------
     def prediction_error(self, q: np.ndarray, n: int) -> float:
@@ -220,13 +239,11 @@ class ClosedLoopReacher:
         x = self._sensed(a)
         d_all, k_all = self._connected_tree().query(x)
         nearest = int(self.p.model.connected[int(k_all)])
-        if self._tree is None or not self.loop.has_goal:
+        if not self.active.size or not self.loop.has_goal:
             return nearest, 0.0, nearest
-        d, k = self._tree.query(x, k=min(self.readout_k, self.active.size))
-        d, k = np.atleast_1d(d), np.atleast_1d(k)
+        d, cand = self._nearest_active(x, min(self.readout_k, self.active.size))
         if self.readout_radius is not None:
-            k = k[d <= d[0] + self.readout_radius]
-        cand = self.active[k]
+            cand = cand[d <= d[0] + self.readout_radius]
         return int(cand[int(np.argmin(self.loop.wave_of(cand)))]), float(d[0] - d_all), nearest
 
     # -- the loop ---------------------------------------------------------------------------------

@@ -329,3 +329,30 @@ def test_corrective_submovements_shrink_the_seen_error(learned):
           f"max {100 * after.max():.3f} cm, submovements mean {np.mean(subs):.1f}")
     assert (after <= before + 1e-9).all()
     assert np.median(after) < min(0.005, np.median(before) / 3)
+
+
+def test_read_out_among_the_goals_active_neurons_equals_their_own_tree(learned):
+    """The read-out's nearest active neurons come from the tree of all connected neurons (no tree
+    built per goal); they are the ones the active neurons' own tree gives, for states near the
+    goal, far from it, and for a goal whose activity covers little of the map."""
+    from scipy.spatial import cKDTree
+    L = learned
+    rng = np.random.default_rng(5)
+    paths: set[bool] = set()
+    for s0, g1, _, _ in L.pairs[:4]:
+        for waves in (L.cfg.plan.max_waves, 2):
+            cl = ClosedLoopReacher(L.rp, dataclasses.replace(L.cfg.plan, max_waves=waves), L.cfg.task.dt, L.cfg.loop)
+            cl.set_target(g1)
+            if not cl.active.size:
+                continue
+            own = cKDTree(cl._sens_pred[L.rp.row(cl.active)])
+            rows = rng.integers(0, len(cl._sens_pred), 40)
+            for x in cl._sens_pred[rows] + rng.normal(0, 0.02, (40, cl._sens_pred.shape[1])):
+                k = min(16, cl.active.size)
+                d, n = cl._nearest_active(x, k)
+                _, i = cl._connected_tree().query(x, k=4 * k)
+                paths.add(bool(cl._active_row[i].sum() >= k))  # True: no tree of their own was needed
+                d0, j0 = own.query(x, k=k)
+                np.testing.assert_allclose(d, np.atleast_1d(d0), rtol=0, atol=1e-12)
+                assert set(n.tolist()) == set(cl.active[np.atleast_1d(j0)].tolist())
+    assert paths == {True, False}  # both ways were checked
