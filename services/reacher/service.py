@@ -23,16 +23,18 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
 from typing import Any
 
 import numpy as np
 
-from reach.services.common import store
+from reach.services.common import store, viz
 from reach.services.common.service import Port, Service
 from reach.services.common.supervise import home_dir
 from reach.services.common.zenoh_io import NoReply
 from reach.services.planner.service import PARAMS, PlanError
 from reach.services.reacher.body import NoState, StreamBody
+from reach.services.reacher.view import LiveView
 from reach.shared import config
 from reach.shared.planning import goals
 from reach.shared.planning.live import Body, Goal, LiveReach
@@ -71,6 +73,12 @@ class ReacherService(Service):
         self.sim_id: int | None = None
         self.bodies: dict[str, StreamBody] = {}  # by sim id
         self.n = 0
+        self.view_tried, self._view = False, None
+
+    def close(self) -> None:
+        """Flush the rerun recording."""
+        if self._view is not None:
+            self._view.close()
 
     # -- the model -----------------------------------------------------------------------------
     def load(self, version: str | None = None) -> None:
@@ -143,6 +151,17 @@ class ReacherService(Service):
             self.thread.start()
             return dict(accepted=True, reach=self.n)
 
+    @staticmethod
+    def _show(view: LiveView, live: LiveReach, st: dict[str, Any], shown: dict[str, Any], n: int) -> None:
+        m, r = live.p.model, live.reacher
+        if r is not None and r.loop.has_goal and r.active is not shown["goal"]:
+            shown["goal"] = r.active  # a new goal's activity: a new array
+            view.front(m, r.active, r.loop.wave_of(r.active), n)
+        nh = None
+        if st.get("neuron") is not None:
+            nh = m.hand[live.p.row([int(st["neuron"])])[0]]
+        view.step(st, nh)
+
     def _poll(self) -> Goal | None:
         with self.lock:
             if not self.events:
@@ -151,12 +170,30 @@ class ReacherService(Service):
             self.events.clear()
             return ev
 
+    def view(self) -> LiveView | None:
+        """The rerun view, made at the first reach (the proxy is up by then); None when off."""
+        if not self.view_tried:
+            self.view_tried = True
+            try:
+                rec = viz.Recorder.from_env(f"reacher-{time.strftime('%Y%m%d-%H%M%S')}")
+                self._view = LiveView(rec) if rec is not None else None
+            except Exception as e:  # never let visualisation break reaching
+                self.log.warning("rerun recorder not started: %s", e)
+        return self._view
+
     def _reach(self, live: LiveReach, body: StreamBody, target: np.ndarray, n: int) -> None:
+        view = self.view()
+        if view is not None:
+            view.new_reach()
+        shown = {"goal": None}  # the goal whose front the view shows
+
         def status(st: dict[str, Any]) -> None:
             lat = body.latency_ms[-200:]
             st.update(reach=n, sim=self.sim_id, late=body.late, first_ms=body.first_ms,
                       loop_ms=lat[-1] if lat else None, loop_ms_p99=float(np.percentile(lat, 99)) if lat else None)
             self.port.publish(keys.REACHER_STATUS, {k: v for k, v in st.items() if v is not None})
+            if view is not None:
+                self._show(view, live, st, shown, n)
 
         try:
             live.run(target, Body(body.sense, body.act), self._poll, status)

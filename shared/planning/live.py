@@ -60,6 +60,7 @@ class LiveReach:
         self.p, self.plan_conf, self.loop_conf, self.correct_conf = planner, plan, loop, correct
         self.dt, self.max_steps, self.hold_steps = dt, max_steps, hold_steps
         self.corrector = Corrector(planner.model, correct, dt)
+        self.reacher: ClosedLoopReacher | None = None  # the running reach's loop (its goal's activity)
 
     def run(self, target: np.ndarray, body: Body, poll: Callable[[], Goal | None],
             status: Callable[[Status], None]) -> Status:
@@ -99,7 +100,7 @@ class LiveReach:
             return rest
 
         while True:
-            reacher = ClosedLoopReacher(self.p, self.plan_conf, self.dt, self.loop_conf)
+            reacher = self.reacher = ClosedLoopReacher(self.p, self.plan_conf, self.dt, self.loop_conf)
             reacher.set_target(target)
             removed = {"at": None}
 

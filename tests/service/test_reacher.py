@@ -40,14 +40,18 @@ def stack(tmp_path_factory):
     procs.start("router", "reach.services.router")
     procs.start("sim-0", "reach.services.sim", "--id", "0", sets=["stream.clock=lockstep"])
     procs.start("sim-1", "reach.services.sim", "--id", "1")
+    env = procs.env
+    procs.env = {**env, "RERUN": "on", "REACH_RERUN_DIR": str(tmp / "rrd")}  # the reacher records its view
+    procs.env.pop("REACH_RERUN_PROXY", None)
     procs.start("reacher", "reach.services.reacher", sets=OVERRIDES)
+    procs.env = env
     ccfg = config.load(None, procs.sets + OVERRIDES)
     try:
         with open_session(ccfg, connect_timeout_ms=10000) as session:
             wait_alive(session, [("sim", "0"), ("sim", "1"), ("reacher", "0")], timeout=90)
             rp = ReachPlanner(store.load_model(home), cfg.task.dt)
             yield dict(cfg=cfg, session=session, procs=procs, pairs=draw_pairs(cfg, rp, 6, seed=123),
-                       qs=babble.start_poses(cfg, 8))
+                       qs=babble.start_poses(cfg, 8), rrd=tmp / "rrd", model=rp.model)
     finally:
         procs.stop_all()
 
@@ -205,3 +209,35 @@ def test_goal_errors_name_the_problem(stack):
         else:  # an arc target on a sim nobody runs: no_sim (or unreachable, if the small map misses it)
             assert e.value.code in ("no_sim", "unreachable"), e.value
     assert call(s, keys.REACHER_GOAL, {"stop": True})["accepted"] is False  # nothing to stop
+
+
+def test_the_rerun_view_shows_hand_target_neuron_and_front(stack):
+    """Last in the module: the reacher, stopped with SIGTERM, flushes its recording; the view has
+    the hand, its trail, the target, the current neuron, the distance and one spreading front per
+    goal, each front at most viz.PLAN_POINTS neurons of the map."""
+    import signal
+
+    from reach.services.common import viz
+    from test_rerun import read_rrd
+    sts = Statuses(stack["session"])
+    try:
+        s0, g1, g2, _ = stack["pairs"][0]
+        n = _start(stack, s0, g1)
+        sts.wait(lambda x: x["reach"] == n and x["step"] >= 3)
+        call(stack["session"], keys.REACHER_GOAL, {"target": np.asarray(g2)})
+        sts.end(n)
+    finally:
+        sts.close()
+    stack["procs"].kill("reacher", signal.SIGTERM)
+    rrds = list(stack["rrd"].glob("reacher-*.rrd"))
+    assert len(rrds) == 1, rrds
+    ents = read_rrd(rrds[0])
+    for e in ("/world/live/hand", "/world/live/hand/trail", "/world/live/target", "/world/live/neuron",
+              "/world/live/front", "/live/distance_m", "/live/phase"):
+        assert e in ents, (e, sorted(ents))
+        assert {"live_step", "reach"} <= ents[e]["timelines"], (e, ents[e]["timelines"])
+    front = ents["/world/live/front"]
+    assert front["rows"] >= 2  # every reach's first goal and the changed one, at least
+    assert all(0 < k <= min(viz.PLAN_POINTS, len(stack["model"].connected)) for k in front["instances"])
+    assert "Points3D:colors" in front["columns"]
+    assert ents["/world/live/hand"]["rows"] > 10
