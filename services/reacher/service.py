@@ -36,7 +36,7 @@ from reach.services.planner.service import PARAMS, PlanError
 from reach.services.reacher.body import NoState, StreamBody
 from reach.services.reacher.view import LiveView
 from reach.shared import config
-from reach.shared.planning import goals
+from reach.shared.planning import closed_loop, goals
 from reach.shared.planning.live import Body, Goal, LiveReach
 from reach.shared.wire import codec, keys
 
@@ -89,6 +89,7 @@ class ReacherService(Service):
             return
         c = self.cfg
         self.live = LiveReach(ReachPlanner(m, c.task.dt), c.plan, c.loop, c.correct, c.task.dt)
+        closed_loop.prepare(self.live.p)
         self.log.info("model %s loaded", m.version)
 
     def on_announce(self, msg: dict[str, Any]) -> None:

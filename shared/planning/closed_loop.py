@@ -21,6 +21,8 @@ tunables are ``ClosedLoopConf`` (config section ``loop``).
 from __future__ import annotations
 
 import dataclasses
+import threading
+import weakref
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -99,6 +101,50 @@ class SimBody:
         self.sim.execute(np.vstack([stop, stop]))
 
 
+# The positional sensations a neuron predicts: its decoded joint positions and hand (head frame).
+_POS = np.r_[np.arange(features.DIM)[features.Q], np.arange(features.DIM)[features.VISION]]
+
+
+class _ReadoutSpace:
+    """What every closed loop on one model reads the sensed state against: the connected neurons'
+    predicted positions in the model's own min-max units (the autoencoder's input scale), and
+    their tree. Made once per ReachPlanner (they took 50 + 170 ms per reach on the eight-start
+    model, all of it in the first command's control step)."""
+
+    def __init__(self, planner: ReachPlanner) -> None:
+        m = planner.model
+        lo, hi = m.norm_lo[_POS].astype(np.float64), m.norm_hi[_POS].astype(np.float64)
+        self.lo, self.span = lo, np.where(hi > lo, hi - lo, 1.0)
+        self.q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5) rad
+        self.sens_pred = (m.decoded[:, _POS].astype(np.float64) - lo) / self.span  # (Nc, 8)
+        self._tree: cKDTree | None = None
+        self._lock = threading.Lock()
+
+    def tree(self) -> cKDTree:
+        with self._lock:
+            if self._tree is None:
+                self._tree = cKDTree(self.sens_pred)
+            return self._tree
+
+
+_SPACES: "weakref.WeakKeyDictionary[ReachPlanner, _ReadoutSpace]" = weakref.WeakKeyDictionary()
+_SPACES_LOCK = threading.Lock()
+
+
+def prepare(planner: ReachPlanner) -> None:
+    """Make the read-out space of ``planner``'s model now (a service does it when it loads a
+    model, so the first reach's first command does not wait ~0.2 s for it)."""
+    _space(planner).tree()
+
+
+def _space(planner: ReachPlanner) -> _ReadoutSpace:
+    with _SPACES_LOCK:
+        sp = _SPACES.get(planner)
+        if sp is None:
+            sp = _SPACES[planner] = _ReadoutSpace(planner)
+        return sp
+
+
 class ClosedLoopReacher:
     """One closed-loop reach at a time on a ReachPlanner's model.
 
@@ -159,14 +205,10 @@ class ClosedLoopReacher:
         self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates (built on need)
         self._active_row = np.zeros(0, bool)  # over connected rows: active for the current goal
         self._tree_all: cKDTree | None = None  # over all connected neurons (built on first use)
-        m = planner.model
-        # The positional sensations a neuron predicts: its decoded joint positions and hand (head
-        # frame), in the model's own min-max units (the autoencoder's input scale).
-        self._pos = np.r_[np.arange(features.DIM)[features.Q], np.arange(features.DIM)[features.VISION]]
-        lo, hi = m.norm_lo[self._pos].astype(np.float64), m.norm_hi[self._pos].astype(np.float64)
-        self._lo, self._span = lo, np.where(hi > lo, hi - lo, 1.0)
-        self._q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5)
-        self._sens_pred = (m.decoded[:, self._pos].astype(np.float64) - lo) / self._span  # (Nc, 8)
+        sp = _space(planner)
+        self._pos, self._lo, self._span = _POS, sp.lo, sp.span
+        self._q_pred, self._sens_pred = sp.q_pred, sp.sens_pred
+        self._space = sp
 
     @property
     def last_neuron(self) -> int | None:
@@ -224,7 +266,7 @@ class ClosedLoopReacher:
 
     def _connected_tree(self) -> cKDTree:
         if self._tree_all is None:
-            self._tree_all = self.p.tree_connected if self.readout == "latent" else cKDTree(self._sens_pred)
+            self._tree_all = self.p.tree_connected if self.readout == "latent" else self._space.tree()
         return self._tree_all
 
     def relocalise(self, a: np.ndarray) -> tuple[int, float, int]:
