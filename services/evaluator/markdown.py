@@ -164,6 +164,17 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
             for c in e["table"]]
     L += table(["condition", "method", "path jerk per neuron (paper)", "physical jerk (rad/s³)", "steps", "path length (A')",
                 "overshoot (cm)", "overshoot p90 (cm)", "distance p90 (cm)"], body)
+    corrected = [c for c in e["table"] if c.get("submovements")]
+    if corrected:
+        L += ["", "Corrective submovements per reach (each one a minimum-jerk move planned from the map on the "
+                  "hand error seen; a budget that ends without progress goes back to the best pose, counted), "
+                  "and why the corrections stopped:", ""]
+        L += table(["condition", "method", "submovements mean", "median", "max", "stopped (reaches)"],
+                   [[c["condition"], c["method"], fmt(c["submovements"]["mean"]), fmt(c["submovements"]["median"]),
+                     fmt(c["submovements"]["max"]),
+                     ", ".join(f"{k} {v}" for k, v in sorted((c.get("corrections") or {}).items(),
+                                                              key=lambda kv: -kv[1]))]
+                    for c in corrected])
     seeded = [c for c in e["table"] if c.get("seeds")]
     if seeded:
         seeds = list(seeded[0]["seeds"]["distance_cm"]["per_seed"])

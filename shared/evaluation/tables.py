@@ -11,6 +11,7 @@ Missing values may be None or NaN.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -82,6 +83,11 @@ def cell(rows: list[dict], thresholds: Sequence[float]) -> dict:
         reached=(float(np.mean([bool(x) for x in reached])) if reached else None),
         n_reached_known=len(reached),
     )
+    subs = column(rows, "submovements")
+    if np.isfinite(subs).any():  # a method with corrective submovements (corrected)
+        out["submovements"] = summary(subs)
+        out["submovements"]["max"] = float(np.nanmax(subs))
+        out["corrections"] = dict(Counter(str(r.get("corrections")) for r in rows if r.get("corrections")))
     spread = seed_spread(rows)
     if spread:
         out["seeds"] = spread

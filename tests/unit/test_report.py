@@ -117,3 +117,22 @@ def test_report_trend_rules(tmp_path):
     rows[2]["goal"] = np.array(rows[2]["goal"])
     rows[3]["goal"] = None
     report.write_report(rows, tmp_path / "nan", synthetic_meta())
+
+
+def test_corrected_cells_count_submovements_and_why_they_stopped(tmp_path):
+    from reach.services.evaluator import report
+
+    rows = synthetic_results()
+    reasons = ["within_tol", "within_tol", "budget", "no_progress"]
+    for k in range(20):
+        rows.append(dict(experiment="E3a", condition="phi=3", method="corrected", test=k, goal=[0.45, 0.1, 0.08],
+                         distance_m=0.0004, norm_jerk=0.001, submovements=k % 4, corrections=reasons[k % 4],
+                         reached=True))
+    summary = report.write_report(rows, tmp_path, synthetic_meta())
+    cells = {(c["condition"], c["method"]): c for c in summary["experiments"]["E3a"]["table"]}
+    c = cells[("phi=3", "corrected")]
+    assert c["submovements"]["mean"] == pytest.approx(1.5) and c["submovements"]["max"] == 3
+    assert c["corrections"] == {"within_tol": 10, "budget": 5, "no_progress": 5}
+    assert "submovements" not in cells[("phi=3", "planner")]
+    md = (tmp_path / "report.md").read_text()
+    assert "| phi=3 | corrected | 1.50 | 1.50 | 3.00 | within_tol 10, budget 5, no_progress 5 |" in md
