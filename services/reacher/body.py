@@ -12,6 +12,8 @@ is fed every streamed state.
 
 from __future__ import annotations
 
+from collections import deque
+
 import threading
 import time
 from typing import Any, Callable
@@ -32,7 +34,9 @@ class StreamBody:
         self._latest: dict[str, Any] | None = None
         self._seq = 0
         self.late = 0  # commands that missed the control step they were sent for
-        self.latency_ms: list[float] = []  # state received -> next command sent, per command
+        # state received -> next command sent, per command (the last 1000; n_timed counts them all)
+        self.latency_ms: deque[float] = deque(maxlen=1000)
+        self.n_timed = 0
         self.first_ms: float | None = None  # the same for a reach's first command (its planning included)
         self._first = False
         self._t_state = 0.0
@@ -86,6 +90,7 @@ class StreamBody:
                     self.first_ms, self._first = ms, False
                 else:
                     self.latency_ms.append(ms)
+                    self.n_timed += 1
             self.publish({"q": cmd[i, :5], "qd": cmd[i, 5:], "seq": seq, "from": cmd[i - 1]})
             st = self._wait(lambda s: int(s.get("cmd_seq", -1)) >= seq or
                             (s.get("rejected") and int(s.get("k", 0)) > k0))

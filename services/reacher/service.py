@@ -9,9 +9,10 @@
                           {reach, phase: moving|stopping|settling|correcting|arrived|stopped|failed,
                            distance_m, hand, target, neuron, submovements, moves, step, reason?,
                            event? (goal | stop: the step a goal event took effect), late (commands
-                           that missed their control step), loop_ms (sensed state -> command, the
-                           last command), loop_ms_p99 (over the last 200), first_ms (the reach's
-                           first command, its goal's spreading included)}
+                           that missed their control step), loop_ms (sensed state -> command sent, ms,
+                           of each command since the last status: usually one), loop_ms_p99 (over
+                           the last 200), first_ms (the reach's first command, its goal's
+                           spreading included)}
 
 It uses the map only (shared/planning/live.py): no FK, no IK; ``distance_m`` is what the robot
 sees, the hand the sim streams against the target. The loop runs on a thread of its own, fed by the
@@ -188,10 +189,14 @@ class ReacherService(Service):
             view.new_reach()
         shown = {"goal": None}  # the goal whose front the view shows
 
+        told = {"n": body.n_timed}  # commands whose latency a status has carried
+
         def status(st: dict[str, Any]) -> None:
-            lat = body.latency_ms[-200:]
-            st.update(reach=n, sim=self.sim_id, late=body.late, first_ms=body.first_ms,
-                      loop_ms=lat[-1] if lat else None, loop_ms_p99=float(np.percentile(lat, 99)) if lat else None)
+            lat = list(body.latency_ms)
+            new = lat[len(lat) - min(len(lat), body.n_timed - told["n"]):]
+            told["n"] = body.n_timed
+            st.update(reach=n, sim=self.sim_id, late=body.late, first_ms=body.first_ms, loop_ms=new,
+                      loop_ms_p99=float(np.percentile(lat[-200:], 99)) if lat else None)
             self.port.publish(keys.REACHER_STATUS, {k: v for k, v in st.items() if v is not None})
             if view is not None:
                 self._show(view, live, st, shown, n)
