@@ -146,8 +146,8 @@ class ReacherService(Service):
             self.n += 1
             self.events, self.sim_id = [], sim
             budget = req.get("corrections", self.cfg.correct.budget)
-            live = LiveReach(self.live.p, conf, self.cfg.loop, dataclasses.replace(self.cfg.correct, budget=budget),
-                             self.cfg.task.dt)
+            # a request's settings on the loaded model: the Corrector's tree is not rebuilt (~0.25 s)
+            live = self.live.with_conf(conf, dataclasses.replace(self.cfg.correct, budget=budget))
             self.thread = threading.Thread(target=self._reach, args=(live, body, np.asarray(target), self.n),
                                            daemon=True, name=f"reach-{self.n}")
             self.thread.start()

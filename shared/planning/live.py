@@ -56,11 +56,19 @@ class LiveReach:
     """Runs reaches one at a time on a model; ``run(target)`` returns the final status."""
 
     def __init__(self, planner: ReachPlanner, plan: PlanConf, loop: ClosedLoopConf, correct: CorrectConf,
-                 dt: float, max_steps: int = 300, hold_steps: int = 10) -> None:
+                 dt: float, max_steps: int = 300, hold_steps: int = 10, corrector: Corrector | None = None) -> None:
+        """corrector: one already built on planner's model (its tree is shared; see with_conf)."""
         self.p, self.plan_conf, self.loop_conf, self.correct_conf = planner, plan, loop, correct
         self.dt, self.max_steps, self.hold_steps = dt, max_steps, hold_steps
-        self.corrector = Corrector(planner.model, correct, dt)
+        self.corrector = (corrector.with_conf(correct) if corrector is not None
+                          else Corrector(planner.model, correct, dt))
         self.reacher: ClosedLoopReacher | None = None  # the running reach's loop (its goal's activity)
+
+    def with_conf(self, plan: PlanConf, correct: CorrectConf) -> "LiveReach":
+        """The same model, read-out and corrector's tree (nothing rebuilt) under a request's
+        plan and correction settings."""
+        return LiveReach(self.p, plan, self.loop_conf, correct, self.dt, self.max_steps, self.hold_steps,
+                         corrector=self.corrector)
 
     def run(self, target: np.ndarray, body: Body, poll: Callable[[], Goal | None],
             status: Callable[[Status], None]) -> Status:
