@@ -242,11 +242,14 @@ class ClosedLoopReacher:
         return self._tree
 
     def _nearest_active(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """(distances, neurons) of the k active neurons nearest x, nearest first. Most read-outs
-        find k active ones among the 4k nearest connected neurons (the tree every goal shares):
-        exact, and no tree to build per goal; otherwise the active neurons' own tree."""
+        """(distances, neurons) of the k active neurons nearest x, nearest first, found among the
+        64k nearest connected neurons (the tree every goal shares): exact, and no tree to build
+        per goal; when fewer than k of those are active, the active neurons' own tree. On the
+        eight-start model (a goal activates ~9 % of the map) the start states of 40 reaches found
+        k = 16 among the 4k nearest in 42 %, 16k 95 %, 64k 100 % (0.42 ms a query; building the
+        active neurons' tree took ~15-20 ms)."""
         n = len(self._active_row)
-        d, i = self._connected_tree().query(x, k=min(4 * k, n))
+        d, i = self._connected_tree().query(x, k=min(64 * k, n))
         d, i = np.atleast_1d(d), np.atleast_1d(i)
         on = self._active_row[i]
         if int(on.sum()) >= k:

@@ -350,7 +350,7 @@ def test_read_out_among_the_goals_active_neurons_equals_their_own_tree(learned):
             for x in cl._sens_pred[rows] + rng.normal(0, 0.02, (40, cl._sens_pred.shape[1])):
                 k = min(16, cl.active.size)
                 d, n = cl._nearest_active(x, k)
-                _, i = cl._connected_tree().query(x, k=4 * k)
+                _, i = cl._connected_tree().query(x, k=min(64 * k, len(cl._active_row)))
                 paths.add(bool(cl._active_row[i].sum() >= k))  # True: no tree of their own was needed
                 d0, j0 = own.query(x, k=k)
                 np.testing.assert_allclose(d, np.atleast_1d(d0), rtol=0, atol=1e-12)
