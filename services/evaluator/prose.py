@@ -37,12 +37,12 @@ def _trend_text(t: dict) -> str:
             f"{t['kruskal_p']:.2g}); paper: {t['expect_text']} → **{t['verdict']}**")
 
 
-def _versus(e: dict) -> list[str]:
-    """Per condition, the planner's median distance against each learned baseline's."""
+def _versus(e: dict, method: str = "planner") -> list[str]:
+    """Per condition, ``method``'s median distance against each learned baseline's."""
     cells = {(c["condition"], c["method"]): c for c in e.get("table", [])}
     out = []
     for cond in e.get("conditions", []):
-        p = cells.get((cond, "planner"))
+        p = cells.get((cond, method))
         if p is None:
             continue
         pm = as_float(p["distance_cm"]["median"])
@@ -55,12 +55,12 @@ def _versus(e: dict) -> list[str]:
             if not (math.isfinite(pm) and math.isfinite(bm)):
                 continue
             if pm > bm:
-                how = f"planner loses by {fmt(pm - bm)} cm" + (f" ({pm / bm:.1f}×)" if bm > 0 else "")
+                how = f"{method} loses by {fmt(pm - bm)} cm" + (f" ({pm / bm:.1f}×)" if bm > 0 else "")
             else:
-                how = f"planner wins by {fmt(bm - pm)} cm"
+                how = f"{method} wins by {fmt(bm - pm)} cm" + (f" ({bm / pm:.1f}×)" if pm > 0 else "")
             parts.append(f"{b} {med(c['distance_cm'])} cm: {how}")
         if parts:
-            out.append(f"  - {cond}: planner {med(p['distance_cm'])} cm; " + "; ".join(parts) + ".")
+            out.append(f"  - {cond}: {method} {med(p['distance_cm'])} cm; " + "; ".join(parts) + ".")
     return out
 
 
@@ -87,9 +87,10 @@ def render(report: dict) -> str:
             for t in tr.values():
                 tally[t["verdict"]] = tally.get(t["verdict"], 0) + 1
             L.append(f"- {meth}: " + "; ".join(_trend_text(t) for t in tr.values()) + ".")
-        vs = _versus(e)
-        if vs:
-            L += ["- planner against the learned baselines (median distance):"] + vs
+        for method in ("planner", "corrected"):  # corrected: the planner's move and its submovements
+            vs = _versus(e, method)
+            if vs:
+                L += [f"- {method} against the learned baselines (median distance):"] + vs
         L.append("")
     if tally:
         L.append("Verdicts over all experiments: " + ", ".join(f"{v} {k}" for k, v in sorted(tally.items())) + ".")

@@ -45,3 +45,16 @@ def test_splice_replaces_only_the_block():
     assert out == f"intro\n{prose.BEGIN}\nnew\n{prose.END}\noutro\n"
     with pytest.raises(ValueError):
         prose.splice("no markers", "x")
+
+
+def test_prose_holds_the_corrected_method_against_the_baselines_too():
+    rows = synthetic_results()
+    for r in [r for r in rows if r["method"] == "planner"]:
+        c = copy.deepcopy(r)
+        c.update(method="corrected", distance_m=r["distance_m"] / 50, submovements=3, corrections="within_tol")
+        b = copy.deepcopy(r)
+        b.update(method="lwlr", distance_m=r["distance_m"] / 5)  # better than the planner, worse than corrected
+        rows += [c, b]
+    text = prose.render(report_of(rows))
+    assert "- planner against the learned baselines" in text and "- corrected against the learned baselines" in text
+    assert "planner loses by" in text and "corrected wins by" in text
