@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
                                    "the spread between them; default: babble.seed)")
     c.set_defaults(fn=commands.cmd_experiment)
 
-    c = _sub(sub, "tune", "choose the default mode's and LWLR's parameters on the validation goals",
+    c = _sub(sub, "tune", "choose the default mode's, the corrections' and LWLR's parameters on the validation goals",
              "Score a small grid of the default mode's parameters (plan.goal_radius in m, goal_seed_waves, "
              "start_group, smooth_sigma in neurons), one at a time, by the median end distance (cm) on the "
              "validation goals (babble.validation_seed, used for nothing else), in this process; prints the "

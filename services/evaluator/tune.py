@@ -8,6 +8,10 @@ phi = 3, lnr) learned from the training babbling (babble.seed):
   (tuning.PLAN_GRID), one at a time, each setting scored by the median end-effector distance
   (cm) of the planner's executed reaches over the validation goals (babble.validation_seed); a
   goal the planner cannot plan for scores as infinitely far;
+- the corrective submovements' correct.k, budget and duration_s (tuning.CORRECT_GRID), one at a
+  time after the plan's choice, each scored by the mean end-effector distance (cm) after the
+  corrections over the validation goals the chosen planner planned for (the main move is
+  executed once per goal; each setting corrects from where it ended);
 - LWLR's k and bandwidth (inverse_models.choose_lwlr; the experiments choose them again per
   model, the same way).
 
@@ -34,7 +38,8 @@ from reach.shared.evaluation import inverse_models, metrics, tuning
 
 
 def tune(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 100,
-         grid: dict[str, tuple] | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+         grid: dict[str, tuple] | None = None, progress: Callable[[str], None] | None = None,
+         correct_grid: dict[str, tuple] | None = None) -> dict[str, Any]:
     """Run the choice (module docstring) through ``backend`` (experiments.LocalBackend or
     ServiceBackend); returns the record written as tune.json."""
     grid = dict(tuning.PLAN_GRID if grid is None else grid)
@@ -62,16 +67,63 @@ def tune(backend, cfg: config.Config, starts: int = 8, train: int = 2400, valida
 
     base = {k: getattr(cfg.plan, k) for k in grid}
     plan = tuning.one_at_a_time(base, grid, score)
+    correct = _tune_corrections(backend, handle, cfg, dataclasses.replace(cfg.plan, mode="default", **plan["choice"]),
+                                val, q_starts, correct_grid, progress)
     lwlr = inverse_models.choose_lwlr(inverse_models.babbled_samples(train_ds), val.goal)
     lwlr_rec = dict(k=lwlr["k"], bandwidth=lwlr["bandwidth"], validation_median_cm=100 * lwlr["score_m"],
                     grid=[[k, b, 100 * s] for k, b, s in lwlr["grid"]])
     # LWLR needs no override: with eval.lwlr_choose the experiments choose it per model the same way
-    sets = [f"plan.{k}={v}" for k, v in plan["choice"].items()]
+    sets = [f"plan.{k}={v}" for k, v in plan["choice"].items()] + [
+        f"correct.{k}={v}" for k, v in correct["choice"].items()]
     version = handle.model.version if hasattr(handle, "model") else handle["version"]
     return dict(setup=dict(starts=starts, train=train, validation_goals=val.n_episodes, dataset=name, model=version),
                 seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
                 plan=dict(plan, score_unit="median end-effector distance, cm, validation goals", configured=base),
-                lwlr=lwlr_rec, set=sets, seconds=round(time.monotonic() - t0, 1))
+                correct=correct, lwlr=lwlr_rec, set=sets, seconds=round(time.monotonic() - t0, 1))
+
+
+def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: config.PlanConf, val: Any,
+                      q_starts: np.ndarray, grid: dict[str, tuple] | None,
+                      progress: Callable[[str], None] | None) -> dict[str, Any]:
+    """[correct]'s choice (module docstring); the record also gives each trial's median and share
+    within 1 cm."""
+    from reach.shared.planning.corrections import Corrector
+    grid = dict(tuning.CORRECT_GRID if grid is None else grid)
+    moves = []  # (target, final joints, final hand) of each planned, executed main move
+    for k in range(val.n_episodes):
+        target, q0 = val.goal[k], q_starts[val.start_id[k]]
+        p = backend.plan(handle, plan_conf, target, q0)
+        if "error" not in p:
+            ex = backend.execute(p["commands"], p["commands"][0, :5])
+            moves.append((target, ex["final_q"], ex["final_hand"]))
+    corr = backend.corrector(handle, cfg)
+    detail: dict[tuple, dict] = {}
+
+    def score(settings: dict[str, Any]) -> float:
+        c = corr.with_conf(dataclasses.replace(cfg.correct, **settings))
+        d, n = [], []
+
+        def execute(cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            e = backend.execute(cmd, cmd[0, :5])
+            return e["final_q"], e["final_hand"]
+        for target, q, hand in moves:
+            tr = c.run(q, hand, target, execute)
+            d.append(100 * float(tr.final_error_m))
+            n.append(tr.n)
+        d = np.asarray(d)
+        detail[tuple(sorted(settings.items()))] = dict(median_cm=float(np.median(d)), within_1cm=float(np.mean(d <= 1)),
+                                                       submovements=float(np.mean(n)))
+        if progress:
+            progress(f"correct {settings} -> mean {d.mean():.4f} cm, median {np.median(d):.4f}, "
+                     f"{np.mean(d <= 1):.0%} within 1 cm, {np.mean(n):.1f} submovements")
+        return float(d.mean())
+
+    base = {k: getattr(cfg.correct, k) for k in grid}
+    rec = tuning.one_at_a_time(base, grid, score)
+    for t in rec["trials"]:
+        t.update(detail[tuple(sorted(t["settings"].items()))])
+    return dict(rec, score_unit="mean end-effector distance after the corrections, cm, validation goals",
+                configured=base, goals=len(moves))
 
 
 def run(cfg: config.Config, home: Path, out: Path, quick: bool) -> dict[str, Any]:
@@ -89,7 +141,8 @@ def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
     return "\n".join([
         f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
         f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
-        f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m",
+        f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m; corrections "
+        f"{rec['correct']['choice']} (mean {rec['correct']['score']:.4f} cm; configured {rec['correct']['configured']})",
         "apply with: reach " + " ".join(f"--set {s}" for s in rec["set"]) + " experiment ...",
         f"record: {out / 'tune.json'}"])
 

@@ -23,6 +23,16 @@ PLAN_GRID: dict[str, tuple] = {
     "smooth_sigma": (0.5, 1.0, 2.0, 4.0),
 }
 
+# Corrective submovements' parameters ([correct], shared/planning/corrections.py): neurons in the
+# local forward model, submovements after the main move, seconds per submovement. Scored by the
+# mean end-effector distance (cm) after the corrections over the validation goals the planner
+# planned for (the median is at the oracle's level for every setting; the tail is what differs).
+CORRECT_GRID: dict[str, tuple] = {
+    "k": (256, 1024, 4096),
+    "budget": (3, 5, 8),
+    "duration_s": (0.3, 0.5, 1.0),
+}
+
 
 def one_at_a_time(base: Mapping[str, Any], grid: Mapping[str, Sequence[Any]],
                   score: Callable[[dict[str, Any]], float]) -> dict[str, Any]:
