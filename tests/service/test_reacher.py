@@ -51,7 +51,7 @@ def stack(tmp_path_factory):
             wait_alive(session, [("sim", "0"), ("sim", "1"), ("reacher", "0")], timeout=90)
             rp = ReachPlanner(store.load_model(home), cfg.task.dt)
             yield dict(cfg=cfg, session=session, procs=procs, pairs=draw_pairs(cfg, rp, 6, seed=123),
-                       qs=babble.start_poses(cfg, 8), rrd=tmp / "rrd", model=rp.model)
+                       qs=babble.start_poses(cfg, 8), rrd=tmp / "rrd", model=rp.model, cfg_router=ccfg.zenoh.router)
     finally:
         procs.stop_all()
 
@@ -209,6 +209,24 @@ def test_goal_errors_name_the_problem(stack):
         else:  # an arc target on a sim nobody runs: no_sim (or unreachable, if the small map misses it)
             assert e.value.code in ("no_sim", "unreachable"), e.value
     assert call(s, keys.REACHER_GOAL, {"stop": True})["accepted"] is False  # nothing to stop
+
+
+def test_the_readme_live_client_reaches_changes_goal_and_reports(stack):
+    """examples/live_client.py, a separate process with only zenoh and msgpack."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+    s0, g1, g2, _ = stack["pairs"][1]
+    call(stack["session"], keys.sim(0, "reset"), {"q": stack["qs"][s0]})
+    ex = [sys.executable, str(REPO / "examples" / "live_client.py"), "--router", stack["cfg_router"]]
+    out = subprocess.run(ex + [str(x) for x in g1] + ["--then", *map(str, g2)], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0 and "new goal" in out.stdout and "arrived:" in out.stdout, out.stdout + out.stderr
+    d = float(out.stdout.split("arrived:")[1].split("cm")[0])
+    assert abs(d / 100 - np.linalg.norm(_hand(stack) - g2)) < 1e-4  # what it printed is what the sim shows
+    far = subprocess.run(ex + ["2", "2", "2"], capture_output=True, text=True, timeout=60)
+    assert "error unreachable" in (far.stdout + far.stderr), far.stdout + far.stderr
 
 
 def test_the_rerun_view_shows_hand_target_neuron_and_front(stack):
