@@ -354,7 +354,7 @@ def cmd_tune(args, cfg) -> int:
     from reach.services.common.supervise import home_dir
     from reach.services.evaluator import tune
     out = Path(args.out or f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
-    print(tune.summary(tune.run(cfg, home_dir(cfg), out, args.quick), cfg, out))
+    print(tune.summary(tune.run(cfg, home_dir(cfg), out, args.quick, args.keep_plan), cfg, out))
     return 0
 
 

@@ -282,12 +282,13 @@ class StreamConf:
 
 @dataclass
 class CorrectConf:
-    """Corrective submovements after the main move (shared/planning/corrections.py); the values
-    were chosen on the validation goals (babble.validation_seed), docs/measurements/corrections.md."""
+    """Corrective submovements after the main move (shared/planning/corrections.py); k and budget
+    were chosen by ``reach tune --keep-plan`` on the validation goals (babble.validation_seed),
+    the others by hand on them: docs/measurements/corrections.md."""
 
-    budget: int = field(default=5, metadata=bound(0, unit="submovements"))  # after the main move, at most
+    budget: int = field(default=8, metadata=bound(0, unit="submovements"))  # after the main move, at most
     tol_m: float = field(default=0.0005, metadata=bound(0, lo_open=True, unit="m"))  # stop when the seen error is below
-    k: int = field(default=1024, metadata=bound(6))  # neurons in the local forward model
+    k: int = field(default=4096, metadata=bound(6))  # neurons in the local forward model
     duration_s: float = field(default=0.5, metadata=bound(0, lo_open=True, unit="s"))  # of one submovement
     damping: float = field(default=0.01, metadata=bound(0, unit="m"))  # damped least squares (mu)
     max_step: float = field(default=0.2, metadata=bound(0, lo_open=True, unit="rad"))  # largest joint change of one

@@ -8,10 +8,11 @@ phi = 3, lnr) learned from the training babbling (babble.seed):
   (tuning.PLAN_GRID), one at a time, each setting scored by the median end-effector distance
   (cm) of the planner's executed reaches over the validation goals (babble.validation_seed); a
   goal the planner cannot plan for scores as infinitely far;
-- the corrective submovements' correct.k, budget and duration_s (tuning.CORRECT_GRID), one at a
-  time after the plan's choice, each scored by the mean end-effector distance (cm) after the
-  corrections over the validation goals the chosen planner planned for (the main move is
-  executed once per goal; each setting corrects from where it ended);
+- the corrective submovements' correct.k and budget (tuning.CORRECT_GRID), one at a time after
+  the plan's choice (``--keep-plan``: on the configured plan settings, no plan grid), each scored
+  by the mean end-effector distance (cm, to 1e-6: closer counts as a tie) after the corrections
+  over the validation goals the planner planned for (the main move is executed once per goal;
+  each setting corrects from where it ended);
 - LWLR's k and bandwidth (inverse_models.choose_lwlr; the experiments choose them again per
   model, the same way).
 
@@ -116,7 +117,7 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
         if progress:
             progress(f"correct {settings} -> mean {d.mean():.4f} cm, median {np.median(d):.4f}, "
                      f"{np.mean(d <= 1):.0%} within 1 cm, {np.mean(n):.1f} submovements")
-        return float(d.mean())
+        return round(float(d.mean()), 6)  # float noise between settings is no difference
 
     base = {k: getattr(cfg.correct, k) for k in grid}
     rec = tuning.one_at_a_time(base, grid, score)
@@ -126,11 +127,13 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
                 configured=base, goals=len(moves))
 
 
-def run(cfg: config.Config, home: Path, out: Path, quick: bool) -> dict[str, Any]:
-    """tune() in this process (LocalBackend); writes out/tune.json and returns its record."""
+def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool = False) -> dict[str, Any]:
+    """tune() in this process (LocalBackend); writes out/tune.json and returns its record.
+    keep_plan: no plan grid (the configured settings), the corrections chosen on them."""
     from reach.services.evaluator.experiments import LocalBackend
     sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
-    rec = tune(LocalBackend(cfg, home), cfg, progress=lambda m: print("tune:", m, flush=True), **sizes)
+    grid = {k: (getattr(cfg.plan, k),) for k in tuning.PLAN_GRID} if keep_plan else None
+    rec = tune(LocalBackend(cfg, home), cfg, grid=grid, progress=lambda m: print("tune:", m, flush=True), **sizes)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tune.json").write_text(json.dumps(rec, indent=1))
     return rec
@@ -154,9 +157,11 @@ def main(argv: list[str] | None = None) -> int:
     add_config_args(p)
     p.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
     p.add_argument("--out", default=f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}")
+    p.add_argument("--keep-plan", dest="keep_plan", action="store_true",
+                   help="no plan grid: choose the corrections on the configured plan settings")
     args = p.parse_args(argv)
     cfg = load_config(args)
-    print(summary(run(cfg, home_dir(cfg), Path(args.out), args.quick), cfg, Path(args.out)))
+    print(summary(run(cfg, home_dir(cfg), Path(args.out), args.quick, args.keep_plan), cfg, Path(args.out)))
     return 0
 
 

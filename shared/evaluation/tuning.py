@@ -24,13 +24,14 @@ PLAN_GRID: dict[str, tuple] = {
 }
 
 # Corrective submovements' parameters ([correct], shared/planning/corrections.py): neurons in the
-# local forward model, submovements after the main move, seconds per submovement. Scored by the
-# mean end-effector distance (cm) after the corrections over the validation goals the planner
-# planned for (the median is at the oracle's level for every setting; the tail is what differs).
+# local forward model, submovements after the main move. Scored by the mean end-effector distance
+# (cm) after the corrections over the validation goals the planner planned for (the median is at
+# the oracle's level for every setting; the tail is what differs). Not duration_s: the end of a
+# minimum-jerk submovement does not depend on it (0.3, 0.5 and 1.0 s ended alike on the
+# eight-start model), only its jerk and time do, which this score does not see.
 CORRECT_GRID: dict[str, tuple] = {
     "k": (256, 1024, 4096),
     "budget": (3, 5, 8),
-    "duration_s": (0.3, 0.5, 1.0),
 }
 
 

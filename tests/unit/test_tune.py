@@ -12,19 +12,19 @@ from reach.shared import config
 
 
 def test_tune_chooses_corrections_on_the_validation_goals(tmp_path):
-    cfg = config.load(None, ["ae.max_updates=300"])
+    cfg = config.load(None, ["ae.max_updates=300", "correct.budget=3", "correct.k=1024"])
     rec = tune(LocalBackend(cfg, tmp_path / "home"), cfg, train=120, validation=12,
-               grid={"goal_radius": (0.01, 0.02)}, correct_grid={"budget": (0, 5), "k": (256, 1024)})
+               grid={"goal_radius": (0.01, 0.02)}, correct_grid={"budget": (0, 3), "k": (256, 1024)})
     assert [t["settings"] for t in rec["plan"]["trials"]] == [{"goal_radius": 0.01}, {"goal_radius": 0.02}]
     c = rec["correct"]
     assert c["goals"] > 0 and c["configured"] == {"budget": cfg.correct.budget, "k": cfg.correct.k}
     scores = {tuple(sorted(t["settings"].items())): t for t in c["trials"]}
     no_corr = scores[(("budget", 0), ("k", cfg.correct.k))]
-    with_corr = scores[(("budget", 5), ("k", cfg.correct.k))]
+    with_corr = scores[(("budget", 3), ("k", cfg.correct.k))]
     assert no_corr["submovements"] == 0 and with_corr["submovements"] > 0
     # submovements shrink the error the main move left; the choice is the best trial
     assert with_corr["score"] < no_corr["score"] and with_corr["median_cm"] < no_corr["median_cm"]
-    assert c["choice"]["budget"] == 5 and c["score"] == min(t["score"] for t in c["trials"])
+    assert c["choice"]["budget"] == 3 and c["score"] == min(t["score"] for t in c["trials"])
     assert np.isfinite(c["score"])
     assert f"correct.budget={c['choice']['budget']}" in rec["set"]
     assert [s["seed"] for s in rec["seeds"]] == [cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed]
