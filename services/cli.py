@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from reach.services import commands, registry
+from reach.services import commands, live_commands, registry
 from reach.services.common.cli_args import LazyChoices, add_config_args, add_flags, load_config
 from reach.shared import config
 from reach.shared.errors import ReachError
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--corrections", type=int, help="submovement budget (default: correct.budget; 0: none)")
     c.add_argument("--no-wait", dest="no_wait", action="store_true", help="set the goal and return")
     c.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the end (default 120)")
-    c.set_defaults(fn=commands.cmd_reach)
+    c.set_defaults(fn=live_commands.cmd_reach)
 
     c = _sub(sub, "push", "push a sim's arm: a joint-velocity impulse now",
              "Add a joint-velocity impulse (rad/s, joints J0..J4) to a streaming sim's arm, as a push from "
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
              "  reach push --dq 2 0 0 0 0\n  reach push --dq 0 -1.5 0 1 0 --sim 1")
     c.add_argument("--dq", type=float, nargs=5, required=True, metavar="DQ", help="rad/s per joint J0..J4")
     c.add_argument("--sim", type=int, default=0, help="which sim (default 0)")
-    c.set_defaults(fn=commands.cmd_push)
+    c.set_defaults(fn=live_commands.cmd_push)
 
     c = _sub(sub, "experiment", "the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D), E8 (obstacles) or all",
              "The paper's experiments (section VI) and E6, each method on the same test goals; writes "

@@ -246,51 +246,6 @@ def plan(cfg, target, start=None, mode=None, execute=False, as_json=False, scene
     return 0
 
 
-def cmd_reach(args, cfg) -> int:
-    """A live reach (or, with --stop, the goal removed); prints the phases and the end."""
-    from reach.client import connect
-    try:
-        with connect(cfg) as c:
-            if args.stop:
-                out = c.goal(None)
-                print("goal removed" if out["accepted"] else "no reach is running")
-                return 0
-            if args.no_wait:
-                out = c.goal(args.target, args.sim, args.corrections)
-                print(f"reach {out['reach']}: goal set")
-                return 0
-            seen: list[str] = []
-
-            def on_status(st: dict) -> None:
-                if not seen or seen[-1] != st["phase"]:
-                    seen.append(st["phase"])
-                    d = st.get("distance_m")
-                    print(f"  {st['phase']:<10} step {st.get('step', 0):>4}"
-                          + (f"  {100 * d:.2f} cm from the target" if d is not None else ""), flush=True)
-
-            end = c.reach(args.target, args.sim, args.corrections, on_status, args.timeout)
-    except ReachError as e:
-        print(f"reach: {e}", file=sys.stderr)
-        return 1
-    d = end.get("distance_m")
-    print(f"reach {end['reach']}: {end['phase']}" + (f" ({end['reason']})" if end.get("reason") else "")
-          + (f", {100 * d:.3f} cm from the target" if d is not None else "")
-          + f", {end.get('submovements', 0)} submovements, {end.get('moves', 0)} moves")
-    return 0 if end["phase"] == "arrived" else 1
-
-
-def cmd_push(args, cfg) -> int:
-    from reach.client import connect
-    try:
-        with connect(cfg) as c:
-            out = c.push(args.dq, args.sim)
-    except ReachError as e:
-        print(f"reach: {e}", file=sys.stderr)
-        return 1
-    print(f"sim {args.sim}: pushed (push {out['pushes']})")
-    return 0
-
-
 def seeds_of(args) -> list[int] | None:
     """--seeds 1,2,3 as a list (None when not given)."""
     return [int(x) for x in args.seeds.split(",") if x.strip()] if getattr(args, "seeds", None) else None
