@@ -229,6 +229,42 @@ def test_the_readme_live_client_reaches_changes_goal_and_reports(stack):
     assert "error unreachable" in (far.stdout + far.stderr), far.stdout + far.stderr
 
 
+def test_the_cli_reaches_pushes_and_stops(stack):
+    """`reach reach --target`, `reach push`, `reach reach --no-wait` and `reach reach --stop`, as a
+    user types them (their own processes, the stack's router)."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    def cli(*args):
+        cmd = [sys.executable, "-m", "reach.services.cli", "--set", f"zenoh.router={stack['cfg_router']}", *args]
+        return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=120)
+    s0, g1, g2, _ = stack["pairs"][2]
+    call(stack["session"], keys.sim(0, "reset"), {"q": stack["qs"][s0]})
+    r = cli("reach", "--target", *map(str, g1))
+    assert r.returncode == 0 and "moving" in r.stdout and ": arrived" in r.stdout, r.stdout + r.stderr
+    d = float(r.stdout.split(": arrived")[1].split(",")[1].split("cm")[0])
+    assert abs(d / 100 - np.linalg.norm(_hand(stack) - g1)) < 1e-4
+    r = cli("push", "--dq", "1", "0", "0", "0", "0")
+    assert r.returncode == 0 and "pushed" in r.stdout, r.stdout + r.stderr
+    sts = Statuses(stack["session"])
+    try:
+        # on sim 1, the real-time clock: the reach lasts seconds, not the lockstep sim's few ms
+        call(stack["session"], keys.sim(1, "reset"), {"q": stack["qs"][s0]})
+        r = cli("reach", "--target", *map(str, g2), "--sim", "1", "--no-wait")
+        assert r.returncode == 0 and "goal set" in r.stdout, r.stdout + r.stderr
+        n = int(r.stdout.split("reach ")[1].split(":")[0])
+        sts.wait(lambda x: x["reach"] == n and x["step"] >= 3)
+        r = cli("reach", "--stop")
+        assert r.returncode == 0 and "goal removed" in r.stdout, r.stdout + r.stderr
+        assert sts.end(n)["phase"] == "stopped"
+    finally:
+        sts.close()
+    r = cli("push", "--dq", "99", "0", "0", "0", "0")  # above stream.max_push: refused, named
+    assert r.returncode == 1 and "max_push" in r.stderr, r.stdout + r.stderr
+
+
 def test_the_rerun_view_shows_hand_target_neuron_and_front(stack):
     """Last in the module: the reacher, stopped with SIGTERM, flushes its recording; the view has
     the hand, its trail, the target, the current neuron, the distance and one spreading front per
