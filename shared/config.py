@@ -282,7 +282,7 @@ class StreamConf:
 
 @dataclass
 class CorrectConf:
-    """Corrective submovements after the main move (shared/planning/corrections.py); k and budget
+    """Corrective submovements after the main move (shared/planning/corrections.py); k, budget and backtrack
     were chosen by ``reach tune --keep-plan`` on the validation goals (babble.validation_seed),
     the others by hand on them: docs/measurements/corrections.md."""
 
@@ -292,6 +292,8 @@ class CorrectConf:
     duration_s: float = field(default=0.5, metadata=bound(0, lo_open=True, unit="s"))  # of one submovement
     damping: float = field(default=0.01, metadata=bound(0, unit="m"))  # damped least squares (mu)
     max_step: float = field(default=0.2, metadata=bound(0, lo_open=True, unit="rad"))  # largest joint change of one
+    # a step that made things worse: back to the best pose, then retried at half the length, this often
+    backtrack: int = field(default=1, metadata=bound(0, 8, unit="retries"))
 
 
 @dataclass

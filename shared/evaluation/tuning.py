@@ -32,6 +32,7 @@ PLAN_GRID: dict[str, tuple] = {
 CORRECT_GRID: dict[str, tuple] = {
     "k": (256, 1024, 4096),
     "budget": (3, 5, 8),
+    "backtrack": (0, 1, 2, 3),
 }
 
 

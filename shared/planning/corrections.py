@@ -81,9 +81,21 @@ class Corrector:
     damping, max_step)."""
 
     def __init__(self, model: Model, conf: CorrectConf, dt: float) -> None:
+        # the connected neurons' decoded joints (Nc, 5) rad and the hand seen there (Nc, 3) m
+        self._fit(model.decoded[:, features.Q], model.hand, conf, dt)
+
+    @classmethod
+    def from_samples(cls, q: np.ndarray, hand: np.ndarray, conf: CorrectConf, dt: float) -> "Corrector":
+        """A corrector whose local forward models are fitted on joints q (n, 5) rad and hands
+        (n, 3) m given directly (a map's neurons are what __init__ gives it)."""
+        c = object.__new__(cls)
+        c._fit(q, hand, conf, dt)
+        return c
+
+    def _fit(self, q: np.ndarray, hand: np.ndarray, conf: CorrectConf, dt: float) -> None:
         self.conf, self.dt = conf, float(dt)
-        self._q = np.asarray(model.decoded[:, features.Q], np.float64)  # (Nc, 5) rad
-        self._hand = np.asarray(model.hand, np.float64)  # (Nc, 3) m, chest frame
+        self._q = np.asarray(q, np.float64)
+        self._hand = np.asarray(hand, np.float64)
         self._tree = cKDTree(self._q)
 
     def with_conf(self, conf: CorrectConf) -> "Corrector":
@@ -98,11 +110,12 @@ class Corrector:
         rows = np.atleast_1d(rows)
         return local_jacobian(self._q[rows], self._hand[rows], q0)
 
-    def next_goal(self, q: np.ndarray, hand: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """The joint goal (5,) rad of the next submovement from seen joints q (5,) and hand (3,) m."""
+    def next_goal(self, q: np.ndarray, hand: np.ndarray, target: np.ndarray, scale: float = 1.0) -> np.ndarray:
+        """The joint goal (5,) rad of the next submovement from seen joints q (5,) and hand (3,) m;
+        ``scale`` shortens the step (a backtracking retry)."""
         q = np.asarray(q, np.float64)
         dq = dls_step(self.jacobian(q), np.asarray(target, np.float64) - hand, self.conf.damping, self.conf.max_step)
-        return np.clip(q + dq, _LIM[:, 0], _LIM[:, 1])
+        return np.clip(q + scale * dq, _LIM[:, 0], _LIM[:, 1])
 
     def commands(self, q0: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
         """(T, 10) [q, qd] every dt: the minimum-jerk submovement q0 -> q_goal in duration_s s."""
@@ -118,14 +131,15 @@ class Corrector:
         """Correct from the seen joints q (5,) rad and hand (3,) m (chest frame) towards target (3,).
 
         ``execute(cmd (T, 10)) -> (q, hand)`` runs one submovement from where the arm is and
-        returns what the robot then sees. A step that leaves the hand farther than before ends the
-        corrections (``no_progress``) and the arm is sent back to the best pose seen, which is then
-        the reach's end."""
+        returns what the robot then sees. A step that leaves the hand farther than before sends the
+        arm back to the best pose seen (a submovement too); from there the step is retried at half
+        its length, ``backtrack`` times at most, and then the corrections end (``no_progress``)
+        with the arm at that pose."""
         c, target = self.conf, np.asarray(target, np.float64)
         q, hand = np.asarray(q, np.float64), np.asarray(hand, np.float64)
         err = float(np.linalg.norm(target - hand))
         trace = CorrectionTrace(final_error_m=err)
-        best = (err, q, hand)
+        best, scale, halvings = (err, q, hand), 1.0, 0
         while True:
             if err <= c.tol_m:
                 trace.stopped = "within_tol"
@@ -133,17 +147,20 @@ class Corrector:
             if trace.n >= c.budget:
                 trace.stopped = "budget"
                 break
-            q_goal = self.next_goal(q, hand, target)
+            q_goal = self.next_goal(q, hand, target, scale)
             trace.submovements.append(Submovement(err, q_goal))
             q, hand = (np.asarray(v, np.float64) for v in execute(self.commands(q, q_goal)))
             err = float(np.linalg.norm(target - hand))
             if err >= best[0]:
-                trace.stopped = "no_progress"
                 q_back = best[1]
                 trace.submovements.append(Submovement(err, q_back))
                 q, hand = (np.asarray(v, np.float64) for v in execute(self.commands(q, q_back)))
                 err = float(np.linalg.norm(target - hand))
-                break
+                if halvings >= c.backtrack:
+                    trace.stopped = "no_progress"
+                    break
+                halvings, scale = halvings + 1, scale / 2
+                continue
             best = (err, q, hand)
         trace.final_error_m = err
         return trace

@@ -41,3 +41,36 @@ def test_damping_shortens_the_step():
     J = np.eye(3, 5)
     e = np.array([0.01, 0.0, 0.0])
     assert np.linalg.norm(dls_step(J, e, 0.1, 1.0)) < np.linalg.norm(dls_step(J, e, 0.0, 1.0))
+
+
+def test_a_step_that_overshoots_is_retried_at_half_its_length():
+    """The map says the hand moves a third of what it really does, so the full step overshoots
+    to twice the error: without backtracking the arm goes back and stops (no_progress); with it
+    the halved steps converge."""
+    from reach.shared.body import arm
+    from reach.shared.config import CorrectConf
+    from reach.shared.planning.corrections import Corrector
+
+    rng = np.random.default_rng(3)
+    lim = arm.LIMITS[:arm.N_ACTIVE]
+    mid = lim.mean(axis=1)
+    J = rng.normal(size=(3, 5)) * 0.3  # m/rad
+    q_n = mid + 0.05 * rng.normal(size=(3000, 5))
+    hand_n = (q_n - mid) @ J.T  # the map's forward model
+    truth = 3.0 * J  # the arm's
+
+    def execute(cmd):
+        q = cmd[-1, :5]
+        return q, (q - mid) @ truth.T
+
+    q0 = mid.copy()
+    target = truth @ (0.02 * np.ones(5) / np.sqrt(5))  # about a centimetre or two away
+    ends = {}
+    for backtrack in (0, 2):
+        conf = CorrectConf(k=512, budget=12, backtrack=backtrack, tol_m=1e-4, max_step=0.5)
+        tr = Corrector.from_samples(q_n, hand_n, conf, 0.05).run(q0, np.zeros(3), target, execute)
+        ends[backtrack] = tr
+    e0 = float(np.linalg.norm(target))
+    assert ends[0].stopped == "no_progress" and ends[0].n == 2
+    assert np.isclose(ends[0].final_error_m, e0, rtol=1e-6)  # back where it started
+    assert ends[2].stopped == "within_tol" and ends[2].final_error_m <= 1e-4 < e0
