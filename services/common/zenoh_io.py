@@ -139,7 +139,8 @@ class _Loop:
     ``zenoh.max_request_bytes`` is refused in the Zenoh callback, before it is copied or decoded.
     Subscriber messages are never answered busy: they have their own queue
     (``zenoh.sub_queue_max``), which drops the oldest message past it (logged), and are served in
-    order, one at a time, ahead of queries. With one worker everything a service does runs on that
+    order, one at a time; with queries waiting too, messages and queries take turns (a stream at
+    the control rate, a sim's commands or its state, must not starve a goal or a push). With one worker everything a service does runs on that
     one thread, which a service owning one MuJoCo sim relies on.
     """
 
@@ -150,6 +151,7 @@ class _Loop:
         self.queries: deque = deque()
         self.subs: deque = deque(maxlen=zc.sub_queue_max)
         self.sub_active = False  # a worker is serving a subscriber message (they go one at a time)
+        self.query_turn = False  # a message was just handed out: a waiting query goes next
         self.busy = self.dropped = 0  # counts, for the log
         self.entities: list[Any] = []
 
@@ -216,11 +218,12 @@ class _Loop:
         """The next subscriber message (unless another worker serves one) or query; None on stop."""
         with self.cond:
             while not self.stop.is_set():
-                if self.subs and not self.sub_active:
-                    self.sub_active = True
-                    return "sub", self.subs.popleft()
-                if self.queries:
+                if self.queries and (self.query_turn or not self.subs or self.sub_active):
+                    self.query_turn = False
                     return "query", self.queries.popleft()
+                if self.subs and not self.sub_active:
+                    self.sub_active, self.query_turn = True, True
+                    return "sub", self.subs.popleft()
                 self.cond.wait(0.2)
         return None
 

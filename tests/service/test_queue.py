@@ -99,6 +99,65 @@ def test_past_the_bound_queries_get_busy_and_subscriber_messages_drop_the_oldest
             loop.undeclare()
 
 
+class Streamed(Service):
+    """A service fed a stream of messages, each taking a little work, and asked a quick query."""
+
+    name = "streamed"
+
+    def __init__(self, cfg, port, instance="0"):
+        super().__init__(cfg, port, instance)
+        self.notes = 0
+
+    @classmethod
+    def queryables(cls, instance):
+        return {HOLD_KEY: (codec.Schema(), "ping")}
+
+    @classmethod
+    def subscribes(cls, instance):
+        return {NOTE_KEY: "note"}
+
+    def ping(self, req):
+        return {"notes": self.notes}
+
+    def note(self, msg):
+        time.sleep(0.002)
+        self.notes += 1
+
+
+def test_a_message_stream_does_not_starve_queries(cfg, session):
+    """Messages arrive faster than they are served (a lockstep sim's state, a reacher's commands):
+    a query sent meanwhile is answered while the stream still runs, not after it."""
+    from reach.services.common.zenoh_io import open_session
+    cfg = config.override(cfg, ["zenoh.sub_queue_max=100000"])
+    stop, flood_on = threading.Event(), threading.Event()
+    with open_session(cfg, connect_timeout_ms=10000) as svc_session:
+        svc = Streamed(cfg, ZenohPort(svc_session))
+        loop = _Loop(svc, svc_session, stop, cfg.zenoh)
+        loop.declare()
+        worker = threading.Thread(target=loop.worker, daemon=True)
+        worker.start()
+        pub = session.declare_publisher(NOTE_KEY)
+
+        def flood():
+            flood_on.set()
+            for i in range(4000):  # 4000 x 2 ms of work: about 8 s of backlog
+                pub.put(codec.encode({"i": i}))
+        try:
+            wait_alive(session, [("streamed", "0")], timeout=20)
+            th = threading.Thread(target=flood, daemon=True)
+            th.start()
+            flood_on.wait(5)
+            _until(lambda: len(loop.subs) > 200)  # the backlog is there
+            out = call(session, HOLD_KEY, {}, timeout=5)
+            assert out["notes"] < 3000 and len(loop.subs) > 0  # answered with the stream still queued
+            th.join(timeout=30)
+        finally:
+            pub.undeclare()
+            stop.set()
+            worker.join(timeout=5)
+            loop.undeclare()
+
+
 def _vm_hwm_kb(pid: int) -> int:
     """Peak resident set size of ``pid`` (kB), from /proc/<pid>/status."""
     for line in open(f"/proc/{pid}/status"):
