@@ -70,6 +70,7 @@ class Remote:
         self.items.clear()
         n = call(self.s, keys.REACHER_GOAL, {"target": np.asarray(target), "sim": sim}, timeout=30)["reach"]
         sent, took = event is None, None
+        self.sent_at = None  # the status step the client had seen when it sent the event
         t0 = time.monotonic()
         while True:
             mine = [x for x in self.items if x.get("reach") == n]
@@ -77,6 +78,7 @@ class Remote:
                 break
             if not sent and mine and mine[-1].get("step", 0) >= at:
                 kind, arg = event
+                self.sent_at = mine[-1]["step"]
                 if kind == "switch":
                     call(self.s, keys.REACHER_GOAL, {"target": arg})
                 elif kind == "vanish":
@@ -145,16 +147,23 @@ def summarise(rows: list[dict]) -> list[list[str]]:
             want = "stopped" if name == "vanish" else "arrived"
             ok = np.mean([x["phase"] == want for x in r])
             d = 100 * np.array([x["d"] for x in r])
+            d = d[np.isfinite(d)]  # a stop that came after the main move has no travel to measure
             extra = ""
             if name == "vanish":
                 extra = (f"moves after the stop <= 2: {np.mean([x['after'] <= 2 for x in r]):.0%}; "
                          "distance = the hand's travel after the stop")
+            if where == "zenoh" and name != "plain":
+                lags = [x["lag"] for x in r if x.get("lag") is not None]
+                late = sum(1 for x in r if x.get("lag") is None)
+                extra += ((f"; " if extra else "") + f"event taken {np.median(lags):.0f} steps (median), "
+                          f"{max(lags)} at most after the client sent it" if lags else "") + (
+                    f"; {late} events came after the main move (the lockstep sim outran the client)" if late else "")
             ratio = ""
             if where == "zenoh":
                 ref = [x for x in rows if x["case"] == name and x["where"] == "local"]
                 if ref:
                     ok_l = np.mean([x["phase"] == want for x in ref])
-                    med_l = 100 * np.median([x["d"] for x in ref])
+                    med_l = 100 * np.nanmedian([x["d"] for x in ref])
                     ratio = f"{ok / ok_l if ok_l else float('nan'):.2f} / {np.median(d) / med_l if med_l else float('nan'):.2f}"
             out.append([name, where, len(r), f"{ok:.0%} {want}", f"{np.median(d):.3f}", f"{np.mean(d):.3f}",
                         f"{np.mean(np.array(d) <= 1.0):.0%}", f"{np.mean([x['subs'] for x in r]):.1f}", ratio, extra])
@@ -220,7 +229,7 @@ def main() -> int:
                         mv = [x for x in stl if x["phase"] in ("moving", "stopping")]
                         return (mv[-1]["moves"] - at[0]["moves"]) if at and mv else 99
                     rows.append(dict(case=case, where="zenoh", phase=zend["phase"], d=zd, subs=zend["submovements"],
-                                     after=after(zsts, zend)))
+                                     after=after(zsts, zend), lag=(took - remote.sent_at) if took is not None else None))
                     rows.append(dict(case=case, where="local", phase=lend["phase"], d=ld, subs=lend["submovements"],
                                      after=after(lsts, lend)))
                 print(f"pair {i + 1}/{len(pairs)} ({time.perf_counter() - t0:.0f} s)", flush=True)
