@@ -149,15 +149,17 @@ def summarise(rows: list[dict]) -> list[list[str]]:
             d = 100 * np.array([x["d"] for x in r])
             d = d[np.isfinite(d)]  # a stop that came after the main move has no travel to measure
             extra = ""
-            if name == "vanish":
-                extra = (f"moves after the stop <= 2: {np.mean([x['after'] <= 2 for x in r]):.0%}; "
+            if name == "vanish":  # over the stops taken during the main move (after it there is no move to stop)
+                took = [x for x in r if x.get("lag", 0) is not None]
+                extra = (f"moves after the stop <= 2: {np.mean([x['after'] <= 2 for x in took]):.0%} of {len(took)}; "
                          "distance = the hand's travel after the stop")
             if where == "zenoh" and name != "plain":
                 lags = [x["lag"] for x in r if x.get("lag") is not None]
                 late = sum(1 for x in r if x.get("lag") is None)
                 extra += ((f"; " if extra else "") + f"event taken {np.median(lags):.0f} steps (median), "
                           f"{max(lags)} at most after the client sent it" if lags else "") + (
-                    f"; {late} events came after the main move (the lockstep sim outran the client)" if late else "")
+                    f"; {late} events came after the main move (the lockstep sim runs at CPU speed, a main move in "
+                    f"tens of ms: the client's reaction missed it) and were taken while correcting" if late else "")
             ratio = ""
             if where == "zenoh":
                 ref = [x for x in rows if x["case"] == name and x["where"] == "local"]
