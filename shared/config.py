@@ -272,6 +272,31 @@ class ClosedLoopConf:
 
 
 @dataclass
+class StreamConf:
+    """The sim's streamed control (shared/body/stream.py, services/sim/service.py)."""
+
+    clock: Literal["realtime", "lockstep", "off"] = "realtime"  # how a streaming sim's time passes
+    watchdog_steps: int = field(default=3, metadata=bound(1, unit="control steps"))  # no fresh command: hold
+    max_push: float = field(default=6.0, metadata=bound(0, lo_open=True, unit="rad/s"))  # largest |dq| of one push
+
+
+@dataclass
+class CorrectConf:
+    """Corrective submovements after the main move (shared/planning/corrections.py); k, budget and backtrack
+    were chosen by ``reach tune --keep-plan`` on the validation goals (babble.validation_seed),
+    the others by hand on them: docs/measurements/corrections.md."""
+
+    budget: int = field(default=8, metadata=bound(0, unit="submovements"))  # after the main move, at most
+    tol_m: float = field(default=0.0005, metadata=bound(0, lo_open=True, unit="m"))  # stop when the seen error is below
+    k: int = field(default=4096, metadata=bound(6))  # neurons in the local forward model
+    duration_s: float = field(default=0.5, metadata=bound(0, lo_open=True, unit="s"))  # of one submovement
+    damping: float = field(default=0.01, metadata=bound(0, unit="m"))  # damped least squares (mu)
+    max_step: float = field(default=0.2, metadata=bound(0, lo_open=True, unit="rad"))  # largest joint change of one
+    # a step that made things worse: back to the best pose, then retried at half the length, this often
+    backtrack: int = field(default=1, metadata=bound(0, 8, unit="retries"))
+
+
+@dataclass
 class EvalConf:
     quick: bool = False
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
@@ -301,6 +326,8 @@ class Config:
     bundle: BundleConf = field(default_factory=BundleConf)
     plan: PlanConf = field(default_factory=PlanConf)
     loop: ClosedLoopConf = field(default_factory=ClosedLoopConf)
+    correct: CorrectConf = field(default_factory=CorrectConf)
+    stream: StreamConf = field(default_factory=StreamConf)
     eval: EvalConf = field(default_factory=EvalConf)
     paths: PathsConf = field(default_factory=PathsConf)
 

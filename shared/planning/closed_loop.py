@@ -21,6 +21,8 @@ tunables are ``ClosedLoopConf`` (config section ``loop``).
 from __future__ import annotations
 
 import dataclasses
+import threading
+import weakref
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -81,7 +83,7 @@ class SimBody:
     the settle, so the arm is still afterwards (the hand moves < 0.3 mm over a further 1 s hold;
     in about 1 of 40 reaches the forearm roll J4 is left in a period-2 velocity chatter of
     ~1.4 rad/s that does not move it: its force-limited velocity servo in the robot model, not
-    this loop). ``act`` zeroes the Sim's ``settle_ticks`` for the call and restores it.
+    this loop). ``act`` runs ``Sim.execute(cmd, settle=False)``.
     """
 
     def __init__(self, sim) -> None:
@@ -92,16 +94,55 @@ class SimBody:
         return features.assemble(s.q[None], s.qd[None], s.q[None], s.qd[None], s.hand_head[None])[0]
 
     def act(self, cmd: np.ndarray) -> None:
-        keep = self.sim.settle_ticks
-        self.sim.settle_ticks = 0
-        try:
-            self.sim.execute(cmd)
-        finally:
-            self.sim.settle_ticks = keep
+        self.sim.execute(cmd, settle=False)
 
     def rest(self, q: np.ndarray) -> None:
         stop = np.concatenate([np.asarray(q, np.float64), np.zeros(5)])
         self.sim.execute(np.vstack([stop, stop]))
+
+
+# The positional sensations a neuron predicts: its decoded joint positions and hand (head frame).
+_POS = np.r_[np.arange(features.DIM)[features.Q], np.arange(features.DIM)[features.VISION]]
+
+
+class _ReadoutSpace:
+    """What every closed loop on one model reads the sensed state against: the connected neurons'
+    predicted positions in the model's own min-max units (the autoencoder's input scale), and
+    their tree. Made once per ReachPlanner (they took 50 + 170 ms per reach on the eight-start
+    model, all of it in the first command's control step)."""
+
+    def __init__(self, planner: ReachPlanner) -> None:
+        m = planner.model
+        lo, hi = m.norm_lo[_POS].astype(np.float64), m.norm_hi[_POS].astype(np.float64)
+        self.lo, self.span = lo, np.where(hi > lo, hi - lo, 1.0)
+        self.q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5) rad
+        self.sens_pred = (m.decoded[:, _POS].astype(np.float64) - lo) / self.span  # (Nc, 8)
+        self._tree: cKDTree | None = None
+        self._lock = threading.Lock()
+
+    def tree(self) -> cKDTree:
+        with self._lock:
+            if self._tree is None:
+                self._tree = cKDTree(self.sens_pred)
+            return self._tree
+
+
+_SPACES: "weakref.WeakKeyDictionary[ReachPlanner, _ReadoutSpace]" = weakref.WeakKeyDictionary()
+_SPACES_LOCK = threading.Lock()
+
+
+def prepare(planner: ReachPlanner) -> None:
+    """Make the read-out space of ``planner``'s model now (a service does it when it loads a
+    model, so the first reach's first command does not wait ~0.2 s for it)."""
+    _space(planner).tree()
+
+
+def _space(planner: ReachPlanner) -> _ReadoutSpace:
+    with _SPACES_LOCK:
+        sp = _SPACES.get(planner)
+        if sp is None:
+            sp = _SPACES[planner] = _ReadoutSpace(planner)
+        return sp
 
 
 class ClosedLoopReacher:
@@ -161,16 +202,20 @@ class ClosedLoopReacher:
         self.step_vel = lc.step_vel
         self.loop = ClosedLoop(planner.graph, conf, release_steps=lc.release_steps)
         self.active = np.zeros(0, np.int64)
-        self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates
+        self._tree: cKDTree | None = None  # over the active neurons, in readout coordinates (built on need)
+        self._active_row = np.zeros(0, bool)  # over connected rows: active for the current goal
         self._tree_all: cKDTree | None = None  # over all connected neurons (built on first use)
-        m = planner.model
-        # The positional sensations a neuron predicts: its decoded joint positions and hand (head
-        # frame), in the model's own min-max units (the autoencoder's input scale).
-        self._pos = np.r_[np.arange(features.DIM)[features.Q], np.arange(features.DIM)[features.VISION]]
-        lo, hi = m.norm_lo[self._pos].astype(np.float64), m.norm_hi[self._pos].astype(np.float64)
-        self._lo, self._span = lo, np.where(hi > lo, hi - lo, 1.0)
-        self._q_pred = m.decoded[:, features.Q].astype(np.float64)  # (Nc, 5)
-        self._sens_pred = (m.decoded[:, self._pos].astype(np.float64) - lo) / self._span  # (Nc, 8)
+        sp = _space(planner)
+        self._pos, self._lo, self._span = _POS, sp.lo, sp.span
+        self._q_pred, self._sens_pred = sp.q_pred, sp.sens_pred
+        self._space = sp
+
+    @property
+    def last_neuron(self) -> int | None:
+        """The current neuron of the last step of the running (or last) ``run``: what the sensed
+        state was read as (None before the first step)."""
+        tr = getattr(self, "trace", None)
+        return tr.events[-1].current if tr is not None and tr.events else None
 
     # -- goal -----------------------------------------------------------------------------------
     def set_target(self, target: np.ndarray | None) -> None:
@@ -184,12 +229,33 @@ class ClosedLoopReacher:
             return
         self.loop.set_goal(self.p.goal_of_target(np.asarray(target, np.float64), self.conf))
         self.active = self.loop.active_neurons(self.conf.max_waves)
-        if not self.active.size:
-            self._tree = None
-        elif self.readout == "latent":
-            self._tree = cKDTree(self.p.model.W[self.active].astype(np.float64))
-        else:
-            self._tree = cKDTree(self._sens_pred[self.p.row(self.active)])
+        # The active neurons' own tree is built only when a read-out needs it (see relocalise):
+        # building it took 66-142 ms on the eight-start model, a goal change's whole control step.
+        self._tree = None
+        self._active_row = np.zeros(len(self.p.model.connected), bool)
+        self._active_row[self.p.row(self.active)] = True
+
+    def _active_tree(self) -> cKDTree:
+        if self._tree is None:
+            x = self.p.model.W[self.active] if self.readout == "latent" else self._sens_pred[self.p.row(self.active)]
+            self._tree = cKDTree(np.asarray(x, np.float64))
+        return self._tree
+
+    def _nearest_active(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, neurons) of the k active neurons nearest x, nearest first, found among the
+        64k nearest connected neurons (the tree every goal shares): exact, and no tree to build
+        per goal; when fewer than k of those are active, the active neurons' own tree. On the
+        eight-start model (a goal activates ~9 % of the map) the start states of 40 reaches found
+        k = 16 among the 4k nearest in 42 %, 16k 95 %, 64k 100 % (0.42 ms a query; building the
+        active neurons' tree took ~15-20 ms)."""
+        n = len(self._active_row)
+        d, i = self._connected_tree().query(x, k=min(64 * k, n))
+        d, i = np.atleast_1d(d), np.atleast_1d(i)
+        on = self._active_row[i]
+        if int(on.sum()) >= k:
+            return d[on][:k], self.p.model.connected[i[on][:k]]
+        d, j = self._active_tree().query(x, k=k)
+        return np.atleast_1d(d), self.active[np.atleast_1d(j)]
 
     # -- reading the sensed state -----------------------------------------------------------------
     def prediction_error(self, q: np.ndarray, n: int) -> float:
@@ -203,7 +269,7 @@ class ClosedLoopReacher:
 
     def _connected_tree(self) -> cKDTree:
         if self._tree_all is None:
-            self._tree_all = self.p.tree_connected if self.readout == "latent" else cKDTree(self._sens_pred)
+            self._tree_all = self.p.tree_connected if self.readout == "latent" else self._space.tree()
         return self._tree_all
 
     def relocalise(self, a: np.ndarray) -> tuple[int, float, int]:
@@ -218,13 +284,11 @@ class ClosedLoopReacher:
         x = self._sensed(a)
         d_all, k_all = self._connected_tree().query(x)
         nearest = int(self.p.model.connected[int(k_all)])
-        if self._tree is None or not self.loop.has_goal:
+        if not self.active.size or not self.loop.has_goal:
             return nearest, 0.0, nearest
-        d, k = self._tree.query(x, k=min(self.readout_k, self.active.size))
-        d, k = np.atleast_1d(d), np.atleast_1d(k)
+        d, cand = self._nearest_active(x, min(self.readout_k, self.active.size))
         if self.readout_radius is not None:
-            k = k[d <= d[0] + self.readout_radius]
-        cand = self.active[k]
+            cand = cand[d <= d[0] + self.readout_radius]
         return int(cand[int(np.argmin(self.loop.wave_of(cand)))]), float(d[0] - d_all), nearest
 
     # -- the loop ---------------------------------------------------------------------------------
@@ -248,7 +312,7 @@ class ClosedLoopReacher:
         ran the competition, "approach" / "reenter" on the steps that kept commanding a neuron
         the sensation has not confirmed yet.
         """
-        trace = LoopTrace()
+        trace = self.trace = LoopTrace()
         last: np.ndarray | None = None  # efference copy: [q_cmd, qd_cmd] sent last
         moved = np.zeros(5)  # |the last command's step| per joint: how far the arm may lag behind it
         target: int | None = None  # the neuron being commanded (the competition's last winner)

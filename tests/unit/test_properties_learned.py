@@ -298,3 +298,61 @@ def test_closed_loop_absorbs_a_push(learned):
     assert np.median(err) < 0.15 and err.max() < 0.6
     assert arrived == len(d)
     assert np.mean(d < 0.03) >= 0.75 and np.median(d) < 0.025
+
+
+def test_corrective_submovements_shrink_the_seen_error(learned):
+    """After the open-loop plan, corrections planned from the map alone (its neurons' decoded
+    joints and hands, shared/planning/corrections.py) bring the hand much nearer the target, using
+    only what the sim reports (no kinematic model). Measured when written (these 12 pairs): main
+    move median 1.65 cm, after corrections median 0.025 cm (max 3.98 cm: a reach the small map's
+    local fit could not improve), 3.6 submovements on average, none ended farther than before."""
+    from reach.shared.planning.corrections import Corrector
+    L = learned
+    corr = Corrector(L.rp.model, L.cfg.correct, L.cfg.task.dt)
+    before, after, subs = [], [], []
+    for s0, g1, _, _ in L.pairs:
+        rp = L.rp.plan(L.cfg.plan, target=g1, start_joints=L.qs[s0])
+        ex = L.sim.execute(rp.commands, start=rp.commands[0, :5])
+
+        def execute(cmd):
+            e = L.sim.execute(cmd)  # from where the arm rests, no reset: the body as it is
+            return e.final_q, e.final_hand
+
+        tr = corr.run(ex.final_q, ex.final_hand, g1, execute)
+        before.append(np.linalg.norm(ex.final_hand - g1))
+        after.append(np.linalg.norm(L.sim.state().hand - g1))
+        subs.append(tr.n)
+        assert abs(tr.final_error_m - after[-1]) < 1e-9  # the trace reports what the sim shows
+        assert tr.n <= L.cfg.correct.budget + 1
+    before, after = np.array(before), np.array(after)
+    print(f"\ncorrections: main median {100 * np.median(before):.2f} cm -> {100 * np.median(after):.3f} cm, "
+          f"max {100 * after.max():.3f} cm, submovements mean {np.mean(subs):.1f}")
+    assert (after <= before + 1e-9).all()
+    assert np.median(after) < min(0.005, np.median(before) / 3)
+
+
+def test_read_out_among_the_goals_active_neurons_equals_their_own_tree(learned):
+    """The read-out's nearest active neurons come from the tree of all connected neurons (no tree
+    built per goal); they are the ones the active neurons' own tree gives, for states near the
+    goal, far from it, and for a goal whose activity covers little of the map."""
+    from scipy.spatial import cKDTree
+    L = learned
+    rng = np.random.default_rng(5)
+    paths: set[bool] = set()
+    for s0, g1, _, _ in L.pairs[:4]:
+        for waves in (L.cfg.plan.max_waves, 2):
+            cl = ClosedLoopReacher(L.rp, dataclasses.replace(L.cfg.plan, max_waves=waves), L.cfg.task.dt, L.cfg.loop)
+            cl.set_target(g1)
+            if not cl.active.size:
+                continue
+            own = cKDTree(cl._sens_pred[L.rp.row(cl.active)])
+            rows = rng.integers(0, len(cl._sens_pred), 40)
+            for x in cl._sens_pred[rows] + rng.normal(0, 0.02, (40, cl._sens_pred.shape[1])):
+                k = min(16, cl.active.size)
+                d, n = cl._nearest_active(x, k)
+                _, i = cl._connected_tree().query(x, k=min(64 * k, len(cl._active_row)))
+                paths.add(bool(cl._active_row[i].sum() >= k))  # True: no tree of their own was needed
+                d0, j0 = own.query(x, k=k)
+                np.testing.assert_allclose(d, np.atleast_1d(d0), rtol=0, atol=1e-12)
+                assert set(n.tolist()) == set(cl.active[np.atleast_1d(j0)].tolist())
+    assert paths == {True, False}  # both ways were checked
