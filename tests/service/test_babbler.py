@@ -125,3 +125,33 @@ def test_service_survives_a_sim_killed_mid_run(procs, session, cfg):
         call(session, keys.BABBLER_RUN, {"episodes": 5, "starts": 3}, timeout=30)
     with pytest.raises(codec.RemoteError, match="unknown field"):
         call(session, keys.BABBLER_RUN, {"episodes": 5, "starts": 1, "speed": 3}, timeout=30)
+
+
+def test_eight_concurrent_babble_clients_on_two_sims_get_their_own_episodes(procs, session, cfg, tmp_path):
+    """8 clients ask for babbling runs at once (seeds 21-28): all complete, and each dataset is
+    the one a run of its own seed makes alone in one process (no episode of another run in it,
+    none missing, none twice)."""
+    procs.start("sim-0", "reach.services.sim", "--id", "0")
+    procs.start("sim-1", "reach.services.sim", "--id", "1")
+    procs.start("babbler", "reach.services.babbler")
+    wait_alive(session, [("sim", "0"), ("sim", "1"), ("babbler", "0")], timeout=60)
+    seeds = list(range(21, 29))
+    out: dict[int, dict] = {}
+
+    def client(seed: int) -> None:
+        out[seed] = call(session, keys.BABBLER_RUN, {"episodes": 6, "starts": 8, "seed": seed, "kind": "train"},
+                         timeout=600)
+    threads = [threading.Thread(target=client, args=(s,)) for s in seeds]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=900)
+    assert sorted(out) == seeds, sorted(out)
+    home = procs.tmp / "home"
+    for seed in seeds:
+        assert out[seed]["episodes"] == 6
+        got = DatasetStore(home, out[seed]["dataset"]).load(verify=True)
+        alone = DatasetStore(tmp_path / f"alone-{seed}",
+                             run_local(cfg, tmp_path / f"alone-{seed}", RunParams("train", 6, 8, seed)).dataset).load()
+        for k, v in alone.arrays().items():
+            np.testing.assert_array_equal(got.arrays()[k], v, err_msg=f"seed {seed}: {k}")
