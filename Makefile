@@ -30,10 +30,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_learn.py
 	$(BIN)/python benchmarks/bench_plan.py --sizes 1e5,3e5,1e6
 
-# issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times, 50 clients x 200 plans
+# issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times, the learner
+# killed while writing 10 times, 50 clients x 200 plans
 campaign: $(STAMP)
 	$(BIN)/python benchmarks/campaign_fuzz.py
 	$(BIN)/python benchmarks/campaign_kill.py
+	$(BIN)/python benchmarks/campaign_learner_kill.py
 	$(BIN)/python benchmarks/campaign_load.py
 
 down: $(STAMP)

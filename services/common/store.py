@@ -265,6 +265,22 @@ def save_model(home: Path, m: Model, make_current: bool = True) -> Path:
     return final
 
 
+def partial_models(home: Path) -> list[Path]:
+    """The temporary folders of model writes that never finished (a writer killed before its
+    rename): ``models/.<version>.*``. Never a stored model: those are renamed into place whole."""
+    root = models_root(home)
+    return sorted(p for p in root.glob(".*") if p.is_dir()) if root.exists() else []
+
+
+def remove_partial_models(home: Path) -> list[Path]:
+    """Delete partial_models(home); only safe where no model is being written (the learner calls
+    it as it starts: it is the one writer). Returns what it removed."""
+    gone = partial_models(home)
+    for p in gone:
+        shutil.rmtree(p, ignore_errors=True)
+    return gone
+
+
 def _json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()

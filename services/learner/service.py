@@ -83,6 +83,11 @@ class LearnerService(Service):
         self.lock = threading.Lock()  # one learning pass at a time: train or an online update
         self.buffer: list[dict[str, Any]] = []
 
+    def start(self) -> None:
+        # a learner killed mid-write left its temporary folder; the stored models are whole
+        for p in store.remove_partial_models(self.home):
+            self.log.warning("removed %s: a model write that never finished", p.name)
+
     def announce(self, version: str, metrics: dict[str, Any], online: bool) -> None:
         self.port.publish(keys.LEARNER_ANNOUNCE, dict(version=version, path=str(store.models_root(self.home) / version),
                                                       metrics=plain(metrics), online=online))
