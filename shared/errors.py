@@ -43,3 +43,10 @@ class Unreachable(BadRequest):
     """
 
     code = "unreachable"
+
+
+class StorageFull(ReachError, OSError):
+    """The disk (or the quota) is full: a write could not finish. The write was atomic, so
+    nothing stored before it changed; free space and ask again."""
+
+    code = "disk_full"

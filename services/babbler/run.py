@@ -100,6 +100,7 @@ class BabbleRun:
         self.retried = 0
         self.max_arc_error = 0.0
         self.error: str | None = None
+        self.failure: Exception | None = None  # a write that failed (a full disk): the run stops with it
         self.stop = threading.Event()
 
     def prepare(self) -> int:
@@ -144,7 +145,12 @@ class BabbleRun:
                 return  # this executor is suspect: the pool re-adds it once its sim is back
             rec = episode_record(self.cfg, spec, reply)
             err = arc_error(self.cfg, rec["hand"])
-            self.store.write_episode(rec)  # on disk first ...
+            try:
+                self.store.write_episode(rec)  # on disk first ...
+            except Exception as e:  # a full disk: what is stored stays, the run stops and says why
+                self.failure = e
+                self.stop.set()
+                return
             with self.lock:
                 self.done.add(i)
                 self.max_arc_error = max(self.max_arc_error, err)
@@ -172,6 +178,8 @@ class BabbleRun:
                 raise TimeoutError("babble run timed out")
             time.sleep(0.2)
         self.stop.set()
+        if self.failure is not None:
+            raise self.failure
         if self.error:
             raise RuntimeError(self.error)
 

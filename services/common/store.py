@@ -12,6 +12,7 @@ either the old or the new file, never half of one.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
@@ -26,28 +27,45 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from reach.shared.errors import BadRequest
+from reach.shared.errors import BadRequest, StorageFull
 from reach.shared.learning.dataset import Dataset
 from reach.shared.learning.model import Model
 
 EPISODE_FIELDS = ("samples", "hand", "start_id", "goal", "q_goal", "seed", "episode_id")
 
 
+def _full(path: Path, e: OSError) -> StorageFull:
+    """The clear error for a write that ran out of space (ENOSPC, EDQUOT)."""
+    try:
+        free = shutil.disk_usage(Path(path).parent if not Path(path).is_dir() else path).free
+    except OSError:
+        free = 0
+    return StorageFull(f"no space left writing {path} ({free:,} bytes free): {e.strerror}; "
+                       "nothing stored before was changed")
+
+
 def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder, fsync and rename:
+    a reader sees the old file or the new one, never part of one. StorageFull when the disk is
+    full (the old file, if any, stays as it was)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+    except BaseException as e:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        if isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise _full(path, e) from e
         raise
 
 
@@ -257,8 +275,10 @@ def save_model(home: Path, m: Model, make_current: bool = True) -> Path:
             with open(f, "rb") as fh:
                 os.fsync(fh.fileno())
         os.rename(tmp, final)
-    except BaseException:
+    except BaseException as e:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(e, OSError) and e.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise _full(final, e) from e
         raise
     if make_current:
         atomic_write(root / "CURRENT", m.version.encode())
