@@ -252,12 +252,24 @@ def test_the_cli_reaches_pushes_and_stops(stack):
     try:
         # on sim 1, the real-time clock: the reach lasts seconds, not the lockstep sim's few ms
         call(stack["session"], keys.sim(1, "reset"), {"q": stack["qs"][s0]})
-        r = cli("reach", "--target", *map(str, g2), "--sim", "1", "--no-wait")
-        assert r.returncode == 0 and "goal set" in r.stdout, r.stdout + r.stderr
-        n = int(r.stdout.split("reach ")[1].split(":")[0])
-        sts.wait(lambda x: x["reach"] == n and x["step"] >= 3)
-        r = cli("reach", "--stop")
-        assert r.returncode == 0 and "goal removed" in r.stdout, r.stdout + r.stderr
+        # the stop's own process, started (imports done) before the reach it stops: a real-time
+        # reach lasts seconds, a CLI's start on a loaded machine can too
+        stop = subprocess.Popen(
+            [sys.executable, "-c", "import sys, zenoh, reach.client; from reach.services.cli import main; "
+                                   "print('ready', flush=True); sys.stdin.readline(); raise SystemExit(main(sys.argv[1:]))",
+             "--set", f"zenoh.router={stack['cfg_router']}", "reach", "--stop"],
+            cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert stop.stdout.readline().strip() == "ready"
+            r = cli("reach", "--target", *map(str, g2), "--sim", "1", "--no-wait")
+            assert r.returncode == 0 and "goal set" in r.stdout, r.stdout + r.stderr
+            n = int(r.stdout.split("reach ")[1].split(":")[0])
+            sts.wait(lambda x: x["reach"] == n and x["step"] >= 3)
+            out, err = stop.communicate("\n", timeout=60)
+        finally:
+            if stop.poll() is None:
+                stop.kill()
+        assert stop.returncode == 0 and "goal removed" in out, out + err
         assert sts.end(n)["phase"] == "stopped"
     finally:
         sts.close()
