@@ -120,6 +120,9 @@ class ZenohConf:
     # Short lease so a hung service is noticed within ~2 s (zenoh's default lease takes ~8 s).
     lease_ms: int = 2000
     query_timeout_s: float = 30.0
+    # A folder made by `python -m reach.services.common.secure DIR`: TLS, a password per service,
+    # access control on the router (use a tls/ router endpoint); "" = the plain loopback deployment.
+    secure_dir: str = ""
     # Queries waiting for a service's workers, at most: past it a query is answered `busy` at
     # once with retry_after_s = busy_retry_s (a flood must not grow memory without bound).
     queue_max: int = field(default=64, metadata=bound(1, unit="queries"))

@@ -27,10 +27,13 @@ log = logging.getLogger("reach.zenoh")
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 
 
-def zenoh_config(cfg: Config, mode: str = "client", file: str | Path | None = None) -> zenoh.Config:
+def zenoh_config(cfg: Config, mode: str = "client", file: str | Path | None = None,
+                 user: str = "client") -> zenoh.Config:
     """The Zenoh configuration for ``mode`` (client | router | peer), from deploy/*.json5.
 
     The router endpoint comes from ``cfg.zenoh.router`` so that tests can run on their own port.
+    With ``zenoh.secure_dir`` set: TLS, ``user``'s password, and on the router the users and the
+    access rules (services/common/secure.py).
     """
     path = Path(file) if file else DEPLOY / ("zenoh-router.json5" if mode == "router" else "zenoh-client.json5")
     conf = zenoh.Config.from_file(str(path))
@@ -43,13 +46,18 @@ def zenoh_config(cfg: Config, mode: str = "client", file: str | Path | None = No
             conf.insert_json5("connect/endpoints", ep)
             conf.insert_json5("connect/timeout_ms", str(cfg.zenoh.connect_timeout_ms))
     conf.insert_json5("transport/link/tx/lease", str(cfg.zenoh.lease_ms))
+    if cfg.zenoh.secure_dir:
+        from reach.services.common import secure
+        secure.apply(conf, cfg.zenoh.secure_dir, mode, user)
     return conf
 
 
-def open_session(cfg: Config, mode: str = "client", connect_timeout_ms: int | None = None) -> zenoh.Session:
-    """Open a session; ``connect_timeout_ms`` overrides the config's (-1 waits for the router)."""
+def open_session(cfg: Config, mode: str = "client", connect_timeout_ms: int | None = None,
+                 user: str = "client") -> zenoh.Session:
+    """Open a session; ``connect_timeout_ms`` overrides the config's (-1 waits for the router);
+    ``user``: who it connects as in a secured deployment (a service's name, or client)."""
     zenoh.try_init_log_from_env()
-    conf = zenoh_config(cfg, mode)
+    conf = zenoh_config(cfg, mode, user=user)
     if connect_timeout_ms is not None:
         conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
     return zenoh.open(conf)
@@ -265,7 +273,7 @@ def serve(cls: type[Service], cfg: Config, instance: str | int = "0") -> None:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    session = open_session(cfg)
+    session = open_session(cfg, user=cls.name)
     port = ZenohPort(session)
     svc: Service | None = None
     loop: _Loop | None = None
