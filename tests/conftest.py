@@ -37,9 +37,13 @@ class Procs:
             out += ["--set", s]
         return out
 
-    def start(self, name: str, module: str, *args: str, sets: list[str] | None = None) -> subprocess.Popen:
+    def start(self, name: str, module: str, *args: str, sets: list[str] | None = None,
+              prefix: list[str] | None = None) -> subprocess.Popen:
+        """``prefix``: a command the process runs under (``ip netns exec NS``: it execs, the PID
+        stays the service's)."""
         log = open(self.tmp / f"{name}.log", "w")
-        p = subprocess.Popen([sys.executable, "-m", module, *args, *self.args(sets)], cwd=REPO, env=self.env,
+        p = subprocess.Popen([*(prefix or []), sys.executable, "-m", module, *args, *self.args(sets)], cwd=REPO,
+                             env=self.env,
                              stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.procs[name] = p
         return p
