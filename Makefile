@@ -31,11 +31,12 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan.py --sizes 1e5,3e5,1e6
 
 # issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times, the learner
-# killed while writing 10 times, 50 clients x 200 plans
+# killed while writing 10 times, sims killed 10 times in one babbling run, 50 clients x 200 plans
 campaign: $(STAMP)
 	$(BIN)/python benchmarks/campaign_fuzz.py
 	$(BIN)/python benchmarks/campaign_kill.py
 	$(BIN)/python benchmarks/campaign_learner_kill.py
+	$(BIN)/python benchmarks/campaign_sim_kill.py
 	$(BIN)/python benchmarks/campaign_load.py
 
 down: $(STAMP)
