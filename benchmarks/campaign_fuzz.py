@@ -1,14 +1,14 @@
-"""Fuzz campaign (issue 15): bad requests on every queryable of the real services, 10,000 by
-default (tests/fuzz_requests.py makes them; tests/service/test_fuzz.py is the CI's 1,008).
+"""Fuzz campaign (issue 15): bad requests on every queryable of the real services, 12,232 by
+default (tests/fuzz_requests.py makes them; tests/service/test_fuzz.py is the CI's 1,232).
 
     .venv/bin/python benchmarks/campaign_fuzz.py [--per-target 1112] [--seed N]   (or: make campaign)
 
-Brings up a router, sim 0, babbler, learner, planner (a tiny model stored first) and evaluator on
-a free loopback port under a temporary REACH_HOME, sends each queryable its share of requests
-(hypothesis, seeded from --seed, not derandomised: each campaign explores anew), and counts per
-queryable: requests, error replies by code, findings (fuzz_requests.verdict: no reply, an ok
-reply, ``internal``, an error naming no field), whether the process survived and whether a
-valid request is answered as before. Writes the section ``fuzz`` of docs/benchmarks.md; exits 1
+Brings up a router, sim 0, babbler, learner, planner (a tiny model stored first), evaluator and
+reacher on a free loopback port under a temporary REACH_HOME, sends each queryable its share of
+requests (hypothesis, seeded from --seed, not derandomised: each campaign explores anew), and
+counts per queryable: requests, error replies by code, findings (fuzz_requests.verdict: no
+reply, an ok reply, ``internal``, an error naming no field), whether the process survived and
+whether a valid request is answered as before. Writes the section ``fuzz`` of docs/benchmarks.md; exits 1
 on any finding (the first, shrunk, is printed).
 """
 
@@ -81,7 +81,7 @@ def campaign(session, procs: Procs, name: str, t: F.Target, n: int, seed: int) -
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--per-target", type=int, default=1112, help="requests per queryable (9 of them)")
+    ap.add_argument("--per-target", type=int, default=1112, help="requests per queryable (11 of them)")
     ap.add_argument("--seed", type=int, default=int(time.time()) % 100000)
     ap.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
     args = ap.parse_args()
