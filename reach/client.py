@@ -284,6 +284,14 @@ class Client:
         finally:
             sub.undeclare()
 
-    def push(self, dq: Sequence[float], sim: int = 0) -> dict[str, Any]:
-        """Push the arm of sim ``sim``: add the joint-velocity impulse dq (5,) rad/s now. {pushes}."""
-        return self.call(keys.sim(sim, "push"), {"dq": _checked(codec.Array((5,)), dq, "dq")}, TIMEOUTS["sim"])
+    def push(self, dq: Sequence[float] | None = None, sim: int = 0, force: Sequence[float] | None = None,
+             duration_s: float = 0.5) -> dict[str, Any]:
+        """Push the arm of sim ``sim``: add the joint-velocity impulse dq (5,) rad/s now, or push
+        its hand with ``force`` (3,) N (chest frame) for ``duration_s`` s. {pushes}."""
+        if (dq is None) == (force is None):
+            raise BadRequest("give dq or force, not both or neither", field="dq")
+        if dq is not None:
+            req: dict[str, Any] = {"dq": _checked(codec.Array((5,)), dq, "dq")}
+        else:
+            req = {"force": _checked(codec.Array((3,)), force, "force"), "duration_s": float(duration_s)}
+        return self.call(keys.sim(sim, "push"), req, TIMEOUTS["sim"])

@@ -147,11 +147,16 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the end (default 120)")
     c.set_defaults(fn=live_commands.cmd_reach)
 
-    c = _sub(sub, "push", "push a sim's arm: a joint-velocity impulse now",
-             "Add a joint-velocity impulse (rad/s, joints J0..J4) to a streaming sim's arm, as a push from "
+    c = _sub(sub, "push", "push a sim's arm: a joint-velocity impulse now, or a force on the hand for a while",
+             "Add a joint-velocity impulse (rad/s, joints J0..J4) to a streaming sim's arm, or push its hand "
+             "with a force (N, chest frame: x forward, y left, z up) for --duration seconds, as a push from "
              "outside; a live reach absorbs it (property 4).",
-             "  reach push --dq 2 0 0 0 0\n  reach push --dq 0 -1.5 0 1 0 --sim 1")
-    c.add_argument("--dq", type=float, nargs=5, required=True, metavar="DQ", help="rad/s per joint J0..J4")
+             "  reach push --dq 2 0 0 0 0\n  reach push --dq 0 -1.5 0 1 0 --sim 1\n"
+             "  reach push --force 0 0 -30 --duration 0.5")
+    g = c.add_mutually_exclusive_group(required=True)
+    g.add_argument("--dq", type=float, nargs=5, metavar="DQ", help="rad/s per joint J0..J4")
+    g.add_argument("--force", type=float, nargs=3, metavar="F", help="N on the hand, chest frame (with --duration)")
+    c.add_argument("--duration", type=float, default=0.5, help="seconds the force acts (default 0.5)")
     c.add_argument("--sim", type=int, default=0, help="which sim (default 0)")
     c.set_defaults(fn=live_commands.cmd_push)
 

@@ -42,11 +42,12 @@ def cmd_reach(args, cfg) -> int:
 
 
 def cmd_push(args, cfg) -> int:
-    """Push the arm of sim --sim by the joint-velocity impulse --dq (rad/s)."""
+    """Push the arm of sim --sim by the joint-velocity impulse --dq (rad/s), or its hand with
+    --force (N) for --duration s."""
     from reach.client import connect
     try:
         with connect(cfg) as c:
-            out = c.push(args.dq, args.sim)
+            out = c.push(args.dq, args.sim, args.force, args.duration)
     except ReachError as e:
         print(f"reach: {e}", file=sys.stderr)
         return 1

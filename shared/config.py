@@ -281,6 +281,8 @@ class StreamConf:
     clock: Literal["realtime", "lockstep", "off"] = "realtime"  # how a streaming sim's time passes
     watchdog_steps: int = field(default=3, metadata=bound(1, unit="control steps"))  # no fresh command: hold
     max_push: float = field(default=6.0, metadata=bound(0, lo_open=True, unit="rad/s"))  # largest |dq| of one push
+    max_force: float = field(default=40.0, metadata=bound(0, lo_open=True, unit="N"))  # largest force push at the hand
+    max_force_s: float = field(default=2.0, metadata=bound(0, lo_open=True, unit="s"))  # its longest duration
 
 
 @dataclass

@@ -49,7 +49,8 @@ EXECUTE = codec.Schema(required={"cmd": codec.Array((None, 10))},
 FK = codec.Schema(required={"q": codec.Any_()})
 RESET = codec.Schema(optional={"q": codec.Array((5,))})
 STATE = codec.Schema()
-PUSH = codec.Schema(required={"dq": codec.Array((5,))})
+PUSH = codec.Schema(optional={"dq": codec.Array((5,)), "force": codec.Array((3,)),
+                              "duration_s": codec.Scalar(float, lo=0.0, lo_open=True)})
 COMMAND = codec.Schema(required={"q": codec.Array((5,)), "qd": codec.Array((5,))},
                        optional={"seq": codec.Scalar(int), "from": codec.Array((10,))})
 
@@ -141,12 +142,22 @@ class SimService(Service):
             self._publish_step()
 
     def push(self, req: dict[str, Any]) -> dict[str, Any]:
-        self.streamer.push(req["dq"])
+        """{dq (5,)}: a joint-velocity impulse now; {force (3,) N, duration_s}: a force on the hand
+        (chest frame) for that long."""
+        if ("dq" in req) == ("force" in req):
+            raise codec.MessageError("dq", "give dq (5,) rad/s, or force (3,) N with duration_s, not both or neither")
+        if "dq" in req:
+            self.streamer.push(req["dq"])
+        else:
+            if "duration_s" not in req:
+                raise codec.MessageError("duration_s", "a force push needs duration_s (s)")
+            self.streamer.push_force(req["force"], req["duration_s"])
         return dict(pushes=self.streamer.pushes)
 
     # -- batch queries -------------------------------------------------------------------------
     def execute(self, req: dict[str, Any]) -> dict[str, Any]:
         with self.lock:
+            self.streamer.resync()  # a force push still acting must not act on a batch execute
             try:
                 return self._execute(req)
             finally:

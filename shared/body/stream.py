@@ -56,6 +56,11 @@ class SimStream:
         self.since_fresh = 0  # control steps since the last fresh command
         self.holding = True
         self.pushes = 0
+        self._force = np.zeros(3)  # N, chest (world) frame, at the hand's body
+        self.force_steps = 0  # control steps the force still acts
+        # control steps stepped whatever the arm's speed: a force holds the arm still but away from
+        # its command, where "at rest" would stop time for it (the force's steps and 2 s after)
+        self.physics_steps = 0
         self.resync()
 
     def resync(self) -> None:
@@ -66,6 +71,8 @@ class SimStream:
             self._in_force = np.concatenate([np.clip(s.q, _LIM[:, 0], _LIM[:, 1]), np.zeros(N_J)])
             self.holding, self._pending = True, None
             self.since_fresh = self.conf.watchdog_steps
+            self.force_steps = self.physics_steps = 0
+            self._apply_force(np.zeros(3))
 
     @property
     def in_force(self) -> np.ndarray:
@@ -106,6 +113,30 @@ class SimStream:
             self.sim.data.qvel[:N_J] += dq
             self.pushes += 1
 
+    def push_force(self, force: Any, duration_s: float) -> None:
+        """Push the hand with ``force`` (3,) N (chest frame, which is the sim's world frame) for
+        ``duration_s`` s from the next control step on, a whole number of steps (at least one)."""
+        force = np.asarray(force, np.float64)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise CommandError("force", f"force is (3,) N, finite; got shape {force.shape}")
+        if float(np.linalg.norm(force)) > self.conf.max_force:
+            raise CommandError("force", f"|force| {np.linalg.norm(force):.3g} N is above stream.max_force "
+                                        f"({self.conf.max_force} N)")
+        duration_s = float(duration_s)
+        if not (0 < duration_s <= self.conf.max_force_s):
+            raise CommandError("duration_s", f"duration_s lies in (0, {self.conf.max_force_s}] s (stream.max_force_s); "
+                                             f"got {duration_s:g}")
+        with self.lock:
+            self._force = force
+            self.force_steps = max(1, int(round(duration_s / self.sim.dt)))
+            self.physics_steps = self.force_steps + int(round(2.0 / self.sim.dt))
+            self.pushes += 1
+
+    def _apply_force(self, force: np.ndarray) -> None:
+        m = self.sim.model
+        body = int(m.site_bodyid[m.site("hand").id])
+        self.sim.data.xfrc_applied[body, :3] = force
+
     # -- one control step ----------------------------------------------------------------------
     def step(self) -> dict[str, Any]:
         """Advance one control step under the newest command (or the watchdog's hold); return the
@@ -136,7 +167,11 @@ class SimStream:
                     cmd = np.vstack([self._in_force, np.r_[self._in_force[:N_J], np.zeros(N_J)]])
             self.steps += 1
             d = self.sim.data
-            if self.holding and np.max(np.abs(d.qvel[:N_J])) < REST_QD and np.array_equal(cmd[0], cmd[1]):
+            self._apply_force(self._force if self.force_steps > 0 else np.zeros(3))
+            stepped = self.physics_steps > 0
+            self.force_steps, self.physics_steps = max(0, self.force_steps - 1), max(0, self.physics_steps - 1)
+            if (not stepped and self.holding and np.max(np.abs(d.qvel[:N_J])) < REST_QD
+                    and np.array_equal(cmd[0], cmd[1])):
                 # at rest under the hold: stepping would not move it (the arm drifts < 1e-6 rad),
                 # so time passes without physics, and batch executes and state queries between
                 # streams see the arm exactly as they left it
@@ -151,4 +186,4 @@ class SimStream:
             return dict(t=float(d.time), k=self.steps, q=a[features.Q].copy(), qd=a[features.QD].copy(),
                         hand=np.array(hand, np.float64), hand_head=a[features.VISION].copy(), a=np.array(a, np.float64),
                         cmd_seq=self.seq_applied, holding=self.holding, rejected=self.rejected,
-                        rejected_count=self.rejected_count, pushes=self.pushes)
+                        rejected_count=self.rejected_count, pushes=self.pushes, force_steps=self.force_steps)

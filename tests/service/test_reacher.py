@@ -165,6 +165,31 @@ def test_a_push_from_outside_is_absorbed(stack):
         sts.close()
 
 
+def test_a_force_on_the_hand_from_outside_is_absorbed(stack):
+    """push {force, duration_s}: 30 N down on the hand for half a second mid-reach, on the
+    real-time sim (on the lockstep one half a second of force would be over in a few ms of the
+    client's time, and it acts per control step either way); the reach still arrives."""
+    sts = Statuses(stack["session"])
+    try:
+        s0, g1, _, _ = stack["pairs"][3]
+        call(stack["session"], keys.sim(1, "reset"), {"q": stack["qs"][s0]})
+        n = call(stack["session"], keys.REACHER_GOAL, {"target": np.asarray(g1), "sim": 1})["reach"]
+        sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+        out = call(stack["session"], keys.sim(1, "push"), {"force": [0.0, 0.0, -30.0], "duration_s": 0.5})
+        assert out["pushes"] >= 1
+        end = sts.end(n)
+        assert end["phase"] == "arrived", end
+        assert np.linalg.norm(_hand(stack, 1) - g1) < 0.02
+        for bad, field in (({"force": [0.0, 0.0, -1e4], "duration_s": 0.5}, "force"),
+                           ({"force": [0.0, 0.0, -1.0]}, "duration_s"),
+                           ({"force": [0.0, 0.0, -1.0], "duration_s": 0.5, "dq": [0.0] * 5}, "dq")):
+            with pytest.raises(codec.RemoteError) as e:
+                call(stack["session"], keys.sim(1, "push"), bad)
+            assert e.value.field == field, (bad, e.value)
+    finally:
+        sts.close()
+
+
 def test_watchdog_on_the_realtime_clock_holds_a_silent_client(stack):
     """A client streams 10 commands to sim 1 (real time) and goes silent: the sim holds the arm
     still (state ``holding``), the hand moves < 1 mm over the next second."""

@@ -82,6 +82,26 @@ def test_a_push_moves_the_arm_and_the_hold_brings_it_back(stream):
         stream.push(np.r_[100.0, 0, 0, 0, 0])
 
 
+def test_a_force_on_the_hand_moves_it_while_it_acts_and_the_hold_brings_it_back(stream):
+    """20 N along the chest's -z for 0.5 s (10 steps): the hand goes down while it acts (the
+    servo resists, it does not win at once), then comes back within a few mm once it stops."""
+    before = stream.step()["hand"]
+    stream.push_force([0.0, 0.0, -20.0], 0.5)
+    lows = []
+    for _ in range(10):
+        st = stream.step()
+        lows.append(st["hand"][2])
+    assert st["force_steps"] == 0 and min(lows) < before[2] - 0.005, (before, min(lows))
+    for _ in range(40):
+        st = stream.step()
+    assert np.linalg.norm(st["hand"] - before) < 0.005 and st["pushes"] == 1
+    assert not np.any(stream.sim.data.xfrc_applied)  # nothing left acting
+    for bad, dur, what in (([0, 0, 1000.0], 0.5, "max_force"), ([0, 0, 1.0], 0.0, "duration_s"),
+                           ([0, 0, 1.0], 99.0, "max_force_s"), ([0, np.nan, 1.0], 0.5, "force")):
+        with pytest.raises(CommandError, match=what):
+            stream.push_force(bad, dur)
+
+
 def test_two_streams_on_the_same_commands_agree_to_the_bit():
     """The lockstep clock's promise: the same commands give the same states."""
     runs = []
