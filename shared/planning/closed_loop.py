@@ -241,16 +241,20 @@ class ClosedLoopReacher:
             self._tree = cKDTree(np.asarray(x, np.float64))
         return self._tree
 
-    def _nearest_active(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def _near(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, rows into model.connected) of the 64k connected neurons nearest x."""
+        d, i = self._connected_tree().query(x, k=min(64 * k, len(self._active_row)))
+        return np.atleast_1d(d), np.atleast_1d(i)
+
+    def _nearest_active(self, x: np.ndarray, k: int,
+                        near: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(distances, neurons) of the k active neurons nearest x, nearest first, found among the
         64k nearest connected neurons (the tree every goal shares): exact, and no tree to build
         per goal; when fewer than k of those are active, the active neurons' own tree. On the
         eight-start model (a goal activates ~9 % of the map) the start states of 40 reaches found
         k = 16 among the 4k nearest in 42 %, 16k 95 %, 64k 100 % (0.42 ms a query; building the
-        active neurons' tree took ~15-20 ms)."""
-        n = len(self._active_row)
-        d, i = self._connected_tree().query(x, k=min(64 * k, n))
-        d, i = np.atleast_1d(d), np.atleast_1d(i)
+        active neurons' tree took ~15-20 ms). ``near``: ``_near(x, k)`` when the caller has it."""
+        d, i = near if near is not None else self._near(x, k)
         on = self._active_row[i]
         if int(on.sum()) >= k:
             return d[on][:k], self.p.model.connected[i[on][:k]]
@@ -282,11 +286,14 @@ class ClosedLoopReacher:
         neuron) - (distance of the nearest connected one): how far the goal's activity is from
         covering the sensed state. Without a goal: the nearest connected neuron, gap 0."""
         x = self._sensed(a)
-        d_all, k_all = self._connected_tree().query(x)
-        nearest = int(self.p.model.connected[int(k_all)])
         if not self.active.size or not self.loop.has_goal:
+            _, k_all = self._connected_tree().query(x)
+            nearest = int(self.p.model.connected[int(k_all)])
             return nearest, 0.0, nearest
-        d, cand = self._nearest_active(x, min(self.readout_k, self.active.size))
+        k = min(self.readout_k, self.active.size)
+        near = self._near(x, k)  # one query: its first is the nearest connected neuron
+        d_all, nearest = float(near[0][0]), int(self.p.model.connected[int(near[1][0])])
+        d, cand = self._nearest_active(x, k, near)
         if self.readout_radius is not None:
             cand = cand[d <= d[0] + self.readout_radius]
         return int(cand[int(np.argmin(self.loop.wave_of(cand)))]), float(d[0] - d_all), nearest
