@@ -240,11 +240,8 @@ class Recorder:
                 self.rec.log(path, rr.LineStrips3D([np.stack([a, b]).astype(np.float32)], radii=[o.radius],
                                                    colors=[red]))
         if inhibited is not None and model is not None:
-            idx = np.flatnonzero(inhibited)
-            if idx.size > self.plan_points:
-                idx = idx[_key(idx) < self.plan_points / idx.size]
-            rows, ok = _rows(model.connected, idx)
-            self.rec.log("world/map/inhibited", rr.Points3D(np.asarray(model.hand[rows[ok]], np.float32),
+            rows, _ = sample_rows(model.connected, np.flatnonzero(inhibited), self.plan_points)
+            self.rec.log("world/map/inhibited", rr.Points3D(np.asarray(model.hand[rows], np.float32),
                                                             colors=[(120, 20, 20, 200)], radii=0.003))
 
     def executed(self, hand: np.ndarray, plan: int | None = None) -> None:
@@ -311,6 +308,25 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
     lb = [np.log10(b) for _, _, b in frames]
     lo, hi = min(float(x.min()) for x in lb), max(float(x.max()) for x in lb)
     return [(s, r, _unit(x, lo, hi), b) for (s, r, b), x in zip(frames, lb)]
+
+
+def sample_rows(connected: np.ndarray, neurons: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows into model.connected / model.hand of at most about ``n_points`` of ``neurons`` (k,):
+    the same hash subsample every time (a neuron shown once stays shown), connected ones only;
+    and the mask over ``neurons`` of those kept."""
+    neurons = np.asarray(neurons, np.int64)
+    keep = np.ones(neurons.size, bool)
+    if neurons.size > n_points:
+        keep = _key(neurons) < n_points / neurons.size
+    rows, ok = _rows(connected, neurons)
+    keep &= ok
+    return rows[keep], keep
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """v scaled to [0, 1] over its own range (all ones when it has none)."""
+    v = np.asarray(v, np.float64)
+    return _unit(v, float(v.min()), float(v.max())) if v.size else v
 
 
 def _rows(connected: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

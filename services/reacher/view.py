@@ -66,14 +66,10 @@ class LiveView:
             self.rec.time("reach", reach)
 
     def _front(self, model: Any, neurons: np.ndarray, waves: np.ndarray, k: int, reach: int) -> None:
-        neurons, waves = np.asarray(neurons, np.int64), np.asarray(waves, np.float64)
-        if neurons.size > self.rec.plan_points:
-            keep = viz._key(neurons) < self.rec.plan_points / neurons.size
-            neurons, waves = neurons[keep], waves[keep]
-        rows, ok = viz._rows(model.connected, neurons)
-        hands = np.asarray(model.hand[rows[ok]], np.float32)
-        w = waves[ok]
-        colors = viz.colormap(1.0 - viz._unit(w, float(w.min()), float(w.max()))) if w.size else None
+        rows, keep = viz.sample_rows(model.connected, neurons, self.rec.plan_points)
+        hands = np.asarray(model.hand[rows], np.float32)
+        w = np.asarray(waves, np.float64)[keep]
+        colors = viz.colormap(1.0 - viz.unit(w)) if w.size else None  # early waves red
         self._time(k, reach)
         self.rec.rec.log("world/live/front", self.rec.rr.Points3D(hands, colors=colors, radii=0.003))
 
