@@ -236,7 +236,6 @@ def main() -> int:
                                      after=after(lsts, lend)))
                 print(f"pair {i + 1}/{len(pairs)} ({time.perf_counter() - t0:.0f} s)", flush=True)
             # the real-time clock: reaches on sim 1 until rt_steps control steps have passed
-            st0 = call(session, keys.sim(1, "state"))
             missed0 = None
             states: list[dict] = []
             sub = session.declare_subscriber(keys.sim(1, "state"),
@@ -255,7 +254,6 @@ def main() -> int:
             rt_steps = states[-1]["k"] - states[0]["k"]
             rt_missed = states[-1]["missed"] - (missed0 or 0)
             rt_wall = time.perf_counter() - t_rt
-            del st0
     finally:
         procs.stop_all()
 

@@ -88,7 +88,6 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
                       progress: Callable[[str], None] | None) -> dict[str, Any]:
     """[correct]'s choice (module docstring); the record also gives each trial's median and share
     within 1 cm."""
-    from reach.shared.planning.corrections import Corrector
     grid = dict(tuning.CORRECT_GRID if grid is None else grid)
     moves = []  # (target, final joints, final hand) of each planned, executed main move
     for k in range(val.n_episodes):

@@ -61,6 +61,7 @@ class SimStream:
         # control steps stepped whatever the arm's speed: a force holds the arm still but away from
         # its command, where "at rest" would stop time for it (the force's steps and 2 s after)
         self.physics_steps = 0
+        self._body_of: tuple[Any, int] = (None, 0)  # (model, the hand's body in it)
         self.resync()
 
     def resync(self) -> None:
@@ -133,9 +134,10 @@ class SimStream:
             self.pushes += 1
 
     def _apply_force(self, force: np.ndarray) -> None:
-        m = self.sim.model
-        body = int(m.site_bodyid[m.site("hand").id])
-        self.sim.data.xfrc_applied[body, :3] = force
+        m = self.sim.model  # a scene's model is another one: the hand's body looked up once per model
+        if self._body_of[0] is not m:
+            self._body_of = (m, int(m.site_bodyid[m.site("hand").id]))
+        self.sim.data.xfrc_applied[self._body_of[1], :3] = force
 
     # -- one control step ----------------------------------------------------------------------
     def step(self) -> dict[str, Any]:
