@@ -35,7 +35,6 @@ def main() -> int:
     from reach.services.common.zenoh_io import call, open_session, wait_alive
     from reach.shared import config
     from reach.shared.wire import keys
-    plan = {"goal": {"target": [0.45, 0.35, 0.084]}, "start": {"joints": [0.3, -0.3, 0.2, 0.8, 0.3]}, "record": False}
     tmp = Path(tempfile.mkdtemp(prefix="reach-learner-kill-"))
     procs = Procs(tmp, free_port())
     home = procs.tmp / "home"
@@ -48,21 +47,15 @@ def main() -> int:
         with open_session(config.load(None, procs.sets), connect_timeout_ms=10000) as s:
             wait_alive(s, [("planner", "0"), ("learner", "0")], timeout=120)
             for i in range(args.kills):
-                k = F.kill_while_writing(s, procs.procs["learner"].pid, home)
-                procs.procs.pop("learner").wait(timeout=10)
+                c = F.cycle(s, procs, home)
+                k = c.kill
                 kills.append(k)
                 left += bool(k.partial)
-                try:
-                    versions = F.whole(home)
-                except AssertionError as e:
-                    print(e)
-                    torn += 1
-                    versions = []
-                if k.current_after in versions and call(s, keys.PLANNER_PLAN, plan, timeout=30)["model"] in versions:
-                    served += 1
-                procs.start("learner", "reach.services.learner")
-                wait_alive(s, [("learner", "0")], timeout=120)
-                cleared += not store.partial_models(home)
+                if c.torn:
+                    print(c.torn)
+                torn += c.torn is not None
+                served += c.served
+                cleared += c.cleared
                 print(f"kill {i + 1}: {'mid-write' if k.hit else 'after the write'}, left {k.partial or 'nothing'}, "
                       f"CURRENT {k.current_before} -> {k.current_after}", flush=True)
             out = call(s, keys.LEARNER_TRAIN, F.TRAIN, timeout=600)

@@ -1,6 +1,7 @@
 """The learner SIGKILLed while it writes a model (issue 15, faults), shared by
 tests/service/test_learner_kill.py (3 kills) and benchmarks/campaign_learner_kill.py (10).
 
+``cycle`` is one round of both: a kill (``kill_while_writing``), the checks, a new learner.
 ``kill_while_writing`` sends a train request, watches the models folder for the write's
 temporary folder (models/.<version>.*, made just before the arrays are written and renamed into
 place) and SIGKILLs the learner the moment it appears; a kill that came too late (the model
@@ -23,6 +24,7 @@ from reach.services.common import store
 from reach.shared.wire import codec, keys
 
 TRAIN = {"set": ["ae.max_updates=300"]}
+PLAN = {"goal": {"target": [0.45, 0.35, 0.084]}, "start": {"joints": [0.3, -0.3, 0.2, 0.8, 0.3]}, "record": False}
 
 
 @dataclass
@@ -64,3 +66,29 @@ def whole(home: Path) -> list[str]:
         store.load_model(home, d.name)
         out.append(d.name)
     return out
+
+
+@dataclass
+class Cycle:
+    kill: Kill
+    torn: str | None  # what ``whole`` found torn, None: every stored model whole
+    served: bool  # CURRENT, the planner's status and its plan all on a whole model
+    cleared: bool  # the new learner removed the write's leftovers
+
+
+def cycle(session: Any, procs: Any, home: Path, timeout: float = 120.0) -> Cycle:
+    """Kill the learner of ``procs`` (conftest.Procs) mid-write, check the store and the planner,
+    start a new learner as supervisord would and check it cleared the leftovers."""
+    from reach.services.common.zenoh_io import call, wait_alive
+    k = kill_while_writing(session, procs.procs["learner"].pid, home)
+    procs.procs.pop("learner").wait(timeout=10)
+    try:
+        versions, torn = whole(home), None
+    except AssertionError as e:
+        versions, torn = [], str(e)
+    served = (k.current_after in versions
+              and call(session, keys.PLANNER_STATUS, {}, timeout=30)["model"] in versions
+              and call(session, keys.PLANNER_PLAN, PLAN, timeout=30)["model"] in versions)
+    procs.start("learner", "reach.services.learner")
+    wait_alive(session, [("learner", "0")], timeout=timeout)
+    return Cycle(k, torn, served, not store.partial_models(home))

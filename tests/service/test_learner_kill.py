@@ -13,7 +13,6 @@ from reach.services.common.zenoh_io import call, open_session, wait_alive
 from reach.shared import config
 from reach.shared.wire import keys
 
-PLAN = {"goal": {"target": [0.45, 0.35, 0.084]}, "start": {"joints": [0.3, -0.3, 0.2, 0.8, 0.3]}, "record": False}
 
 
 def test_a_learner_killed_while_writing_leaves_no_torn_model(tmp_path, tiny_models):
@@ -28,16 +27,11 @@ def test_a_learner_killed_while_writing_leaves_no_torn_model(tmp_path, tiny_mode
             wait_alive(s, [("planner", "0"), ("learner", "0")], timeout=90)
             hits = 0
             for _ in range(3):
-                k = F.kill_while_writing(s, procs.procs["learner"].pid, home)
-                procs.procs.pop("learner").wait(timeout=10)
-                hits += k.hit
-                versions = F.whole(home)  # every stored model whole
-                assert k.current_after in versions  # CURRENT names a whole model, the old one or a new
-                assert call(s, keys.PLANNER_STATUS, {}, timeout=30)["model"] in versions
-                assert call(s, keys.PLANNER_PLAN, PLAN, timeout=30)["model"] in versions
-                procs.start("learner", "reach.services.learner")  # as supervisord would
-                wait_alive(s, [("learner", "0")], timeout=90)
-                assert store.partial_models(home) == []  # the new learner cleared the leftovers
+                c = F.cycle(s, procs, home, timeout=90)
+                hits += c.kill.hit
+                assert c.torn is None, c.torn  # every stored model whole
+                assert c.served  # CURRENT, the planner's status and plan on a whole model, old or new
+                assert c.cleared  # the new learner cleared the leftovers
             assert hits >= 1, "no kill came while a model was being written"
             out = call(s, keys.LEARNER_TRAIN, F.TRAIN, timeout=300)
             assert out["version"] in F.whole(home) and store.current_version(home) == out["version"]
