@@ -53,7 +53,9 @@ def test_services_reconnect_after_the_router_restarts(tmp_path, tiny_models):
             sub = s.declare_subscriber(keys.BABBLER_PROGRESS, lambda _: started.set())
             threading.Thread(target=lambda: _quiet(call, s, keys.BABBLER_RUN, RUN, 600), daemon=True).start()
             assert started.wait(60), "the run did not start"
-            procs.kill("router", signal.SIGKILL)  # mid-run
+            procs.kill("router", signal.SIGKILL)  # mid-run: not all of it is on disk yet
+            stored = len(list((home / "data" / RunParams("train", 60, 8, 41).name() / "episodes").glob("ep-*.npz")))
+            assert stored < RUN["episodes"], "the run was over before the router went"
             time.sleep(2.0)
             procs.start("router", "reach.services.router")
             # the same request again: it resumes the run if it still goes on, or returns the stored dataset

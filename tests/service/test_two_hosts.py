@@ -103,6 +103,8 @@ def test_a_babbling_run_across_two_hosts_survives_the_link_going_down(tmp_path, 
             line = client.stdout.readline().strip()
             assert line == "started", line + client.stderr.read()[-3000:]
             ip("-n", h["a"], "link", "set", h["dev_a"], "down")  # the link between the hosts, 2 s
+            eps = tmp_path / "home" / "data" / RunParams("train", 48, 8, 61).name() / "episodes"
+            assert len(list(eps.glob("ep-*.npz"))) < RUN["episodes"], "the run was over before the link went"
             time.sleep(2.0)
             ip("-n", h["a"], "link", "set", h["dev_a"], "up")
             out, err = client.communicate(timeout=600)
