@@ -246,6 +246,10 @@ class PlanConf:
     reach_tolerance: float = field(default=0.03, metadata=bound(1e-4, 1.0, unit="m"))
     start_group: int = field(default=16, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
     start_fallback: int = field(default=64, metadata=bound(1, 1000))  # no path from those: the nearest reachable of start_group x this
+    # default mode, still no path (a start no bundle leaves): move straight to the reachable
+    # neuron nearest in decoded joints, at most entry_max_rad on any joint (shared/planning/entry.py)
+    entry: Literal["none", "nearest"] = "nearest"
+    entry_max_rad: float = field(default=1.0, metadata=bound(0.0, 10.0, unit="rad"))
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)

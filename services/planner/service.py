@@ -11,7 +11,8 @@
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]
                               [, submovements, main_distance_m: with corrections]
-                              [, n_inhibited with obstacles; contacts, contact_links when also executed]}
+                              [, n_inhibited with obstacles; contacts, contact_links when also executed]
+                              [, entry_rad: the plan entered the map by a direct move this large (plan.entry)]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
 With ``corrections`` > 0 and ``execute``, the executed move is followed by up to that many corrective
 submovements planned from the map on the hand error the sim reports (shared/planning/corrections.py,
@@ -187,6 +188,8 @@ class PlannerService(Service):
                    commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
                    timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
                    mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
+        if rp.entry_rad is not None:  # entered the map by a direct move (plan.entry)
+            out["entry_rad"] = float(rp.entry_rad)
         if scene is not None:
             out["n_inhibited"] = 0 if rp.inhibited is None else int(rp.inhibited.sum())
         if req.get("execute"):

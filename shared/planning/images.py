@@ -15,17 +15,24 @@ class StartImage:
     """Where a plan starts: neurons (k,) int64, in order of preference (nearest the sensed state
     first); a single neuron is the paper's start. A mode decides how it uses a longer image
     (default mode: spreading stops at the first wave that reaches any of the first
-    plan.start_group of them)."""
+    plan.start_group of them).
+
+    q: (5,) rad, the sensed joint positions the image was made of (None: not known), for a mode
+    that enters the map by a direct move when no path leaves the image (shared/planning/entry.py).
+    """
 
     neurons: np.ndarray
+    q: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "neurons", as_idx(self.neurons))
+        if self.q is not None:
+            object.__setattr__(self, "q", np.asarray(self.q, np.float64).ravel())
 
     @classmethod
-    def of(cls, neurons: int | np.ndarray) -> "StartImage":
-        """A start image from a neuron index or indices (k,)."""
-        return cls(neurons=neurons)
+    def of(cls, neurons: int | np.ndarray, q: np.ndarray | None = None) -> "StartImage":
+        """A start image from a neuron index or indices (k,) (and the sensed joints q (5,) rad)."""
+        return cls(neurons=neurons, q=q)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -49,7 +49,7 @@ def start_image(start: StartImage, inhibited: np.ndarray) -> StartImage:
     if keep.size == 0:
         raise BadRequest("obstacles: every neuron of the start image predicts the hand inside an obstacle "
                          "(grown by the margin): the map puts the start inside it", field="obstacles")
-    return StartImage.of(keep)
+    return StartImage.of(keep, start.q)
 
 
 def goal_image(goal: GoalImage, inhibited: np.ndarray) -> GoalImage:

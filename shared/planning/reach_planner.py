@@ -65,6 +65,7 @@ class ReachPlan:
     timing_ms: dict[str, float] = field(default_factory=dict)
     result: PlanResult | None = None
     inhibited: np.ndarray | None = None  # (N,) bool the neurons the scene inhibited (None: no scene)
+    entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
 
 
 def rest_state(q: np.ndarray) -> np.ndarray:
@@ -91,6 +92,7 @@ class ReachPlanner:
         # the start image lives on the measured joint positions (normalised like the model does)
         lo, hi = model.norm_lo[features.Q], model.norm_hi[features.Q]
         self._q_scale = (lo, np.where(hi > lo, hi - lo, 1.0))
+        self.q_span = self._q_scale[1]  # (5,) rad, each joint's range in the model (entry distances)
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
@@ -220,4 +222,4 @@ class ReachPlanner:
                          goal_neurons=goal.neurons, mode=conf.mode,
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                                         total=1e3 * (t3 - t0)), result=res,
-                         inhibited=mask)
+                         inhibited=mask, entry_rad=res.entry_rad)

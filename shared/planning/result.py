@@ -32,6 +32,8 @@ class PlanResult:
     beta_trace: when recorded, (step, idx (k,) int64, beta (k,) float64) per step (faithful: the
         non-zero beta after each step's updates; default: the neurons activated by each wave).
     timing: seconds, {"setup", "spread", "walk", "total"}.
+    entry_rad: the plan entered the map by a direct move from the sensed joints to its first
+        neuron (shared/planning/entry.py): that move's largest joint change, rad; None: it did not.
     """
 
     reached: bool
@@ -45,3 +47,4 @@ class PlanResult:
     touched: int = 0
     beta_trace: list[tuple[int, np.ndarray, np.ndarray]] = field(default_factory=list)
     timing: dict[str, float] = field(default_factory=dict)
+    entry_rad: float | None = None

@@ -20,7 +20,8 @@ HAND_TYPED = codec.Schema(optional={
     "smooth_sigma": codec.Scalar(float, lo=0.0)})
 # fields added since, with what the planner's wire accepts for them
 ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
-         "mode": codec.Scalar(str, ("default", "faithful", "faithful-group"))}
+         "mode": codec.Scalar(str, ("default", "faithful", "faithful-group")),
+         "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0)}
 
 
 def test_derived_schema_is_the_hand_typed_one():

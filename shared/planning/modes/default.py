@@ -17,8 +17,9 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from reach.shared.body import features
 from reach.shared.config import PlanConf
-from reach.shared.planning import goals
+from reach.shared.planning import entry, goals
 from reach.shared.planning.graph import PlanGraph, as_graph
 from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes.base import Mode
@@ -147,7 +148,8 @@ class DefaultMode(Mode):
         return plan_default(graph, start, goal, conf, scratch, record)
 
     def start_image(self, planner, conf, joints, state) -> StartImage:
-        return StartImage.of(planner.start_group(joints, state, conf.start_group * conf.start_fallback))
+        q = np.asarray(joints if joints is not None else np.asarray(state)[features.Q], np.float64)
+        return StartImage.of(planner.start_group(joints, state, conf.start_group * conf.start_fallback), q)
 
     def goal_image(self, planner, target, radius, conf) -> GoalImage:
         idx, seeds = goals.target_goal(planner.model, target, radius, conf.goal_seed_waves, planner.tree_hand)
@@ -159,10 +161,28 @@ class DefaultMode(Mode):
     def replan(self, planner, result, start, goal, conf, scratch, record):
         """No path from a target's image of completion: widen it to everything within
         reach_tolerance, graded at the same waves per metre (held-out off-arc goals often have
-        no path from the narrow group, see docs/measurements/planning.md)."""
-        if result.reason != "no_path" or goal.target is None or conf.goal_radius >= conf.reach_tolerance:
-            return result, goal
-        wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
-            conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
-        goal = planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited)
-        return self.plan(planner.graph, start, goal, wide, scratch, record), goal
+        no path from the narrow group, see docs/measurements/planning.md). Still none (a start
+        that no bundle leaves) and plan.entry = "nearest": enter the map (``enter``)."""
+        if result.reason == "no_path" and goal.target is not None and conf.goal_radius < conf.reach_tolerance:
+            wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
+                conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+            goal = planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited)
+            result = self.plan(planner.graph, start, goal, wide, scratch, record)
+            conf = wide
+        if result.reason in ("no_path", "max_waves") and conf.entry == "nearest" and start.q is not None:
+            result = self.enter(planner, result, start, goal, conf, scratch, record)
+        return result, goal
+
+    def enter(self, planner, result: PlanResult, start: StartImage, goal: GoalImage, conf: PlanConf,
+              scratch: Scratch, record: bool) -> PlanResult:
+        """The plan from the entry neuron (shared/planning/entry.py): the reachable neuron whose
+        decoded joints are nearest the sensed ones; the planner's start prefix (the sensed joints
+        before the first neuron) is the direct move there. ``result`` when none lies within
+        plan.entry_max_rad."""
+        cand = entry.reachable(planner.graph, goal, conf.max_waves, scratch)
+        q_of = planner.model.decoded[planner.row(cand)][:, features.Q]
+        n, move = entry.nearest_entry(start.q, cand, q_of, planner.q_span, conf.entry_max_rad)
+        if n < 0:
+            return result
+        res = self.plan(planner.graph, StartImage.of(n, start.q), goal, conf, scratch, record)
+        return dataclasses.replace(res, entry_rad=move)

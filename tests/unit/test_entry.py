@@ -1,0 +1,77 @@
+"""Entering the map (shared/planning/entry.py, plan.entry): a start pose whose nearest neurons
+are a bundle with no way to the goal (a sink) still reaches, by a direct move to the reachable
+neuron nearest in decoded joints; plan.entry = "none" and plan.entry_max_rad keep the old answer."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from reach.shared.body import features
+from reach.shared.config import PlanConf
+from reach.shared.learning.model import Model
+from reach.shared.planning import entry
+from reach.shared.planning.reach_planner import ReachPlanner
+
+# chain A: 0 -> 1 -> 2 -> 3 (3 predicts the hand at the target); chain B: 4 -> 5, a bundle
+# near the start that leads elsewhere (5 is a sink)
+Q0 = np.array([0.9, 0.7, 0.5, 0.3, 1.0, 1.05])  # rad, joint 0 of each neuron's decoded state
+HAND_X = np.array([0.30, 0.32, 0.34, 0.36, 0.60, 0.62])  # m
+START = np.array([1.02, 0.0, 0.0, 0.0, 0.0])
+TARGET = np.array([0.36, 0.0, 0.0])
+CONF = PlanConf(start_group=1, start_fallback=1, smooth=False, goal_radius=0.005)
+
+
+@pytest.fixture(scope="module")
+def planner() -> ReachPlanner:
+    n = len(Q0)
+    W = np.zeros((n, 3), np.float32)
+    W[:, 1] = 0.1 * np.arange(n)
+    W[:, 0] = np.sqrt(1 - W[:, 1] ** 2)
+    pre, post = [0, 1, 2, 4], [1, 2, 3, 5]
+    B = sp.csr_matrix((np.ones(4, np.float32), (pre, post)), shape=(n, n))
+    decoded = np.zeros((n, features.DIM), np.float32)
+    decoded[:, features.Q.start] = decoded[:, features.CMD_Q.start] = Q0
+    hand = np.zeros((n, 3), np.float32)
+    hand[:, 0] = HAND_X
+    m = Model(version="m-entry", config={}, dataset_checksum="", norm_lo=np.zeros(23), norm_hi=np.ones(23),
+              ae_arch={}, ae_state={}, W=W, res=np.full(n, 0.05), scale=1.0, B=B, clock=0.0,
+              connected=np.arange(n, dtype=np.int64), decoded=decoded, hand=hand)
+    return ReachPlanner(m)
+
+
+def test_a_start_in_a_sink_still_reaches(planner: ReachPlanner) -> None:
+    p = planner.plan(CONF, target=TARGET, start_joints=START)
+    assert p.reached and p.reason == "goal"
+    assert p.neurons.tolist() == [0, 1, 2, 3]  # entered at 0, the reachable neuron nearest in joints
+    assert p.entry_rad == pytest.approx(0.12, abs=1e-6)
+    np.testing.assert_allclose(p.planned_q[0], START)  # the entry move starts at the sensed joints
+    np.testing.assert_allclose(p.commands[0, :5], START, atol=1e-9)
+    np.testing.assert_allclose(p.commands[-1, 0], 0.3, atol=1e-6)
+
+
+def test_without_entry_the_plan_has_no_path(planner: ReachPlanner) -> None:
+    p = planner.plan(dataclasses.replace(CONF, entry="none"), target=TARGET, start_joints=START)
+    assert not p.reached and p.reason == "no_path" and p.entry_rad is None
+
+
+def test_entry_beyond_its_limit_is_refused(planner: ReachPlanner) -> None:
+    p = planner.plan(dataclasses.replace(CONF, entry_max_rad=0.1), target=TARGET, start_joints=START)
+    assert not p.reached and p.reason == "no_path"
+
+
+def test_a_start_the_bundles_leave_makes_no_entry(planner: ReachPlanner) -> None:
+    p = planner.plan(CONF, target=TARGET, start_joints=np.array([0.88, 0, 0, 0, 0]))
+    assert p.reached and p.entry_rad is None and p.neurons.tolist() == [0, 1, 2, 3]
+
+
+def test_nearest_entry_scales_joints_by_their_range() -> None:
+    q_of = np.array([[0.3, 0.0], [0.0, 0.2]])
+    # joint 1's range is a tenth of joint 0's: 0.2 rad on it weighs 2 of joint 0's ranges
+    n, move = entry.nearest_entry(np.zeros(2), np.array([7, 9]), q_of, np.array([1.0, 0.1]), 10.0)
+    assert (n, move) == (7, pytest.approx(0.3))
+    assert entry.nearest_entry(np.zeros(2), np.array([7, 9]), q_of, np.array([1.0, 0.1]), 0.25) == (9, pytest.approx(0.2))
+    assert entry.nearest_entry(np.zeros(2), np.zeros(0, np.int64), q_of[:0], np.ones(2), 1.0) == (-1, float("inf"))
