@@ -317,6 +317,8 @@ class EvalConf:
     lwlr_bandwidth: float = 0.01
     lwlr_choose: bool = True  # choose lwlr_k / lwlr_bandwidth per model on the validation goals
     validation_goals: int = 100  # goals of the validation set (babble.validation_seed)
+    start_jitter_rad: float = field(default=0.05, metadata=bound(0.0, 1.0, unit="rad"))  # jittered starts (start_sets.py)
+    push_rad: float = field(default=0.3, metadata=bound(0.0, 1.0, unit="rad"))  # pushed starts: shoulder joints
 
 
 @dataclass

@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from reach.services.common.store import DatasetStore
-from reach.shared.babbling import babble, task
+from reach.shared.babbling import babble, start_sets, task
 from reach.shared.config import Config, to_dict
 
 log = logging.getLogger("reach.babbler")
@@ -54,7 +54,8 @@ class RunSummary:
 
 
 def starts_for(cfg: Config, p: RunParams) -> np.ndarray:
-    return babble.general_starts(cfg, p.starts) if p.kind == "heldout" else babble.start_poses(cfg, p.starts)
+    held = start_sets.base_kind(p.kind) == "heldout"
+    return babble.general_starts(cfg, p.starts) if held else babble.start_poses(cfg, p.starts)
 
 
 def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any]) -> dict[str, Any]:

@@ -54,6 +54,7 @@ class Experiment:
     train: int = 700
     test: int = 300
     reaches: int | None = None  # per condition, at most (the obstacle experiment); None: every test goal
+    in_all: bool = True  # run by ``all`` (the paper's protocol and E6); else by its name only
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
@@ -65,7 +66,7 @@ class Experiment:
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 (and E5b, eta_D; E8, obstacles) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E5b, eta_D; E8, obstacles; E9, starts off the babbled ones) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -98,13 +99,18 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "
                          "segments where replay cannot", {}, **eight),
+        "E9": Experiment("E9", "Starts anywhere: held-out, jittered and pushed starts (beyond the paper)", 8,
+                         "test_set", ["held-out starts", "jittered starts", "pushed starts"],
+                         ["ae.latent_dim=6", "bundle.phi=3"],
+                         "not in the paper (issue 11): from starts no babbled trajectory began at, the planner "
+                         "enters the map by a direct move to the nearest reachable neuron (plan.entry)", {}, in_all=False, **eight),
         # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
         "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
                          [s.name for s in obstacle_scenes.SCENES],
                          ["ae.latent_dim=6", "bundle.phi=3", f"plan.hand_clearance={obstacle_scenes.HAND_CLEARANCE_M}"],
                          "not in the paper (its closing section): the planner avoids the obstacles the map sees "
                          "at a fraction of the classical pipeline's planning time", {},
-                         reaches=4 if quick else 200, **(dict(train=400, test=60) if quick else
+                         reaches=4 if quick else 200, in_all=False, **(dict(train=400, test=60) if quick else
                                                          dict(train=2400, test=1200))),
     }
 
@@ -264,12 +270,12 @@ class ServiceBackend:
 
 # --- the runner -------------------------------------------------------------------------------
 
-def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
+def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
                   emit: Callable[[dict], None] | None = None, handle: Any = None,
                   validation: Dataset | None = None) -> tuple[list[dict], dict]:
     """Every method on every test goal of one condition; returns (rows, model metrics and the
-    parameters chosen on the validation goals). validation: the goals of babble.validation_seed
+    parameters chosen on the validation goals). q_test: (E, 5) rad, each test episode's start. validation: the goals of babble.validation_seed
     that LWLR's k and bandwidth are chosen on (cfg.eval.lwlr_choose; None: the configured ones)."""
     from reach.shared.body import kinematics
     label = exp.label(cond)
@@ -287,7 +293,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     rows = []
     for k in range(test.n_episodes):
         first = len(rows)
-        target, q0 = test.goal[k], q_test_starts[test.start_id[k]]
+        target, q0 = test.goal[k], q_test[k]
         start_hand = kinematics.fk_hand(q0)
         for mode, method in PLANNER_METHODS:
             conf = dataclasses.replace(cfg.plan, mode=mode)
@@ -379,9 +385,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     _, validation = backend.dataset("test", n_val, exp.starts, cfg.babble.validation_seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
-    for ts in test_sets.for_variable(exp.variable):
+    for ts in test_sets.for_variable(exp.variable, exp.conditions if exp.variable == "test_set" else None):
         _, t = backend.dataset(ts.kind, exp.test, exp.starts, tseed)
-        tests[ts.label] = (t, test_sets.start_poses(cfg, ts, exp.starts))
+        tests[ts.label] = (t, test_sets.episode_starts(cfg, ts, exp.starts, t))
     rows, extra = [], {}
     total = len(exp.conditions)
     handle = None

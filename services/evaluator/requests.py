@@ -40,7 +40,7 @@ def check_condition(cfg: Config, exp: Any, cond: Any, where: str) -> None:
         if not isinstance(cond, int) or not 1 <= cond <= MAX_EPISODES:
             raise codec.MessageError(where, f"{exp.name} varies the training size: an integer in [1, {MAX_EPISODES}]")
     elif exp.variable == "test_set":
-        labels = [ts.label for ts in test_sets.for_variable("test_set")]
+        labels = list(test_sets.SETS)
         if cond not in labels:
             raise codec.MessageError(where, f"{exp.name}: unknown test set {codec.short(repr(cond))}; one of {labels}")
     elif exp.variable == "scene":

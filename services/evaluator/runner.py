@@ -35,8 +35,8 @@ def resolve(names: list[str], quick: bool, sizes: dict | None = None,
 
 def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
-    if names == ["all"]:  # the paper's protocol and E6; the obstacle experiment (E8) runs by its name
-        return {k: e for k, e in exps.items() if e.variable != "scene"}
+    if names == ["all"]:  # the paper's protocol and E6; E8 (obstacles) and E9 (starts) run by their names
+        return {k: e for k, e in exps.items() if e.in_all}
     out = {}
     by_upper = {k.upper(): k for k in exps}  # E3a, E5b: names are case-insensitive
     for n in names:

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reach.shared.babbling import oracle, task
+from reach.shared.babbling import oracle, start_sets, task
 from reach.shared.config import Config
 from reach.shared.errors import BadRequest
 
-KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6 goals
+# heldout: E6 starts; offarc: E6 goals; jittered, pushed: starts off the babbled ones (start_sets.py)
+KINDS = ("train", "test", "heldout", "offarc", "jittered", "pushed")
 
 
 @dataclass
@@ -61,8 +62,9 @@ def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
 def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
                   kind: str = "train") -> list[EpisodeSpec]:
     """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
-    offarc: the oracle (no variation); offarc draws goals a few cm off the arc (E6); the caller
-    passes the held-out ``q_starts`` for heldout.
+    offarc, jittered, pushed: the oracle (no variation); offarc draws goals a few cm off the arc
+    (E6); the caller passes the held-out ``q_starts`` for heldout and jittered; jittered and
+    pushed move each episode's start off its pose (start_sets.py).
 
     Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
     then (train) its via offsets, so the result does not depend on which ids are planned together.
@@ -70,7 +72,7 @@ def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts:
     ids = [int(i) for i in ids]
     rngs = [np.random.default_rng([seed, i]) for i in ids]
     start_ids = np.array([i % len(q_starts) for i in ids], dtype=int)
-    q0 = q_starts[start_ids]
+    q0 = start_sets.perturb(cfg, kind, seed, ids, q_starts[start_ids])
     goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
     q_goal = np.zeros((len(ids), 5))
     pending = np.arange(len(ids))
