@@ -231,7 +231,7 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: Literal["default", "faithful", "faithful-group"] = field(default="default", metadata=meta(label="mode"))
+    mode: Literal["default", "faithful", "faithful-group", "weighted"] = field(default="default", metadata=meta(label="mode"))
     eta_B: float = field(default=0.1, metadata=bound(0.0))
     tau_B: float = field(default=1.0e3, metadata=bound(1e-9, unit="s"))  # > 0
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
@@ -258,6 +258,7 @@ class PlanConf:
     # hand is a body around it (the palm payload reaches ~5 cm from the hand point); no effect
     # without obstacles.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
+    facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 
 @dataclass

@@ -38,7 +38,8 @@ from reach.shared.learning.dataset import Dataset
 log = logging.getLogger("reach.evaluator")
 
 # (plan.mode, method) of the learned planners the evaluator runs on every test goal
-PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"))
+PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"),
+                   ("weighted", "weighted"))
 
 
 @dataclass

@@ -33,6 +33,8 @@ METHOD_NOTE = {
               "the goal's distance from the arc by construction)",
     "corrected": "the planner's move, then corrective submovements planned from the map on the hand error the "
                  "robot sees (a local forward model over the neurons nearest its joints; config [correct])",
+    "weighted": "default mode with weighted spreading: a synapse of weight F passes activity after "
+                "1 + kappa (1 - F / F_max) (plan.facility = kappa), so strong bundles are preferred (issue 11)",
     "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, E8)",
 }
 

@@ -34,7 +34,7 @@ from reach.shared.evaluation import metrics
 #   nn        NN inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
 #   lwlr      LWLR inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
 #   corrected the planner's move, then corrective submovements on the error seen (corrections.py)
-METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected")
+METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected", "weighted")
 
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,

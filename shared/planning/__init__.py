@@ -5,6 +5,8 @@ One concept per module:
   scratch.py      Scratch, ScratchPool: the per-plan arrays (one per concurrent plan)
   eq3.py          eq. 3's explicit and semi-implicit steps
   wavefront.py    the latency-coded wavefront (default mode's spreading)
+  weighted_kernels.py  spreading whose delays carry the weights (weighted mode)
+  entry.py        entering the map from a start no bundle leaves
   competition.py  Alg. 2's competition chi = lambda beta + F[r, n]
   images.py       StartImage, GoalImage
   inhibition.py   obstacles in the map: inhibited neurons
@@ -23,13 +25,13 @@ from reach.shared.planning.eq3 import SCHEMES, spread_step, spread_step_semi_imp
 from reach.shared.planning.graph import PlanGraph, as_graph
 from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.loop import ClosedLoop
-from reach.shared.planning.modes import (MODES, DefaultMode, FaithfulMode, Mode, mode_of, plan, plan_default,
-                                         plan_faithful)
+from reach.shared.planning.modes import (MODES, DefaultMode, FaithfulMode, Mode, WeightedMode, mode_of, plan,
+                                         plan_default, plan_faithful, plan_weighted)
 from reach.shared.planning.result import REASONS, PlanResult, Reason
 from reach.shared.planning.scratch import Scratch, ScratchPool
 from reach.shared.planning.wavefront import Wavefront, path_exists
 
 __all__ = ["choose", "SCHEMES", "spread_step", "spread_step_semi_implicit", "PlanGraph", "as_graph", "GoalImage",
-           "StartImage", "ClosedLoop", "MODES", "DefaultMode", "FaithfulMode", "Mode", "mode_of", "plan",
-           "plan_default", "plan_faithful", "REASONS", "PlanResult", "Reason", "Scratch", "ScratchPool", "Wavefront",
+           "StartImage", "ClosedLoop", "MODES", "DefaultMode", "FaithfulMode", "Mode", "WeightedMode", "mode_of", "plan",
+           "plan_default", "plan_faithful", "plan_weighted", "REASONS", "PlanResult", "Reason", "Scratch", "ScratchPool", "Wavefront",
            "path_exists"]

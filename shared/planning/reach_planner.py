@@ -39,7 +39,7 @@ from reach.shared.learning.model import Model
 from reach.shared.planning import goals, inhibition
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.images import GoalImage, StartImage
-from reach.shared.planning.modes import MODES, mode_of, plan_default
+from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import smooth_path, time_law
@@ -105,7 +105,8 @@ class ReachPlanner:
         if self.movers.size:
             m0 = int(self.movers[0])
             with self.scratch.take() as s:
-                plan_default(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
+                for mode in ("default", "weighted"):
+                    MODES[mode].plan(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus

@@ -30,11 +30,31 @@ class Scratch:
         self.wave = np.full(self.n, -1, np.int32)
         self.fired = np.zeros(self.n, bool)
         self.queue = np.zeros(self.n, np.int32)
+        self._dist: np.ndarray | None = None
+        self._via: np.ndarray | None = None
+
+    @property
+    def dist(self) -> np.ndarray:
+        """(n,) float64 arrival times of weighted mode, inf = not reached (made on first use:
+        the other modes never pay its 8 bytes per neuron)."""
+        if self._dist is None:
+            self._dist = np.full(self.n, np.inf)
+        return self._dist
+
+    @property
+    def via(self) -> np.ndarray:
+        """(n,) int32, weighted mode: the successor a neuron's activity came from, -1 = none."""
+        if self._via is None:
+            self._via = np.full(self.n, -1, np.int32)
+        return self._via
 
     @property
     def clean(self) -> bool:
-        """Whether wave and fired are back to their rest state (O(n): for tests)."""
-        return bool((self.wave == -1).all() and not self.fired.any())
+        """Whether wave, fired (and dist, via once made) are back to their rest state (O(n): for tests)."""
+        rest = bool((self.wave == -1).all() and not self.fired.any())
+        if self._dist is not None:
+            rest = rest and bool(np.isinf(self._dist).all() and (self.via == -1).all())
+        return rest
 
 
 class ScratchPool:

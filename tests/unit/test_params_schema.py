@@ -20,7 +20,8 @@ HAND_TYPED = codec.Schema(optional={
     "smooth_sigma": codec.Scalar(float, lo=0.0)})
 # fields added since, with what the planner's wire accepts for them
 ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
-         "mode": codec.Scalar(str, ("default", "faithful", "faithful-group")),
+         "mode": codec.Scalar(str, ("default", "faithful", "faithful-group", "weighted")),
+         "facility": codec.Scalar(float, lo=0.0, hi=100.0),
          "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0)}
 
 

@@ -54,7 +54,8 @@ def test_score_and_failed_records():
     f = scoring.failed("faithful", "E1", "d=3", 2, np.array([0.2, 0.0, 0.0]), "no learned hand near")
     assert f["reached"] is False and f["distance_m"] is None and f["error"] == "no learned hand near"
     assert set(r) | {"error"} == set(f)
-    assert scoring.METHODS == ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected")
+    assert scoring.METHODS == ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected",
+                               "weighted")
 
 
 def test_test_sets():

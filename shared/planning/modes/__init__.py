@@ -11,6 +11,7 @@ from reach.shared.planning.modes.base import Mode
 from reach.shared.planning.modes.default import DefaultMode, plan_default
 from reach.shared.planning.modes.faithful import FaithfulMode, plan_faithful
 from reach.shared.planning.modes.faithful_group import FaithfulGroupMode
+from reach.shared.planning.modes.weighted import WeightedMode, plan_weighted
 from reach.shared.planning.result import PlanResult
 from reach.shared.planning.scratch import Scratch
 
@@ -18,6 +19,7 @@ MODES: dict[str, Mode] = {
     "default": DefaultMode(),
     "faithful": FaithfulMode(),
     "faithful-group": FaithfulGroupMode(),
+    "weighted": WeightedMode(),
 }
 
 
@@ -35,4 +37,4 @@ def plan(B: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf, scrat
     return mode_of(conf.mode).plan(as_graph(B), start, goal, conf, scratch, record)
 
 
-__all__ = ["MODES", "Mode", "DefaultMode", "FaithfulMode", "FaithfulGroupMode", "mode_of", "plan", "plan_default", "plan_faithful"]
+__all__ = ["MODES", "Mode", "DefaultMode", "FaithfulMode", "FaithfulGroupMode", "WeightedMode", "mode_of", "plan", "plan_default", "plan_faithful", "plan_weighted"]

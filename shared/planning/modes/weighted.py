@@ -1,0 +1,116 @@
+"""Weighted mode: spreading that carries the synapse weights (issue 11: bundles whose weights matter).
+
+In default mode every synapse passes activity in one wave, so a plan is a shortest path in hops
+and the weights only break ties (lambda / (max_waves + 1) = 2.49 > max F = 1: chi = lambda beta + F
+is decided by beta); lnr and fix bundles have the same topology and give the same plans. Here a
+synapse of weight F passes activity after ``1 + kappa (1 - F / F_max)`` time units
+(kappa = plan.facility): a strong, often practised link is an easy move, and activity crosses it
+sooner (the paper's "facility"). A neuron's arrival time t_i is then its cheapest path to the goal
+group under those delays (weighted_kernels.spread, a Dijkstra search over the touched part of the
+map, stopped when the start's arrival is final), and beta_i = 1 - t_i / T (T: the latest time kept).
+
+The walk is Alg. 2's competition on that beta: from r, argmax over the successors n of
+chi = lambda' beta_n + F[r, n] with lambda' = T F_max / kappa, which is argmin of
+t_n + 1 + kappa (1 - F[r, n] / F_max): the successor through which r's activity arrived
+(weighted_kernels.walk follows those arrivals, which also settles exact ties the way the
+spreading did). With kappa = 0 this is default mode's shortest path in hops (ties aside).
+Start and goal images, smoothing, the wider goal and the entry move are default mode's.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from reach.shared.config import PlanConf
+from reach.shared.planning.graph import PlanGraph
+from reach.shared.planning.images import GoalImage, StartImage
+from reach.shared.planning.modes.default import DefaultMode
+from reach.shared.planning.result import PlanResult
+from reach.shared.planning.scratch import Scratch
+from reach.shared.planning.sparse import I64
+
+_NONE_BLOCKED = np.zeros(0, bool)
+
+
+def _kernels():
+    from reach.shared.planning import weighted_kernels
+    return weighted_kernels
+
+
+def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
+                  scratch: Scratch | None = None, record: bool = False) -> PlanResult:
+    """Weighted spreading from the goal group, then the walk along the arrivals (module doc).
+
+    start: one neuron or a start group in order of preference: spreading stops when the first of
+    its first conf.start_group neurons has its final arrival time; when the spreading dies out
+    first, the most preferred of all of them that it reached. goal: the goal group with its seed
+    waves (the time each goal neuron starts firing). conf: facility (kappa), max_waves (the latest
+    arrival kept is max_waves (1 + kappa): the same hop budget as default mode), start_group.
+    record: the arrivals in order, as one trace entry (time, neurons, beta).
+    """
+    t0 = time.perf_counter()
+    if goal.seed_waves is None:
+        raise ValueError("weighted mode needs the goal's seed waves")
+    starts = start.neurons
+    if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
+        raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
+    if scratch is None:
+        scratch = Scratch(g.n)
+    k = _kernels()
+    kappa = float(conf.facility)
+    limit = float(conf.max_waves) * (1.0 + kappa)
+    inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
+    blocked = _NONE_BLOCKED if goal.inhibited is None else np.ascontiguousarray(goal.inhibited, bool)
+    primary = starts[:max(1, int(conf.start_group))]
+    dist, via, mark = scratch.dist, scratch.via, scratch.fired  # fired: the start image's mark here
+    order = np.argsort(goal.seed_waves, kind="stable")
+    seed_idx = goal.neurons[order].astype(I64)
+    seed_t = goal.seed_waves[order].astype(np.float64)
+    P = g.P
+    t1 = time.perf_counter()
+    mark[primary] = True
+    nt = 0
+    try:
+        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, scratch.queue, seed_idx, seed_t, blocked,
+                                 mark, limit, kappa, inv)
+        status = k.STATUS[code]
+        r0 = int(hit)
+        if status != "reached":
+            reached = np.flatnonzero(np.isfinite(dist[starts]))
+            if reached.size:
+                status, r0 = "reached", int(starts[reached[0]])
+        r0 = int(starts[0]) if r0 < 0 else r0
+        t2 = time.perf_counter()
+        if status == "reached":
+            buf = np.empty(nt + 1, I64)
+            n = k.walk(via, r0, buf)
+            path, reason = buf[:n], "goal"
+        else:
+            path, reason = np.array([r0], I64), status
+        trace = []
+        if record and nt:
+            idx = scratch.queue[:nt].astype(I64)
+            trace = [(0, idx, 1.0 - dist[idx] / limit)]
+        t_start = float(dist[r0]) if np.isfinite(dist[r0]) else -1.0
+    finally:
+        mark[primary] = False
+        k.clear(dist, via, scratch.queue, nt)
+    t3 = time.perf_counter()
+    waves = int(np.ceil(t_start)) + 1 if t_start >= 0 else 0
+    moved = len(path) > 1
+    return PlanResult(reached=reason == "goal", neurons=path, steps=len(path) - 1,
+                      first_move_step=0 if moved else -1, first_move_update=waves if moved else -1,
+                      reason=reason, mode="weighted", waves=waves, touched=int(nt), beta_trace=trace,
+                      timing=dict(setup=t1 - t0, spread=t2 - t1, walk=t3 - t2, total=t3 - t0))
+
+
+class WeightedMode(DefaultMode):
+    """Default mode with weighted spreading: the same images, smoothing, wider goal and entry."""
+
+    name = "weighted"
+
+    def plan(self, graph: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
+             scratch: Scratch | None = None, record: bool = False) -> PlanResult:
+        return plan_weighted(graph, start, goal, conf, scratch, record)

@@ -1,0 +1,78 @@
+"""Weighted mode (shared/planning/modes/weighted.py): a synapse's weight sets how soon activity
+passes it, so strong bundles win over weak ones where default mode's hop count cannot tell them
+apart, and a longer path of strong links can beat a shorter one of weak links."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from reach.shared.config import PlanConf
+from reach.shared.planning import GoalImage, StartImage, plan_default, plan_weighted
+from reach.shared.planning.graph import PlanGraph
+from reach.shared.planning.scratch import Scratch
+
+CONF = PlanConf(mode="weighted", facility=1.0, start_group=1)
+
+
+def graph(n: int, edges: list[tuple[int, int, float]]) -> PlanGraph:
+    """B (post x pre as the model stores it: B[r, n] > 0, n fires after r) from (r, n, F)."""
+    r, c, w = zip(*edges)
+    return PlanGraph(sp.csr_matrix((np.array(w, np.float32), (r, c)), shape=(n, n)))
+
+
+def test_the_strong_bundle_wins_where_hops_tie():
+    # s=0 -> a=1 (1.0) -> b=2 (0.34) -> g=5 (1.0); s -> c=3 (0.9) -> d=4 (0.9) -> g (1.0)
+    g = graph(6, [(0, 1, 1.0), (1, 2, 0.34), (2, 5, 1.0), (0, 3, 0.9), (3, 4, 0.9), (4, 5, 1.0)])
+    start, goal = StartImage.of(0), GoalImage.seeded([5])
+    w = plan_weighted(g, start, goal, CONF)
+    d = plan_default(g, start, goal, dataclasses.replace(CONF, mode="default"))
+    assert w.reached and w.neurons.tolist() == [0, 3, 4, 5]  # 3.2 time units against 3.66
+    assert d.reached and d.neurons.tolist() == [0, 1, 2, 5]  # greedy on F at the first step
+
+
+def test_a_longer_path_of_strong_links_beats_a_short_weak_one():
+    # s=0 -> x=1 (0.1) -> g=4; s -> y=2 -> z=3 -> g, all 1.0
+    g = graph(5, [(0, 1, 0.1), (1, 4, 0.1), (0, 2, 1.0), (2, 3, 1.0), (3, 4, 1.0)])
+    start, goal = StartImage.of(0), GoalImage.seeded([4])
+    assert plan_weighted(g, start, goal, CONF).neurons.tolist() == [0, 2, 3, 4]  # 3 against 3.8
+    assert plan_weighted(g, start, goal, dataclasses.replace(CONF, facility=0.0)).neurons.tolist() == [0, 1, 4]
+    assert plan_default(g, start, goal, CONF).neurons.tolist() == [0, 1, 4]
+
+
+def test_seed_times_grade_the_goal_group():
+    # two goal neurons one hop from the start; the one seeded later loses
+    g = graph(3, [(0, 1, 1.0), (0, 2, 1.0)])
+    res = plan_weighted(g, StartImage.of(0), GoalImage.seeded([1, 2], np.array([3, 0])), CONF)
+    assert res.neurons.tolist() == [0, 2]
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_maps_reach_when_a_path_exists_and_leave_the_scratch_clean(seed):
+    rng = np.random.default_rng(seed)
+    n = 60
+    m = sp.random(n, n, density=0.06, random_state=rng, format="csr", dtype=np.float32)
+    m.data = 0.3 + 0.7 * m.data
+    g = PlanGraph(m)
+    s = Scratch(n)
+    blocked = rng.random(n) < 0.1
+    blocked[[0, n - 1]] = False
+    goal = GoalImage(neurons=[n - 1], seed_waves=[0], inhibited=blocked)
+    w = plan_weighted(g, StartImage.of(0), goal, CONF, s)
+    d = plan_default(g, StartImage.of(0), goal, dataclasses.replace(CONF, mode="default"), s)
+    assert s.clean
+    assert w.reached == d.reached  # the same reachability: only the route differs
+    if w.reached:
+        path = w.neurons
+        assert path[0] == 0 and path[-1] == n - 1 and not blocked[path].any()
+        assert all(g.B[a, b] > 0 for a, b in zip(path[:-1], path[1:]))
+        assert len(set(path.tolist())) == len(path)
+        # its time is the least over paths: never more than the default route's
+        def cost(p):
+            return sum(1 + (1 - g.B[a, b] / g.max_weight) for a, b in zip(p[:-1], p[1:]))
+        assert cost(path) <= cost(d.neurons) + 1e-9
+    else:
+        assert w.reason in ("no_path", "max_waves") and w.neurons.tolist() == [0]
