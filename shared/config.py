@@ -175,10 +175,9 @@ class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
     seed: int = 1  # the training babbling
-    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation
-    # goals, the results are reported on the test goals, never looked at while choosing. The plan
-    # defaults were chosen on goals of seed 1001, so 1001 is the validation seed and the test
-    # seed is a fresh one.
+    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation goals, the
+    # results are reported on the test goals, never looked at while choosing. The plan defaults were chosen
+    # on goals of seed 1001, so 1001 is the validation seed and the test seed is a fresh one.
     test_seed: int = 3001
     validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
@@ -186,6 +185,9 @@ class BabbleConf:
     test_goals_one_start: int = 300
     test_goals_per_start: int = 150
     retries: int = 5
+    # how the training episodes start (shared/babbling/strategies.py); chained: chain_length episodes per chain
+    strategy: Literal["paper", "chained", "random-start"] = field(default="paper", metadata=meta(label="strategy"))
+    chain_length: int = field(default=20, metadata=bound(1, 10000, unit="episodes"))
 
 
 @dataclass
@@ -307,8 +309,7 @@ class EvalConf:
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
     off_arc_offsets: tuple[float, ...] = (0.03, -0.03)  # E6: m above/below, inside/outside
     seed: int = 7
-    # LWLR inverse-model baseline (shared/evaluation/inverse_models.py): k nearest babbled
-    # samples, Gaussian width in m
+    # LWLR inverse-model baseline (shared/evaluation/inverse_models.py): k nearest babbled samples, width in m
     lwlr_k: int = 32
     lwlr_bandwidth: float = 0.01
     lwlr_choose: bool = True  # choose lwlr_k / lwlr_bandwidth per model on the validation goals
@@ -461,7 +462,6 @@ def validate(cfg: Config) -> None:
 
 def to_dict(cfg: Config) -> dict[str, Any]:
     """Plain nested dict (tuples as lists), JSON- and msgpack-ready."""
-
     def conv(v: Any) -> Any:
         if isinstance(v, tuple):
             return [conv(x) for x in v]
