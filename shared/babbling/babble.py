@@ -3,7 +3,9 @@
 Episode ``i`` of a run with seed ``s`` depends only on (s, i): its generator is
 ``np.random.default_rng([s, i])``. So a resumed or parallel run produces the same episodes in any
 order, and a second run with the same seed reproduces the data (the sim is deterministic).
-Start poses rotate: episode i starts from start ``i % n_starts`` (300 per start for 2400).
+Start poses rotate: episode i starts from start ``i % n_starts`` (300 per start for 2400). That is
+the ``paper`` strategy; training sets may start otherwise (``babble.strategy``: chained reaches, or
+random starts near the arc), see shared/babbling/strategies.py.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reach.shared.babbling import oracle, task
+from reach.shared.babbling import oracle, strategies, task
 from reach.shared.config import Config
 from reach.shared.errors import BadRequest
 
@@ -23,7 +25,7 @@ KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6
 class EpisodeSpec:
     episode_id: int
     seed: int
-    start_id: int
+    start_id: int  # the babbled start it starts from or derives from (strategies)
     q_start: np.ndarray  # (5,) rad
     goal: np.ndarray  # (3,) m, chest frame
     plan: oracle.OraclePlan
@@ -59,18 +61,26 @@ def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
 
 
 def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
-                  kind: str = "train") -> list[EpisodeSpec]:
+                  kind: str = "train", strategy: str = "paper", chain_length: int | None = None) -> list[EpisodeSpec]:
     """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
     offarc: the oracle (no variation); offarc draws goals a few cm off the arc (E6); the caller
     passes the held-out ``q_starts`` for heldout.
 
     Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
     then (train) its via offsets, so the result does not depend on which ids are planned together.
+    ``strategy`` (train only; chain_length None: babble.chain_length) chooses the starts.
     """
     ids = [int(i) for i in ids]
+    chain_length = cfg.babble.chain_length if chain_length is None else chain_length
+    strategies.check(strategy, chain_length, kind)
+    return strategies.episodes(strategy, cfg, seed, ids, q_starts, chain_length,
+                               lambda b, start_ids, q0: _plan(cfg, seed, b, start_ids, q0, kind))
+
+
+def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.ndarray,
+          kind: str) -> list[EpisodeSpec]:
+    """The specs of episodes ``ids`` from the starts q0 (n, 5) rad (babbled start start_ids (n,))."""
     rngs = [np.random.default_rng([seed, i]) for i in ids]
-    start_ids = np.array([i % len(q_starts) for i in ids], dtype=int)
-    q0 = q_starts[start_ids]
     goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
     q_goal = np.zeros((len(ids), 5))
     pending = np.arange(len(ids))

@@ -1,0 +1,117 @@
+"""Babbling strategies (shared/babbling/strategies.py): paper unchanged, chained reaches that start
+where the previous plan ended, random starts near the arc; all pure functions of (seed, id)."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from reach.shared import config
+from reach.shared.babbling import babble, oracle, strategies
+from reach.shared.body import arm, kinematics
+from reach.shared.errors import BadRequest
+
+CFG = config.Config()
+L = 5  # chain length of these tests (the default, 20, needs longer runs to show a boundary)
+
+# Computed with babble.episode_specs before strategies existed (commit 35e8c92): (seed, ids,
+# n_starts, kind) -> sha256 of every spec's ids, start, goal, q_goal, commands and via offsets.
+PAPER_GOLDEN = {
+    (1, (0, 1, 2, 7, 8, 13, 299), 8, "train"): "303f7588f4d665657ba659c4f22bbb46673e454e3fb81e639da7f237584623b0",
+    (5, (3, 40, 41), 1, "train"): "573408fbd01d0727a1f51d8b2378d5d84669b32527f66f5e37c354832d793ddb",
+    (1, (0, 1, 9), 8, "test"): "78354dc23ef1ba3279f90594009573bbf59985ced024655f384342563f7f9524",
+}
+
+
+@pytest.fixture(scope="module")
+def starts8() -> np.ndarray:
+    return babble.start_poses(CFG, 8)
+
+
+def digest(specs: list[babble.EpisodeSpec]) -> str:
+    h = hashlib.sha256()
+    for s in specs:
+        h.update(f"{s.episode_id}|{s.seed}|{s.start_id};".encode())
+        for a in (s.q_start, s.goal, s.plan.q_goal, s.plan.cmd, s.plan.via):
+            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+    return h.hexdigest()
+
+
+def same(a: babble.EpisodeSpec, b: babble.EpisodeSpec) -> bool:
+    return (a.episode_id == b.episode_id and a.start_id == b.start_id and np.array_equal(a.q_start, b.q_start)
+            and np.array_equal(a.goal, b.goal) and np.array_equal(a.plan.cmd, b.plan.cmd))
+
+
+@pytest.mark.parametrize("key", list(PAPER_GOLDEN))
+def test_paper_specs_unchanged(key):
+    seed, ids, n_starts, kind = key
+    qs = babble.start_poses(CFG, n_starts)
+    assert digest(babble.episode_specs(CFG, seed, list(ids), qs, kind)) == PAPER_GOLDEN[key]
+    assert digest(babble.episode_specs(CFG, seed, list(ids), qs, kind, strategy="paper")) == PAPER_GOLDEN[key]
+
+
+def test_chained_starts_where_the_previous_plan_ended(starts8):
+    n = 4 * L + 2  # four whole chains and the start of a fifth
+    specs = babble.episode_specs(CFG, 1, list(range(n)), starts8, strategy="chained", chain_length=L)
+    for i, s in enumerate(specs):
+        assert s.episode_id == i and s.start_id == (i // L) % 8
+        np.testing.assert_array_equal(s.plan.q_start, s.q_start)
+        if i % L == 0:  # a chain boundary: a babbled start, rotating over the chains
+            np.testing.assert_array_equal(s.q_start, starts8[(i // L) % 8])
+        else:
+            end = strategies.planned_end(specs[i - 1].plan)
+            np.testing.assert_allclose(s.q_start, end, atol=1e-9, rtol=0)
+            np.testing.assert_allclose(end, specs[i - 1].plan.q_goal, atol=1e-9, rtol=0)
+            assert np.linalg.norm(starts8 - s.q_start, axis=1).min() > 1e-6  # really somewhere else
+    # goals and via offsets are paper's: only where the reach starts differs
+    paper = babble.episode_specs(CFG, 1, list(range(n)), starts8)
+    assert all(same(a, b) for a, b in zip(specs[:1], paper[:1]))
+    assert all(np.array_equal(a.goal, b.goal) for a, b in zip(specs, paper))
+
+
+def test_chained_same_specs_in_any_order(starts8):
+    full = babble.episode_specs(CFG, 3, list(range(3 * L)), starts8, strategy="chained", chain_length=L)
+    ids = [13, 2, 7, 0, 14, 9]  # a resumed or parallel run asks for some ids, in any order
+    part = babble.episode_specs(CFG, 3, ids, starts8, strategy="chained", chain_length=L)
+    assert [s.episode_id for s in part] == ids
+    assert all(same(s, full[s.episode_id]) for s in part)
+    for i in ids:  # one at a time, too
+        assert same(babble.episode_specs(CFG, 3, [i], starts8, strategy="chained", chain_length=L)[0], full[i])
+
+
+def test_chains_of_one_are_the_paper(starts8):
+    ids = [0, 1, 2, 7, 8, 13, 299]
+    chained = babble.episode_specs(CFG, 1, ids, starts8, strategy="chained", chain_length=1)
+    assert digest(chained) == PAPER_GOLDEN[(1, tuple(ids), 8, "train")]
+
+
+def test_random_starts_within_limits_near_the_arc_and_new(starts8):
+    ids = list(range(64))
+    specs = babble.episode_specs(CFG, 1, ids, starts8, strategy="random-start")
+    q = np.array([s.q_start for s in specs])
+    assert np.all(q >= arm.LIMITS[:5, 0]) and np.all(q <= arm.LIMITS[:5, 1])
+    assert np.all(q >= oracle.LO - 1e-12) and np.all(q <= oracle.HI + 1e-12)
+    # not a babbled start: the nearest is centimetres of joint motion away
+    assert np.linalg.norm(q[:, None] - starts8[None], axis=-1).min() > 1e-3
+    # the hand within START_SPREAD_M radially and in height around the arc's circle
+    d = kinematics.fk_hand(q) - np.asarray(CFG.task.arc_centre)
+    assert np.all(np.abs(np.hypot(d[:, 0], d[:, 1]) - CFG.task.arc_radius) <= strategies.START_SPREAD_M + 1e-4)
+    assert np.all(np.abs(d[:, 2]) <= strategies.START_SPREAD_M + 1e-4)
+    assert len({s.start_id for s in specs}) == 8  # seeded from every babbled start
+    again = babble.episode_specs(CFG, 1, ids[::-1], starts8, strategy="random-start")[::-1]
+    assert all(same(a, b) for a, b in zip(specs, again))
+    other = babble.episode_specs(CFG, 2, ids[:4], starts8, strategy="random-start")
+    assert not np.allclose(np.array([s.q_start for s in other]), q[:4])
+    for s in specs:
+        np.testing.assert_allclose(s.plan.cmd[0, :5], s.q_start, atol=1e-12)
+
+
+def test_strategies_refused_where_they_do_not_apply(starts8):
+    with pytest.raises(BadRequest) as e:
+        babble.episode_specs(CFG, 1, [0], starts8, kind="test", strategy="chained")
+    assert e.value.field == "strategy"
+    with pytest.raises(BadRequest) as e:
+        babble.episode_specs(CFG, 1, [0], starts8, strategy="zigzag")
+    assert e.value.field == "strategy" and "zigzag" in str(e.value)
