@@ -19,8 +19,8 @@ from typing import Any, Callable
 import numpy as np
 
 from reach.services.common.store import DatasetStore
-from reach.shared.babbling import babble, task
-from reach.shared.config import Config, to_dict
+from reach.shared.babbling import babble, strategies, task
+from reach.shared.config import BabbleConf, Config, to_dict
 
 log = logging.getLogger("reach.babbler")
 
@@ -33,9 +33,35 @@ class RunParams:
     episodes: int
     starts: int
     seed: int
+    strategy: str = "paper"  # babble.strategy: paper | chained | random-start (train only)
+    chain_length: int = BabbleConf().chain_length  # chained: episodes per chain (ignored otherwise)
+
+    def __post_init__(self) -> None:
+        strategies.check(self.strategy, self.chain_length, self.kind)  # BadRequest naming the field
+
+    @classmethod
+    def of(cls, cfg: Config, kind: str, episodes: int, starts: int, seed: int) -> "RunParams":
+        """The run the configuration asks for: training sets with cfg's babble.strategy and
+        chain_length, test sets as the paper's."""
+        if kind != "train":
+            return cls(kind, episodes, starts, seed)
+        return cls(kind, episodes, starts, seed, cfg.babble.strategy, cfg.babble.chain_length)
 
     def name(self) -> str:
-        return f"{self.kind}-s{self.starts}-n{self.episodes}-seed{self.seed}"
+        """The dataset's name: ``train-s8-n2400-seed1`` for the paper's strategy (the name datasets
+        had before there were strategies), ``train-chained20-s8-...``, ``train-random-start-s8-...``:
+        a dataset of one strategy never resumes or overwrites another's."""
+        how = {"paper": "", "chained": f"-chained{self.chain_length}"}.get(self.strategy, f"-{self.strategy}")
+        return f"{self.kind}{how}-s{self.starts}-n{self.episodes}-seed{self.seed}"
+
+    def stored(self) -> dict[str, Any]:
+        """What params.json records of the strategy: nothing for paper (so that a paper dataset
+        stored before strategies existed still resumes), else the strategy (and chain_length)."""
+        if self.strategy == "paper":
+            return {}
+        if self.strategy == "chained":
+            return dict(strategy=self.strategy, chain_length=self.chain_length)
+        return dict(strategy=self.strategy)
 
 
 @dataclass
@@ -108,13 +134,14 @@ class BabbleRun:
         self.store.write_params(dict(kind=self.params.kind, episodes=self.params.episodes, starts=self.params.starts,
                                      seed=self.params.seed, task=to_dict(self.cfg)["task"],
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
-                                             if k in ("via_points", "via_sigma")}))
+                                             if k in ("via_points", "via_sigma")}, **self.params.stored()))
         self.store.repair()
         self.done = self.store.done_ids() & set(range(self.params.episodes))
         todo = [i for i in range(self.params.episodes) if i not in self.done]
         # plan everything up front with the vectorised IK (per-episode planning cost 9 ms)
         self.specs = {s.episode_id: s for s in
-                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind)}
+                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind,
+                                           self.params.strategy, self.params.chain_length)}
         for i in todo:
             self.todo.put(i)
         return len(todo)

@@ -8,9 +8,11 @@ import hashlib
 import numpy as np
 import pytest
 
+from reach.services.babbler.run import RunParams, run_local
+from reach.services.common.store import DatasetStore
 from reach.shared import config
-from reach.shared.babbling import babble, oracle, strategies
-from reach.shared.body import arm, kinematics
+from reach.shared.babbling import babble, oracle, strategies, task
+from reach.shared.body import arm, features, kinematics
 from reach.shared.errors import BadRequest
 
 CFG = config.Config()
@@ -115,3 +117,43 @@ def test_strategies_refused_where_they_do_not_apply(starts8):
     with pytest.raises(BadRequest) as e:
         babble.episode_specs(CFG, 1, [0], starts8, strategy="zigzag")
     assert e.value.field == "strategy" and "zigzag" in str(e.value)
+    with pytest.raises(BadRequest) as e:
+        RunParams("train", 10, 8, 1, "chained", 0)
+    assert e.value.field == "chain_length"
+    with pytest.raises(BadRequest) as e:
+        RunParams("heldout", 10, 8, 1, "random-start")
+    assert e.value.field == "strategy"
+
+
+def test_dataset_names_differ_per_strategy():
+    assert RunParams("train", 2400, 8, 1).name() == "train-s8-n2400-seed1"  # as before strategies
+    assert RunParams("train", 2400, 8, 1, "chained", 20).name() == "train-chained20-s8-n2400-seed1"
+    assert RunParams("train", 2400, 8, 1, "random-start").name() == "train-random-start-s8-n2400-seed1"
+    assert RunParams("test", 1200, 8, 3001).name() == "test-s8-n1200-seed3001"
+    cfg = config.load(overrides=["babble.strategy=chained", "babble.chain_length=7"])
+    assert RunParams.of(cfg, "train", 10, 8, 1).name() == "train-chained7-s8-n10-seed1"
+    assert RunParams.of(cfg, "test", 10, 8, 1).name() == "test-s8-n10-seed1"  # test sets: the paper's
+
+
+def test_chained_run_in_process_starts_where_the_last_reach_ended(tmp_path):
+    cfg = config.load()
+    p = RunParams("train", 2 * 3 + 1, 8, 4, "chained", 3)
+    s = run_local(cfg, tmp_path, p)
+    assert s.dataset == "train-chained3-s8-n7-seed4"
+    store = DatasetStore(tmp_path, s.dataset)
+    assert store.params()["strategy"] == "chained" and store.params()["chain_length"] == 3
+    ds = store.load(verify=True)
+    qs = babble.start_poses(cfg, 8)
+    assert ds.episode_id.tolist() == list(range(7)) and ds.start_id.tolist() == [0, 0, 0, 1, 1, 1, 2]
+    for k in range(ds.n_episodes):
+        first = ds.episode(k)[0, features.Q]  # the first measured joint positions
+        if k % 3 == 0:
+            np.testing.assert_allclose(first, qs[k // 3], atol=1e-9)
+            continue
+        # the previous episode's final planned pose (its q_goal) ...
+        np.testing.assert_allclose(first, ds.q_goal[k - 1], atol=1e-9)
+        # ... which the sim reached within its tracking tolerance (test_robot: 0.02 rad)
+        sensed_end = ds.episode(k - 1)[-1, features.Q]
+        assert np.abs(sensed_end - ds.q_goal[k - 1]).max() < 0.02
+    hand = [ds.episode_hand(k)[[0, -1]] for k in range(ds.n_episodes)]
+    assert np.all(task.distance_to_arc(cfg, np.concatenate(hand)) < cfg.task.on_arc_tol_m)
