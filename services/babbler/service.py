@@ -1,6 +1,8 @@
 """The babbler service: babbles on every live sim in parallel.
 
-    reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc}
+    reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc,
+                             strategy?: paper|chained|random-start, chain_length?} (train only;
+                             default: babble.strategy, babble.chain_length)
                             -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
     reach/babbler/progress  {dataset, done, total} while a run goes on
     reach/babbler/episode   every stored episode (after it is on disk): {dataset, episode_id, start_id,
@@ -17,12 +19,13 @@ from reach.services.common import viz
 from reach.services.common.service import Port, Service
 from reach.services.common.supervise import home_dir
 from reach.shared import config
-from reach.shared.babbling import babble
+from reach.shared.babbling import babble, strategies
 from reach.shared.wire import codec, keys
 
 RUN = codec.Schema(required={"episodes": codec.Scalar(int, lo=1, hi=100000), "starts": codec.Scalar(int)},
                    # numpy's generators take no negative seed (fuzzing found it an internal error)
-                   optional={"seed": codec.Scalar(int, lo=0, hi=2**63 - 1), "kind": codec.Scalar(str, babble.KINDS)})
+                   optional={"seed": codec.Scalar(int, lo=0, hi=2**63 - 1), "kind": codec.Scalar(str, babble.KINDS),
+                             **codec.schema_of_keys(strategies.FLAGS)})  # babble.strategy's choices and bounds
 
 PROGRESS_PERIOD_S = 0.05  # progress messages at most this often (and the last one always)
 
@@ -60,7 +63,9 @@ class BabblerService(Service):
             raise codec.MessageError("starts", f"1 or {cfg.task.n_starts}, got {starts}")
         kind = req.get("kind", "train")
         seed = req.get("seed", cfg.babble.seed if kind == "train" else cfg.babble.test_seed)
-        params = RunParams(kind, req["episodes"], starts, seed)
+        # test sets start as the paper's; a strategy asked for one is refused (RunParams names the field)
+        strategy = req.get("strategy", cfg.babble.strategy if kind == "train" else "paper")
+        params = RunParams(kind, req["episodes"], starts, seed, strategy, req.get("chain_length", cfg.babble.chain_length))
         last = [0.0]
 
         def progress(done: int, total: int) -> None:

@@ -261,6 +261,13 @@ def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatc
     port = FakePort()
     e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN, {"episodes": 5, "starts": 3})
     assert e.code == "bad_request" and e.field == "starts"
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN, {"episodes": 5, "starts": 8, "strategy": "zigzag"})
+    assert e.code == "bad_request" and e.field == "strategy" and "zigzag" in e.message
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN, {"episodes": 5, "starts": 8, "chain_length": 0})
+    assert e.code == "bad_request" and e.field == "chain_length"
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN,
+                 {"episodes": 5, "starts": 8, "kind": "test", "strategy": "chained"})  # test sets: the paper's
+    assert e.code == "bad_request" and e.field == "strategy"
     learner = LearnerService(cfg, port)
     assert error_of(learner, keys.LEARNER_TRAIN, {}).code == "no_dataset"
     e = error_of(learner, keys.LEARNER_TRAIN, {"set": ["ae.nope=1"]})
