@@ -91,14 +91,22 @@ def plan_request(target: Sequence[float], start: Sequence[float] | None = None, 
 
 
 def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None, starts: int = 1,
-                   seed: int | None = None) -> dict[str, Any]:
+                   seed: int | None = None, strategy: str | None = None,
+                   chain_length: int | None = None) -> dict[str, Any]:
     """The babbler's request, with the configuration's defaults: ``episodes`` (train: babble.episodes;
     test sets: the paper's sizes), ``seed`` (babble.seed for training, babble.test_seed otherwise);
-    ``starts`` 1 or task.n_starts; ``kind`` train | test | heldout | offarc."""
-    from reach.shared.babbling import babble
+    ``starts`` 1 or task.n_starts; ``kind`` train | test | heldout | offarc; ``strategy`` paper |
+    chained | random-start and ``chain_length`` (babble.strategy, babble.chain_length; training sets
+    only: a training request always says its strategy, so the babbler's own default never applies)."""
+    from reach.shared.babbling import babble, strategies
     if kind not in babble.KINDS:
         raise BadRequest(f"kind: unknown kind {kind!r} ({'|'.join(babble.KINDS)})", field="kind")
-    config.override(cfg, [config.assignment("babble.starts", starts)])  # 1 or task.n_starts
+    asked = dict(strategy=strategy, chain_length=chain_length)
+    # 1 or task.n_starts; the strategy's choices and bounds (errors name babble.strategy / babble.chain_length)
+    cfg = config.override(cfg, [config.assignment("babble.starts", starts)]
+                          + config.flag_overrides(asked, strategies.FLAGS))
+    if kind != "train" and strategy not in (None, "paper"):
+        strategies.check(strategy, cfg.babble.chain_length, kind)  # refused, naming the field
     if episodes is not None and (not isinstance(episodes, int) or episodes < 1):  # 0 must not mean the default
         raise BadRequest(f"episodes: expected an integer >= 1, got {episodes!r}", field="episodes")
     if seed is None:
@@ -106,7 +114,12 @@ def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None
     episodes = episodes or (cfg.babble.episodes if kind == "train" else
                             cfg.babble.test_goals_one_start if starts == 1 else
                             cfg.babble.test_goals_per_start * starts)
-    return dict(episodes=episodes, starts=starts, seed=seed, kind=kind)
+    req = dict(episodes=episodes, starts=starts, seed=seed, kind=kind)
+    if kind == "train":
+        req["strategy"] = cfg.babble.strategy
+        if cfg.babble.strategy == "chained":
+            req["chain_length"] = cfg.babble.chain_length
+    return req
 
 
 def learn_request(cfg: Config, dataset: str | None = None, *, latent_dim: int | None = None, phi: int | None = None,
@@ -209,11 +222,12 @@ class Client:
         return self.call(keys.PLANNER_PLAN, plan_request(target, start, params, execute, scene), TIMEOUTS["plan"])
 
     def babble(self, kind: str = "train", episodes: int | None = None, starts: int = 1, seed: int | None = None,
-               progress: Progress | None = None) -> dict[str, Any]:
+               progress: Progress | None = None, strategy: str | None = None,
+               chain_length: int | None = None) -> dict[str, Any]:
         """Babble a dataset (see :func:`babble_request`); {dataset, episodes, new, seconds, eps_per_s,
         retried, max_arc_error_m}."""
-        return self.call(keys.BABBLER_RUN, babble_request(self.cfg, kind, episodes, starts, seed), TIMEOUTS["babble"],
-                         keys.BABBLER_PROGRESS, progress)
+        req = babble_request(self.cfg, kind, episodes, starts, seed, strategy, chain_length)
+        return self.call(keys.BABBLER_RUN, req, TIMEOUTS["babble"], keys.BABBLER_PROGRESS, progress)
 
     def learn(self, dataset: str | None = None, *, latent_dim: int | None = None, phi: int | None = None,
               resolution_factor: float | None = None, variant: str | None = None, set: list[str] | None = None,

@@ -32,13 +32,27 @@ def test_bad_plan_arguments_name_the_field(kw, field):
 
 def test_babble_request_defaults_from_the_config():
     cfg = config.load()
-    assert client.babble_request(cfg) == dict(episodes=700, starts=1, seed=1, kind="train")
+    assert client.babble_request(cfg) == dict(episodes=700, starts=1, seed=1, kind="train", strategy="paper")
     assert client.babble_request(cfg, "test", starts=8) == dict(episodes=150 * 8, starts=8, seed=cfg.babble.test_seed, kind="test")
     assert client.babble_request(cfg, "test")["episodes"] == 300
     with pytest.raises(BadRequest, match="babble.starts: 1 or 8"):
         client.babble_request(cfg, starts=3)
     with pytest.raises(BadRequest, match="kind"):
         client.babble_request(cfg, "sometimes")
+
+
+def test_babble_request_carries_the_strategy():
+    cfg = config.load()
+    assert client.babble_request(cfg, strategy="chained", chain_length=5)["chain_length"] == 5
+    assert client.babble_request(cfg, strategy="random-start")["strategy"] == "random-start"
+    chained = config.load(overrides=["babble.strategy=chained"])
+    assert client.babble_request(chained)["chain_length"] == chained.babble.chain_length
+    assert "strategy" not in client.babble_request(chained, "test")  # test sets start as the paper's
+    for kw, field in [(dict(strategy="zigzag"), "babble.strategy"), (dict(chain_length=0), "babble.chain_length"),
+                      (dict(kind="heldout", strategy="chained"), "strategy")]:
+        with pytest.raises(BadRequest) as e:
+            client.babble_request(cfg, **kw)
+        assert e.value.field == field, (kw, e.value)
 
 
 def test_learn_request_checks_against_the_config():
