@@ -78,9 +78,11 @@ def main(argv: list[str] | None = None) -> int:
              "Motor babbling: random reaches from the start poses to goals on the arc (chest frame; the arc "
              "is 0.50 m in radius, 0.15 m below the left shoulder), planned by the oracle (IK + minimum jerk "
              "with a random via-point) and executed on every live sim; each episode is stored under "
-             "$REACH_HOME/data/<kind>-s<starts>-n<episodes>-seed<seed>/. A rerun resumes.",
+             "$REACH_HOME/data/<kind>-s<starts>-n<episodes>-seed<seed>/ (train-chained<L>-... and "
+             "train-random-start-... for the other strategies). A rerun resumes.",
              "  reach babble --episodes 2400 --starts 8\n  reach babble --test --starts 8\n"
-             "  reach babble --kind heldout --starts 8\n  reach babble --local --episodes 200 --sims 2")
+             "  reach babble --kind heldout --starts 8\n  reach babble --local --episodes 200 --sims 2\n"
+             "  reach babble --episodes 2400 --starts 8 --strategy chained --chain-length 20")
     c.add_argument("--episodes", type=positive_int,
                    help="episodes, >= 1 (default: babble.episodes for training, the paper's test sizes for "
                         "test sets)")
@@ -92,6 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
     g.add_argument("--kind", choices=LazyChoices(_babble_kinds),
                    help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc")
+    c.add_argument("--strategy", choices=config.choices(config.BabbleConf, "strategy"),
+                   help="training sets: where each episode starts; paper: a babbled start, chained: where the "
+                        "previous reach ended (no reset), random-start: a random pose near the arc "
+                        "(default: babble.strategy)")
+    c.add_argument("--chain-length", type=positive_int,
+                   help="with --strategy chained: episodes per chain, the first from a babbled start "
+                        "(default: babble.chain_length)")
     c.add_argument("--local", action="store_true", help="run in this process (no services needed)")
     c.add_argument("--sims", type=positive_int, default=1, help="with --local: MuJoCo sims in this process "
                                                                 "(default 1)")

@@ -94,14 +94,16 @@ def progress_bar(desc: str, total: int = 0, unit: str = "ep"):
 def cmd_babble(args, cfg) -> int:
     from reach.client import babble_request
     kind = "test" if args.test else (args.kind or "train")
-    req = babble_request(cfg, kind, args.episodes, args.starts, args.seed)  # checks starts and kind
+    # checks starts, kind and the strategy
+    req = babble_request(cfg, kind, args.episodes, args.starts, args.seed, args.strategy, args.chain_length)
     if args.local:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.supervise import home_dir
         from tqdm import tqdm
+        p = RunParams(kind, req["episodes"], req["starts"], req["seed"], req.get("strategy", "paper"),
+                      req.get("chain_length", cfg.babble.chain_length))
         bar = tqdm(total=req["episodes"], desc=f"babble {kind}", unit="ep")
-        s = run_local(cfg, home_dir(cfg), RunParams(kind, req["episodes"], req["starts"], req["seed"]), n_sims=args.sims,
-                      progress=lambda d, t: (setattr(bar, "n", d), bar.refresh()))
+        s = run_local(cfg, home_dir(cfg), p, n_sims=args.sims, progress=lambda d, t: (setattr(bar, "n", d), bar.refresh()))
         bar.close()
         out = dict(dataset=s.dataset, episodes=s.episodes, new=s.new, seconds=s.seconds, eps_per_s=s.eps_per_s,
                    retried=s.retried, max_arc_error_m=s.max_arc_error_m)
@@ -110,7 +112,8 @@ def cmd_babble(args, cfg) -> int:
         with connect(cfg) as c:
             bar, progress = progress_bar(f"babble {kind}")
             try:
-                out = c.babble(kind, args.episodes, args.starts, args.seed, progress=progress)
+                out = c.babble(kind, args.episodes, args.starts, args.seed, progress=progress, strategy=args.strategy,
+                               chain_length=args.chain_length)
             finally:
                 bar.close()
     print(f"dataset {out['dataset']}: {out['episodes']} episodes ({out['new']} new) in {out['seconds']:.1f} s "

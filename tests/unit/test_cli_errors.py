@@ -63,10 +63,18 @@ def test_learn_local_on_an_empty_home_is_one_line(capsys, tmp_path, monkeypatch)
                                     "(see `reach babble --help`)"),
     (["babble", "--local", "--episodes", "-5"], "expected an integer >= 1, got -5"),
     (["up", "--sims", "0"], "reach up: argument --sims: expected an integer >= 1, got 0"),
+    (["babble", "--chain-length", "0"], "argument --chain-length: expected an integer >= 1, got 0"),
+    (["babble", "--strategy", "chained", "--chain-length", "20000"],
+     "reach: configuration error: babble.chain_length: must lie in 1..10000"),
 ])
 def test_bad_babble_arguments_are_refused_in_one_line(capsys, no_router, argv, words):
     rc, _, err = run(capsys, "--set", f"zenoh.router={no_router}", *argv)
     assert rc == 2 and len(lines(err)) == 1 and words in err
+
+
+def test_a_strategy_for_a_test_set_is_refused_in_one_line(capsys, no_router):
+    rc, _, err = run(capsys, "--set", f"zenoh.router={no_router}", "babble", "--test", "--strategy", "chained")
+    assert rc == 1 and lines(err) == ["reach: strategy: chained is for training sets; test sets start as the paper's"]
 
 
 def test_the_client_refuses_zero_episodes():
