@@ -88,9 +88,10 @@ def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any])
                 goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
 
 
-def arc_error(cfg: Config, hand: np.ndarray) -> float:
-    """Largest distance (m) of the first and last hand position from the arc."""
-    return float(np.max(task.distance_to_arc(cfg, hand[[0, -1]])))
+def arc_error(cfg: Config, hand: np.ndarray, end_only: bool = False) -> float:
+    """Largest distance (m) of the first and last hand position from the arc (``end_only``: of the
+    last: a random-start episode starts off the arc by design)."""
+    return float(np.max(task.distance_to_arc(cfg, hand[[-1]] if end_only else hand[[0, -1]])))
 
 
 class WorkerPool:
@@ -171,7 +172,7 @@ class BabbleRun:
                 self.todo.put(i)
                 return  # this executor is suspect: the pool re-adds it once its sim is back
             rec = episode_record(self.cfg, spec, reply)
-            err = arc_error(self.cfg, rec["hand"])
+            err = arc_error(self.cfg, rec["hand"], end_only=self.params.strategy == "random-start")
             try:
                 self.store.write_episode(rec)  # on disk first ...
             except Exception as e:  # a full disk: what is stored stays, the run stops and says why

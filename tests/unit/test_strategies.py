@@ -157,3 +157,17 @@ def test_chained_run_in_process_starts_where_the_last_reach_ended(tmp_path):
         assert np.abs(sensed_end - ds.q_goal[k - 1]).max() < 0.02
     hand = [ds.episode_hand(k)[[0, -1]] for k in range(ds.n_episodes)]
     assert np.all(task.distance_to_arc(cfg, np.concatenate(hand)) < cfg.task.on_arc_tol_m)
+
+
+def test_random_start_run_in_process_ends_on_the_arc(tmp_path):
+    cfg = config.load()
+    s = run_local(cfg, tmp_path, RunParams("train", 4, 8, 4, "random-start"))
+    assert s.dataset == "train-random-start-s8-n4-seed4"
+    # the ends lie on the arc (max_arc_error_m measures them only: the starts lie off it by design)
+    assert s.max_arc_error_m < cfg.task.on_arc_tol_m
+    ds = DatasetStore(tmp_path, s.dataset).load()
+    specs = babble.episode_specs(cfg, 4, list(range(4)), babble.start_poses(cfg, 8), strategy="random-start")
+    for k, spec in enumerate(specs):
+        np.testing.assert_allclose(ds.episode(k)[0, features.Q], spec.q_start, atol=1e-9)
+    starts = np.array([ds.episode_hand(k)[0] for k in range(ds.n_episodes)])
+    assert task.distance_to_arc(cfg, starts).max() > cfg.task.on_arc_tol_m
