@@ -124,7 +124,7 @@ class LocalBackend:
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.store import DatasetStore
-        p = RunParams(kind, episodes, starts, seed)
+        p = RunParams.of(self.cfg, kind, episodes, starts, seed)  # training sets: babble.strategy
         store = DatasetStore(self.home, p.name())
         if not (store.root / "dataset.npz").exists():
             run_local(self.cfg, self.home, p)
@@ -194,7 +194,12 @@ class ServiceBackend:
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
         from reach.services.common.store import DatasetStore
         from reach.shared.wire import keys
-        out = self._call(keys.BABBLER_RUN, dict(episodes=episodes, starts=starts, seed=seed, kind=kind), 6 * 3600)
+        from reach.services.babbler.run import RunParams
+        p = RunParams.of(self.cfg, kind, episodes, starts, seed)  # training sets: babble.strategy
+        req = dict(episodes=episodes, starts=starts, seed=seed, kind=kind)
+        if kind == "train":
+            req.update(strategy=p.strategy, chain_length=p.chain_length)
+        out = self._call(keys.BABBLER_RUN, req, 6 * 3600)
         return out["dataset"], DatasetStore(self.home, out["dataset"]).load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:

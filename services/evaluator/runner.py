@@ -55,7 +55,7 @@ def _log_babbling(view, backend, exp: X.Experiment, cfg: Config) -> None:
     (run_experiment has babbled or found it)."""
     from reach.services.babbler.run import RunParams
     from reach.services.common.store import DatasetStore
-    name = RunParams("train", exp.train, exp.starts, cfg.babble.seed).name()
+    name = RunParams.of(cfg, "train", exp.train, exp.starts, cfg.babble.seed).name()
     store = DatasetStore(backend.home, name)
     if (store.root / "dataset.npz").exists():
         view.babble(name, store.load())
