@@ -155,3 +155,24 @@ def test_eight_concurrent_babble_clients_on_two_sims_get_their_own_episodes(proc
                              run_local(cfg, tmp_path / f"alone-{seed}", RunParams("train", 6, 8, seed)).dataset).load()
         for k, v in alone.arrays().items():
             np.testing.assert_array_equal(got.arrays()[k], v, err_msg=f"seed {seed}: {k}")
+
+
+def test_service_babbles_a_chained_set_on_two_sims_as_in_process(procs, session, cfg):
+    """A chained run through the babbler on two sims (episodes of one chain run on either, in any
+    order) is the one a run in one process makes: each episode starts from its predecessor's plan,
+    never from the other sim's sensed state. An unknown strategy is refused, naming the field."""
+    procs.start("sim-0", "reach.services.sim", "--id", "0")
+    procs.start("sim-1", "reach.services.sim", "--id", "1")
+    procs.start("babbler", "reach.services.babbler")
+    wait_alive(session, [("sim", "0"), ("sim", "1"), ("babbler", "0")], timeout=60)
+    out = call(session, keys.BABBLER_RUN, {"episodes": 8, "starts": 8, "seed": 12, "strategy": "chained",
+                                           "chain_length": 4}, timeout=300)
+    assert out["dataset"] == "train-chained4-s8-n8-seed12" and out["new"] == 8
+    got = DatasetStore(procs.tmp / "home", out["dataset"]).load(verify=True)
+    ref = DatasetStore(procs.tmp / "ref", run_local(cfg, procs.tmp / "ref",
+                                                    RunParams("train", 8, 8, 12, "chained", 4)).dataset).load()
+    for k, v in ref.arrays().items():
+        np.testing.assert_array_equal(got.arrays()[k], v, err_msg=k)
+    with pytest.raises(codec.RemoteError) as e:
+        call(session, keys.BABBLER_RUN, {"episodes": 5, "starts": 8, "strategy": "zigzag"}, timeout=30)
+    assert e.value.code == "bad_request" and e.value.field == "strategy"
