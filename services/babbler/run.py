@@ -19,8 +19,8 @@ from typing import Any, Callable
 import numpy as np
 
 from reach.services.common.store import DatasetStore
-from reach.shared.babbling import babble, start_sets, task
-from reach.shared.config import Config, to_dict
+from reach.shared.babbling import babble, start_sets, strategies, task
+from reach.shared.config import BabbleConf, Config, to_dict
 
 log = logging.getLogger("reach.babbler")
 
@@ -33,9 +33,35 @@ class RunParams:
     episodes: int
     starts: int
     seed: int
+    strategy: str = "paper"  # babble.strategy: paper | chained | random-start (train only)
+    chain_length: int = BabbleConf().chain_length  # chained: episodes per chain (ignored otherwise)
+
+    def __post_init__(self) -> None:
+        strategies.check(self.strategy, self.chain_length, self.kind)  # BadRequest naming the field
+
+    @classmethod
+    def of(cls, cfg: Config, kind: str, episodes: int, starts: int, seed: int) -> "RunParams":
+        """The run the configuration asks for: training sets with cfg's babble.strategy and
+        chain_length, test sets as the paper's."""
+        if kind != "train":
+            return cls(kind, episodes, starts, seed)
+        return cls(kind, episodes, starts, seed, cfg.babble.strategy, cfg.babble.chain_length)
 
     def name(self) -> str:
-        return f"{self.kind}-s{self.starts}-n{self.episodes}-seed{self.seed}"
+        """The dataset's name: ``train-s8-n2400-seed1`` for the paper's strategy (the name datasets
+        had before there were strategies), ``train-chained20-s8-...``, ``train-random-start-s8-...``:
+        a dataset of one strategy never resumes or overwrites another's."""
+        how = {"paper": "", "chained": f"-chained{self.chain_length}"}.get(self.strategy, f"-{self.strategy}")
+        return f"{self.kind}{how}-s{self.starts}-n{self.episodes}-seed{self.seed}"
+
+    def stored(self) -> dict[str, Any]:
+        """What params.json records of the strategy: nothing for paper (so that a paper dataset
+        stored before strategies existed still resumes), else the strategy (and chain_length)."""
+        if self.strategy == "paper":
+            return {}
+        if self.strategy == "chained":
+            return dict(strategy=self.strategy, chain_length=self.chain_length)
+        return dict(strategy=self.strategy)
 
 
 @dataclass
@@ -63,9 +89,10 @@ def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any])
                 goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
 
 
-def arc_error(cfg: Config, hand: np.ndarray) -> float:
-    """Largest distance (m) of the first and last hand position from the arc."""
-    return float(np.max(task.distance_to_arc(cfg, hand[[0, -1]])))
+def arc_error(cfg: Config, hand: np.ndarray, end_only: bool = False) -> float:
+    """Largest distance (m) of the first and last hand position from the arc (``end_only``: of the
+    last: a random-start episode starts off the arc by design)."""
+    return float(np.max(task.distance_to_arc(cfg, hand[[-1]] if end_only else hand[[0, -1]])))
 
 
 class WorkerPool:
@@ -109,13 +136,14 @@ class BabbleRun:
         self.store.write_params(dict(kind=self.params.kind, episodes=self.params.episodes, starts=self.params.starts,
                                      seed=self.params.seed, task=to_dict(self.cfg)["task"],
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
-                                             if k in ("via_points", "via_sigma")}))
+                                             if k in ("via_points", "via_sigma")}, **self.params.stored()))
         self.store.repair()
         self.done = self.store.done_ids() & set(range(self.params.episodes))
         todo = [i for i in range(self.params.episodes) if i not in self.done]
         # plan everything up front with the vectorised IK (per-episode planning cost 9 ms)
         self.specs = {s.episode_id: s for s in
-                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind)}
+                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind,
+                                           self.params.strategy, self.params.chain_length)}
         for i in todo:
             self.todo.put(i)
         return len(todo)
@@ -145,7 +173,7 @@ class BabbleRun:
                 self.todo.put(i)
                 return  # this executor is suspect: the pool re-adds it once its sim is back
             rec = episode_record(self.cfg, spec, reply)
-            err = arc_error(self.cfg, rec["hand"])
+            err = arc_error(self.cfg, rec["hand"], end_only=self.params.strategy == "random-start")
             try:
                 self.store.write_episode(rec)  # on disk first ...
             except Exception as e:  # a full disk: what is stored stays, the run stops and says why
