@@ -14,9 +14,9 @@ run = run_cli
 @pytest.mark.parametrize("argv, words", [
     (["plan", "--target", "0.4", "0.2", "0.1", "--mode", "magic"], "choose from 'default', 'faithful'"),
     (["learn", "--variant", "wide"], "choose from 'lnr', 'fix', 'par'"),
-    (["babble", "--kind", "sometimes"], "choose from 'train', 'test', 'heldout', 'offarc'"),
+    (["babble", "--kind", "sometimes"], "choose from 'train', 'test', 'heldout', 'offarc', 'jittered', 'pushed'"),
     (["babble", "--strategy", "zigzag"], "choose from 'paper', 'chained', 'random-start'"),
-    (["experiment", "E9"], "invalid choice: 'E9'"),
+    (["experiment", "E99"], "invalid choice: 'E99'"),
 ])
 def test_choices_come_from_config_and_registries(capsys, argv, words):
     rc, _, err = run(capsys, *argv)
@@ -37,5 +37,5 @@ def test_out_of_bounds_flags_name_section_key(capsys, argv, words):
 
 def test_experiment_names_accept_aliases(capsys):
     names = LazyChoices(commands.experiment_names, commands.is_experiment)
-    assert all(n in names for n in ("E1", "e1", "E3", "E6", "all")) and "E9" not in names
+    assert all(n in names for n in ("E1", "e1", "E3", "E6", "all")) and "E99" not in names and "E9" in names
     assert list(names)[-2:] == ["E3", "all"]

@@ -58,7 +58,7 @@ def test_cli_prints_whole_config_as_json():
     (["robot.timestep=-1"], r"robot\.timestep: must be > 0"),
     (["plan.max_step=0"], r"plan\.max_step: must lie in 1\.\.100000"),
     (["plan.goal_radius=2"], r"plan\.goal_radius: must lie in"),
-    (["plan.mode=magic"], r"plan\.mode: unknown mode 'magic' \(default\|faithful\|faithful-group\)"),
+    (["plan.mode=magic"], r"plan\.mode: unknown mode 'magic' \(default\|faithful\|faithful-group\|weighted\)"),
     (["bundle.variant=wide"], r"bundle\.variant: unknown variant 'wide' \(lnr\|fix\|par\)"),
     (["map.resolution=hiRes"], r"map\.resolution: unknown Resolution function"),
     (["babble.starts=3"], r"babble\.starts: 1 or 8"),
@@ -82,7 +82,7 @@ def test_bounds_are_inclusive_and_defaults_fit_them():
 
 
 def test_choices_come_from_the_literal_types():
-    assert config.choices(config.PlanConf, "mode") == ("default", "faithful", "faithful-group")
+    assert config.choices(config.PlanConf, "mode") == ("default", "faithful", "faithful-group", "weighted")
     assert config.choices(config.BundleConf, "variant") == ("lnr", "fix", "par")
     assert config.choices(config.MapConf, "resolution") == ("medRes",)
     from reach.shared.learning import bundles
