@@ -6,7 +6,8 @@ is decided by beta); lnr and fix bundles have the same topology and give the sam
 synapse of weight F passes activity after ``1 + kappa (1 - F / F_max)`` time units
 (kappa = plan.facility): a strong, often practised link is an easy move, and activity crosses it
 sooner (the paper's "facility"). A neuron's arrival time t_i is then its cheapest path to the goal
-group under those delays (weighted_kernels.spread, a Dijkstra search over the touched part of the
+group under those delays, rounded to twelfths (weighted_kernels.spread, Dijkstra's search with a
+bucket queue over the touched part of the
 map, stopped when the start's arrival is final), and beta_i = 1 - t_i / T (T: the latest time kept).
 
 The walk is Alg. 2's competition on that beta: from r, argmax over the successors n of
@@ -60,21 +61,22 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
         scratch = Scratch(g.n)
     k = _kernels()
     kappa = float(conf.facility)
-    limit = float(conf.max_waves) * (1.0 + kappa)
+    T = k.TICKS
+    limit = int(round(conf.max_waves * (1.0 + kappa) * T))
     inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
     blocked = _NONE_BLOCKED if goal.inhibited is None else np.ascontiguousarray(goal.inhibited, bool)
     primary = starts[:max(1, int(conf.start_group))]
     dist, via, mark = scratch.dist, scratch.via, scratch.fired  # fired: the start image's mark here
     order = np.argsort(goal.seed_waves, kind="stable")
     seed_idx = goal.neurons[order].astype(I64)
-    seed_t = goal.seed_waves[order].astype(np.float64)
+    seed_tick = goal.seed_waves[order].astype(I64) * T
     P = g.P
     t1 = time.perf_counter()
     mark[primary] = True
     nt = 0
     try:
-        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, scratch.queue, seed_idx, seed_t, blocked,
-                                 mark, limit, kappa, inv)
+        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, scratch.queue, seed_idx, seed_tick,
+                                 blocked, mark, limit, float(T), kappa * T, inv)
         status = k.STATUS[code]
         r0 = int(hit)
         if status != "reached":
@@ -93,7 +95,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
         if record and nt:
             idx = scratch.queue[:nt].astype(I64)
             trace = [(0, idx, 1.0 - dist[idx] / limit)]
-        t_start = float(dist[r0]) if np.isfinite(dist[r0]) else -1.0
+        t_start = float(dist[r0]) / T if np.isfinite(dist[r0]) else -1.0
     finally:
         mark[primary] = False
         k.clear(dist, via, scratch.queue, nt)
