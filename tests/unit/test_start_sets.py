@@ -59,3 +59,13 @@ def test_the_evaluator_starts_where_the_babbler_started(tmp_path):
         np.testing.assert_allclose(first, q, atol=5e-3)  # the sim starts there (its first sample)
         base = test_sets.start_poses(CFG, ts, 8)[ds.start_id]
         assert np.abs(q - base).max() > 1e-3
+
+
+def test_E9_runs_the_three_start_sets_by_its_name_only():
+    from reach.services.evaluator import runner
+    quick, full = runner.resolve(["e9"], True)["E9"], runner.resolve(["E9"], False)["E9"]
+    assert quick.variable == full.variable == "test_set"
+    assert full.conditions == ["held-out starts", "jittered starts", "pushed starts"]
+    assert [ts.kind for ts in test_sets.for_variable("test_set", full.conditions)] == ["heldout", "jittered", "pushed"]
+    assert full.starts == 8 and full.test == 1200 and quick.test < full.test
+    assert "E9" not in runner.resolve(["all"], False) and "E6" in runner.resolve(["all"], False)
