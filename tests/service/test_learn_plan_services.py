@@ -69,6 +69,23 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
                                            "execute": True, "obstacles": box, "margin": 0.01,
                                            "params": {"hand_clearance": 0.03}}, timeout=60)
     assert po["n_inhibited"] > 0 and isinstance(po["contacts"], int) and isinstance(po["contact_links"], list)
+    # weighted mode through the service (plan.mode is a request parameter)
+    pw = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                           "params": {"mode": "weighted", "facility": 2.0}, "execute": True}, timeout=60)
+    assert pw["mode"] == "weighted" and pw["reached"] and pw["distance_m"] < 0.05
+    # from starts between the babbled ones with a one-neuron start image: a plan that finds no path
+    # without the entry reaches with it, and says how far it moved to enter the map
+    narrow = {"start_group": 1, "start_fallback": 1}
+    entered = []
+    for q in __import__("reach.shared.babbling.babble", fromlist=["x"]).general_starts(cfg, 8):
+        for deg in (-30.0, 0.0, 30.0):
+            req = {"goal": {"target": task.arc_point(cfg, deg).tolist()}, "start": {"joints": q.tolist()}}
+            none = call(session, keys.PLANNER_PLAN, {**req, "params": {**narrow, "entry": "none"}}, timeout=60)
+            if none["reason"] == "no_path":
+                pe = call(session, keys.PLANNER_PLAN, {**req, "params": narrow}, timeout=60)
+                assert pe["reached"] and 0 < pe["entry_rad"] <= 1.0 and "entry_rad" not in none
+                entered.append(pe["entry_rad"])
+    assert entered, "no start without a way out: the entry was never needed"
     blind = call(session, keys.sim(0, "execute"), {"cmd": p["commands"], "start": p["commands"][0, :5],
                                                    "obstacles": box}, timeout=60)
     assert blind["contacts"] > 0  # the box is on the free plan's path
