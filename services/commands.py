@@ -291,9 +291,9 @@ def cmd_experiment(args, cfg) -> int:
 
 
 def experiment_names() -> list[str]:
-    """The names `reach experiment` takes: the registry's, E3 (= E3a + E3b) and all."""
+    """The names `reach experiment` takes: the registry's, E3 (= E3a + E3b), E7 (= E7a + E7b + E7c) and all."""
     from reach.services.evaluator import experiments
-    return [*experiments.experiments(False), "E3", "all"]
+    return [*experiments.experiments(False), "E3", "E7", "all"]
 
 
 def is_experiment(name: str) -> bool:

@@ -56,6 +56,7 @@ class Experiment:
     test: int = 300
     reaches: int | None = None  # per condition, at most (the obstacle experiment); None: every test goal
     in_all: bool = True  # run by ``all`` (the paper's protocol and E6); else by its name only
+    test_set: str = "on-arc"  # the test set (shared/evaluation/test_sets.py) when the variable is not test_set
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
@@ -105,6 +106,14 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper (issue 11): from starts no babbled trajectory began at, the planner "
                          "enters the map by a direct move to the nearest reachable neuron (plan.entry)", {}, in_all=False, **eight),
+        # learning curves (issue 11): how much babbling is enough, on three test sets; "E7" runs all three
+        **{f"E7{x}": Experiment(f"E7{x}", f"Learning curve, {ts} (beyond the paper)", 8, "train_size",
+                                [50, 100, 200] if quick else [100, 200, 400, 800, 1600, 2400],
+                                ["ae.latent_dim=6", "bundle.phi=3"],
+                                "the paper's open question: how much babbling is enough (the babbling strategy is "
+                                "babble.strategy)", {}, in_all=False, test_set=ts,
+                                **(dict(train=200, test=40) if quick else dict(train=2400, test=300)))
+           for x, ts in (("a", "on-arc"), ("b", "held-out starts"), ("c", "off-arc goals"))},
         # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
         "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
                          [s.name for s in obstacle_scenes.SCENES],
@@ -138,11 +147,22 @@ class LocalBackend:
         return p.name(), store.load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:
+        """A planner on a model learned from ``dataset`` with ``cfg``; the same (dataset, config)
+        again in this run gets the same planner (E7a-c test one model per size on three sets)."""
+        import json
         from reach.services.common.pipeline import learn_and_store
         from reach.services.common import store
         from reach.shared.planning.reach_planner import ReachPlanner
+        key = (dataset, json.dumps(config.to_dict(cfg), sort_keys=True, default=str))
+        cache = self.__dict__.setdefault("_learned", {})
+        if key in cache:
+            return cache[key]
         version, _ = learn_and_store(cfg, self.home, dataset)
-        return ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
+        handle = ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
+        if len(cache) >= 8:  # a few models at a time (a 2400-trajectory one holds about 0.5 GB)
+            cache.pop(next(iter(cache)))
+        cache[key] = handle
+        return handle
 
     def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray,
              scene: Any = None) -> dict[str, Any]:
@@ -391,7 +411,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     _, validation = backend.dataset("test", n_val, exp.starts, cfg.babble.validation_seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
-    for ts in test_sets.for_variable(exp.variable, exp.conditions if exp.variable == "test_set" else None):
+    sets = test_sets.for_variable(exp.variable, exp.conditions) if exp.variable == "test_set" else (
+        test_sets.SETS[exp.test_set],)
+    for ts in sets:
         _, t = backend.dataset(ts.kind, exp.test, exp.starts, tseed)
         tests[ts.label] = (t, test_sets.episode_starts(cfg, ts, exp.starts, t))
     rows, extra = [], {}
@@ -410,7 +432,7 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
                 ccfg = config.override(cfg, exp.fixed)
                 handle = backend.learn(ccfg, ds_name)
         else:
-            test, q_test = tests[test_sets.ON_ARC.label]
+            test, q_test = tests[exp.test_set]
         r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle,
                               validation)
         rows += r

@@ -41,12 +41,12 @@ def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     by_upper = {k.upper(): k for k in exps}  # E3a, E5b: names are case-insensitive
     for n in names:
         key = n.upper()
-        if key == "E3":
-            out.update({"E3a": exps["E3a"], "E3b": exps["E3b"]})
+        if key in ("E3", "E7"):  # E3 = E3a + E3b; E7 = E7a + E7b + E7c
+            out.update({k: e for k, e in exps.items() if k.upper().startswith(key) and len(k) == 3})
         elif key in by_upper:
             out[by_upper[key]] = exps[by_upper[key]]
         else:
-            raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, all")
+            raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, E7, all")
     return out
 
 

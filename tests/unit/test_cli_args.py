@@ -38,4 +38,4 @@ def test_out_of_bounds_flags_name_section_key(capsys, argv, words):
 def test_experiment_names_accept_aliases(capsys):
     names = LazyChoices(commands.experiment_names, commands.is_experiment)
     assert all(n in names for n in ("E1", "e1", "E3", "E6", "all")) and "E99" not in names and "E9" in names
-    assert list(names)[-2:] == ["E3", "all"]
+    assert list(names)[-3:] == ["E3", "E7", "all"]
