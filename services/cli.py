@@ -187,18 +187,24 @@ def main(argv: list[str] | None = None) -> int:
                                    "the spread between them; default: babble.seed)")
     c.set_defaults(fn=commands.cmd_experiment)
 
-    c = _sub(sub, "tune", "choose the default mode's, the corrections' and LWLR's parameters on the validation goals",
+    c = _sub(sub, "tune", "choose the default mode's, the corrections', LWLR's (or E8's hand clearance) parameters "
+                          "on the validation goals",
              "Score a small grid of the default mode's parameters (plan.goal_radius in m, goal_seed_waves, "
              "start_group, smooth_sigma in neurons), one at a time, by the median end distance (cm) on the "
              "validation goals (babble.validation_seed, used for nothing else), then the corrective "
              "submovements' correct.k and correct.budget by the mean end distance after them, in this process; "
              "prints the choice as --set overrides and writes tune.json. Reported experiments use the configured values "
-             "unless you pass those overrides.",
-             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan")
-    c.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
+             "unless you pass those overrides. --obstacles instead chooses the obstacle experiment's "
+             "plan.hand_clearance (m) on E8's scenes and pairs over validation goals, by the share of reaches that "
+             "reach their goal group without an arm-obstacle contact and end within 2 cm.",
+             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan\n  reach tune --obstacles")
+    c.add_argument("--quick", action="store_true",
+                   help="small sizes (400 training trajectories, 16 goals; --obstacles: 200 goals, 4 reaches per scene)")
     c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
     c.add_argument("--keep-plan", dest="keep_plan", action="store_true",
                    help="no plan grid: choose the corrections on the configured plan settings")
+    c.add_argument("--obstacles", action="store_true",
+                   help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's five scenes)")
     c.set_defaults(fn=commands.cmd_tune)
 
     c = _sub(sub, "view", "open a run's recording in the rerun viewer, or the live stream",

@@ -14,12 +14,17 @@ phi = 3, lnr) learned from the training babbling (babble.seed):
   over the validation goals the planner planned for (the main move is executed once per goal;
   each setting corrects from where it ended);
 - LWLR's k and bandwidth (inverse_models.choose_lwlr; the experiments choose them again per
-  model, the same way).
+  model, the same way);
+- with ``--obstacles`` instead: the obstacle experiment's plan.hand_clearance (m,
+  tuning.CLEARANCE_GRID) on E8's model, scenes and pair selection over on-arc validation goals
+  (1200 of babble.validation_seed, the first 60 pairs per scene), scored by the share of reaches
+  that succeed: the plan reached its goal group, the executed reach had no arm-obstacle contact
+  and ended within 2 cm (tune_obstacles).
 
 It writes ``tune.json`` (choice, every trial, seeds) and prints the ``--set`` overrides that
 apply the choice to an experiment run, e.g. ``reach --set plan.goal_radius=0.02 experiment all``.
 
-    python -m reach.services.evaluator.tune [--quick] [--out runs/tune]
+    python -m reach.services.evaluator.tune [--quick] [--keep-plan | --obstacles] [--out runs/tune]
 """
 
 from __future__ import annotations
@@ -126,13 +131,92 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
                 configured=base, goals=len(moves))
 
 
-def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool = False) -> dict[str, Any]:
+def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 1200,
+                   reaches: int = 60, grid: tuple[float, ...] | None = None,
+                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Choose the obstacle experiment's plan.hand_clearance (m) on the validation goals (issue 13).
+
+    The model is E8's (its fixed settings except the clearance) learned from the training
+    babbling (babble.seed); the reaches are E8's own pairs (obstacles.reach_pairs: start and
+    goal on opposite sides of the scene, the arm clear of it at the start) of an on-arc goal set
+    of ``validation`` goals of babble.validation_seed from the ``starts`` babbled starts, the
+    first ``reaches`` per scene of E8's five scenes. Every clearance of ``grid`` (default
+    tuning.CLEARANCE_GRID) plans every reach with the scene's obstacles inhibited and executes it
+    in the sim with the scene. A reach is a success when the plan reached its goal group AND the
+    executed reach had no arm-obstacle contact AND it ended within tuning.SUCCESS_END_M (2 cm) of
+    the goal; the choice is the highest share of successes over all scenes pooled, ties to the
+    smaller clearance (tuning.clearance_choice). No test goal is looked at. Returns the record
+    (choice, per-clearance and per-scene trials, every reach, seeds)."""
+    from reach.services.evaluator import obstacles
+    from reach.services.evaluator.experiments import experiments
+    from reach.shared.body.collision import CollisionChecker
+    from reach.shared.evaluation import obstacle_scenes, test_sets
+    grid = tuple(tuning.CLEARANCE_GRID if grid is None else grid)
+    t0 = time.monotonic()
+    fixed = [f for f in experiments()["E8"].fixed if not f.startswith("plan.hand_clearance=")]
+    mcfg = config.override(cfg, fixed)
+    name, _ = backend.dataset("train", train, starts, cfg.babble.seed)
+    val_name, val = backend.dataset(test_sets.ON_ARC.kind, validation, starts, cfg.babble.validation_seed)
+    handle = backend.learn(mcfg, name)
+    q_starts = babble.start_poses(cfg, starts)
+    records: list[dict] = []
+    for spec in obstacle_scenes.SCENES:
+        scene = spec.scene(cfg)
+        pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, starts, reaches)
+        for c in grid:
+            conf = dataclasses.replace(mcfg.plan, hand_clearance=float(c))
+            for pair, k in enumerate(pairs):
+                records.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
+                                               dict(scene=spec.name, clearance=float(c), pair=pair, test=int(k))))
+            if progress:
+                rs = [r for r in records if r["scene"] == spec.name and r["clearance"] == float(c)]
+                progress(f"obstacles {spec.name} clearance {c:g} m: {len(rs)} reaches, "
+                         f"{np.mean([tuning.obstacle_success(r) for r in rs]):.0%} success" if rs else
+                         f"obstacles {spec.name}: no pairs")
+    choice = tuning.clearance_choice(records)
+    per_scene = [dict(scene=s.name, **t) for s in obstacle_scenes.SCENES
+                 for t in tuning.clearance_choice([r for r in records if r["scene"] == s.name])["trials"]
+                 if any(r["scene"] == s.name for r in records)]
+    version = handle.model.version if hasattr(handle, "model") else handle["version"]
+    return dict(setup=dict(starts=starts, train=train, dataset=name, validation_set=val_name,
+                           validation_goals=val.n_episodes, reaches_per_scene=reaches, model=version, fixed=fixed,
+                           scenes=[s.name for s in obstacle_scenes.SCENES]),
+                seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
+                clearance=dict(choice, grid=list(grid), per_scene=per_scene, configured=cfg.plan.hand_clearance,
+                               score_unit="share of validation reaches that succeed (0..1)"),
+                reaches=records, set=[f"plan.hand_clearance={choice['choice']}"],
+                seconds=round(time.monotonic() - t0, 1))
+
+
+def _obstacle_reach(backend, handle: Any, conf: config.PlanConf, scene: Any, target: np.ndarray, q0: np.ndarray,
+                    rec: dict[str, Any]) -> dict[str, Any]:
+    """One reach of tune_obstacles: plan with the scene, execute in the sim with it; ``rec`` plus
+    reached, collided (None: no plan, nothing executed), contacts, distance_m (m) and plan_ms."""
+    p = backend.plan(handle, conf, target, q0, scene=scene)
+    if "error" in p:
+        return dict(rec, reached=False, collided=None, contacts=None, distance_m=None, plan_ms=None, error=p["error"])
+    ex = backend.execute(p["commands"], p["commands"][0, :5], scene)
+    c = int(ex.get("contacts", 0))
+    return dict(rec, reached=bool(p["reached"]), collided=c > 0, contacts=c,
+                distance_m=float(metrics.end_effector_distance(target, ex["final_hand"])),
+                plan_ms=float(p["timing_ms"]["total"]))
+
+
+def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool = False,
+        obstacles: bool = False) -> dict[str, Any]:
     """tune() in this process (LocalBackend); writes out/tune.json and returns its record.
-    keep_plan: no plan grid (the configured settings), the corrections chosen on them."""
+    keep_plan: no plan grid (the configured settings), the corrections chosen on them.
+    obstacles: tune_obstacles() instead (the obstacle experiment's plan.hand_clearance)."""
     from reach.services.evaluator.experiments import LocalBackend
-    sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
-    grid = {k: (getattr(cfg.plan, k),) for k in tuning.PLAN_GRID} if keep_plan else None
-    rec = tune(LocalBackend(cfg, home), cfg, grid=grid, progress=lambda m: print("tune:", m, flush=True), **sizes)
+    say = lambda m: print("tune:", m, flush=True)  # noqa: E731
+    if obstacles:
+        # quick: enough validation goals that every scene has a few straddling pairs
+        sizes = dict(train=400, validation=200, reaches=4) if quick else dict(train=2400, validation=1200, reaches=60)
+        rec = tune_obstacles(LocalBackend(cfg, home), cfg, progress=say, **sizes)
+    else:
+        sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
+        grid = {k: (getattr(cfg.plan, k),) for k in tuning.PLAN_GRID} if keep_plan else None
+        rec = tune(LocalBackend(cfg, home), cfg, grid=grid, progress=say, **sizes)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tune.json").write_text(json.dumps(rec, indent=1))
     return rec
@@ -140,13 +224,20 @@ def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool 
 
 def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
     """The choice in three lines: what was chosen, how to apply it, where the record is."""
-    return "\n".join([
-        f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
-        f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
-        f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m; corrections "
-        f"{rec['correct']['choice']} (mean {rec['correct']['score']:.4f} cm; configured {rec['correct']['configured']})",
-        "apply with: reach " + " ".join(f"--set {s}" for s in rec["set"]) + " experiment ...",
-        f"record: {out / 'tune.json'}"])
+    if "clearance" in rec:  # tune_obstacles' record
+        c = rec["clearance"]
+        shares = ", ".join(f"{t['clearance']:g} m {t['success']:.1%}" for t in c["trials"])
+        head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}), "
+                f"{rec['setup']['reaches_per_scene']} reaches per scene at most: plan.hand_clearance={c['choice']} m "
+                f"(success {shares}; configured {c['configured']})")
+    else:
+        head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
+                f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
+                f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m; corrections "
+                f"{rec['correct']['choice']} (mean {rec['correct']['score']:.4f} cm; "
+                f"configured {rec['correct']['configured']})")
+    return "\n".join([head, "apply with: reach " + " ".join(f"--set {s}" for s in rec["set"]) + " experiment ...",
+                      f"record: {out / 'tune.json'}"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,13 +245,17 @@ def main(argv: list[str] | None = None) -> int:
     from reach.services.common.supervise import home_dir
     p = argparse.ArgumentParser(prog="reach tune", description=__doc__.split("\n\n")[0])
     add_config_args(p)
-    p.add_argument("--quick", action="store_true", help="small sizes (400 training trajectories, 16 goals)")
+    p.add_argument("--quick", action="store_true",
+                   help="small sizes (400 training trajectories, 16 goals; --obstacles: 200 goals, 4 reaches per scene)")
     p.add_argument("--out", default=f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}")
     p.add_argument("--keep-plan", dest="keep_plan", action="store_true",
                    help="no plan grid: choose the corrections on the configured plan settings")
+    p.add_argument("--obstacles", action="store_true",
+                   help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's scenes)")
     args = p.parse_args(argv)
     cfg = load_config(args)
-    print(summary(run(cfg, home_dir(cfg), Path(args.out), args.quick, args.keep_plan), cfg, Path(args.out)))
+    rec = run(cfg, home_dir(cfg), Path(args.out), args.quick, args.keep_plan, args.obstacles)
+    print(summary(rec, cfg, Path(args.out)))
     return 0
 
 

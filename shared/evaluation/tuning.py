@@ -7,12 +7,19 @@ the grid's order) score every value of its grid with the others held at the curr
 keep the value with the lowest score (ties: the current value, then the first in grid order);
 one pass. It is a coordinate search, not a full grid: cheap (sum, not product, of the grid sizes)
 and stated as such in the record it returns.
+
+The obstacle experiment's plan.hand_clearance (``clearance_choice``, issue 13) is one parameter
+on a grid, scored by the share of validation reaches around the E8 scenes that succeed (the plan
+reached its goal group, the executed reach touched no obstacle, it ended within 2 cm): highest
+share, ties to the smaller clearance.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 # The default planning mode's parameters chosen this way, and their grids (m, waves, neurons,
 # neurons). The current defaults are in every grid.
@@ -75,5 +82,51 @@ def seed_roles(train_seed: int, validation_seed: int, test_seed: int) -> list[di
     return [dict(seed=int(train_seed), role="training babbling (the data every model and inverse model learns from)"),
             dict(seed=int(validation_seed), role="validation goals: every parameter choice (LWLR k and bandwidth per "
                                                  "model; the default mode's goal_radius, goal_seed_waves, start_group, "
-                                                 "smooth_sigma, chosen on goals of this seed)"),
+                                                 "smooth_sigma; the obstacle experiment's plan.hand_clearance; chosen "
+                                                 "on goals of this seed)"),
             dict(seed=int(test_seed), role="test goals: every reported number; never looked at while choosing")]
+
+
+# The obstacle experiment's plan.hand_clearance (m; shared/planning/inhibition.py grows each
+# obstacle by it), scored by ``clearance_choice`` below on the validation goals. 0 is the
+# configured default, 0.03 the value E8 used before it was chosen here.
+CLEARANCE_GRID: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.05, 0.08)
+SUCCESS_END_M = 0.02  # m: an obstacle reach's end distance within this counts as a success
+
+
+def obstacle_success(rec: Mapping[str, Any], end_m: float = SUCCESS_END_M) -> bool:
+    """One obstacle reach a success: the planner made a plan that reached its goal group
+    (``reached``), its execution in the sim with the scene had no arm-obstacle contact
+    (``collided`` False; None, no execution, is no success) and ended within ``end_m`` m of the
+    goal (``distance_m``)."""
+    d = rec.get("distance_m")
+    return bool(rec.get("reached")) and rec.get("collided") is False and d is not None and float(d) <= end_m
+
+
+def clearance_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCESS_END_M) -> dict[str, Any]:
+    """The choice of plan.hand_clearance from the validation reaches ``records`` (each with
+    ``clearance`` m, ``scene`` and obstacle_success's fields): the clearance with the highest
+    share of successes over all its reaches (every scene pooled), ties to the smaller clearance
+    (less inflation keeps more of the map). Returns ``{"choice", "score" (its share),
+    "trials": [{"clearance", "n", "success", "collided", "reached"} (shares, 0..1) per clearance,
+    ascending], "procedure"}``."""
+    by: dict[float, list] = {}
+    for r in records:
+        by.setdefault(float(r["clearance"]), []).append(r)
+    if not by:
+        raise ValueError("clearance_choice: no records")
+    trials = []
+    for c in sorted(by):
+        rs = by[c]
+        ran = [r for r in rs if r.get("collided") is not None]
+        trials.append(dict(clearance=c, n=len(rs), success=float(np.mean([obstacle_success(r, end_m) for r in rs])),
+                           collided=float(np.mean([bool(r["collided"]) for r in ran])) if ran else None,
+                           reached=float(np.mean([bool(r.get("reached")) for r in rs]))))
+    # ascending order + strict ">" keeps the smaller clearance on a tie; round off float noise
+    best = trials[0]
+    for t in trials[1:]:
+        if round(t["success"], 9) > round(best["success"], 9):
+            best = t
+    return dict(choice=best["clearance"], score=best["success"], trials=trials,
+                procedure=f"highest share of successes (reached, no contact, end within {100 * end_m:g} cm), "
+                          "ties to the smaller clearance")

@@ -39,3 +39,18 @@ def test_experiment_names_accept_aliases(capsys):
     names = LazyChoices(commands.experiment_names, commands.is_experiment)
     assert all(n in names for n in ("E1", "e1", "E3", "E6", "all")) and "E9" not in names
     assert list(names)[-2:] == ["E3", "all"]
+
+
+def test_tune_obstacles_flag_reaches_the_obstacle_choice(capsys, monkeypatch, tmp_path):
+    from reach.services.evaluator import tune
+    seen = {}
+
+    def fake_run(cfg, home, out, quick, keep_plan=False, obstacles=False):
+        seen.update(quick=quick, keep_plan=keep_plan, obstacles=obstacles)
+        return dict(setup=dict(validation_goals=1200, reaches_per_scene=60), set=["plan.hand_clearance=0.02"],
+                    clearance=dict(choice=0.02, configured=0.0,
+                                   trials=[dict(clearance=0.0, success=0.5), dict(clearance=0.02, success=0.6)]))
+    monkeypatch.setattr(tune, "run", fake_run)
+    rc, out, _ = run(capsys, "tune", "--obstacles", "--quick", "--out", str(tmp_path / "t"))
+    assert rc == 0 and seen == dict(quick=True, keep_plan=False, obstacles=True)
+    assert "plan.hand_clearance=0.02 m" in out and "--set plan.hand_clearance=0.02" in out and "seed 1001" in out

@@ -39,3 +39,39 @@ def test_the_plan_grid_contains_the_defaults():
     p = PlanConf()
     for k, values in tuning.PLAN_GRID.items():
         assert getattr(p, k) in values, k
+
+
+def test_an_obstacle_reach_succeeds_only_reached_without_contact_within_2_cm():
+    ok = dict(reached=True, collided=False, distance_m=0.02)
+    assert tuning.obstacle_success(ok)
+    assert not tuning.obstacle_success(dict(ok, reached=False))
+    assert not tuning.obstacle_success(dict(ok, collided=True))
+    assert not tuning.obstacle_success(dict(ok, collided=None, distance_m=None))  # no plan: nothing executed
+    assert not tuning.obstacle_success(dict(ok, distance_m=0.0201))
+
+
+def test_the_clearance_with_most_successes_wins_and_a_tie_goes_to_the_smaller():
+    def recs(c, outcomes, scene="box"):
+        # outcomes: (reached, collided, distance m) per reach
+        return [dict(clearance=c, scene=scene, reached=r, collided=k, distance_m=d) for r, k, d in outcomes]
+
+    good, touch, far, fail = (True, False, 0.01), (True, True, 0.01), (True, False, 0.05), (False, None, None)
+    rows = (recs(0.0, [good, touch, touch, good]) + recs(0.03, [good, good, good, fail])
+            + recs(0.05, [good, good, good, far]) + recs(0.08, [fail, fail, good, good], "wall"))
+    out = tuning.clearance_choice(rows)
+    assert out["choice"] == 0.03 and out["score"] == 0.75  # 0.05 ties at 3 of 4: the smaller stays
+    t = {x["clearance"]: x for x in out["trials"]}
+    assert [x["clearance"] for x in out["trials"]] == [0.0, 0.03, 0.05, 0.08]
+    assert t[0.0]["success"] == 0.5 and t[0.0]["collided"] == 0.5 and t[0.0]["reached"] == 1.0
+    assert t[0.03]["collided"] == 0.0 and t[0.03]["reached"] == 0.75  # collided over the executed reaches
+    assert t[0.08]["n"] == 4 and t[0.08]["success"] == 0.5
+    # the order of the records does not matter, and the tie still goes to the smaller clearance
+    assert tuning.clearance_choice(rows[::-1])["choice"] == 0.03
+    with pytest.raises(ValueError):
+        tuning.clearance_choice([])
+
+
+def test_the_clearance_grid_holds_the_default_and_the_earlier_value():
+    from reach.shared.config import PlanConf
+    assert PlanConf().hand_clearance in tuning.CLEARANCE_GRID and 0.03 in tuning.CLEARANCE_GRID
+    assert list(tuning.CLEARANCE_GRID) == sorted(tuning.CLEARANCE_GRID)
