@@ -35,8 +35,13 @@ from reach.shared.config import Config
 
 
 # The planner's plan.hand_clearance in the obstacle experiment (m): the palm payload reaches ~5 cm
-# from the hand point the map predicts. Quick E8 (4 reaches per scene): 0 -> the planner's palm
-# touched in 7 of 20 reaches (19 reached); 0.03 -> 2 of 20, 16 reached; 0.05 -> 0 of 20, 10 reached.
+# from the hand point the map predicts. Chosen by `reach tune --obstacles` on the validation goals
+# (babble.validation_seed 1001: 1200 on-arc goals, E8's pairs, the first 60 per scene, 300
+# reaches per clearance; docs/measurements/hand_clearance.md), by the share of reaches that
+# reached their goal group without an arm-obstacle contact and ended within 2 cm: 0 -> 25.0 %,
+# 0.01 -> 34.0 %, 0.02 -> 41.0 %, 0.03 -> 47.3 %, 0.05 -> 37.0 %, 0.08 -> 19.3 %. 0.03 is the
+# value E8 used before, then picked from quick E8 runs on the test goals (seed 3001), which the
+# rules forbid; the validation choice is the same value, so it stands, now chosen on validation.
 HAND_CLEARANCE_M = 0.03
 
 
