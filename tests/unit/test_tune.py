@@ -28,3 +28,21 @@ def test_tune_chooses_corrections_on_the_validation_goals(tmp_path):
     assert np.isfinite(c["score"])
     assert f"correct.budget={c['choice']['budget']}" in rec["set"]
     assert [s["seed"] for s in rec["seeds"]] == [cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed]
+
+
+def test_tune_obstacles_scores_the_clearances_on_validation_pairs_of_every_scene(tmp_path):
+    from reach.services.evaluator.tune import summary, tune_obstacles
+    from reach.shared.evaluation import obstacle_scenes, tuning
+    cfg = config.load(None, ["ae.max_updates=300"])
+    rec = tune_obstacles(LocalBackend(cfg, tmp_path / "home"), cfg, train=120, validation=120, reaches=2,
+                         grid=(0.0, 0.05))
+    assert rec["setup"]["validation_set"].endswith(f"seed{cfg.babble.validation_seed}")
+    assert rec["setup"]["fixed"] and not any("hand_clearance" in f for f in rec["setup"]["fixed"])
+    scenes = [s.name for s in obstacle_scenes.SCENES]
+    assert {r["scene"] for r in rec["reaches"]} == set(scenes)
+    assert len(rec["reaches"]) == 2 * 2 * len(scenes)  # clearances x reaches x scenes
+    c = rec["clearance"]
+    assert [t["clearance"] for t in c["trials"]] == [0.0, 0.05] and c["choice"] in (0.0, 0.05)
+    assert c == {**c, **tuning.clearance_choice(rec["reaches"])}  # the record's choice is the rule's
+    assert rec["set"] == [f"plan.hand_clearance={c['choice']}"]
+    assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path)
