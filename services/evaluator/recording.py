@@ -16,11 +16,15 @@ viewer loads a demo's recording in seconds); ``<exp>``, ``<cond>`` as in the rep
     world/babble/<dataset>                              the training set's hand paths  (babble)
     metrics/<exp>/<cond>/<method>/<metric>              distance_cm and norm_jerk per test goal,
                                                         drawn as points (a scatter)      (test)
+    metrics/<exp>/<cond>/<method>/<metric>_hist         their distribution: % of the test goals
+                                                        per log10 bin, a BarChart       static
+    metrics/<exp>/histograms                            the bins and counts (markdown)  static
 
 Timelines: ``test`` (the test goals of the run, counted across conditions, the planner's first),
 ``sample`` (the arm's samples, counted across the recording), ``plan`` / ``plan_step`` /
 ``plan_frame`` (services/common/viz.py), ``babble`` (episode index). A blueprint lays it out:
-the current test in 3D, the map activity in 3D, the babbling in 3D, the metrics per experiment.
+the current test in 3D, the map activity in 3D, the babbling in 3D, per experiment the metrics'
+distributions (a view per condition, the methods' bars side by side) and their scatters.
 A condition's entities are cleared when the next condition starts, so the 3D view shows the
 current test only.
 """
@@ -34,11 +38,13 @@ from typing import Any
 import numpy as np
 
 from reach.services.common.viz import Recorder
+from reach.services.evaluator import histogram
 from reach.shared.body import kinematics
 
 # the method colours of the figures (services/evaluator/figures.py), RGBA
 COLORS = {"planner": (31, 119, 180, 255), "faithful": (255, 127, 14, 255), "oracle": (44, 160, 44, 255),
-          "replay": (214, 39, 40, 255)}
+          "replay": (214, 39, 40, 255), "rrtconnect": (127, 127, 127, 255), "faithful-group": (188, 189, 34, 255),
+          "nn": (148, 103, 189, 255), "lwlr": (140, 86, 75, 255), "corrected": (23, 190, 207, 255)}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
 RECORDED_PLANS = 1  # plans per condition logged with their map activity (about 0.4 MB each)
 PLAN_FRAMES, PLAN_POINTS = 20, 1000  # beta frames per recorded plan, neurons per frame
@@ -50,6 +56,8 @@ PATH_STRIDE = 2
 SHOULDER_L, SHOULDER_R, HEAD = (0.0, 0.185, 0.234), (0.0, -0.185, 0.234), (0.0, 0.0, 0.40)  # chest frame, m
 log = logging.getLogger("reach.evaluator")
 METRIC_UNITS = {"distance_cm": "end-effector distance (cm)", "norm_jerk": "norm jerk (unitless)"}
+# the x axis of each metric's histogram (the bars sit at log10 of the value)
+HIST_AXES = {"distance_cm": "log10(distance / cm)", "norm_jerk": "log10(norm jerk)"}
 
 
 def part(name: Any) -> str:
@@ -80,6 +88,8 @@ class EvalRecording:
         self.arms: dict[tuple[str, str], int] = {}
         self.plans: dict[tuple[str, str], int] = {}
         self.styled: set[str] = set()
+        # (exp, metric) -> (cond, method) -> values: the distributions, logged at close
+        self.values: dict[tuple[str, str], dict[tuple[str, str], list[float]]] = {}
         self.babbled: set[str] = set()
         self.rec.rec.send_blueprint(blueprint(exps, methods))
 
@@ -203,6 +213,7 @@ class EvalRecording:
         import tempfile
         from reach.services.common.supervise import rerun_env
         from reach.services.common.viz import rerun_binary
+        self.distributions()
         self.rec.close()
         path, exe = self.rec.path, rerun_binary()
         if path is None or exe is None or not Path(path).exists():
@@ -234,12 +245,49 @@ class EvalRecording:
             self.rec.rec.log(entity, rr.SeriesPoints(names=f"{cond} {method}", colors=[COLORS.get(method, (200,) * 4)],
                                                      marker_sizes=[2.0]), static=True)
         self.rec.rec.log(entity, rr.Scalars(float(value)))
+        self.values.setdefault((exp, metric), {}).setdefault((cond, method), []).append(float(value))
+
+    def distributions(self) -> None:
+        """Each metric's distribution per experiment / condition / method, static (it summarises
+        the whole run, not a test goal): % of the test goals per log10 bin (histogram.py; bins
+        shared by the experiment), a BarChart whose bars sit beside the other methods' in the
+        same bin; and per experiment a markdown note with the bins and counts."""
+        rr, log = self.rr, self.rec.rec.log
+        for exp in self.exps:
+            notes = [f"# {exp}: distributions", "",
+                     "Bars: the share (%) of a condition's test goals in each bin, one bar per method, side by "
+                     f"side in the order {', '.join(self.methods)}. Bins: {histogram.BINS_PER_DECADE} per decade "
+                     "(values outside the range count in the first or last bin).", ""]
+            for metric, axis in HIST_AXES.items():
+                cells = self.values.get((exp, metric), {})
+                if not cells:
+                    continue
+                edges = histogram.log_edges(v for vals in cells.values() for v in vals)
+                present = [m for m in self.methods if any(m == cm for _, cm in cells)]
+                notes += [f"## {metric}: x = {axis}, from {edges[0]:.3g} to {edges[-1]:.3g}", "",
+                          "| condition | " + " | ".join(present) + " |", "|---" * (len(present) + 1) + "|"]
+                for cond in self.exps[exp]:
+                    counts = []
+                    for j, m in enumerate(present):
+                        pct, n = histogram.shares(cells.get((cond, m), []), edges)
+                        counts.append(str(n))
+                        if n == 0:
+                            continue
+                        x, w = histogram.grouped_bars(edges, j, len(present))
+                        log(f"metrics/{part(exp)}/{part(cond)}/{m}/{metric}_hist",
+                            rr.BarChart(pct.astype(np.float32), abscissa=x, widths=w.astype(np.float32),
+                                        color=COLORS.get(m, (200, 200, 200, 255))), static=True)
+                    notes.append(f"| {cond} | " + " | ".join(counts) + " |")
+                notes.append("")
+            log(f"metrics/{part(exp)}/histograms", rr.TextDocument("\n".join(notes), media_type="text/markdown"),
+                static=True)
 
 
 def blueprint(exps: dict[str, list[str]], methods: tuple[str, ...]) -> Any:
     """The layout: the current test in 3D beside the map activity and the babbling (tabs), the
-    metrics of each experiment below (tabs; distance and jerk side by side, a series per
-    condition and method)."""
+    metrics of each experiment below (tabs: the distance distribution, a bar chart per condition;
+    the scatters of distance and jerk per test goal side by side, a series per condition and
+    method; the jerk distribution)."""
     import rerun.blueprint as rrb
     scene = "+ /world/scene/**"
     test_view = rrb.Spatial3DView(name="test: arm, target, hand paths", origin="/world",
@@ -255,9 +303,23 @@ def blueprint(exps: dict[str, list[str]], methods: tuple[str, ...]) -> Any:
     def series(exp: str, metric: str) -> list[str]:
         return [f"+ /metrics/{part(exp)}/{part(c)}/{m}/{metric}" for c in exps[exp] for m in methods]
 
-    metric_tabs = [rrb.Horizontal(*[rrb.TimeSeriesView(name=f"{exp}: {label} per test goal",
-                                                       origin=f"/metrics/{part(exp)}", contents=series(exp, metric))
-                                    for metric, label in METRIC_UNITS.items()], name=exp) for exp in exps]
+    def hist_tab(exp: str, metric: str) -> Any:  # a bar chart per condition, the bins' note beside
+        views = [rrb.BarChartView(name=f"{exp} {c}: % of goals per {HIST_AXES[metric]} bin",
+                                  origin=f"/metrics/{part(exp)}/{part(c)}",
+                                  contents=[f"+ /metrics/{part(exp)}/{part(c)}/{m}/{metric}_hist" for m in methods])
+                 for c in exps[exp]]
+        note = rrb.TextDocumentView(name=f"{exp}: bins", origin=f"/metrics/{part(exp)}/histograms")
+        return rrb.Horizontal(*views, note, column_shares=[2] * len(views) + [1],
+                              name=f"{exp}: {metric.split('_')[0]} distribution")
+
+    metric_tabs = []
+    for exp in exps:  # the distance distribution first: it is what a researcher reads a run by
+        metric_tabs += [hist_tab(exp, "distance_cm"),
+                        rrb.Horizontal(*[rrb.TimeSeriesView(name=f"{exp}: {label} per test goal",
+                                                            origin=f"/metrics/{part(exp)}",
+                                                            contents=series(exp, metric))
+                                         for metric, label in METRIC_UNITS.items()], name=f"{exp}: per test goal"),
+                        hist_tab(exp, "norm_jerk")]
     return rrb.Blueprint(
         rrb.Vertical(rrb.Horizontal(test_view, rrb.Tabs(map_view, babble_view)),
                      rrb.Tabs(*metric_tabs) if metric_tabs else rrb.TextDocumentView(origin="/notes"),

@@ -1,7 +1,8 @@
 """The evaluator's rerun recording, read back with rerun's chunk reader: one entity per
 condition / method / kind (never per test goal), the arm at every sample, the map activity on
-plan_step, the babbling on babble, the metrics named by experiment, condition and method, a
-blueprint, and a size that grows with the data, not with entities."""
+plan_step, the babbling on babble, the metrics named by experiment, condition and method (a
+scatter on test and a static distribution), a blueprint, and a size that grows with the data, not
+with entities."""
 
 from types import SimpleNamespace
 
@@ -20,14 +21,24 @@ CONDS = ["on-arc", "held-out starts"]
 
 
 def read_rrd(path) -> dict[str, dict]:
-    """entity -> {rows, timelines, static}."""
+    """entity -> {rows, timelines, static, columns: {column name: last row's value}}."""
     out: dict[str, dict] = {}
     for ch in rr.chunk.RrdReader(str(path)).stream().to_chunks():
-        e = out.setdefault(str(ch.entity_path), dict(rows=0, timelines=set(), static=False))
+        e = out.setdefault(str(ch.entity_path), dict(rows=0, timelines=set(), static=False, columns={}))
         e["rows"] += ch.num_rows
         e["timelines"] |= set(ch.timeline_names)
         e["static"] |= ch.is_static
+        if ch.is_static:  # the static values (a bar chart, a note), by column name
+            batch = ch.to_record_batch()
+            e["columns"].update({n: batch.column(n)[batch.num_rows - 1].as_py() for n in batch.schema.names})
     return out
+
+
+def column(ent: dict, suffix: str):
+    """The value of the static column whose name ends with ``suffix`` (e.g. "BarChart:values")."""
+    hits = [v for n, v in ent["columns"].items() if n.endswith(suffix)]
+    assert len(hits) == 1, (suffix, list(ent["columns"]))
+    return hits[0]
 
 
 def fake_plan(rng, n_conn=500, waves=12):
@@ -79,6 +90,8 @@ def test_recording_reads_back_with_its_entities_timelines_and_blueprint(tmp_path
             assert {"test"} <= ents[f"{base}/{m}/executed"]["timelines"]
             for metric in ("distance_cm", "norm_jerk"):
                 assert f"/metrics/E6/{cond}/{m}/{metric}" in ents
+                hist = ents[f"/metrics/E6/{cond}/{m}/{metric}_hist"]  # the distribution: static
+                assert hist["static"] and not hist["timelines"], hist
         assert f"{base}/planner/planned" in ents and f"{base}/faithful/planned" in ents
         arm = ents[f"{base}/planner/arm"]
         assert arm["rows"] == 6 * 60 and {"test", "sample"} <= arm["timelines"]  # every sample of each reach
@@ -95,6 +108,7 @@ def test_recording_reads_back_with_its_entities_timelines_and_blueprint(tmp_path
     # the test rows after a recorded plan do not carry the plan's timelines
     assert "plan" not in ents["/world/tests/E6/on-arc/oracle/executed"]["timelines"]
     reader = rr.chunk.RrdReader(str(path))
+    assert ents["/metrics/E6/histograms"]["static"]
     assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
 
 
@@ -108,3 +122,23 @@ def test_size_grows_with_the_data_not_with_entities(tmp_path):
     assert per_test < 8_000, per_test
     assert large.stat().st_size < 1_000_000
     assert len(read_rrd(large)) == len(read_rrd(small))
+
+
+def test_distributions_are_shares_of_the_test_goals_in_shared_log_bins(tmp_path):
+    """Each condition / method's bars add up to 100 % of its test goals; the methods of an
+    experiment share the bins (the same abscissae, shifted by one bar each); the note names them."""
+    path = tmp_path / "recording.rrd"
+    run_recording(path, 6, np.random.default_rng(2))
+    ents = read_rrd(path)
+    bars = {}
+    for m in METHODS:
+        hist = ents[f"/metrics/E6/on-arc/{m}/distance_cm_hist"]
+        values = np.asarray(column(hist, "BarChart:values")[0]["buffer"], dtype=float)  # a tensor
+        assert abs(values.sum() - 100.0) < 1e-3, values
+        bars[m] = np.asarray(column(hist, "BarChart:abscissa")[0]["buffer"], dtype=float)
+        assert len(column(hist, "BarChart:widths")) == len(values)
+    step = bars["faithful"] - bars["planner"]
+    assert np.allclose(step, step[0]) and step[0] > 0
+    assert np.allclose(bars["oracle"] - bars["faithful"], step)
+    note = column(ents["/metrics/E6/histograms"], "TextDocument:text")[0]
+    assert "distance_cm" in note and "norm_jerk" in note and "on-arc" in note
