@@ -45,6 +45,8 @@ from reach.shared.body import kinematics
 COLORS = {"planner": (31, 119, 180, 255), "faithful": (255, 127, 14, 255), "oracle": (44, 160, 44, 255),
           "replay": (214, 39, 40, 255), "rrtconnect": (127, 127, 127, 255), "faithful-group": (188, 189, 34, 255),
           "nn": (148, 103, 189, 255), "lwlr": (140, 86, 75, 255), "corrected": (23, 190, 207, 255)}
+COLOR_NAMES = {"planner": "blue", "faithful": "orange", "oracle": "green", "replay": "red", "rrtconnect": "grey",
+               "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan"}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
 RECORDED_PLANS = 1  # plans per condition logged with their map activity (about 0.4 MB each)
 PLAN_FRAMES, PLAN_POINTS = 20, 1000  # beta frames per recorded plan, neurons per frame
@@ -256,8 +258,10 @@ class EvalRecording:
         for exp in self.exps:
             notes = [f"# {exp}: distributions", "",
                      "Bars: the share (%) of a condition's test goals in each bin, one bar per method, side by "
-                     f"side in the order {', '.join(self.methods)}. Bins: {histogram.BINS_PER_DECADE} per decade "
-                     "(values outside the range count in the first or last bin).", ""]
+                     "side in this order (the colours of the scatters and the report's figures): "
+                     + ", ".join(f"{m} {COLOR_NAMES.get(m, 'light grey')}" for m in self.methods)
+                     + f". Bins: {histogram.BINS_PER_DECADE} per decade (values outside the range count in the "
+                     "first or last bin).", ""]
             for metric, axis in HIST_AXES.items():
                 cells = self.values.get((exp, metric), {})
                 if not cells:
@@ -306,7 +310,9 @@ def blueprint(exps: dict[str, list[str]], methods: tuple[str, ...]) -> Any:
     def hist_tab(exp: str, metric: str) -> Any:  # a bar chart per condition, the bins' note beside
         views = [rrb.BarChartView(name=f"{exp} {c}: % of goals per {HIST_AXES[metric]} bin",
                                   origin=f"/metrics/{part(exp)}/{part(c)}",
-                                  contents=[f"+ /metrics/{part(exp)}/{part(c)}/{m}/{metric}_hist" for m in methods])
+                                  contents=[f"+ /metrics/{part(exp)}/{part(c)}/{m}/{metric}_hist" for m in methods],
+                                  # its legend lists whole entity paths over the bars: the note names the colours
+                                  plot_legend=rrb.PlotLegend(visible=False))
                  for c in exps[exp]]
         note = rrb.TextDocumentView(name=f"{exp}: bins", origin=f"/metrics/{part(exp)}/histograms")
         return rrb.Horizontal(*views, note, column_shares=[2] * len(views) + [1],
