@@ -1,6 +1,6 @@
 """Benchmark: how long rerun's web viewer takes to load a run's recording, in headless chromium.
 
-Run: .venv/bin/python benchmarks/viewer_load.py RUN_OR_RRD [--interval 2.5] [--timeout 300]
+Run: .venv/bin/python benchmarks/viewer_load.py RUN_OR_RRD [RUN_OR_RRD ...] [--interval 2.5] [--timeout 300]
          [--max-load 1.0] [--wait 900] [--figure docs/figures/viewer.png] [--no-write]
 
 Serves the recording with `reach view --web` (what a researcher on a headless machine runs; it
@@ -158,9 +158,12 @@ def measure(dt: DevTools, url: str, out: Path, interval: float, stable: int, tim
     run = 0
     first_paint = settled = None
     k = 0
-    while (t := time.monotonic() - t0) < timeout:
+    t_shot = 0.0
+    while time.monotonic() - t0 < timeout:
         k += 1
-        time.sleep(max(0.0, k * interval - t))
+        # interval s after the last screenshot came back, so that identical ones in a row span at
+        # least (stable - 1) * interval s even when a capture waited long for a busy viewer
+        time.sleep(max(0.0, t_shot + interval - (time.monotonic() - t0)))
         t_ask = time.monotonic() - t0
         png = base64.b64decode(dt.call("Page.captureScreenshot", format="png")["data"])
         t_shot = time.monotonic() - t0
@@ -193,32 +196,14 @@ def save_figure(src: Path, dst: Path, max_bytes: int = 300_000) -> int:
     return buf.tell()
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("run", help="a run folder (RUN/recording.rrd) or an .rrd")
-    p.add_argument("--interval", type=float, default=2.5, help="s between screenshots")
-    p.add_argument("--stable", type=int, default=3, help="identical screenshots in a row that mean settled")
-    p.add_argument("--timeout", type=float, default=300)
-    p.add_argument("--max-load", type=float, default=1.0, help="start below this 1-minute load average")
-    p.add_argument("--wait", type=float, default=900, help="s to wait for it at most")
-    p.add_argument("--port", type=int, default=9090, help="the web viewer's HTTP port")
-    p.add_argument("--out", type=Path, default=None, help="folder for the screenshots (default: a temp one)")
-    p.add_argument("--figure", type=Path, default=None, help="copy the final screenshot there (<= 300 kB)")
-    p.add_argument("--no-write", action="store_true", help="do not write docs/benchmarks.md")
-    args = p.parse_args()
-    rrd = Path(args.run)
-    rrd = rrd / "recording.rrd" if rrd.is_dir() else rrd
-    out = args.out or Path(tempfile.mkdtemp(prefix="viewer_load-"))
+def load_one(rrd: Path, out: Path, args: argparse.Namespace) -> dict:
+    """Wait for a quiet machine, serve ``rrd``, measure; the result, also in out/timings.json."""
+    from websockets.sync.client import connect
     out.mkdir(parents=True, exist_ok=True)
     load0 = wait_for_quiet(args.max_load, args.wait)
     size_mb = rrd.stat().st_size / 1e6
     print(f"viewer_load: {rrd} ({size_mb:.1f} MB), load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}")
     server, url = serve(rrd, args.port, out / "reach-view.log")
-    try:
-        from websockets.sync.client import connect
-    except ImportError:
-        stop(server)
-        sys.exit("viewer_load: needs the websockets package (pip install websockets) for the DevTools protocol")
     try:
         with tempfile.TemporaryDirectory() as profile:
             chrome, ws_url = launch(Path(profile))
@@ -237,21 +222,54 @@ def main() -> None:
     verdict = (f"not within {args.timeout:.0f} s" if settled is None
                else f"goal <= 30 s {'met' if settled <= 30 else 'missed'}")
     print(f"viewer_load: first paint {res['first_paint_s']} s, settled {settled} s ({verdict}); "
-          f"load average before {load0[0]:.2f}, after {load1[0]:.2f}; screenshots in {out}")
+          f"load average before {load0[0]:.2f}, after {load1[0]:.2f}; screenshots in {out}", flush=True)
+    return res
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", help="run folders (RUN/recording.rrd) or .rrd files, measured in turn")
+    p.add_argument("--interval", type=float, default=2.5, help="s between screenshots")
+    p.add_argument("--stable", type=int, default=3, help="identical screenshots in a row that mean settled")
+    p.add_argument("--timeout", type=float, default=300)
+    p.add_argument("--max-load", type=float, default=1.0, help="start below this 1-minute load average")
+    p.add_argument("--wait", type=float, default=900, help="s to wait for it at most")
+    p.add_argument("--port", type=int, default=9090, help="the web viewer's HTTP port")
+    p.add_argument("--out", type=Path, default=None, help="folder for the screenshots (default: a temp one)")
+    p.add_argument("--figure", type=Path, default=None,
+                   help="copy the first recording's final screenshot there (<= 300 kB)")
+    p.add_argument("--labels", default=None, help="the recordings' names in the table, comma-separated")
+    p.add_argument("--no-write", action="store_true", help="do not write docs/benchmarks.md")
+    args = p.parse_args()
+    labels = args.labels.split(",") if args.labels else args.runs
+    if len(labels) != len(args.runs):
+        sys.exit("viewer_load: --labels names each recording once")
+    try:
+        import websockets  # noqa: F401
+    except ImportError:
+        sys.exit("viewer_load: needs the websockets package (pip install websockets) for the DevTools protocol")
+    out = args.out or Path(tempfile.mkdtemp(prefix="viewer_load-"))
+    results = []
+    for i, run in enumerate(args.runs):
+        rrd = Path(run) / "recording.rrd" if Path(run).is_dir() else Path(run)
+        results.append(load_one(rrd, out / str(i), args))
     if args.figure is not None:
-        n = save_figure(out / res["final"], args.figure)
+        n = save_figure(out / "0" / results[0]["final"], args.figure)
         print(f"viewer_load: {args.figure} ({n / 1e3:.0f} kB)")
     if not args.no_write:
-        rows = [[rrd.name if rrd.name != "recording.rrd" else f"{rrd.parent.name}/recording.rrd", f"{size_mb:.1f}",
-                 res["first_paint_s"], settled if settled is not None else f"> {args.timeout:.0f}",
-                 f"{load0[0]:.2f} / {load1[0]:.2f}"]]
+        rows = [[label, f"{r['size_mb']:.1f}", r["first_paint_s"],
+                 r["settled_s"] if r["settled_s"] is not None else f"> {args.timeout:.0f}",
+                 f"{r['load_before'][0]:.2f} / {r['load_after'][0]:.2f}"] for label, r in zip(labels, results)]
         write_section("viewer_load", table(["recording", "MB", "first paint, s", "settled, s",
                                             "load avg (1 min) before / after"], rows),
                       dict(title="rerun web viewer load time (headless chromium, SwiftShader)",
-                           note=f"`reach view --web` serving the file; seconds from the navigation to the first "
-                                f"non-blank screenshot and to the first of {args.stable} identical ones taken "
-                                f"{args.interval} s apart (so within {args.interval} s); goal: <= 30 s for the "
-                                f"demo's recording (<= 20 MB)."))
+                           note=f"`reach view --web` serving the file, chromium {args.interval} s between "
+                                f"screenshots; seconds from the navigation to the first non-blank screenshot and "
+                                f"to the first of {args.stable} identical ones in a row (a screenshot's time is "
+                                f"when it came back: a busy viewer delays it). The load average is the machine's "
+                                f"(2 cores shared with other jobs) before the navigation and after the last "
+                                f"screenshot, which includes chromium's own work. Goal: <= 30 s for the demo's "
+                                f"recording (<= 20 MB)."))
 
 
 if __name__ == "__main__":
