@@ -17,8 +17,8 @@ the final one under --out; writes its table to docs/benchmarks.md (section viewe
 Waits (up to --wait s) for the 1-minute load average to drop below --max-load before it starts,
 since other jobs on a shared 2-core machine slow software rendering down most.
 
-Needs chromium (Debian: `apt-get install chromium`) and the websockets package (installed with
-mujoco's tools here; the DevTools protocol is JSON over a websocket).
+Needs chromium (Debian: `apt-get install chromium`) and the websockets package (mujoco installs
+it, through mujoco-studio; the DevTools protocol is JSON over a websocket).
 """
 
 from __future__ import annotations
