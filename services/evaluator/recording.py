@@ -44,9 +44,11 @@ from reach.shared.body import kinematics
 # the method colours of the figures (services/evaluator/figures.py), RGBA
 COLORS = {"planner": (31, 119, 180, 255), "faithful": (255, 127, 14, 255), "oracle": (44, 160, 44, 255),
           "replay": (214, 39, 40, 255), "rrtconnect": (127, 127, 127, 255), "faithful-group": (188, 189, 34, 255),
-          "nn": (148, 103, 189, 255), "lwlr": (140, 86, 75, 255), "corrected": (23, 190, 207, 255)}
+          "nn": (148, 103, 189, 255), "lwlr": (140, 86, 75, 255), "corrected": (23, 190, 207, 255),
+          "weighted": (227, 119, 194, 255)}
 COLOR_NAMES = {"planner": "blue", "faithful": "orange", "oracle": "green", "replay": "red", "rrtconnect": "grey",
-               "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan"}
+               "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan",
+               "weighted": "pink"}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
 RECORDED_PLANS = 1  # plans per condition logged with their map activity (about 0.4 MB each)
 PLAN_FRAMES, PLAN_POINTS = 20, 1000  # beta frames per recorded plan, neurons per frame

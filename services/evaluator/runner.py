@@ -19,7 +19,7 @@ from reach.shared.evaluation import tuning
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
           "replay": (160, 60, 200, 255), "rrtconnect": (120, 120, 120, 255), "faithful-group": (200, 170, 40, 255),
           "nn": (140, 90, 60, 255), "lwlr": (230, 100, 180, 255),
-          "corrected": (20, 200, 200, 255)}
+          "corrected": (20, 200, 200, 255), "weighted": (227, 119, 194, 255)}
 
 
 def resolve(names: list[str], quick: bool, sizes: dict | None = None,
