@@ -12,6 +12,9 @@ first ``exp.reaches`` of them. Per reach, on the same start/goal pair:
   rrtconnect  IK + RRTConnect + shortcutting + time law (plan ms: the pipeline's total)
   oracle      the test set's own trajectory (IK + minimum jerk), obstacle-blind
   replay      the replay baseline, obstacle-blind
+  nn, lwlr    the learned inverse models (shared/evaluation/inverse_models.py; LWLR's k and
+              bandwidth chosen on the validation goals as in the other experiments), a
+              minimum-jerk move, obstacle-blind
 
 Every method's commands are executed in a sim with the scene; the record adds the contact
 report (shared/evaluation/obstacle_table.py). The report's tables: per scene x method collided
@@ -32,10 +35,10 @@ from reach.shared.baselines.rrtconnect import plan_rrtconnect
 from reach.shared.body import features, kinematics
 from reach.shared.body.collision import CollisionChecker
 from reach.shared.config import Config
-from reach.shared.evaluation import obstacle_scenes, obstacle_table, replay, scoring, test_sets
+from reach.shared.evaluation import inverse_models, obstacle_scenes, obstacle_table, replay, scoring, test_sets
 from reach.shared.learning.dataset import Dataset
 
-METHODS = ("planner", "rrtconnect", "oracle", "replay")
+METHODS = ("planner", "rrtconnect", "oracle", "replay", "nn", "lwlr")
 SEED_STRIDE = 100_000  # rrtconnect's seed: scene index x this + pair
 
 
@@ -58,14 +61,20 @@ def reach_pairs(cfg: Config, spec: obstacle_scenes.SceneSpec, checker: Collision
 
 
 def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.SceneSpec, handle: Any,
-              test: Dataset, q_starts: np.ndarray, train: Dataset, emit: Callable | None = None) -> list[dict]:
-    """Every method on every reach of one scene; returns the records."""
+              test: Dataset, q_starts: np.ndarray, train: Dataset, emit: Callable | None = None,
+              validation: Dataset | None = None) -> list[dict]:
+    """Every method on every reach of one scene; returns the records. validation: the goals
+    LWLR's k and bandwidth are chosen on (None: the configured ones)."""
     scene = spec.scene(cfg)
     checker = CollisionChecker(cfg.robot, scene)
     lo, hi = backend.model_norm(handle)
     dt, name = cfg.task.dt, spec.name
     plan_conf = config.override(cfg, exp.fixed).plan  # plan.hand_clearance among the fixed settings
     rows: list[dict] = []
+    babbled = inverse_models.babbled_samples(train)
+    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
+    if cfg.eval.lwlr_choose and validation is not None:  # as the other experiments choose it
+        lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
     for pair, k in enumerate(reach_pairs(cfg, spec, checker, test, q_starts, exp.starts, exp.reaches)):
         target, q0 = test.goal[k], q_starts[test.start_id[k]]
         start_hand = kinematics.fk_hand(q0)
@@ -95,6 +104,11 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
         j = replay.choice(train, q_starts, q0, target)
         rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
         new.append(scored("replay", backend.execute(rcmd, q0, scene), rcmd[:, :5], rcmd, None))
+        # the learned inverse models a researcher would pick first: obstacle-blind, like the oracle
+        for method, q_goal in (("nn", inverse_models.nn_goal(babbled, target)),
+                               ("lwlr", inverse_models.lwlr_goal(babbled, target, lwlr["k"], lwlr["bandwidth"]))):
+            icmd = inverse_models.commands(q0, q_goal, cfg)
+            new.append(scored(method, backend.execute(icmd, q0, scene), icmd[:, :5], icmd, None))
         for r in new:
             arrays = {key: r.pop(key) for key in [x for x in r if x.startswith("_")]}
             if emit:
@@ -109,6 +123,8 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     holds the report's tables (``_tables``)."""
     tr_name, train = backend.dataset("train", exp.train, exp.starts, cfg.babble.seed)
     _, test = backend.dataset(test_sets.ON_ARC.kind, exp.test, exp.starts, cfg.babble.test_seed)
+    _, validation = backend.dataset(test_sets.ON_ARC.kind, min(cfg.eval.validation_goals, exp.test), exp.starts,
+                                    cfg.babble.validation_seed)
     q_starts = babble.start_poses(cfg, exp.starts)
     handle = backend.learn(config.override(cfg, exp.fixed), tr_name)
     specs = obstacle_scenes.by_name()
@@ -116,12 +132,12 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     for si, name in enumerate(exp.conditions):
         if progress:
             progress(f"{exp.name} {name}", si, len(exp.conditions))
-        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit)
+        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit, validation)
     if progress:
         progress(exp.name, len(exp.conditions), len(exp.conditions))
     scenes = list(exp.conditions)
     tables = [dict(caption="Obstacles: per scene and method (collided: executions with an arm-obstacle contact; "
-                           "reached: the plan says so, rrtconnect: found a path; oracle and replay are obstacle-blind)",
+                           "reached: the plan says so, rrtconnect: found a path; oracle, replay, nn and lwlr are obstacle-blind)",
                    columns=obstacle_table.COLUMNS, rows=obstacle_table.table(rows, scenes, METHODS)),
               dict(caption="Obstacles: planning time and the planner's goals on the pairs rrtconnect solved without "
                            "contact (goals: collided <= 2 %, reached >= 90 %, median end distance <= 1.5 cm; "
