@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_babble.py
 	$(BIN)/python benchmarks/bench_learn.py
 	$(BIN)/python benchmarks/bench_plan.py --sizes 1e5,3e5,1e6
+	$(BIN)/python benchmarks/bench_plan_core.py --sizes 1e5,1e6 --plans 100 $(if $(MODEL),--model $(MODEL))
 
 # issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times, the learner
 # killed while writing 10 times, sims killed 10 times in one babbling run, 50 clients x 200 plans

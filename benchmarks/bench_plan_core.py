@@ -45,11 +45,12 @@ from results import table, write_section  # noqa: E402
 
 from reach.shared.config import PlanConf  # noqa: E402
 from reach.shared.planning import (GoalImage, PlanGraph, Scratch, ScratchPool, StartImage, Wavefront,  # noqa: E402
-                                   plan_default, plan_faithful)
+                                   plan_default, plan_faithful, plan_weighted)
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plan_scaling.png"
 COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "floor med",
-           "ratio", "whole med", "whole p99", "faithful med", "graph+scratch MiB", "RSS GiB")
+           "ratio", "whole med", "whole p99", "weighted med", "weighted p99", "faithful med", "graph+scratch MiB",
+           "RSS GiB")
 
 
 def best(fn, reps: int) -> float:
@@ -195,6 +196,11 @@ def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: i
     whole = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
     print(f"  whole ReachPlanner.plan, best of {reps}: median {1e3 * np.median(whole):.3f} ms, p99 "
           f"{1e3 * np.percentile(whole, 99):.3f} ms")
+    cw = dataclasses.replace(conf, mode="weighted")  # issue 11's spreading must meet the same budget
+    tw = np.array([best(lambda: rp.plan(cw, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
+    print(f"  weighted, whole plan, best of {reps}: median {1e3 * np.median(tw):.3f} ms, p99 "
+          f"{1e3 * np.percentile(tw, 99):.3f} ms ({np.median(tw) / np.median(whole):.2f}x default)")
+    row.update({"weighted med": np.median(tw), "weighted p99": np.percentile(tw, 99)})
     cf = dataclasses.replace(conf, mode="faithful")
     tf = np.array([best(lambda: rp.plan(cf, target=t, start_joints=q), 1) for t, q in zip(G[:n_faithful], Q[:n_faithful])])
     print(f"  faithful, whole plan ({tf.size} goals, once each): median {1e3 * np.median(tf):.2f} ms")
@@ -221,6 +227,10 @@ def bench_size(n: int, n_plans: int, n_faithful: int, reps: int, threads: int, s
     work = [(StartImage.of(int(s)), GoalImage.seeded([int(q)])) for s, q in zip(S, G)]
     row = core_rows(g, work, conf, reps)
     scratch = Scratch(g.n)
+    tw = np.array([best(lambda: plan_weighted(g, s, q, conf, scratch), reps) for s, q in work])
+    print(f"  weighted core, best of {reps}: median {1e3 * np.median(tw):.3f} ms, p99 {1e3 * np.percentile(tw, 99):.3f} ms "
+          f"({np.median(tw) / row['core med']:.2f}x the wavefront's)")
+    row.update({"weighted med": np.median(tw), "weighted p99": np.percentile(tw, 99)})
     tf = np.array([plan_faithful(g, StartImage.of(int(s)), GoalImage.graded([int(q)]), conf, scratch).timing["total"]
                    for s, q in zip(S[:n_faithful], G[:n_faithful])])
     if tf.size:
@@ -292,7 +302,8 @@ def main() -> None:
         "ms, wall-clock. core = plan_default (spreading + walk), best of --reps per plan, median / p99 over the "
         "plans; floor = scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's "
         "wave), the compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, "
-        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); faithful = "
+        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); weighted = "
+        "the same whole plan in weighted mode (plan.facility 1); faithful = "
         f"explicit K=1, median (whole plan on a model, core on a synthetic map). Per plan, core latency against "
         f"the synapses the spreading scanned, log-log: [figures/plan_scaling.png](figures/plan_scaling.png). {note}.")))
 
