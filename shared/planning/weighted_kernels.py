@@ -18,6 +18,35 @@ STATUS = ("reached", "no_path", "max_waves")
 TICKS = 12  # ticks per time unit (one unweighted wave): delays in thirds of F_max are exact
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _arrive(n, t, frm, dist, via, touched, nt, head, ring, e_node, e_next, used, free):
+    """Neuron n's activity arrives at tick t from its successor frm (-1: n is a goal neuron):
+    record it and put n in tick t's bucket. Returns (nt, e_node, e_next, used, free), the entry
+    arrays new when the pool grew."""
+    if dist[n] == np.inf:
+        touched[nt] = n
+        nt += 1
+    dist[n] = t
+    via[n] = frm
+    if free >= 0:
+        e = free
+        free = e_next[e]
+    else:
+        if used == e_node.size:
+            nn = np.empty(2 * used, np.int32)
+            nx = np.empty(2 * used, np.int64)
+            nn[:used] = e_node[:used]
+            nx[:used] = e_next[:used]
+            e_node, e_next = nn, nx
+        e = used
+        used += 1
+    b = t % ring
+    e_node[e] = n
+    e_next[e] = head[b]
+    head[b] = e
+    return nt, e_node, e_next, used, free
+
+
 @numba.njit(cache=True, nogil=True)
 def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit,
            base, span, inv_fmax):
@@ -40,9 +69,8 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
     no_block = blocked.size == 0
     ring = int(base + span + 0.5) + 2
     head = np.full(ring, -1, np.int64)
-    cap = 4096
-    e_node = np.empty(cap, np.int32)
-    e_next = np.empty(cap, np.int64)
+    e_node = np.empty(4096, np.int32)  # the bucket entries: pooled, linked per bucket, grown by doubling
+    e_next = np.empty(4096, np.int64)
     free = -1
     used = 0
     pending = 0
@@ -58,28 +86,8 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
             g = seed_idx[s]
             s += 1
             if cur < dist[g] and (no_block or not blocked[g]):
-                if dist[g] == np.inf:
-                    touched[nt] = g
-                    nt += 1
-                dist[g] = cur
-                via[g] = -1
-                if free >= 0:
-                    e = free
-                    free = e_next[e]
-                else:
-                    if used == cap:
-                        cap *= 2
-                        nn = np.empty(cap, np.int32)
-                        nx = np.empty(cap, np.int64)
-                        nn[:used] = e_node[:used]
-                        nx[:used] = e_next[:used]
-                        e_node, e_next = nn, nx
-                    e = used
-                    used += 1
-                b = cur % ring
-                e_node[e] = g
-                e_next[e] = head[b]
-                head[b] = e
+                nt, e_node, e_next, used, free = _arrive(g, cur, -1, dist, via, touched, nt, head, ring, e_node,
+                                                         e_next, used, free)
                 pending += 1
         b = cur % ring
         e = head[b]
@@ -104,28 +112,8 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
                     cut = True
                     continue
                 if nd < dist[i]:
-                    if dist[i] == np.inf:
-                        touched[nt] = i
-                        nt += 1
-                    dist[i] = nd
-                    via[i] = v
-                    if free >= 0:
-                        f = free
-                        free = e_next[f]
-                    else:
-                        if used == cap:
-                            cap *= 2
-                            nn = np.empty(cap, np.int32)
-                            nx = np.empty(cap, np.int64)
-                            nn[:used] = e_node[:used]
-                            nx[:used] = e_next[:used]
-                            e_node, e_next = nn, nx
-                        f = used
-                        used += 1
-                    bb = nd % ring
-                    e_node[f] = i
-                    e_next[f] = head[bb]
-                    head[bb] = f
+                    nt, e_node, e_next, used, free = _arrive(i, nd, v, dist, via, touched, nt, head, ring, e_node,
+                                                             e_next, used, free)
                     pending += 1
         cur += 1
     return (2 if cut else 1), -1, nt
