@@ -10,6 +10,7 @@ random starts near the arc), see shared/babbling/strategies.py.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,12 +80,26 @@ def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts:
                                lambda b, start_ids, q0: _plan(cfg, seed, b, start_ids, q0, kind))
 
 
+def episodes_towards(cfg: Config, seed: int, ids: list[int], q_starts: np.ndarray,
+                     draw: Callable[[int, np.random.Generator], np.ndarray]) -> list[EpisodeSpec]:
+    """Training episodes ``ids`` from the paper's starts (id % S) towards goals the caller draws:
+    ``draw(k, rng)`` -> (3,) m, the goal of the k-th id from that episode's generator (called again
+    while IK cannot reach it). The curious babbler's episodes (services/babbler/curious.py)."""
+    ids = [int(i) for i in ids]
+    start_ids, q0 = strategies.paper_starts(ids, q_starts)
+    return _plan(cfg, seed, ids, start_ids, q0, "train", draw)
+
+
 def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.ndarray,
-          kind: str) -> list[EpisodeSpec]:
-    """The specs of episodes ``ids`` from the starts q0 (n, 5) rad (babbled start start_ids (n,))."""
+          kind: str, draw: Callable[[int, np.random.Generator], np.ndarray] | None = None) -> list[EpisodeSpec]:
+    """The specs of episodes ``ids`` from the starts q0 (n, 5) rad (babbled start start_ids (n,));
+    draw: the goal of the k-th id (None: the kind's goals)."""
     rngs = [np.random.default_rng([seed, i]) for i in ids]
     q0 = start_sets.perturb(cfg, kind, seed, ids, q0)  # jittered, pushed: off their poses
-    goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
+    if draw is None:
+        def draw(k: int, rng: np.random.Generator) -> np.ndarray:
+            return _draw_goal(cfg, rng, kind)
+    goals = np.array([draw(k, r) for k, r in enumerate(rngs)]).reshape(-1, 3)
     q_goal = np.zeros((len(ids), 5))
     pending = np.arange(len(ids))
     for _ in range(100):  # redraw unreachable goals
@@ -95,7 +110,7 @@ def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.
         if len(pending) == 0:
             break
         for k in pending:
-            goals[k] = _draw_goal(cfg, rngs[k], kind)
+            goals[k] = draw(int(k), rngs[k])
     if len(pending):
         raise BadRequest(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws "
                          "(the task geometry leaves the arm's reach)", code="ik_unreachable")
