@@ -239,26 +239,20 @@ class PlanConf:
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
     max_step: int = field(default=80, metadata=bound(1, 100000))
     spread_per_step: int = field(default=1, metadata=bound(1, 10000))  # eq. 3 updates per planning step (faithful mode)
-    # Image of completion for a Cartesian target: the connected neurons whose decoded hand lies
-    # within goal_radius (widened to 1.5 x the nearest one's distance when that is larger);
-    # a target farther than reach_tolerance from every learned hand position is unreachable.
-    # 1 cm / 16 waves: median 0.74 cm vs 1.16 cm at 2 cm / 3 waves (80 eight-start test goals).
+    # Image of completion: the connected neurons whose decoded hand lies within goal_radius (widened to
+    # 1.5 x the nearest one's distance); unreachable beyond reach_tolerance (README, planning table).
     goal_radius: float = field(default=0.01, metadata=bound(1e-4, 1.0, unit="m"))
     goal_seed_waves: int = field(default=16, metadata=bound(0, 1000))  # default mode: latency spread of the graded goal group
     reach_tolerance: float = field(default=0.03, metadata=bound(1e-4, 1.0, unit="m"))
     start_group: int = field(default=16, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
     start_fallback: int = field(default=64, metadata=bound(1, 1000))  # no path from those: the nearest reachable of start_group x this
-    # default mode, still no path (a start no bundle leaves): move straight to the reachable
-    # neuron nearest in decoded joints, at most entry_max_rad on any joint (shared/planning/entry.py)
-    entry: Literal["none", "nearest"] = "nearest"
+    entry: Literal["none", "nearest"] = "nearest"  # no path from the start image: shared/planning/entry.py
     entry_max_rad: float = field(default=1.0, metadata=bound(0.0, 10.0, unit="rad"))
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
-    # Obstacles (shared/planning/inhibition.py): a neuron is inhibited when its decoded hand lies
-    # within the scene's margin + hand_clearance of an obstacle. The map predicts a point, the
-    # hand is a body around it (the palm payload reaches ~5 cm from the hand point); no effect
-    # without obstacles.
+    # Obstacles (shared/planning/inhibition.py): inhibited when the decoded hand lies within the scene's
+    # margin + hand_clearance of one (the palm reaches ~5 cm beyond the hand point); none without obstacles.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 

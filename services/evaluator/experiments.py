@@ -136,6 +136,7 @@ class LocalBackend:
         from reach.shared.body.sim import Sim
         self.cfg, self.home = cfg, Path(home)
         self.sim = Sim(cfg)
+        self._learned: dict[tuple[str, str], Any] = {}  # (dataset, config) -> planner, this run's
 
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
         from reach.services.babbler.run import RunParams, run_local
@@ -148,13 +149,14 @@ class LocalBackend:
 
     def learn(self, cfg: Config, dataset: str) -> Any:
         """A planner on a model learned from ``dataset`` with ``cfg``; the same (dataset, config)
-        again in this run gets the same planner (E7a-c test one model per size on three sets)."""
+        again in this run gets the same planner (E7a-c test one model per size on three sets;
+        the service backend learns each again)."""
         import json
         from reach.services.common.pipeline import learn_and_store
         from reach.services.common import store
         from reach.shared.planning.reach_planner import ReachPlanner
         key = (dataset, json.dumps(config.to_dict(cfg), sort_keys=True, default=str))
-        cache = self.__dict__.setdefault("_learned", {})
+        cache = self._learned
         if key in cache:
             return cache[key]
         version, _ = learn_and_store(cfg, self.home, dataset)

@@ -62,9 +62,10 @@ def reach_pairs(cfg: Config, spec: obstacle_scenes.SceneSpec, checker: Collision
 
 def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.SceneSpec, handle: Any,
               test: Dataset, q_starts: np.ndarray, train: Dataset, emit: Callable | None = None,
-              validation: Dataset | None = None) -> list[dict]:
-    """Every method on every reach of one scene; returns the records. validation: the goals
-    LWLR's k and bandwidth are chosen on (None: the configured ones)."""
+              lwlr: dict | None = None) -> list[dict]:
+    """Every method on every reach of one scene; returns the records. lwlr: LWLR's k and
+    bandwidth (None: the configured ones)."""
+    lwlr = lwlr or dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
     scene = spec.scene(cfg)
     checker = CollisionChecker(cfg.robot, scene)
     lo, hi = backend.model_norm(handle)
@@ -72,9 +73,6 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
     plan_conf = config.override(cfg, exp.fixed).plan  # plan.hand_clearance among the fixed settings
     rows: list[dict] = []
     babbled = inverse_models.babbled_samples(train)
-    lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
-    if cfg.eval.lwlr_choose and validation is not None:  # as the other experiments choose it
-        lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
     for pair, k in enumerate(reach_pairs(cfg, spec, checker, test, q_starts, exp.starts, exp.reaches)):
         target, q0 = test.goal[k], q_starts[test.start_id[k]]
         start_hand = kinematics.fk_hand(q0)
@@ -128,11 +126,14 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     q_starts = babble.start_poses(cfg, exp.starts)
     handle = backend.learn(config.override(cfg, exp.fixed), tr_name)
     specs = obstacle_scenes.by_name()
+    lwlr = None
+    if cfg.eval.lwlr_choose:  # on the validation goals, as the other experiments choose it
+        lwlr = inverse_models.choose_lwlr(inverse_models.babbled_samples(train), validation.goal)
     rows: list[dict] = []
     for si, name in enumerate(exp.conditions):
         if progress:
             progress(f"{exp.name} {name}", si, len(exp.conditions))
-        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit, validation)
+        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit, lwlr)
     if progress:
         progress(exp.name, len(exp.conditions), len(exp.conditions))
     scenes = list(exp.conditions)

@@ -8,8 +8,9 @@ Two test-set kinds start away from every babbled start:
   +-``eval.push_rad`` each (elbow and wrist as they were), as an arm knocked off its rest pose.
 
 Each episode's offset is drawn from its own generator ``default_rng([seed, id, 1])``, apart from
-the generator of its goal (``default_rng([seed, id])``), so a jittered set draws the same goals as
-the held-out set of the same seed and a pushed set the same goals as the test set. Offsets are
+the generator of its goal (``default_rng([seed, id])``), so a jittered set draws the held-out
+set's goals of the same seed and a pushed set the test set's (but for the few that IK cannot
+reach from the moved start and redraws). Offsets are
 clipped to the joint limits less ``MARGIN``. Pure: the evaluator recomputes the same starts.
 """
 

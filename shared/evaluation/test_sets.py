@@ -2,8 +2,9 @@
 an experiment is tested on. Pure; the evaluator's backend babbles the datasets.
 
 Every experiment tests on held-out goals on the arc from the babbled starts ("on-arc", the
-paper's protocol). E6 (variable "test_set") adds goals on the arc from held-out starts midway
-between the babbled ones, and goals a few cm off the arc from the babbled starts.
+paper's protocol) unless it names another set (E7b, E7c). E6 (variable "test_set") adds goals on
+the arc from held-out starts midway between the babbled ones, and goals a few cm off the arc from
+the babbled starts; E9 the held-out starts, jittered and pushed starts (shared/babbling/start_sets.py).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from reach.shared.learning.dataset import Dataset
 @dataclass(frozen=True, kw_only=True)
 class GoalSet:
     label: str  # the condition's label in the report
-    kind: str  # the babbler's dataset kind ("test" | "heldout" | "offarc"), seeded with babble.test_seed
+    kind: str  # the babbler's dataset kind (babble.KINDS but train), seeded with babble.test_seed
     held_out_starts: bool  # starts midway between the babbled ones (babble.general_starts)
 
 

@@ -54,8 +54,8 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
 
     Time runs in integer ticks; a synapse of weight F delays activity by
     ``round(base + span (1 - F inv_fmax))`` ticks (>= base >= 1), so the search is Dial's
-    bucket queue: one bucket per tick in a ring of max-delay + 1 buckets, O(1) per arrival (a
-    binary heap cost 5x the wavefront on the same touched part).
+    bucket queue: one bucket per tick in a ring of buckets, O(1) per arrival (a
+    binary heap cost 5x the wavefront on the same touched part). The ring has max-delay + 2 buckets.
 
     indptr, indices, data: CSR of B.T (row j = predecessors i of j, data = F[i, j]). dist (N,)
     float64, inf on entry: arrival ticks (written). via (N,) int32, -1 on entry: the successor
@@ -63,8 +63,8 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
     that order (written). seed_idx (k,) int64, seed_tick (k,) int64, sorted by tick: goal neurons
     and the tick each starts firing. blocked: (N,) bool inhibited neurons, or (0,). is_target
     (N,) bool: the start image. limit: the latest arrival tick kept. Returns (status: 0 reached /
-    1 no_path / 2 max_waves (some arrival fell beyond limit), the target reached or -1, touched
-    count).
+    1 no_path / 2 max_waves (an arrival that would have improved a neuron's time, or a goal
+    neuron's seed, fell beyond limit), the target reached or -1, touched count).
     """
     no_block = blocked.size == 0
     ring = int(base + span + 0.5) + 2
@@ -85,7 +85,9 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
         while s < ns and seed_tick[s] == cur:  # goal neurons starting now
             g = seed_idx[s]
             s += 1
-            if cur < dist[g] and (no_block or not blocked[g]):
+            if cur > limit:
+                cut = True  # a goal neuron that would start firing after the latest time kept
+            elif cur < dist[g] and (no_block or not blocked[g]):
                 nt, e_node, e_next, used, free = _arrive(g, cur, -1, dist, via, touched, nt, head, ring, e_node,
                                                          e_next, used, free)
                 pending += 1
@@ -108,10 +110,9 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
                 if not no_block and blocked[i]:
                     continue
                 nd = cur + int(base + span * (1.0 - data[q] * inv_fmax) + 0.5)
-                if nd > limit:
-                    cut = True
-                    continue
-                if nd < dist[i]:
+                if nd < dist[i] and nd > limit:
+                    cut = True  # an arrival that would improve, but too late (max_waves, not no_path)
+                elif nd < dist[i]:
                     nt, e_node, e_next, used, free = _arrive(i, nd, v, dist, via, touched, nt, head, ring, e_node,
                                                              e_next, used, free)
                     pending += 1

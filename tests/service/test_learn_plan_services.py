@@ -12,7 +12,7 @@ from conftest import REPO
 from reach.services.common import store
 from reach.services.common.zenoh_io import call, wait_alive
 from reach.shared.wire import codec, keys
-from reach.shared.babbling import task
+from reach.shared.babbling import babble, task
 
 TINY = ["ae.max_updates=400", "bundle.online_batch=10"]
 
@@ -49,7 +49,7 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
 
     # a plan with the default start (the sim's current state), executed in the sim
     call(session, keys.sim(0, "reset"), {"q": store.load_model(procs.tmp / "home").decoded[0, :5].astype(float)}, timeout=30)
-    q0 = __import__("reach.shared.babbling.babble", fromlist=["x"]).start_poses(cfg, 8)[3]
+    q0 = babble.start_poses(cfg, 8)[3]
     p = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
                                           "execute": True}, timeout=60)
     assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
@@ -77,7 +77,7 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     # without the entry reaches with it, and says how far it moved to enter the map
     narrow = {"start_group": 1, "start_fallback": 1}
     entered = []
-    for q in __import__("reach.shared.babbling.babble", fromlist=["x"]).general_starts(cfg, 8):
+    for q in babble.general_starts(cfg, 8):
         for deg in (-30.0, 0.0, 30.0):
             req = {"goal": {"target": task.arc_point(cfg, deg).tolist()}, "start": {"joints": q.tolist()}}
             none = call(session, keys.PLANNER_PLAN, {**req, "params": {**narrow, "entry": "none"}}, timeout=60)

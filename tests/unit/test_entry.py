@@ -75,3 +75,11 @@ def test_nearest_entry_scales_joints_by_their_range() -> None:
     assert (n, move) == (7, pytest.approx(0.3))
     assert entry.nearest_entry(np.zeros(2), np.array([7, 9]), q_of, np.array([1.0, 0.1]), 0.25) == (9, pytest.approx(0.2))
     assert entry.nearest_entry(np.zeros(2), np.zeros(0, np.int64), q_of[:0], np.ones(2), 1.0) == (-1, float("inf"))
+
+
+def test_no_entry_with_obstacles(planner: ReachPlanner) -> None:
+    """The direct move is checked against nothing: with a scene the plan keeps its no path."""
+    from reach.shared.body.scene import Box, Scene
+    far = Scene(obstacles=(Box(centre=(0.0, -0.5, 0.5), half_size=(0.01, 0.01, 0.01)),))
+    p = planner.plan(CONF, target=TARGET, start_joints=START, scene=far)
+    assert not p.reached and p.reason == "no_path" and p.entry_rad is None

@@ -70,9 +70,60 @@ def test_random_maps_reach_when_a_path_exists_and_leave_the_scratch_clean(seed):
         assert path[0] == 0 and path[-1] == n - 1 and not blocked[path].any()
         assert all(g.B[a, b] > 0 for a, b in zip(path[:-1], path[1:]))
         assert len(set(path.tolist())) == len(path)
-        # its time is the least over paths: never more than the default route's
+        # its time is the least over paths: never more than the default route's (in the kernel's
+        # ticks, twelfths of a wave, as it rounds each delay)
         def cost(p):
-            return sum(1 + (1 - g.B[a, b] / g.max_weight) for a, b in zip(p[:-1], p[1:]))
-        assert cost(path) <= cost(d.neurons) + 1e-9
+            return sum(round(12 * (1 + (1 - g.B[a, b] / g.max_weight))) for a, b in zip(p[:-1], p[1:]))
+        assert cost(path) <= cost(d.neurons)
     else:
         assert w.reason in ("no_path", "max_waves") and w.neurons.tolist() == [0]
+
+
+def test_a_goal_neuron_seeded_long_after_the_others_is_still_reached():
+    # goal 3 starts firing at wave 100 (far beyond the ring of buckets); nothing else is in flight
+    # between: the search jumps to it. Start 0 leads only to 3.
+    g = graph(5, [(0, 3, 1.0), (1, 4, 1.0)])
+    res = plan_weighted(g, StartImage.of(0), GoalImage.seeded([4, 3], np.array([0, 100])), CONF)
+    assert res.reached and res.neurons.tolist() == [0, 3] and res.waves == 102
+
+
+def test_the_start_group_falls_back_to_the_most_preferred_reached():
+    g = graph(4, [(1, 3, 1.0), (2, 3, 1.0)])  # 0 has no way to the goal 3
+    conf = dataclasses.replace(CONF, start_group=1)
+    res = plan_weighted(g, StartImage.of([0, 2, 1]), GoalImage.seeded([3]), conf)
+    assert res.reached and res.neurons.tolist() == [2, 3]
+
+
+def test_beyond_the_latest_time_kept_is_max_waves_not_no_path():
+    n = 30
+    g = graph(n, [(i, i + 1, 1.0) for i in range(n - 1)])
+    short = dataclasses.replace(CONF, max_waves=10, facility=0.0)  # 10 hops kept
+    assert plan_weighted(g, StartImage.of(0), GoalImage.seeded([n - 1]), short).reason == "max_waves"
+    assert plan_weighted(g, StartImage.of(0), GoalImage.seeded([n - 1]), CONF).reached
+    # a goal seeded after the latest time kept
+    late = GoalImage.seeded([1], np.array([50]))
+    assert plan_weighted(g, StartImage.of(0), late, short).reason == "max_waves"
+    # and no path is no path
+    assert plan_weighted(g, StartImage.of(n - 1), GoalImage.seeded([0]), CONF).reason == "no_path"
+
+
+def test_a_large_search_grows_its_entry_pool_and_matches_the_hop_count():
+    n = 20000
+    rng = np.random.default_rng(3)
+    edges = [(i, i + 1, 1.0) for i in range(n - 1)] + [(int(a), int(b), 0.5) for a, b in
+                                                       rng.integers(0, n, (3 * n, 2)) if a != b]
+    g = graph(n, edges)
+    s = Scratch(n)
+    conf = dataclasses.replace(CONF, facility=0.0, max_waves=900)  # lambda / (max_waves + 1) > max F: hops decide
+    w = plan_weighted(g, StartImage.of(0), GoalImage.seeded([n - 1]), conf, s)
+    d = plan_default(g, StartImage.of(0), GoalImage.seeded([n - 1]), conf, s)
+    assert w.reached and d.reached and len(w.neurons) == len(d.neurons) and w.touched > 4096
+    assert s.clean
+
+
+def test_bad_goal_images_are_refused_before_the_kernel():
+    g = graph(3, [(0, 1, 1.0)])
+    for bad in (GoalImage.seeded([5]), GoalImage.seeded([1], np.array([-1])),
+                GoalImage(neurons=[1], seed_waves=[0], inhibited=np.zeros(7, bool))):
+        with pytest.raises(ValueError):
+            plan_weighted(g, StartImage.of(0), bad, CONF)

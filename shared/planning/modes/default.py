@@ -148,8 +148,9 @@ class DefaultMode(Mode):
         return plan_default(graph, start, goal, conf, scratch, record)
 
     def start_image(self, planner, conf, joints, state) -> StartImage:
+        group = planner.start_group(joints, state, conf.start_group * conf.start_fallback)  # checks joints / state
         q = np.asarray(joints if joints is not None else np.asarray(state)[features.Q], np.float64)
-        return StartImage.of(planner.start_group(joints, state, conf.start_group * conf.start_fallback), q)
+        return StartImage.of(group, q)
 
     def goal_image(self, planner, target, radius, conf) -> GoalImage:
         idx, seeds = goals.target_goal(planner.model, target, radius, conf.goal_seed_waves, planner.tree_hand)
@@ -162,14 +163,17 @@ class DefaultMode(Mode):
         """No path from a target's image of completion: widen it to everything within
         reach_tolerance, graded at the same waves per metre (held-out off-arc goals often have
         no path from the narrow group, see docs/measurements/planning.md). Still none (a start
-        that no bundle leaves) and plan.entry = "nearest": enter the map (``enter``)."""
+        that no bundle leaves), plan.entry = "nearest" and no obstacles: enter the map (``enter``)."""
         if result.reason == "no_path" and goal.target is not None and conf.goal_radius < conf.reach_tolerance:
             wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
                 conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
             goal = planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited)
             result = self.plan(planner.graph, start, goal, wide, scratch, record)
             conf = wide
-        if result.reason in ("no_path", "max_waves") and conf.entry == "nearest" and start.q is not None:
+        # not with obstacles: the direct move is checked against nothing, and the map knows the
+        # scene only at its neurons
+        if (result.reason in ("no_path", "max_waves") and conf.entry == "nearest" and start.q is not None
+                and goal.inhibited is None):
             result = self.enter(planner, result, start, goal, conf, scratch, record)
         return result, goal
 
@@ -185,4 +189,4 @@ class DefaultMode(Mode):
         if n < 0:
             return result
         res = self.plan(planner.graph, StartImage.of(n, start.q), goal, conf, scratch, record)
-        return dataclasses.replace(res, entry_rad=move)
+        return dataclasses.replace(res, entry_rad=move) if res.reached else result

@@ -6,9 +6,9 @@ is decided by beta); lnr and fix bundles have the same topology and give the sam
 synapse of weight F passes activity after ``1 + kappa (1 - F / F_max)`` time units
 (kappa = plan.facility): a strong, often practised link is an easy move, and activity crosses it
 sooner (the paper's "facility"). A neuron's arrival time t_i is then its cheapest path to the goal
-group under those delays, rounded to twelfths (weighted_kernels.spread, Dijkstra's search with a
-bucket queue over the touched part of the
-map, stopped when the start's arrival is final), and beta_i = 1 - t_i / T (T: the latest time kept).
+group under those delays, rounded to twelfths (weighted_kernels.spread: Dijkstra's search with a
+bucket queue over the touched part of the map, stopped when the start's arrival is final), and
+beta_i = 1 - t_i / T (T: the latest time kept).
 
 The walk is Alg. 2's competition on that beta: from r, argmax over the successors n of
 chi = lambda' beta_n + F[r, n] with lambda' = T F_max / kappa, which is argmin of
@@ -40,6 +40,21 @@ def _kernels():
     return weighted_kernels
 
 
+def _check(g: PlanGraph, goal: GoalImage) -> None:
+    """The goal image's checks (as the wavefront makes them): ValueError naming what is wrong."""
+    idx, seeds = goal.neurons, goal.seed_waves
+    if idx.size == 0:
+        raise ValueError("empty goal group")
+    if idx.size != seeds.size:
+        raise ValueError(f"goal idx ({idx.size}) and seed waves ({seeds.size}) differ in length")
+    if (idx < 0).any() or (idx >= g.n).any():
+        raise ValueError("goal neuron index out of range")
+    if (seeds < 0).any():
+        raise ValueError("seed waves must be >= 0")
+    if goal.inhibited is not None and goal.inhibited.shape != (g.n,):
+        raise ValueError(f"inhibited must be ({g.n},) bool, got shape {goal.inhibited.shape}")
+
+
 def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
                   scratch: Scratch | None = None, record: bool = False) -> PlanResult:
     """Weighted spreading from the goal group, then the walk along the arrivals (module doc).
@@ -48,12 +63,14 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     its first conf.start_group neurons has its final arrival time; when the spreading dies out
     first, the most preferred of all of them that it reached. goal: the goal group with its seed
     waves (the time each goal neuron starts firing). conf: facility (kappa), max_waves (the latest
-    arrival kept is max_waves (1 + kappa): the same hop budget as default mode), start_group.
+    arrival kept is max_waves (1 + kappa): default mode's hop budget along the weakest links, that
+    times (1 + kappa) along the strongest), start_group.
     record: the arrivals in order, as one trace entry (time, neurons, beta).
     """
     t0 = time.perf_counter()
     if goal.seed_waves is None:
         raise ValueError("weighted mode needs the goal's seed waves")
+    _check(g, goal)  # the kernel does not check bounds
     starts = start.neurons
     if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
@@ -96,6 +113,10 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
             idx = scratch.queue[:nt].astype(I64)
             trace = [(0, idx, 1.0 - dist[idx] / limit)]
         t_start = float(dist[r0]) / T if np.isfinite(dist[r0]) else -1.0
+    except BaseException:  # spread may have written dist / via before it failed: clean all of it
+        dist.fill(np.inf)
+        via.fill(-1)
+        raise
     finally:
         mark[primary] = False
         k.clear(dist, via, scratch.queue, nt)
