@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 
 from reach.services import registry
 from reach.shared import config
@@ -96,6 +97,15 @@ def cmd_babble(args, cfg) -> int:
     kind = "test" if args.test else (args.kind or "train")
     # checks starts, kind and the strategy
     req = babble_request(cfg, kind, args.episodes, args.starts, args.seed, args.strategy, args.chain_length)
+    if args.local and req.get("strategy") == "curious":
+        from reach.services.babbler import curious
+        from reach.services.common.supervise import home_dir
+        t0 = time.monotonic()
+        rec = curious.run_curious(cfg, home_dir(cfg), req["episodes"], req["starts"], req["seed"],
+                                  progress=lambda what, d, n: print(f"{what}: {d}/{n}", flush=True))
+        print(f"dataset {rec['dataset']}: {rec['episodes']} curious episodes in {len(rec['batches'])} batches, "
+              f"{time.monotonic() - t0:.1f} s; the interest record is curious.json beside it")
+        return 0
     if args.local:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.supervise import home_dir

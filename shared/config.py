@@ -186,7 +186,7 @@ class BabbleConf:
     test_goals_per_start: int = 150
     retries: int = 5
     # how the training episodes start (shared/babbling/strategies.py); chained: chain_length episodes per chain
-    strategy: Literal["paper", "chained", "random-start"] = field(default="paper", metadata=meta(label="strategy"))
+    strategy: Literal["paper", "chained", "random-start", "curious"] = field(default="paper", metadata=meta(label="strategy"))
     chain_length: int = field(default=20, metadata=bound(1, 10000, unit="episodes"))
 
 

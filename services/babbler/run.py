@@ -38,6 +38,7 @@ class RunParams:
 
     def __post_init__(self) -> None:
         strategies.check(self.strategy, self.chain_length, self.kind)  # BadRequest naming the field
+        strategies.check_pure(self.strategy)  # curious: services/babbler/curious.py
 
     @classmethod
     def of(cls, cfg: Config, kind: str, episodes: int, starts: int, seed: int) -> "RunParams":

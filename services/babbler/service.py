@@ -1,7 +1,7 @@
 """The babbler service: babbles on every live sim in parallel.
 
     reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc,
-                             strategy?: paper|chained|random-start, chain_length?} (train only;
+                             strategy?: paper|chained|random-start (curious: refused, in process only), chain_length?} (train only;
                              default: babble.strategy, babble.chain_length)
                             -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
     reach/babbler/progress  {dataset, done, total} while a run goes on

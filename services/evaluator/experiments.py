@@ -141,6 +141,11 @@ class LocalBackend:
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.store import DatasetStore
+        if kind == "train" and self.cfg.babble.strategy == "curious":  # learns between batches: in process
+            from reach.services.babbler import curious
+            name = curious.dataset_name(starts, episodes, seed)
+            curious.run_curious(self.cfg, self.home, episodes, starts, seed)  # resumes; nothing to do when done
+            return name, DatasetStore(self.home, name).load()
         p = RunParams.of(self.cfg, kind, episodes, starts, seed)  # training sets: babble.strategy
         store = DatasetStore(self.home, p.name())
         if not (store.root / "dataset.npz").exists():

@@ -73,6 +73,17 @@ def check(strategy: str, chain_length: int, kind: str = "train") -> None:
                          field="strategy")
 
 
+def check_pure(strategy: str) -> None:
+    """BadRequest naming the field for a strategy whose episodes are not a pure function of (seed,
+    id): curious babbling learns between batches, so only the in-process curious run makes it
+    (services/babbler/curious.py: ``reach babble --local --strategy curious``, or an in-process
+    experiment), not the babbler's parallel runs."""
+    if strategy == "curious":
+        raise BadRequest("strategy: curious babbling learns between its batches and runs in one process: "
+                         "`reach babble --local --strategy curious` (or `reach experiment ... --local`)",
+                         field="strategy")
+
+
 def planned_end(plan: oracle.OraclePlan) -> np.ndarray:
     """(5,) rad: the joint configuration where ``plan`` ends (its last commanded position)."""
     return np.asarray(plan.cmd[-1, :oracle.N_J], dtype=float).copy()

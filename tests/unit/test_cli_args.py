@@ -15,7 +15,7 @@ run = run_cli
     (["plan", "--target", "0.4", "0.2", "0.1", "--mode", "magic"], "choose from 'default', 'faithful'"),
     (["learn", "--variant", "wide"], "choose from 'lnr', 'fix', 'par'"),
     (["babble", "--kind", "sometimes"], "choose from 'train', 'test', 'heldout', 'offarc', 'jittered', 'pushed'"),
-    (["babble", "--strategy", "zigzag"], "choose from 'paper', 'chained', 'random-start'"),
+    (["babble", "--strategy", "zigzag"], "choose from 'paper', 'chained', 'random-start', 'curious'"),
     (["experiment", "E99"], "invalid choice: 'E99'"),
 ])
 def test_choices_come_from_config_and_registries(capsys, argv, words):

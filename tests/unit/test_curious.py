@@ -37,3 +37,12 @@ def test_a_curious_run_measures_competence_between_batches_and_resumes(tmp_path)
     before = json.loads((store.data_root(tmp_path) / curious.dataset_name(8, 24, 3) / "curious.json").read_text())
     again = curious.run_curious(cfg, tmp_path, episodes=24, starts=8, seed=3, batch=8)
     assert again["batches"] == before["batches"]  # resumed: every batch was done
+
+
+def test_curious_is_refused_where_episodes_must_be_pure():
+    import pytest
+    from reach.services.babbler.run import RunParams
+    from reach.shared.errors import BadRequest
+    with pytest.raises(BadRequest, match="runs in one process") as e:
+        RunParams("train", 100, 8, 1, "curious")
+    assert e.value.field == "strategy"
