@@ -186,7 +186,7 @@ class BabbleConf:
     test_goals_per_start: int = 150
     retries: int = 5
     # how the training episodes start (shared/babbling/strategies.py); chained: chain_length episodes per chain
-    strategy: Literal["paper", "chained", "random-start"] = field(default="paper", metadata=meta(label="strategy"))
+    strategy: Literal["paper", "chained", "random-start", "curious"] = field(default="paper", metadata=meta(label="strategy"))
     chain_length: int = field(default=20, metadata=bound(1, 10000, unit="episodes"))
 
 
@@ -233,29 +233,28 @@ class BundleConf:
 class PlanConf:
     """Planning (paper V-D, eq. 3, Alg. 2). Paper values: eta_B 0.1, tau_B 1e3, lambda 1e3, 80."""
 
-    mode: Literal["default", "faithful", "faithful-group"] = field(default="default", metadata=meta(label="mode"))
+    mode: Literal["default", "faithful", "faithful-group", "weighted"] = field(default="default", metadata=meta(label="mode"))
     eta_B: float = field(default=0.1, metadata=bound(0.0))
     tau_B: float = field(default=1.0e3, metadata=bound(1e-9, unit="s"))  # > 0
     lam: float = 1.0e3  # lambda of chi = lambda beta + F[r, n]
     max_step: int = field(default=80, metadata=bound(1, 100000))
     spread_per_step: int = field(default=1, metadata=bound(1, 10000))  # eq. 3 updates per planning step (faithful mode)
-    # Image of completion for a Cartesian target: the connected neurons whose decoded hand lies
-    # within goal_radius (widened to 1.5 x the nearest one's distance when that is larger);
-    # a target farther than reach_tolerance from every learned hand position is unreachable.
-    # 1 cm / 16 waves: median 0.74 cm vs 1.16 cm at 2 cm / 3 waves (80 eight-start test goals).
+    # Image of completion: the connected neurons whose decoded hand lies within goal_radius (widened to
+    # 1.5 x the nearest one's distance); unreachable beyond reach_tolerance (README, planning table).
     goal_radius: float = field(default=0.01, metadata=bound(1e-4, 1.0, unit="m"))
     goal_seed_waves: int = field(default=16, metadata=bound(0, 1000))  # default mode: latency spread of the graded goal group
     reach_tolerance: float = field(default=0.03, metadata=bound(1e-4, 1.0, unit="m"))
     start_group: int = field(default=16, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
     start_fallback: int = field(default=64, metadata=bound(1, 1000))  # no path from those: the nearest reachable of start_group x this
+    entry: Literal["none", "nearest"] = "nearest"  # no path from the start image: shared/planning/entry.py
+    entry_max_rad: float = field(default=1.0, metadata=bound(0.0, 10.0, unit="rad"))
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
-    # Obstacles (shared/planning/inhibition.py): a neuron is inhibited when its decoded hand lies
-    # within the scene's margin + hand_clearance of an obstacle. The map predicts a point, the
-    # hand is a body around it (the palm payload reaches ~5 cm from the hand point); no effect
-    # without obstacles.
+    # Obstacles (shared/planning/inhibition.py): inhibited when the decoded hand lies within the scene's
+    # margin + hand_clearance of one (the palm reaches ~5 cm beyond the hand point); none without obstacles.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
+    facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 
 @dataclass
@@ -314,6 +313,8 @@ class EvalConf:
     lwlr_bandwidth: float = 0.01
     lwlr_choose: bool = True  # choose lwlr_k / lwlr_bandwidth per model on the validation goals
     validation_goals: int = 100  # goals of the validation set (babble.validation_seed)
+    start_jitter_rad: float = field(default=0.05, metadata=bound(0.0, 1.0, unit="rad"))  # jittered starts (start_sets.py)
+    push_rad: float = field(default=0.3, metadata=bound(0.0, 1.0, unit="rad"))  # pushed starts: shoulder joints
 
 
 @dataclass

@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from reach.services.common.store import DatasetStore
-from reach.shared.babbling import babble, strategies, task
+from reach.shared.babbling import babble, start_sets, strategies, task
 from reach.shared.config import BabbleConf, Config, to_dict
 
 log = logging.getLogger("reach.babbler")
@@ -38,6 +38,7 @@ class RunParams:
 
     def __post_init__(self) -> None:
         strategies.check(self.strategy, self.chain_length, self.kind)  # BadRequest naming the field
+        strategies.check_pure(self.strategy)  # curious: services/babbler/curious.py
 
     @classmethod
     def of(cls, cfg: Config, kind: str, episodes: int, starts: int, seed: int) -> "RunParams":
@@ -80,7 +81,8 @@ class RunSummary:
 
 
 def starts_for(cfg: Config, p: RunParams) -> np.ndarray:
-    return babble.general_starts(cfg, p.starts) if p.kind == "heldout" else babble.start_poses(cfg, p.starts)
+    held = start_sets.base_kind(p.kind) == "heldout"
+    return babble.general_starts(cfg, p.starts) if held else babble.start_poses(cfg, p.starts)
 
 
 def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any]) -> dict[str, Any]:

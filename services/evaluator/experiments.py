@@ -38,7 +38,8 @@ from reach.shared.learning.dataset import Dataset
 log = logging.getLogger("reach.evaluator")
 
 # (plan.mode, method) of the learned planners the evaluator runs on every test goal
-PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"))
+PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"),
+                   ("weighted", "weighted"))
 
 
 @dataclass
@@ -54,6 +55,8 @@ class Experiment:
     train: int = 700
     test: int = 300
     reaches: int | None = None  # per condition, at most (the obstacle experiment); None: every test goal
+    in_all: bool = True  # run by ``all`` (the paper's protocol and E6); else by its name only
+    test_set: str = "on-arc"  # the test set (shared/evaluation/test_sets.py) when the variable is not test_set
 
     def label(self, c: Any) -> str:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
@@ -65,7 +68,7 @@ class Experiment:
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 (and E5b, eta_D; E8, obstacles) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E5b, eta_D; E8, obstacles; E9, starts off the babbled ones) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -98,13 +101,26 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                          ["on-arc", "held-out starts", "off-arc goals"], ["ae.latent_dim=6", "bundle.phi=3"],
                          "not in the paper: replay is near perfect on the paper's protocol; bundles should compose "
                          "segments where replay cannot", {}, **eight),
+        "E9": Experiment("E9", "Starts anywhere: held-out, jittered and pushed starts (beyond the paper)", 8,
+                         "test_set", ["held-out starts", "jittered starts", "pushed starts"],
+                         ["ae.latent_dim=6", "bundle.phi=3"],
+                         "not in the paper (issue 11): from starts no babbled trajectory began at, the planner "
+                         "enters the map by a direct move to the nearest reachable neuron (plan.entry)", {}, in_all=False, **eight),
+        # learning curves (issue 11): how much babbling is enough, on three test sets; "E7" runs all three
+        **{f"E7{x}": Experiment(f"E7{x}", f"Learning curve, {ts} (beyond the paper)", 8, "train_size",
+                                [50, 100, 200] if quick else [100, 200, 400, 800, 1600, 2400],
+                                ["ae.latent_dim=6", "bundle.phi=3"],
+                                "the paper's open question: how much babbling is enough (the babbling strategy is "
+                                "babble.strategy)", {}, in_all=False, test_set=ts,
+                                **(dict(train=200, test=40) if quick else dict(train=2400, test=300)))
+           for x, ts in (("a", "on-arc"), ("b", "held-out starts"), ("c", "off-arc goals"))},
         # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
         "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
                          [s.name for s in obstacle_scenes.SCENES],
                          ["ae.latent_dim=6", "bundle.phi=3", f"plan.hand_clearance={obstacle_scenes.HAND_CLEARANCE_M}"],
                          "not in the paper (its closing section): the planner avoids the obstacles the map sees "
                          "at a fraction of the classical pipeline's planning time", {},
-                         reaches=4 if quick else 200, **(dict(train=400, test=60) if quick else
+                         reaches=4 if quick else 200, in_all=False, **(dict(train=400, test=60) if quick else
                                                          dict(train=2400, test=1200))),
     }
 
@@ -120,10 +136,16 @@ class LocalBackend:
         from reach.shared.body.sim import Sim
         self.cfg, self.home = cfg, Path(home)
         self.sim = Sim(cfg)
+        self._learned: dict[tuple[str, str], Any] = {}  # (dataset, config) -> planner, this run's
 
     def dataset(self, kind: str, episodes: int, starts: int, seed: int) -> tuple[str, Dataset]:
         from reach.services.babbler.run import RunParams, run_local
         from reach.services.common.store import DatasetStore
+        if kind == "train" and self.cfg.babble.strategy == "curious":  # learns between batches: in process
+            from reach.services.babbler import curious
+            name = curious.dataset_name(starts, episodes, seed)
+            curious.run_curious(self.cfg, self.home, episodes, starts, seed)  # resumes; nothing to do when done
+            return name, DatasetStore(self.home, name).load()
         p = RunParams.of(self.cfg, kind, episodes, starts, seed)  # training sets: babble.strategy
         store = DatasetStore(self.home, p.name())
         if not (store.root / "dataset.npz").exists():
@@ -131,11 +153,23 @@ class LocalBackend:
         return p.name(), store.load()
 
     def learn(self, cfg: Config, dataset: str) -> Any:
+        """A planner on a model learned from ``dataset`` with ``cfg``; the same (dataset, config)
+        again in this run gets the same planner (E7a-c test one model per size on three sets;
+        the service backend learns each again)."""
+        import json
         from reach.services.common.pipeline import learn_and_store
         from reach.services.common import store
         from reach.shared.planning.reach_planner import ReachPlanner
+        key = (dataset, json.dumps(config.to_dict(cfg), sort_keys=True, default=str))
+        cache = self._learned
+        if key in cache:
+            return cache[key]
         version, _ = learn_and_store(cfg, self.home, dataset)
-        return ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
+        handle = ReachPlanner(store.load_model(self.home, version), cfg.task.dt)
+        if len(cache) >= 8:  # a few models at a time (a 2400-trajectory one holds about 0.5 GB)
+            cache.pop(next(iter(cache)))
+        cache[key] = handle
+        return handle
 
     def plan(self, handle: Any, conf: config.PlanConf, target: np.ndarray, q0: np.ndarray,
              scene: Any = None) -> dict[str, Any]:
@@ -269,12 +303,12 @@ class ServiceBackend:
 
 # --- the runner -------------------------------------------------------------------------------
 
-def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test_starts: np.ndarray,
+def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Dataset, q_test: np.ndarray,
                   train: Dataset, q_train_starts: np.ndarray, dataset: str,
                   emit: Callable[[dict], None] | None = None, handle: Any = None,
                   validation: Dataset | None = None) -> tuple[list[dict], dict]:
     """Every method on every test goal of one condition; returns (rows, model metrics and the
-    parameters chosen on the validation goals). validation: the goals of babble.validation_seed
+    parameters chosen on the validation goals). q_test: (E, 5) rad, each test episode's start. validation: the goals of babble.validation_seed
     that LWLR's k and bandwidth are chosen on (cfg.eval.lwlr_choose; None: the configured ones)."""
     from reach.shared.body import kinematics
     label = exp.label(cond)
@@ -292,7 +326,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     rows = []
     for k in range(test.n_episodes):
         first = len(rows)
-        target, q0 = test.goal[k], q_test_starts[test.start_id[k]]
+        target, q0 = test.goal[k], q_test[k]
         start_hand = kinematics.fk_hand(q0)
         for mode, method in PLANNER_METHODS:
             conf = dataclasses.replace(cfg.plan, mode=mode)
@@ -384,9 +418,11 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     _, validation = backend.dataset("test", n_val, exp.starts, cfg.babble.validation_seed)
     q_train = babble.start_poses(cfg, exp.starts)
     tests: dict[str, tuple[Dataset, np.ndarray]] = {}
-    for ts in test_sets.for_variable(exp.variable):
+    sets = test_sets.for_variable(exp.variable, exp.conditions) if exp.variable == "test_set" else (
+        test_sets.SETS[exp.test_set],)
+    for ts in sets:
         _, t = backend.dataset(ts.kind, exp.test, exp.starts, tseed)
-        tests[ts.label] = (t, test_sets.start_poses(cfg, ts, exp.starts))
+        tests[ts.label] = (t, test_sets.episode_starts(cfg, ts, exp.starts, t))
     rows, extra = [], {}
     total = len(exp.conditions)
     handle = None
@@ -403,7 +439,7 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
                 ccfg = config.override(cfg, exp.fixed)
                 handle = backend.learn(ccfg, ds_name)
         else:
-            test, q_test = tests[test_sets.ON_ARC.label]
+            test, q_test = tests[exp.test_set]
         r, mm = run_condition(backend, cfg, exp, cond, test, q_test, train_c, q_train, ds_name, emit, handle,
                               validation)
         rows += r

@@ -19,7 +19,7 @@ from reach.shared.evaluation import tuning
 COLORS = {"planner": (40, 160, 40, 255), "faithful": (220, 120, 20, 255), "oracle": (60, 90, 230, 255),
           "replay": (160, 60, 200, 255), "rrtconnect": (120, 120, 120, 255), "faithful-group": (200, 170, 40, 255),
           "nn": (140, 90, 60, 255), "lwlr": (230, 100, 180, 255),
-          "corrected": (20, 200, 200, 255)}
+          "corrected": (20, 200, 200, 255), "weighted": (227, 119, 194, 255)}
 
 
 def resolve(names: list[str], quick: bool, sizes: dict | None = None,
@@ -35,18 +35,18 @@ def resolve(names: list[str], quick: bool, sizes: dict | None = None,
 
 def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
-    if names == ["all"]:  # the paper's protocol and E6; the obstacle experiment (E8) runs by its name
-        return {k: e for k, e in exps.items() if e.variable != "scene"}
+    if names == ["all"]:  # the paper's protocol and E6; E8 (obstacles) and E9 (starts) run by their names
+        return {k: e for k, e in exps.items() if e.in_all}
     out = {}
     by_upper = {k.upper(): k for k in exps}  # E3a, E5b: names are case-insensitive
     for n in names:
         key = n.upper()
-        if key == "E3":
-            out.update({"E3a": exps["E3a"], "E3b": exps["E3b"]})
+        if key in ("E3", "E7"):  # E3 = E3a + E3b; E7 = E7a + E7b + E7c
+            out.update({k: e for k, e in exps.items() if k.upper().startswith(key) and len(k) == 3})
         elif key in by_upper:
             out[by_upper[key]] = exps[by_upper[key]]
         else:
-            raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, all")
+            raise ValueError(f"unknown experiment {n!r}: one of {', '.join(exps)}, E3, E7, all")
     return out
 
 

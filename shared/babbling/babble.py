@@ -10,15 +10,17 @@ random starts near the arc), see shared/babbling/strategies.py.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from reach.shared.babbling import oracle, strategies, task
+from reach.shared.babbling import oracle, start_sets, strategies, task
 from reach.shared.config import Config
 from reach.shared.errors import BadRequest
 
-KINDS = ("train", "test", "heldout", "offarc")  # heldout: E6 starts; offarc: E6 goals
+# heldout: E6 starts; offarc: E6 goals; jittered, pushed: starts off the babbled ones (start_sets.py)
+KINDS = ("train", "test", "heldout", "offarc", "jittered", "pushed")
 
 
 @dataclass
@@ -63,8 +65,9 @@ def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
 def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
                   kind: str = "train", strategy: str = "paper", chain_length: int | None = None) -> list[EpisodeSpec]:
     """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
-    offarc: the oracle (no variation); offarc draws goals a few cm off the arc (E6); the caller
-    passes the held-out ``q_starts`` for heldout.
+    offarc, jittered, pushed: the oracle (no variation); offarc draws goals a few cm off the arc
+    (E6); the caller passes the held-out ``q_starts`` for heldout and jittered; jittered and
+    pushed move each episode's start off its pose (start_sets.py).
 
     Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,
     then (train) its via offsets, so the result does not depend on which ids are planned together.
@@ -77,11 +80,26 @@ def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts:
                                lambda b, start_ids, q0: _plan(cfg, seed, b, start_ids, q0, kind))
 
 
+def episodes_towards(cfg: Config, seed: int, ids: list[int], q_starts: np.ndarray,
+                     draw: Callable[[int, np.random.Generator], np.ndarray]) -> list[EpisodeSpec]:
+    """Training episodes ``ids`` from the paper's starts (id % S) towards goals the caller draws:
+    ``draw(k, rng)`` -> (3,) m, the goal of the k-th id from that episode's generator (called again
+    while IK cannot reach it). The curious babbler's episodes (services/babbler/curious.py)."""
+    ids = [int(i) for i in ids]
+    start_ids, q0 = strategies.paper_starts(ids, q_starts)
+    return _plan(cfg, seed, ids, start_ids, q0, "train", draw)
+
+
 def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.ndarray,
-          kind: str) -> list[EpisodeSpec]:
-    """The specs of episodes ``ids`` from the starts q0 (n, 5) rad (babbled start start_ids (n,))."""
+          kind: str, draw: Callable[[int, np.random.Generator], np.ndarray] | None = None) -> list[EpisodeSpec]:
+    """The specs of episodes ``ids`` from the starts q0 (n, 5) rad (babbled start start_ids (n,));
+    draw: the goal of the k-th id (None: the kind's goals)."""
     rngs = [np.random.default_rng([seed, i]) for i in ids]
-    goals = np.array([_draw_goal(cfg, r, kind) for r in rngs]).reshape(-1, 3)
+    q0 = start_sets.perturb(cfg, kind, seed, ids, q0)  # jittered, pushed: off their poses
+    if draw is None:
+        def draw(k: int, rng: np.random.Generator) -> np.ndarray:
+            return _draw_goal(cfg, rng, kind)
+    goals = np.array([draw(k, r) for k, r in enumerate(rngs)]).reshape(-1, 3)
     q_goal = np.zeros((len(ids), 5))
     pending = np.arange(len(ids))
     for _ in range(100):  # redraw unreachable goals
@@ -92,7 +110,7 @@ def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.
         if len(pending) == 0:
             break
         for k in pending:
-            goals[k] = _draw_goal(cfg, rngs[k], kind)
+            goals[k] = draw(int(k), rngs[k])
     if len(pending):
         raise BadRequest(f"episodes {[ids[k] for k in pending]}: no reachable goal in 100 draws "
                          "(the task geometry leaves the arm's reach)", code="ik_unreachable")

@@ -39,7 +39,7 @@ from reach.shared.learning.model import Model
 from reach.shared.planning import goals, inhibition
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.images import GoalImage, StartImage
-from reach.shared.planning.modes import MODES, mode_of, plan_default
+from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import smooth_path, time_law
@@ -65,6 +65,7 @@ class ReachPlan:
     timing_ms: dict[str, float] = field(default_factory=dict)
     result: PlanResult | None = None
     inhibited: np.ndarray | None = None  # (N,) bool the neurons the scene inhibited (None: no scene)
+    entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
 
 
 def rest_state(q: np.ndarray) -> np.ndarray:
@@ -91,6 +92,7 @@ class ReachPlanner:
         # the start image lives on the measured joint positions (normalised like the model does)
         lo, hi = model.norm_lo[features.Q], model.norm_hi[features.Q]
         self._q_scale = (lo, np.where(hi > lo, hi - lo, 1.0))
+        self.q_span = self._q_scale[1]  # (5,) rad, each joint's range in the model (entry distances)
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
@@ -103,7 +105,8 @@ class ReachPlanner:
         if self.movers.size:
             m0 = int(self.movers[0])
             with self.scratch.take() as s:
-                plan_default(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
+                for mode in ("default", "weighted"):
+                    MODES[mode].plan(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
@@ -220,4 +223,4 @@ class ReachPlanner:
                          goal_neurons=goal.neurons, mode=conf.mode,
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                                         total=1e3 * (t3 - t0)), result=res,
-                         inhibited=mask)
+                         inhibited=mask, entry_rad=res.entry_rad)
