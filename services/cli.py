@@ -268,5 +268,16 @@ def _babble_kinds() -> tuple[str, ...]:
     return babble.KINDS
 
 
+def entry() -> int:
+    """The ``reach`` console script: main, then no last full garbage collection. The interpreter's
+    collection at exit walked an experiment's objects for minutes after the report was printed
+    (seen once, 2026-12-18: a 30-minute E9 on a loaded machine, 4 minutes in gc at exit);
+    gc.freeze() leaves what is alive to the process's end."""
+    rc = main()
+    import gc
+    gc.freeze()
+    return rc
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())
