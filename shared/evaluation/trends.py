@@ -28,7 +28,7 @@ from reach.shared.errors import BadRequest
 
 ALPHA = 0.05  # Kruskal-Wallis level below which the conditions differ
 FLAT_REL = 0.10  # medians spread less than this fraction of the largest: "flat"
-LEARNED = ("planner", "faithful", "faithful-group")  # the methods whose trends are compared with the paper's
+LEARNED = ("planner", "faithful", "faithful-group", "weighted")  # the methods whose trends are compared with the paper's
 # metric key -> (row field of a result record, scale to the reported unit, unit, label)
 METRICS = {
     "distance": ("distance_m", 100.0, "cm", "end-effector distance"),
