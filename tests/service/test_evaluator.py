@@ -47,4 +47,4 @@ def test_services_and_local_give_the_same_numbers(procs, session, cfg, tmp_path)
             else:
                 assert ra[k] == rb[k], (k, ra, rb)
     with pytest.raises(codec.RemoteError, match="unknown experiment"):
-        call(session, keys.EVALUATOR_RUN, dict(experiments=["E9"]), timeout=30)
+        call(session, keys.EVALUATOR_RUN, dict(experiments=["E99"]), timeout=30)

@@ -273,7 +273,7 @@ def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatc
     e = error_of(learner, keys.LEARNER_TRAIN, {"set": ["ae.nope=1"]})
     assert e.code == "bad_request" and e.field == "set"
     assert error_of(learner, keys.LEARNER_MODEL, {}).code == "no_model"
-    e = error_of(EvaluatorService(cfg, port), keys.EVALUATOR_RUN, {"experiments": ["E9"]})
+    e = error_of(EvaluatorService(cfg, port), keys.EVALUATOR_RUN, {"experiments": ["E99"]})
     assert e.code == "bad_request" and e.field == "experiments" and "unknown experiment" in e.message
     assert port.published == []
 
