@@ -50,6 +50,9 @@ COLOR_NAMES = {"planner": "blue", "faithful": "orange", "oracle": "green", "repl
                "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan",
                "weighted": "pink"}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
+# methods whose hand paths per test are not drawn (their metrics are): weighted mode's paths are
+# default mode's in about three plans of four and took 13 % of a full E6 recording (21.8 MB with them)
+NO_PATHS = ("weighted",)
 RECORDED_PLANS = 1  # plans per condition logged with their map activity (about 0.4 MB each)
 PLAN_FRAMES, PLAN_POINTS = 20, 1000  # beta frames per recorded plan, neurons per frame
 MAP_NEURONS = 3000  # the map's neurons drawn (a fixed subsample), in hand space
@@ -150,9 +153,10 @@ class EvalRecording:
             rec.rec.log(f"{base}/target", rr.Points3D([np.asarray(row["goal"], np.float32)],
                                                       colors=[(255, 40, 40, 255)], radii=[0.01]))
         color = COLORS.get(m, (200, 200, 200, 255))
-        if arrays.get("_executed") is not None:
+        drawn = m not in NO_PATHS
+        if drawn and arrays.get("_executed") is not None:
             rec.path3d(f"{base}/{m}/executed", thin(arrays["_executed"]), color, 0.003)
-        if arrays.get("_planned") is not None:
+        if drawn and arrays.get("_planned") is not None:
             rec.path3d(f"{base}/{m}/planned", thin(arrays["_planned"]), color[:3] + (110,), 0.002)
         if m == "planner" and arrays.get("_q") is not None and self.arms.get(key, 0) < ARM_TESTS:
             self.arms[key] = self.arms.get(key, 0) + 1
