@@ -360,8 +360,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
         # learned inverse models on the babbled samples: a joint goal, a minimum-jerk move from q0
-        for method, q_goal in (("nn", inverse_models.nn_goal(babbled, target)),
-                               ("lwlr", inverse_models.lwlr_goal(babbled, target, lwlr["k"], lwlr["bandwidth"]))):
+        for method, q_goal in inverse_models.joint_goals(babbled, target, lwlr["k"], lwlr["bandwidth"]):
             icmd = inverse_models.commands(q0, q_goal, cfg)
             ex = backend.execute(icmd, q0)
             rows.append(scoring.score(method, exp.name, label, k, target, q0, ex, None, icmd, lo, hi, dt,

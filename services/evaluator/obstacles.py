@@ -103,8 +103,7 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
         rcmd = replay.commands(train, j, q0, dt, cfg.task.min_duration_s)
         new.append(scored("replay", backend.execute(rcmd, q0, scene), rcmd[:, :5], rcmd, None))
         # the learned inverse models a researcher would pick first: obstacle-blind, like the oracle
-        for method, q_goal in (("nn", inverse_models.nn_goal(babbled, target)),
-                               ("lwlr", inverse_models.lwlr_goal(babbled, target, lwlr["k"], lwlr["bandwidth"]))):
+        for method, q_goal in inverse_models.joint_goals(babbled, target, lwlr["k"], lwlr["bandwidth"]):
             icmd = inverse_models.commands(q0, q_goal, cfg)
             new.append(scored(method, backend.execute(icmd, q0, scene), icmd[:, :5], icmd, None))
         for r in new:

@@ -81,6 +81,12 @@ def lwlr_goal(data: Babbled, target: np.ndarray, k: int, bandwidth: float) -> np
     return _clip(beta[0])
 
 
+def joint_goals(data: Babbled, target: np.ndarray, k: int, bandwidth: float) -> tuple[tuple[str, np.ndarray], ...]:
+    """(("nn", q), ("lwlr", q)): both inverse models' joint goals (5,) rad for a target (3,) m;
+    LWLR over the k nearest babbled samples with a Gaussian bandwidth (m)."""
+    return ("nn", nn_goal(data, target)), ("lwlr", lwlr_goal(data, target, k, bandwidth))
+
+
 def commands(q0: np.ndarray, q_goal: np.ndarray, cfg) -> np.ndarray:
     """(T, 10) [q, qd] commands every cfg.task.dt s: the minimum-jerk move from the actual start
     q0 (5,) rad to q_goal (5,) rad, as long as the velocity limits ask (at least

@@ -25,6 +25,22 @@ def compiled_kernels():
     return kernels
 
 
+def check_goal(n: int, idx: np.ndarray, seeds: np.ndarray, blocked: np.ndarray | None) -> None:
+    """ValueError naming what is wrong with a goal group on a map of n neurons: neurons idx (k,),
+    their seed waves (k,) and the inhibited neurons blocked ((n,) bool or None). The compiled
+    kernels do not check bounds, so every spreading checks this first."""
+    if idx.size != seeds.size:
+        raise ValueError(f"goal idx ({idx.size}) and seed waves ({seeds.size}) differ in length")
+    if idx.size == 0:
+        raise ValueError("empty goal group")
+    if (idx < 0).any() or (idx >= n).any():
+        raise ValueError("goal neuron index out of range")
+    if (seeds < 0).any():
+        raise ValueError("seed waves must be >= 0")
+    if blocked is not None and np.shape(blocked) != (n,):
+        raise ValueError(f"blocked must be ({n},) bool, got shape {np.shape(blocked)}")
+
+
 class Wavefront:
     """Spreading activation from a goal group backwards through B, one wave per update.
 
@@ -44,20 +60,11 @@ class Wavefront:
     def __init__(self, g: PlanGraph, idx: np.ndarray, seeds: np.ndarray, max_waves: int,
                  scratch: Scratch, record: bool = False, blocked: np.ndarray | None = None) -> None:
         idx, seeds = as_idx(idx), as_idx(seeds)
-        if idx.size != seeds.size:
-            raise ValueError(f"goal idx ({idx.size}) and seed waves ({seeds.size}) differ in length")
-        if idx.size == 0:
-            raise ValueError("empty goal group")
-        if (idx < 0).any() or (idx >= g.n).any():
-            raise ValueError("goal neuron index out of range")
-        if (seeds < 0).any():
-            raise ValueError("seed waves must be >= 0")
+        check_goal(g.n, idx, seeds, blocked)
         order = np.argsort(seeds, kind="stable")
         self.g, self.max_waves, self.wave, self.record = g, int(max_waves), scratch.wave, record
         self._queue = scratch.queue
         self._blocked = _NONE_BLOCKED if blocked is None else np.ascontiguousarray(blocked, bool)
-        if blocked is not None and self._blocked.shape != (g.n,):
-            raise ValueError(f"blocked must be ({g.n},) bool, got shape {self._blocked.shape}")
         self._seed_idx, self._seed_w, self._next_seed = idx[order], seeds[order], 0
         self.w = -1  # the last wave computed
         self._head = self._tail = 0  # queue[head:tail]: the frontier (the last wave's neurons)

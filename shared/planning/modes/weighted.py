@@ -31,6 +31,7 @@ from reach.shared.planning.modes.default import DefaultMode
 from reach.shared.planning.result import PlanResult
 from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import I64
+from reach.shared.planning.wavefront import check_goal
 
 _NONE_BLOCKED = np.zeros(0, bool)
 
@@ -38,21 +39,6 @@ _NONE_BLOCKED = np.zeros(0, bool)
 def _kernels():
     from reach.shared.planning import weighted_kernels
     return weighted_kernels
-
-
-def _check(g: PlanGraph, goal: GoalImage) -> None:
-    """The goal image's checks (as the wavefront makes them): ValueError naming what is wrong."""
-    idx, seeds = goal.neurons, goal.seed_waves
-    if idx.size == 0:
-        raise ValueError("empty goal group")
-    if idx.size != seeds.size:
-        raise ValueError(f"goal idx ({idx.size}) and seed waves ({seeds.size}) differ in length")
-    if (idx < 0).any() or (idx >= g.n).any():
-        raise ValueError("goal neuron index out of range")
-    if (seeds < 0).any():
-        raise ValueError("seed waves must be >= 0")
-    if goal.inhibited is not None and goal.inhibited.shape != (g.n,):
-        raise ValueError(f"inhibited must be ({g.n},) bool, got shape {goal.inhibited.shape}")
 
 
 def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanConf,
@@ -70,7 +56,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     t0 = time.perf_counter()
     if goal.seed_waves is None:
         raise ValueError("weighted mode needs the goal's seed waves")
-    _check(g, goal)  # the kernel does not check bounds
+    check_goal(g.n, goal.neurons, goal.seed_waves, goal.inhibited)
     starts = start.neurons
     if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")
