@@ -241,10 +241,10 @@ class PlanConf:
     spread_per_step: int = field(default=1, metadata=bound(1, 10000))  # eq. 3 updates per planning step (faithful mode)
     # Image of completion: the connected neurons whose decoded hand lies within goal_radius (widened to
     # 1.5 x the nearest one's distance); unreachable beyond reach_tolerance (README, planning table).
-    goal_radius: float = field(default=0.01, metadata=bound(1e-4, 1.0, unit="m"))
-    goal_seed_waves: int = field(default=16, metadata=bound(0, 1000))  # default mode: latency spread of the graded goal group
+    goal_radius: float = field(default=0.005, metadata=bound(1e-4, 1.0, unit="m"))
+    goal_seed_waves: int = field(default=8, metadata=bound(0, 1000))  # default mode: latency spread of the graded goal group
     reach_tolerance: float = field(default=0.03, metadata=bound(1e-4, 1.0, unit="m"))
-    start_group: int = field(default=16, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
+    start_group: int = field(default=4, metadata=bound(1, 1000))  # default mode: start image, the nearest movers in joint positions
     start_fallback: int = field(default=64, metadata=bound(1, 1000))  # no path from those: the nearest reachable of start_group x this
     entry: Literal["none", "nearest"] = "nearest"  # no path from the start image: shared/planning/entry.py
     entry_max_rad: float = field(default=1.0, metadata=bound(0.0, 10.0, unit="rad"))
