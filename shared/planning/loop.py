@@ -155,7 +155,8 @@ class ClosedLoop:
             fired[current] = True
             self._fired_list.append(current)
         n, b_n = choose(self.g, current, self.beta, fired, self.conf.lam, self.theta)
-        if current in self._goal_set and (n < 0 or b_n <= float(self.beta(current)[0])):
+        # a removed goal is not arrived at: while its activity fades the loop only follows it down
+        if current in self._goal_set and self._release_left < 0 and (n < 0 or b_n <= float(self.beta(current)[0])):
             self.status, self._expected = "arrived", None
             return None
         if n < 0:
