@@ -97,7 +97,9 @@ def test_default_moves_only_after_the_wavefront_reached_the_start(learned):
     reaches the start image (ReachPlanner's 16 nearest movers) and then the start is activated
     by the last wave; only when no wave reaches that image does it run on (the planner's
     nearest-reachable fallback) and the start lies behind the last wave."""
-    B, conf = learned.rp.model.B, learned.cfg.plan
+    # the start image of 16 movers this test was written with: with the default 4, spreading on
+    # this small map stopped at the start in 1 of 12 pairs, so the stopping branch went untested
+    B, conf = learned.rp.model.B, dataclasses.replace(learned.cfg.plan, start_group=16)
     reached, stopped_at_start, no_path = 0, 0, 0
     for s0, g1, _, _ in learned.pairs:
         p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0], record=True)
@@ -281,14 +283,24 @@ def test_closed_loop_absorbs_a_push(learned):
     d, arrived, err = [], 0, []
     for s0, g1, _, s1 in L.pairs:
         mid = _midway(L, s0, g1)
-        tr, hand, at_event = _reach(L, s0, g1, lambda c: L.sim.reset(L.qs[s1]), mid)
+        pushed = {}
+
+        def push(c, s1=s1):
+            # the drawn start pose, or the next one where the arm already passes near it (a reset
+            # by 0.05 rad is no push: one of these pairs with plan.goal_radius = 0.005)
+            q = L.sim.state().q
+            far = next(i % len(L.qs) for i in range(s1, s1 + len(L.qs)) if np.max(np.abs(L.qs[i % len(L.qs)] - q)) > 0.15)
+            pushed["q"] = L.qs[far]
+            L.sim.reset(L.qs[far])
+
+        tr, hand, at_event = _reach(L, s0, g1, push, mid)
         assert at_event is not None
         reloc = [e for e in tr.events if e.step >= mid and e.relocalised]
         assert reloc and reloc[0].step == mid, "the push went unnoticed"
         # the loop goes on from where it was pushed: the neuron it reads there predicts that pose
         # (start poses lie >= 0.18 rad apart), instead of dragging the arm back to its old path
         rows = L.rp.row([reloc[0].current])
-        err.append(float(np.max(np.abs(L.rp.model.decoded[rows[0], features.Q] - L.qs[s1]))))
+        err.append(float(np.max(np.abs(L.rp.model.decoded[rows[0], features.Q] - pushed["q"]))))
         arrived += tr.status == "arrived"
         d.append(np.linalg.norm(hand - g1))
     d, err = np.array(d), np.array(err)

@@ -12,7 +12,7 @@ from reach.shared import config
 
 
 def test_tune_chooses_corrections_on_the_validation_goals(tmp_path):
-    cfg = config.load(None, ["ae.max_updates=300", "correct.budget=3", "correct.k=1024"])
+    cfg = config.load(None, ["ae.max_updates=300", "correct.budget=3", "correct.k=1024", "plan.goal_radius=0.01"])
     rec = tune(LocalBackend(cfg, tmp_path / "home"), cfg, train=120, validation=12,
                grid={"goal_radius": (0.01, 0.02)}, correct_grid={"budget": (0, 3), "k": (256, 1024)})
     assert [t["settings"] for t in rec["plan"]["trials"]] == [{"goal_radius": 0.01}, {"goal_radius": 0.02}]
