@@ -63,7 +63,10 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert pc["distance_m"] <= pc["main_distance_m"] + 1e-4
     assert pc["distance_m"] == pytest.approx(float(np.linalg.norm(pc["final_hand"] - target)), abs=1e-9)
     # obstacles travel in the request: a box on the executed hand path; the sim executes with it
-    mid = p["executed_hand"][len(p["executed_hand"]) // 2]
+    # at the path's point farthest from both its ends, so that the grown box covers neither the
+    # start (a start image all inside it is refused) nor the target
+    eh = np.asarray(p["executed_hand"])
+    mid = eh[int(np.argmax(np.minimum(np.linalg.norm(eh - eh[0], axis=1), np.linalg.norm(eh - target, axis=1))))]
     box = [{"box": {"centre": mid.tolist(), "half_size": [0.02, 0.02, 0.02]}}]
     po = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
                                            "execute": True, "obstacles": box, "margin": 0.01,
