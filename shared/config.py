@@ -115,8 +115,7 @@ class ZenohConf:
     """Loopback by default: one router listens, every service connects (no multicast)."""
 
     router: str = "tcp/127.0.0.1:7447"
-    # -1: a client started before the router waits and retries instead of failing.
-    connect_timeout_ms: int = -1
+    connect_timeout_ms: int = -1  # a client started before the router waits and retries
     # Short lease so a hung service is noticed within ~2 s (zenoh's default lease takes ~8 s).
     lease_ms: int = 2000
     query_timeout_s: float = 30.0
@@ -143,11 +142,12 @@ class RobotConf:
     # runs ~2x faster than 2 ms (benchmarks/bench_sim.py); tracking error itself is ~3 mrad.
     timestep: float = field(default=0.005, metadata=bound(0, lo_open=True, unit="s"))
     control_substeps: int = 2  # physics steps per control update (10 ms control)
-    # Position gain (Nm/rad) and velocity gain (Nm s/rad) per actuated joint J0..J4.
-    kp: tuple[float, ...] = (400.0, 400.0, 200.0, 200.0, 40.0)
-    kv: tuple[float, ...] = (40.0, 40.0, 20.0, 20.0, 4.0)
+    kp: tuple[float, ...] = (400.0, 400.0, 200.0, 200.0, 40.0)  # position gain per joint J0..J4, Nm/rad
+    kv: tuple[float, ...] = (40.0, 40.0, 20.0, 20.0, 4.0)  # velocity gain, Nm s/rad
     wrist_kp: float = 40.0
     settle_s: float = 0.5  # hold of the last command after an execute, before the final state
+    # The forearm (elbow J3 to wrist J4, 0.27747 m) as a multiple of the Meka's: growth (E10).
+    forearm_scale: float = field(default=1.0, metadata=bound(0.5, 1.5, unit="x"))
 
 
 @dataclass

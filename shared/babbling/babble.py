@@ -103,7 +103,8 @@ def _plan(cfg: Config, seed: int, ids: list[int], start_ids: np.ndarray, q0: np.
     q_goal = np.zeros((len(ids), 5))
     pending = np.arange(len(ids))
     for _ in range(100):  # redraw unreachable goals
-        q, err = oracle.ik_batch(goals[pending], q0[pending], posture=q0[pending])
+        q, err = oracle.ik_batch(goals[pending], q0[pending], posture=q0[pending],
+                                 forearm_scale=cfg.robot.forearm_scale)  # the body that babbles
         ok = err < 1e-4
         q_goal[pending[ok]] = q[ok]
         pending = pending[~ok]

@@ -55,8 +55,10 @@ class Unreachable(BadRequest):
 
 # --------------------------------------------------------------------------------------------- IK
 def ik_batch(targets: np.ndarray, q_seeds: np.ndarray, posture: np.ndarray | None = None,
-             tol: float = 1e-4, max_iter: int = 200) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised damped-least-squares IK; never raises.
+             tol: float = 1e-4, max_iter: int = 200, forearm_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised damped-least-squares IK; never raises. ``forearm_scale``: the body's
+    (robot.forearm_scale; the callers that take a cfg pass its value, so a grown arm babbles to
+    goals it really reaches).
 
     targets (n, 3) m; q_seeds (n, 5) or (5,) rad; posture (n, 5), (5,) or None rad: a null-space
     pull towards it (the solution nearest the posture among those that reach the target).
@@ -70,7 +72,7 @@ def ik_batch(targets: np.ndarray, q_seeds: np.ndarray, posture: np.ndarray | Non
     active = np.arange(n)  # rows still iterating
     eye3 = np.eye(3)
     for it in range(max_iter + 1):
-        hand, J = kinematics.fk_and_jacobian(q[active])
+        hand, J = kinematics.fk_and_jacobian(q[active], forearm_scale)
         e = targets[active] - hand
         err[active] = np.linalg.norm(e, axis=-1)
         reached = err[active] < tol
@@ -111,12 +113,12 @@ def ik_batch(targets: np.ndarray, q_seeds: np.ndarray, posture: np.ndarray | Non
         dq = dq * np.minimum(1.0, _MAX_STEP / np.maximum(big, 1e-12))
         q[active] = np.clip(qa + dq, LO, HI)
     if active.size:
-        err[active] = np.linalg.norm(targets[active] - kinematics.fk_hand(q[active]), axis=-1)
+        err[active] = np.linalg.norm(targets[active] - kinematics.fk_hand(q[active], forearm_scale), axis=-1)
     return q, err
 
 
 def ik(target: np.ndarray, q_seed: np.ndarray, posture: np.ndarray | None = None,
-       tol: float = 1e-4, max_iter: int = 200) -> np.ndarray:
+       tol: float = 1e-4, max_iter: int = 200, forearm_scale: float = 1.0) -> np.ndarray:
     """IK for one hand target (3,) m from q_seed (5,) rad; returns q (5,) rad within the limits.
 
     posture (5,) rad or None: a null-space pull towards that configuration. Seeding from the
@@ -125,7 +127,7 @@ def ik(target: np.ndarray, q_seed: np.ndarray, posture: np.ndarray | None = None
     """
     q, err = ik_batch(np.asarray(target, dtype=float)[None], np.asarray(q_seed, dtype=float)[None],
                       None if posture is None else np.asarray(posture, dtype=float)[None],
-                      tol=tol, max_iter=max_iter)
+                      tol=tol, max_iter=max_iter, forearm_scale=forearm_scale)
     if not err[0] < tol:
         raise Unreachable(target, err[0], tol)
     return q[0]
@@ -270,11 +272,11 @@ class OraclePlan:
         return self.cmd[:, N_J:]
 
 
-def goal_configuration(q_start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+def goal_configuration(q_start: np.ndarray, goal: np.ndarray, forearm_scale: float = 1.0) -> np.ndarray:
     """IK of the goal seeded from q_start with a pull towards q_start: the solution of the nearby
     branch that moves the joints least (a null-space choice, the hand still reaches goal)."""
     q_start = np.asarray(q_start, dtype=float)
-    return ik(goal, q_start, posture=q_start)
+    return ik(goal, q_start, posture=q_start, forearm_scale=forearm_scale)
 
 
 def plan_through(cfg, q_start: np.ndarray, goal: np.ndarray, q_goal: np.ndarray, via: np.ndarray) -> OraclePlan:
@@ -302,14 +304,14 @@ def babble_plan(rng: np.random.Generator, cfg, q_start: np.ndarray, goal: np.nda
     Unreachable if the goal has no IK solution near q_start.
     """
     q_start = np.asarray(q_start, dtype=float)
-    q_goal = goal_configuration(q_start, goal)
+    q_goal = goal_configuration(q_start, goal, cfg.robot.forearm_scale)
     return plan_through(cfg, q_start, goal, q_goal, draw_via(rng, cfg))
 
 
 def oracle_plan(cfg, q_start: np.ndarray, goal: np.ndarray) -> OraclePlan:
     """The baseline: the minimum-jerk reach from q_start (5,) rad to the goal (3,) m, no variation."""
     q_start = np.asarray(q_start, dtype=float)
-    q_goal = goal_configuration(q_start, goal)
+    q_goal = goal_configuration(q_start, goal, cfg.robot.forearm_scale)
     return plan_through(cfg, q_start, goal, q_goal, np.zeros((1, N_J)))
 
 
@@ -322,7 +324,7 @@ def babble_plans(rng: np.random.Generator, cfg, q_starts: np.ndarray,
     """
     goals = np.atleast_2d(np.asarray(goals, dtype=float))
     q_starts = np.broadcast_to(np.asarray(q_starts, dtype=float), (len(goals), N_J))
-    q_goals, err = ik_batch(goals, q_starts, posture=q_starts)
+    q_goals, err = ik_batch(goals, q_starts, posture=q_starts, forearm_scale=cfg.robot.forearm_scale)
     out: list[OraclePlan | None] = []
     for i in range(len(goals)):
         via = draw_via(rng, cfg)

@@ -164,7 +164,7 @@ def random_starts(cfg: Config, seed: int, ids: Sequence[int],
     for _ in range(_MAX_DRAWS):
         near = np.abs(task.arc_deg_of(cfg, points[pending])[:, None] - start_degs[None, :]).argmin(axis=1)
         seeds = q_starts[near]
-        qk, err = oracle.ik_batch(points[pending], seeds, posture=seeds)
+        qk, err = oracle.ik_batch(points[pending], seeds, posture=seeds, forearm_scale=cfg.robot.forearm_scale)
         ok = err < _IK_TOL
         q[pending[ok]], start_ids[pending[ok]] = qk[ok], near[ok]
         pending = pending[~ok]

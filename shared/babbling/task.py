@@ -79,7 +79,9 @@ def start_poses(cfg: Config | TaskConf, n_starts: int) -> np.ndarray:
     """Joint configurations (n, 5) rad of the start poses: the hand on the arc at start_degs,
     the arm as outstretched as the target allows (IK with the OUTSTRETCHED posture).
 
-    Deterministic. Raises oracle.Unreachable if a start point cannot be reached.
+    Deterministic. Raises oracle.Unreachable if a start point cannot be reached. Always on the
+    Meka's own forearm (robot.forearm_scale is not read): the starts are postures, so a grown arm
+    (E10) is put in the same joint poses and its hand rests a little off the arc.
     """
     pts = arc_points(cfg, start_degs(cfg, n_starts))
     return np.stack([oracle.ik(p, _START_SEED, posture=OUTSTRETCHED, max_iter=1000) for p in pts])

@@ -36,6 +36,17 @@ ORIGINS = np.array([
     (0.0, 0.0, 0.0),
 ])
 
+FOREARM = 4  # the row of ORIGINS that is the forearm: elbow J3 to wrist J4 (0.27747 m)
+
+
+def origins(forearm_scale: float = 1.0) -> np.ndarray:
+    """ORIGINS (7, 3) m with the forearm (row FOREARM) scaled by ``forearm_scale`` (robot.forearm_scale:
+    a grown arm, E10); 1.0 gives ORIGINS exactly (the same floats, so the MJCF text is unchanged)."""
+    o = ORIGINS.copy()
+    o[FOREARM] = ORIGINS[FOREARM] * float(forearm_scale)
+    return o
+
+
 # Limits (deg): URDF / shipped ma12 ranges, J1 mirrored; J4 is the intersection of the
 # A2R4 URDF range and the shipped ±110.6.
 LIMITS_DEG = np.array([

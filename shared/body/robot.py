@@ -65,14 +65,15 @@ def _fromto(a: np.ndarray, b: np.ndarray) -> str:
     return _v(np.concatenate([np.asarray(a, float), np.asarray(b, float)]))
 
 
-def _arm_bodies() -> str:
+def _arm_bodies(forearm_scale: float = 1.0) -> str:
     """The nested bodies of the left arm, J0 outermost. Each body's frame is its joint's frame.
 
     Geometry follows the chain: the upper arm spans J1 -> J2 (J2 sits at elbow height), the
-    forearm spans J3 -> J4 (J4 sits at the wrist). The roll links' masses (J2, J4 children:
-    the motor housings) sit on their roll axis, up the segment, so the mass stays where it is.
+    forearm spans J3 -> J4 (J4 sits at the wrist; ``forearm_scale`` lengthens it, robot.forearm_scale).
+    The roll links' masses (J2, J4 children: the motor housings) sit on their roll axis, up the
+    segment, so the mass stays where it is.
     """
-    o, ax, m = arm.ORIGINS, arm.AXES, arm.MASSES
+    o, ax, m = arm.origins(forearm_scale), arm.AXES, arm.MASSES
     z0 = np.zeros(3)
     upper_mid = -0.5 * np.array([0.0, 0.0, o[2][2]])  # half way up the upper arm, on J2's axis
     fore_mid = -0.5 * np.array([0.0, 0.0, o[4][2]])  # half way up the forearm, on J4's axis
@@ -112,10 +113,10 @@ def _arm_bodies() -> str:
     return "".join(opened) + "</body>" * len(names)
 
 
-def _right_arm() -> str:
-    """A static right arm (no joints) hanging at q = 0: the left arm's chain mirrored in y."""
+def _right_arm(forearm_scale: float = 1.0) -> str:
+    """A static right arm (no joints) hanging at q = 0: the left arm's chain mirrored in y (grown alike)."""
     mirror = np.array([1.0, -1.0, 1.0])
-    o = arm.ORIGINS * mirror
+    o = arm.origins(forearm_scale) * mirror
     shoulder = o[0]
     elbow = shoulder + o[1] + o[2] + o[3]
     wrist = elbow + o[4]
@@ -220,11 +221,11 @@ def build_mjcf(robot: RobotConf, scene: Scene | None = None) -> str:
       <geom name="pelvis" type="box" pos="-0.03 0 -0.32" size="0.09 0.15 0.07" class="static"/>
       <geom name="neck" type="capsule" fromto="-0.03 0 0.27 {_v(neck_top)}" size="0.035" class="static"/>
       {_head()}
-      {_right_arm()}
+      {_right_arm(robot.forearm_scale)}
       <!-- The left arm. gravcomp="1" on its bodies: the real Meka arms run with gravity
            compensation in their controller; actuatorgravcomp routes it through the actuators,
            so it counts against each joint's effort limit (actuatorfrcrange). -->
-      {_arm_bodies()}
+      {_arm_bodies(robot.forearm_scale)}
     </body>
     {obstacles}<body name="target" mocap="true" pos="0.4 0.2 0.1">
       <geom name="target_g" type="sphere" size="0.015" rgba="0.1 0.9 0.2 0.6" class="static"/>
