@@ -165,3 +165,41 @@ def vs_y(path: Path, exp: str, title: str, conds: list[str], method: str, by: di
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+GROWTH_COLORS = {"decay": "tab:blue", "no-decay": "tab:red", "short-decay": "tab:green"}
+
+
+def growth_curve(path: Path, exp: str, title: str, table: list[dict], before: str = "before growth") -> None:
+    """E10: (a) median end distance (cm, 95 % bootstrap interval) and mean, (b) reached fraction,
+    against the episodes babbled since the forearm grew (conditions "N episodes"), one line per
+    arm; each arm's value before growth as a dotted horizontal line. ``table``: report cells."""
+    arms = list(dict.fromkeys(c["method"] for c in table))
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.4), layout="constrained")
+    for arm in arms:
+        col = GROWTH_COLORS.get(arm, "grey")
+        cells = sorted(((int(c["condition"].split()[0]), c) for c in table
+                        if c["method"] == arm and c["condition"] != before), key=lambda x: x[0])
+        ref = [c for c in table if c["method"] == arm and c["condition"] == before]
+        x = np.array([n for n, _ in cells], float)
+        med = np.array([c["distance_cm"]["median"] for _, c in cells], float)
+        ci = np.array([c["distance_cm"].get("median_ci") or [np.nan, np.nan] for _, c in cells], float)
+        axes[0].errorbar(x, med, yerr=np.abs(np.vstack([med - ci[:, 0], ci[:, 1] - med])), marker="o", capsize=3,
+                         color=col, label=f"{arm}, median")
+        axes[0].plot(x, [c["distance_cm"]["mean"] for _, c in cells], "--", color=col, alpha=0.6,
+                     label=f"{arm}, mean")
+        axes[1].plot(x, [100 * (c.get("reached") or 0.0) for _, c in cells], marker="o", color=col, label=arm)
+        if ref:
+            axes[0].axhline(ref[0]["distance_cm"]["median"], color=col, linestyle=":", alpha=0.8,
+                            label=f"{arm}, median before growth")
+            axes[1].axhline(100 * (ref[0].get("reached") or 0.0), color=col, linestyle=":", alpha=0.8)
+    for ax, ylabel, letter in ((axes[0], "end distance (cm)", "a"), (axes[1], "plans that reached (%)", "b")):
+        ax.set_xscale("symlog", linthresh=50)
+        ax.set_xlabel("episodes babbled since the forearm grew 10 % (symlog)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"({letter}) {ylabel}, dotted: before growth")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best", framealpha=0.6)
+    fig.suptitle(f"{exp}: {title}")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

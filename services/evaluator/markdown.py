@@ -194,6 +194,10 @@ def experiment(exp: str, e: dict, thresholds: Sequence[float]) -> list[str]:
         L += table([str(c) for c in t.get("columns", [])], [[fmt(x) if isinstance(x, float) else x
                                                              for x in r] for r in t.get("rows", [])])
     f = e["figures"]
+    if f.get("growth"):
+        L += ["", f"![{exp} against episodes since growth]({f['growth']})", "",
+              f"*{exp}: (a) median end distance (cm, 95 % bootstrap interval; dashed: mean) and (b) plans that "
+              "reached, against the episodes babbled on the grown arm, per arm; dotted: the arm before growth.*"]
     L += ["", "### Figures", "", f"![{exp} box plots]({f['box']})", "",
           f"*{exp}, box plots (like the paper's Fig. 7a/b). (a) Norm jerk and (b) end-effector distance (cm) "
           f"of every test goal per condition of {variable_label(e['variable'])}; methods side by side in colour "

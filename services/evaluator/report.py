@@ -101,6 +101,10 @@ def write_report(results: list[dict], out_dir: Path, meta: dict) -> dict:
             figures.vs_y(vs_y, exp, e["title"], conds, y_method, by)
             e["figures"] = dict(box=f"figures/{box.name}", vs_y=f"figures/{vs_y.name}", vs_y_method=y_method,
                                 log=logs)
+            if e["variable"] == "episodes_since_growth":  # E10: accuracy against episodes since growth
+                curve = fig_dir / f"{exp}_growth.png"
+                figures.growth_curve(curve, exp, e["title"], e["table"])
+                e["figures"]["growth"] = f"figures/{curve.name}"
         summary["experiments"][exp] = e
     summary = _clean(summary)
     (out_dir / "report.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
