@@ -169,18 +169,19 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--sim", type=int, default=0, help="which sim (default 0)")
     c.set_defaults(fn=live_commands.cmd_push)
 
-    c = _sub(sub, "experiment", "the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D), E7 (learning curves), E8 (obstacles), E9 (starts) or all",
+    c = _sub(sub, "experiment", "the paper's experiments: E1..E6, E3 (= E3a + E3b), E5b (eta_D), E7 (learning curves), E8 (obstacles), E9 (starts), E10 (growth) or all",
              "The paper's experiments (section VI) and E6, each method on the same test goals; writes "
              "report.md, report.json, figures/, results.jsonl and recording.rrd to the run folder. NAME: "
              "E1 (|A'|), E2 (training size), E3a/E3b (bundle width phi, one / eight starts), E3 (= E3a + E3b), "
              "E4 (map resolution), E5 (bundle formation), E6 (held-out starts, off-arc goals), E5b (eta_D in 1, 0.1, 0.01), E8 (obstacles, with RRTConnect; not in all), "
              "E9 (held-out, jittered and pushed starts; not in all), E7 (= E7a + E7b + E7c: learning curves on "
-             "the arc, from held-out starts, off the arc; not in all), or all. "
+             "the arc, from held-out starts, off the arc; not in all), E10 (growth: the forearm 10 % longer, online "
+             "bundle learning with and without decay; --local only, not in all), or all. "
              "Distances in cm, norm jerk unitless.",
              "  reach experiment E6 --quick --local\n  reach experiment E1 E2 --out runs/e1e2\n"
              "  reach experiment all")
     c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(commands.experiment_names, commands.is_experiment),
-                   help="E1, E2, E3a, E3b, E3, E4, E5, E5b, E6, E7, E8, E9 or all")
+                   help="E1, E2, E3a, E3b, E3, E4, E5, E5b, E6, E7, E8, E9, E10 or all")
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
     c.add_argument("--out", help="run folder (default: runs/<time>-<names>)")

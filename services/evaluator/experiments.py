@@ -62,13 +62,15 @@ class Experiment:
         short = {"ae.latent_dim": "|A'|", "bundle.phi": "phi", "map.resolution_factor": "res",
                  "bundle.variant": "", "train_size": "train", "test_set": "", "scene": "",
                  "bundle.eta_D": "eta_D"}.get(self.variable, self.variable)
+        if self.variable == "episodes_since_growth":  # E10: "before growth", then "N episodes"
+            return c if isinstance(c, str) else f"{int(c)} episodes"
         if self.variable == "map.resolution_factor":
             return "medRes" if float(c) == 1 else f"{int(c)}x medRes"
         return f"{short}={c}" if short else str(c)
 
 
 def experiments(quick: bool = False) -> dict[str, Experiment]:
-    """E1..E6 (and E5b, eta_D; E8, obstacles; E9, starts off the babbled ones) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
+    """E1..E6 (and E5b, eta_D; E8, obstacles; E9, starts off the babbled ones; E10, growth) with the paper's sizes (700/300 one start, 2400/1200 eight starts), or quick sizes."""
     one = dict(train=150, test=30) if quick else dict(train=700, test=300)
     eight = dict(train=400, test=40) if quick else dict(train=2400, test=1200)
     return {
@@ -114,6 +116,14 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
                                 "babble.strategy)", {}, in_all=False, test_set=ts,
                                 **(dict(train=200, test=40) if quick else dict(train=2400, test=300)))
            for x, ts in (("a", "on-arc"), ("b", "held-out starts"), ("c", "off-arc goals"))},
+        # growth (issue 11 item 5, services/evaluator/growth.py): checkpoints in episodes since the forearm grew
+        "E10": Experiment("E10", "Growth: the forearm 10 % longer after learning, online bundle learning with and "
+                          "without eq. 1's decay (beyond the paper)", 8, "episodes_since_growth",
+                          ["before growth", *([0, 20, 40] if quick else [0, 50, 100, 200, 400, 800, 1600, 2400])],
+                          ["ae.latent_dim=6", "bundle.phi=3"],
+                          "the paper: eq. 1's slow decay tau_D is there \"to allow these connections to adapt to "
+                          "changes in body dynamics (e.g., due to growth)\"", {}, in_all=False,
+                          **(dict(train=200, test=20) if quick else dict(train=2400, test=300))),
         # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
         "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
                          [s.name for s in obstacle_scenes.SCENES],
@@ -410,6 +420,9 @@ def run_experiment(backend, cfg: Config, exp: Experiment, progress: Callable[[st
     if exp.variable == "scene":  # the obstacle experiment runs its own methods per scene
         from reach.services.evaluator.obstacles import run_obstacles
         return run_obstacles(backend, cfg, exp, progress, emit)
+    if exp.variable == "episodes_since_growth":  # growth: its own arms, in process
+        from reach.services.evaluator.growth import run_growth
+        return run_growth(backend, cfg, exp, progress, emit)
     seed, tseed = cfg.babble.seed, cfg.babble.test_seed
     tr_name, train = backend.dataset("train", exp.train, exp.starts, seed)
     # the validation goals (on the arc, from the babbled starts): parameter choices only

@@ -35,7 +35,7 @@ def resolve(names: list[str], quick: bool, sizes: dict | None = None,
 
 def _resolve(names: list[str], quick: bool) -> dict[str, X.Experiment]:
     exps = X.experiments(quick)
-    if names == ["all"]:  # the paper's protocol and E6; E8 (obstacles) and E9 (starts) run by their names
+    if names == ["all"]:  # the paper's protocol and E6; E7-E10 run by their names
         return {k: e for k, e in exps.items() if e.in_all}
     out = {}
     by_upper = {k.upper(): k for k in exps}  # E3a, E5b: names are case-insensitive
