@@ -8,7 +8,8 @@ An event is therefore (post = i, pre = j, w, t) with t the babbling time of poin
 Eq. 1 as a sequence of events, exactly: between two events on a synapse it decays as
 B <- B exp(-dt / tau_D); an event of weight w (calculate_weight of Alg. 1) applies
 B <- B + eta_D w (1 - B), so B saturates at 1 (with eta_D w = 1 one event gives exactly 1.0).
-At ``t_end`` every synapse is decayed to t_end. The integration touches a synapse only at its own
+At ``t_end`` every synapse is decayed to t_end; one whose weight is 0 in float32 (B's dtype: after
+about 103 tau_D without an event) leaves B. The integration touches a synapse only at its own
 events and once at the end (``accumulate``), never at every babbling step.
 
 Babbling time: the caller passes t per sample; episodes follow one another, so sample s of
@@ -163,6 +164,7 @@ def accumulate(events: Events | tuple, n: int, eta_D: float, tau_D: float, t_end
     if len(old_k):
         o = np.argsort(keys, kind="stable")
         keys, vals = keys[o], vals[o]
+    vals = vals.astype(np.float32)  # B's dtype; a weight that decays below its range is no synapse (not a stored 0)
     keep = vals > 0
     keys, vals = keys[keep], vals[keep]
     rows, cols = np.divmod(keys, n)
@@ -171,7 +173,7 @@ def accumulate(events: Events | tuple, n: int, eta_D: float, tau_D: float, t_end
     if stats is not None:
         stats.update(n_events=int(E), n_synapses_hit=int(G), max_hits=int(len(bounds) - 1))
     idx_dtype = np.int32 if n < 2 ** 31 and len(keys) < 2 ** 31 else np.int64
-    return sp.csr_matrix((vals.astype(np.float32), cols.astype(idx_dtype), indptr.astype(idx_dtype)),
+    return sp.csr_matrix((vals, cols.astype(idx_dtype), indptr.astype(idx_dtype)),
                          shape=(n, n))
 
 

@@ -165,6 +165,16 @@ def test_eq1_decay_closed_form():
     np.testing.assert_allclose(B2.toarray(), B0.toarray() * np.exp(-10.0 / tau), rtol=1e-6)
 
 
+def test_eq1_a_synapse_decayed_below_float32_leaves_B():
+    """200 tau_D after its event a weight is about 1e-87: a float64 number, 0 in B's float32; it is
+    no stored zero (connected_neurons reads the structure), whether integrated now or continued."""
+    B = accumulate(_one_synapse([0.0]), 2, eta_D=1.0, tau_D=1.0, t_end=200.0)
+    assert B.nnz == 0 and connected_neurons(B).size == 0
+    B0 = sp.csr_matrix(np.array([[0, 1.0], [0, 0]], np.float32))
+    assert accumulate(_one_synapse([]), 2, 1.0, 1.0, t_end=200.0, B0=B0).nnz == 0
+    assert accumulate(_one_synapse([]), 2, 1.0, 1.0, t_end=50.0, B0=B0).nnz == 1  # e^-50 is a float32
+
+
 def test_eq1_first_fix_event_with_eta_1_is_exactly_one():
     B = accumulate(_one_synapse([3.0]), 2, eta_D=1.0, tau_D=np.inf, t_end=10.0)
     assert B[0, 1] == 1.0
