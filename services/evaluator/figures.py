@@ -168,6 +168,7 @@ def vs_y(path: Path, exp: str, title: str, conds: list[str], method: str, by: di
 
 
 GROWTH_COLORS = {"decay": "tab:blue", "no-decay": "tab:red", "short-decay": "tab:green"}
+GROWTH_MARKERS = {"decay": ("s", 9), "no-decay": ("o", 5), "short-decay": ("^", 6)}  # lines that coincide stay visible
 
 
 def growth_curve(path: Path, exp: str, title: str, table: list[dict], before: str = "before growth") -> None:
@@ -184,21 +185,25 @@ def growth_curve(path: Path, exp: str, title: str, table: list[dict], before: st
         x = np.array([n for n, _ in cells], float)
         med = np.array([c["distance_cm"]["median"] for _, c in cells], float)
         ci = np.array([c["distance_cm"].get("median_ci") or [np.nan, np.nan] for _, c in cells], float)
-        axes[0].errorbar(x, med, yerr=np.abs(np.vstack([med - ci[:, 0], ci[:, 1] - med])), marker="o", capsize=3,
-                         color=col, label=f"{arm}, median")
+        mk, ms = GROWTH_MARKERS.get(arm, ("o", 5))
+        axes[0].errorbar(x, med, yerr=np.abs(np.vstack([med - ci[:, 0], ci[:, 1] - med])), marker=mk, markersize=ms,
+                         capsize=3, color=col, label=f"{arm}, median")
         axes[0].plot(x, [c["distance_cm"]["mean"] for _, c in cells], "--", color=col, alpha=0.6,
                      label=f"{arm}, mean")
-        axes[1].plot(x, [100 * (c.get("reached") or 0.0) for _, c in cells], marker="o", color=col, label=arm)
+        axes[1].plot(x, [100 * (c.get("reached") or 0.0) for _, c in cells], marker=mk, markersize=ms, color=col,
+                     label=arm)
         if ref:
             axes[0].axhline(ref[0]["distance_cm"]["median"], color=col, linestyle=":", alpha=0.8,
                             label=f"{arm}, median before growth")
             axes[1].axhline(100 * (ref[0].get("reached") or 0.0), color=col, linestyle=":", alpha=0.8)
     for ax, ylabel, letter in ((axes[0], "end distance (cm)", "a"), (axes[1], "plans that reached (%)", "b")):
         ax.set_xscale("symlog", linthresh=50)
+        ax.set_xlim(-3, 1.3 * max([int(c["condition"].split()[0]) for c in table if c["condition"] != before] or [1]))
         ax.set_xlabel("episodes babbled since the forearm grew 10 % (symlog)")
         ax.set_ylabel(ylabel)
         ax.set_title(f"({letter}) {ylabel}, dotted: before growth")
         ax.grid(alpha=0.3)
+    axes[0].set_ylim(bottom=0)
     axes[0].legend(fontsize=7, loc="best", framealpha=0.6)
     fig.suptitle(f"{exp}: {title}")
     fig.savefig(path, dpi=110)
