@@ -42,7 +42,7 @@ from reach.shared.learning.learn import online_update
 SCALE = 1.1  # the grown forearm, x the Meka's
 TOLERANCE = 0.10  # recovered: median within 10 % of the median before growth
 # s: candidates for the short tau_D. A synapse unused for growth.PRUNE_TAU x tau_D leaves B: after
-# about 1000, 3100, 10000 s of babbling (260, 780, 2600 episodes of about 4 s)
+# about 1030, 3100, 10300 s of babbling (380, 1150, 3800 episodes of about 2.7 s)
 SHORT_TAU = (10.0, 30.0, 100.0)
 BEFORE = "before growth"
 ARMS = ("decay", "no-decay", "short-decay")
@@ -146,7 +146,15 @@ def run_growth(backend, cfg: Config, exp: Any, progress: Callable[[str, int, int
         rows += ref + r
         stats[arm] = st
     say(exp.name, len(ARMS), len(ARMS))
-    return rows, {"_tables": tables(taus, before, stats, choice, checkpoints, rows)}
+    # the map's view of each body: its last pre-growth episodes, and the grown arm's first and last batch
+    last = train.subset(np.arange(max(0, train.n_episodes - len(batches[-1].offsets) + 1), train.n_episodes))
+    seen = [["the Meka's arm, last training episodes", last.n_episodes, round(growth.map_hand_error_cm(base, last), 4)],
+            ["the grown arm, first batch", batches[0].n_episodes, round(growth.map_hand_error_cm(base, batches[0]), 4)],
+            ["the grown arm, last batch", batches[-1].n_episodes, round(growth.map_hand_error_cm(base, batches[-1]), 4)]]
+    return rows, {"_tables": tables(taus, before, stats, choice, checkpoints, rows) + [dict(
+        caption="What the fixed map can represent: median distance between the sensed hand and the decoded hand "
+                "of the winning neuron (every 5th sample); the goal image of a target is built on those decoded hands",
+        columns=["babbling", "episodes", "median hand error (cm)"], rows=seen)]}
 
 
 def _cells(rows: list[dict], cond: str, arm: str) -> tuple[float, float, float]:
@@ -193,3 +201,26 @@ def tables(taus: dict, before: dict, stats: dict, choice: list, checkpoints: lis
                      "medians after growth, then the median (cm) at each checkpoint",
              columns=["tau_D (s)", "mean median after growth (cm)", *(label(n) for n in checkpoints)], rows=choice),
     ]
+
+
+def readme_table(report: dict) -> str:
+    """The README's E10 table from a report.json (its dict): per checkpoint and arm the median /
+    mean distance (cm) and the plans that reached, then each arm's recovery; the README holds
+    this text exactly (tests/unit/test_growth_experiment.py)."""
+    from reach.services.evaluator.markdown import fmt, pct
+    curve_t, rec_t = report["experiments"]["E10"]["tables"][:2]
+    cols, rc = curve_t["columns"], rec_t["columns"]
+    rec = {r[0]: r for r in rec_t["rows"]}
+    tau = {a: rec[a][rc.index("tau_D (s)")] for a in ARMS}
+    head = "| episodes since growth | " + " | ".join(
+        f"{a} (tau_D {t if isinstance(t, str) else fmt(t)} s): median / mean cm, reached" for a, t in tau.items()) + " |"
+    lines = [head, "|" + "---|" * (len(ARMS) + 1)]
+    for r in curve_t["rows"]:
+        cells = []
+        for a in ARMS:
+            m, mu, re = (r[cols.index(f"{a} {k}")] for k in ("median (cm)", "mean (cm)", "reached"))
+            cells.append(f"{fmt(m)} / {fmt(mu)}, {pct(re)}")
+        lines.append(f"| {r[0]} | " + " | ".join(cells) + " |")
+    lines.append("| recovered at (episodes) | " + " | ".join(
+        str(rec[a][rc.index("recovered at (episodes)")]) for a in ARMS) + " |")
+    return "\n".join(lines)

@@ -11,8 +11,8 @@ exp(-dt / tau_D) between its co-activations and is stored as float32, so it leav
 that factor falls below float32's smallest value, after about 103 tau_D seconds of babbling
 without it (``PRUNE_TAU``); until then the default planner's wavefront still crosses it, and the
 weights only break ties between successors at the same wave (README, weighted mode). A
-tau_D much longer than the babbling (the configured 1e6 s against about 4 s an episode) changes
-neither.
+tau_D much longer than the babbling (the configured 1e6 s against about 2.7 s an episode)
+changes neither.
 """
 
 from __future__ import annotations
@@ -93,6 +93,19 @@ def reaches(planner, cfg: Config, sim, goals: np.ndarray, q_starts: np.ndarray, 
                                   kinematics.fk_hand(q0, cfg.robot.forearm_scale), p.steps, p.path_latent,
                                   bool(p.reached), p.reason))
     return rows
+
+
+def map_hand_error_cm(model: Model, ds: Dataset, stride: int = 5) -> float:
+    """Median distance (cm) between the hand the sim sensed and the decoded hand of the neuron
+    that wins for that sample (every ``stride``-th row of ``ds``): how well the fixed
+    autoencoder and neurons can represent what this body sees; the goal image of a target rests
+    on those decoded hands."""
+    from reach.shared.body import arm
+    from reach.shared.learning.learn import decode_neurons, encode_states, neural_map
+    rows = np.arange(0, len(ds.samples), stride)
+    idx, _ = neural_map(model).firing(encode_states(model, ds.samples[rows]), 1)
+    hand = arm.head_to_chest(decode_neurons(model, idx[:, 0])[:, features.VISION])
+    return float(100.0 * np.median(np.linalg.norm(hand - ds.hand[rows], axis=1)))
 
 
 def median_cm(rows: list[dict]) -> float:

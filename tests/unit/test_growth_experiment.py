@@ -66,7 +66,8 @@ def test_E10_quick_runs_end_to_end_with_both_arms(tmp_path, monkeypatch) -> None
         # the grown arm misses where the Meka's arm reached: the sim really grew
         assert cell[("0 episodes", arm)]["distance_cm"]["median"] > 1.5 * cell[("before growth", arm)]["distance_cm"]["median"]
         assert all(cell[(c, arm)]["n"] == 20 for c in conds)
-    curve_t, rec_t, choice_t = rep["tables"]
+    curve_t, rec_t, choice_t, seen_t = rep["tables"]
+    assert seen_t["rows"][1][2] > seen_t["rows"][0][2]  # the fixed map sees the grown arm's hand worse
     syn = {r[0]: r for r in curve_t["rows"]}
     col = curve_t["columns"].index("no-decay synapses")
     assert syn[40][col] > syn[0][col]  # online learning on the grown arm added synapses
@@ -86,3 +87,11 @@ def test_E10_refuses_the_service_backend() -> None:
 
     with pytest.raises(BadRequest, match="--local"):
         run_growth(Remote(), config.Config(), experiments(True)["E10"])
+
+
+def test_readme_has_the_E10_table_of_the_committed_report() -> None:
+    from pathlib import Path
+    from reach.services.evaluator.growth import readme_table
+    root = Path(__file__).resolve().parents[2]
+    report = json.loads((root / "docs/results/E10/report.json").read_text())
+    assert readme_table(report) in (root / "README.md").read_text()
