@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+import babble_clients as BC
 from conftest import REPO
 from reach.services.babbler.run import RunParams, run_local
 from reach.services.common.store import DatasetStore
@@ -136,25 +137,11 @@ def test_eight_concurrent_babble_clients_on_two_sims_get_their_own_episodes(proc
     procs.start("babbler", "reach.services.babbler")
     wait_alive(session, [("sim", "0"), ("sim", "1"), ("babbler", "0")], timeout=60)
     seeds = list(range(21, 29))
-    out: dict[int, dict] = {}
-
-    def client(seed: int) -> None:
-        out[seed] = call(session, keys.BABBLER_RUN, {"episodes": 6, "starts": 8, "seed": seed, "kind": "train"},
-                         timeout=600)
-    threads = [threading.Thread(target=client, args=(s,)) for s in seeds]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=900)
-    assert sorted(out) == seeds, sorted(out)
-    home = procs.tmp / "home"
+    out = BC.run_clients(session, seeds, episodes=6, timeout=600)
+    assert [out[s].error for s in seeds] == [None] * 8
     for seed in seeds:
-        assert out[seed]["episodes"] == 6
-        got = DatasetStore(home, out[seed]["dataset"]).load(verify=True)
-        alone = DatasetStore(tmp_path / f"alone-{seed}",
-                             run_local(cfg, tmp_path / f"alone-{seed}", RunParams("train", 6, 8, seed)).dataset).load()
-        for k, v in alone.arrays().items():
-            np.testing.assert_array_equal(got.arrays()[k], v, err_msg=f"seed {seed}: {k}")
+        assert out[seed].reply["episodes"] == 6
+        assert BC.differs_from_alone(cfg, procs.tmp / "home", out[seed], 6, tmp_path / f"alone-{seed}") == [], seed
 
 
 def test_service_babbles_a_chained_set_on_two_sims_as_in_process(procs, session, cfg):
