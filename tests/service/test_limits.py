@@ -5,13 +5,11 @@ only (the router's and a service's sockets, read from /proc)."""
 from __future__ import annotations
 
 import ipaddress
-import os
-import socket
-import struct
 
 import numpy as np
 import pytest
 
+import listening as L
 from reach.services.common.zenoh_io import call, wait_alive
 from reach.shared import config
 from reach.shared.wire import codec, keys
@@ -50,48 +48,12 @@ def test_the_default_limit_refuses_a_huge_execute(procs, session):
 
 # --- loopback only ------------------------------------------------------------------------------
 
-def _socket_inodes(pid: int) -> set[int]:
-    out = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            link = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if link.startswith("socket:["):
-            out.add(int(link[8:-1]))
-    return out
-
-
-def _addr(hex_addr: str) -> tuple[str, int]:
-    ip, port = hex_addr.split(":")
-    raw = bytes.fromhex(ip)
-    if len(raw) == 4:
-        return socket.inet_ntop(socket.AF_INET, raw[::-1]), int(port, 16)
-    words = struct.unpack("<4I", raw)  # four host-order 32-bit words
-    return socket.inet_ntop(socket.AF_INET6, struct.pack(">4I", *words)), int(port, 16)
-
-
-def listening(pid: int) -> list[tuple[str, str, int]]:
-    """(protocol, address, port) of every socket ``pid`` listens on: TCP in state LISTEN, UDP bound."""
-    inodes = _socket_inodes(pid)
-    out = []
-    for proto in ("tcp", "tcp6", "udp", "udp6"):
-        with open(f"/proc/{pid}/net/{proto}") as f:
-            next(f)
-            for line in f:
-                cols = line.split()
-                local, state, inode = cols[1], cols[3], int(cols[9])
-                if inode in inodes and (state == "0A" if proto.startswith("tcp") else True):
-                    out.append((proto, *_addr(local)))
-    return out
-
-
 def test_the_default_deployment_listens_on_loopback_only(procs, session):
     assert ipaddress.ip_address(config.ZenohConf().router.split("/")[1].rsplit(":", 1)[0]).is_loopback
     procs.start("sim-0", "reach.services.sim", "--id", "0")
     wait_alive(session, [("sim", "0")], timeout=60)
-    router = listening(procs.procs["router"].pid)
+    router = L.listening(procs.procs["router"].pid)
     assert ("tcp", "127.0.0.1", procs.port) in router, router
     for name in ("router", "sim-0"):
-        for proto, ip, port in listening(procs.procs[name].pid):
+        for proto, ip, port in L.listening(procs.procs[name].pid):
             assert ipaddress.ip_address(ip).is_loopback, (name, proto, ip, port)
