@@ -1,6 +1,6 @@
 """Fault campaign (issue 15): sims SIGKILLed during one babbling run, 10 times at random moments.
 
-    .venv/bin/python benchmarks/campaign_sim_kill.py [--kills 10] [--episodes 300] [--seed 15]
+    .venv/bin/python benchmarks/campaign_sim_kill.py [--kills 10] [--episodes 1000] [--seed 15]
 
 Brings up a router, sims 0 and 1 and the babbler on a free loopback port, asks for one run of
 --episodes episodes from the eight starts, and SIGKILLs a sim (alternately 0 and 1) each time the
@@ -31,7 +31,7 @@ from results import table, write_section  # noqa: E402
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kills", type=int, default=10)
-    ap.add_argument("--episodes", type=int, default=300)
+    ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=15)
     ap.add_argument("--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone")
     args = ap.parse_args()
@@ -43,7 +43,10 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="reach-sim-kill-"))
     procs = Procs(tmp, free_port())
     rng = np.random.default_rng(args.seed)
-    at = sorted(rng.choice(np.arange(10, args.episodes - 10), args.kills, replace=False).tolist())
+    # kill moments in the first 60 % of the run: the run goes on while each sim is down for 1 s, and a
+    # kill drawn near the end comes after the run is over (with 300 episodes and moments drawn over the
+    # whole run, 3 of the 10 kills did)
+    at = sorted(rng.choice(np.arange(10, int(args.episodes * 0.6)), args.kills, replace=False).tolist())
     got: list[int] = []
     kills: list[tuple[int, str]] = []
     try:
@@ -84,15 +87,17 @@ def main() -> int:
     ids = ds.episode_id.tolist()
     lost = args.episodes - len(set(ids))
     dup = len(ids) - len(set(ids))
-    tab = table(["kills", "episodes", "completed", "lost", "twice", "retried", "dataset equal to the run alone", "s"],
-                [[len(kills), args.episodes, "yes" if out["episodes"] == args.episodes else "no", lost, dup, retried,
-                  "yes" if same else "no", f"{seconds:.0f}"]])
+    during = sum(n < args.episodes for n, _ in kills)
+    tab = table(["kills", "while the run went on", "episodes", "completed", "lost", "twice", "retried",
+                 "dataset equal to the run alone", "s"],
+                [[len(kills), during, args.episodes, "yes" if out["episodes"] == args.episodes else "no", lost, dup,
+                  retried, "yes" if same else "no", f"{seconds:.0f}"]])
     print(tab)
     note = (f"Kills (episodes announced when each came, sim): {', '.join(f'{n} (sim {s})' for n, s in kills)}; each "
             f"sim back 1 s after its kill; kill moments drawn with seed {args.seed}.")
     if not args.no_write:
         write_section("sim_kill", tab, {"title": "sims killed during one babbling run (issue 15)", "note": note})
-    return 0 if same and lost == 0 and dup == 0 and len(kills) == args.kills else 1
+    return 0 if same and lost == 0 and dup == 0 and len(kills) == during == args.kills else 1
 
 
 if __name__ == "__main__":
