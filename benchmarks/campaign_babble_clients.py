@@ -81,8 +81,8 @@ def main() -> int:
             f"both sims, the others queued (zenoh.queue_max 64, so none is answered busy); order served (seeds): "
             f"{', '.join(map(str, order))}. Runs at once comes from each run's interval [reply - its seconds, reply] "
             f"on this machine's clock, 50 ms slack. The issue asks that all complete with no episode mixed; it does "
-            f"not ask for runs side by side, and a second worker would split the two sims between runs, not speed "
-            f"the whole. Services alive at the end: {'yes' if alive else 'no'}. "
+            f"not ask for runs side by side (each run already drives both sims; runs side by side would share them, "
+            f"not measured here). Services alive at the end: {'yes' if alive else 'no'}. "
             f"{'Errors: ' + '; '.join(errors) + '. ' if errors else ''}"
             f"{time.monotonic() - t_start:.0f} s in all.")
     if not args.no_write:
