@@ -9,6 +9,7 @@ import ipaddress
 import numpy as np
 import pytest
 
+import flood as FL
 import listening as L
 from reach.services.common.zenoh_io import call, wait_alive
 from reach.shared import config
@@ -39,11 +40,8 @@ def test_a_request_over_the_size_limit_is_refused_naming_size_and_limit(sim, ses
 def test_the_default_limit_refuses_a_huge_execute(procs, session):
     procs.start("sim-1", "reach.services.sim", "--id", "1")
     wait_alive(session, [("sim", "1")], timeout=60)
-    limit = config.ZenohConf().max_request_bytes
-    with pytest.raises(codec.RemoteError) as e:  # 9 MB of commands, past the 8 MiB default
-        call(session, keys.sim(1, "execute"), {"cmd": np.zeros((120_000, 10))}, timeout=30)
-    assert e.value.field == "payload" and f"limit of {limit} bytes" in e.value.message
-    assert call(session, keys.sim(1, "state"))["q"].shape == (5,)
+    o = FL.oversize(session, 1, config.ZenohConf().max_request_bytes)  # 9 MB of commands, past the 8 MiB default
+    assert o.refused == 1 and o.other == [] and o.after_ok
 
 
 # --- loopback only ------------------------------------------------------------------------------

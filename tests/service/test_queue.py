@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+import flood as FL
 from reach.client import Busy, Client
 from reach.services.common.service import Service
 from reach.services.common.zenoh_io import ZenohPort, _Loop, call, wait_alive
@@ -158,41 +159,19 @@ def test_a_message_stream_does_not_starve_queries(cfg, session):
             loop.undeclare()
 
 
-def _vm_hwm_kb(pid: int) -> int:
-    """Peak resident set size of ``pid`` (kB), from /proc/<pid>/status."""
-    for line in open(f"/proc/{pid}/status"):
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1])
-    raise AssertionError("no VmHWM")
-
-
 def test_a_flood_of_large_requests_gets_busy_and_does_not_grow_a_sims_memory(procs, session):
-    """400 fk requests of 0.5 MB each at once on a sim bounded at 2 waiting: most are answered
-    busy at once, the sim's peak memory grows by less than half the flood's 200 MB, and it answers
-    a valid request correctly afterwards. (Measured: +75 MB for 200 or 400 requests, what Zenoh
-    buffers in flight; unbounded, 200 requests took +132 MB and 400 would take more.)"""
+    """400 fk requests of 0.5 MB each at once on a sim bounded at 2 waiting (tests/flood.py): most
+    are answered busy at once, the sim's peak memory grows by less than half the flood's 200 MB,
+    and it answers a valid request correctly afterwards. (Measured: +75 MB for 200 or 400
+    requests, what Zenoh buffers in flight; unbounded, 200 requests took +132 MB and 400 would
+    take more.)"""
     p = procs.start("sim-0", "reach.services.sim", "--id", "0", sets=["zenoh.queue_max=2"])
     wait_alive(session, [("sim", "0")], timeout=60)
-    q = np.tile([0.3, -0.3, 0.2, 0.8, 0.3], (12_500, 1))  # 0.5 MB of float64
-    want = call(session, keys.sim(0, "fk"), {"q": q[:1]})["hand"][0]
-    before = _vm_hwm_kb(p.pid)
-    payload = codec.encode({"q": q})
-    pending = [session.get(keys.sim(0, "fk"), payload=payload, timeout=120) for _ in range(400)]
-    ok = busy = 0
-    for handler in pending:
-        r = next(iter(handler))
-        if r.ok is not None:
-            np.testing.assert_allclose(codec.decode_raw(r.ok.payload.to_bytes())["hand"][-1], want)
-            ok += 1
-        else:
-            err = codec.decode_raw(r.err.payload.to_bytes())["error"]
-            assert err["code"] == "busy" and err["retry_after_s"] == 0.5, err
-            busy += 1
-    grown_mb = (_vm_hwm_kb(p.pid) - before) / 1024
-    print(f"\nflood: {ok} answered, {busy} busy, sim peak RSS +{grown_mb:.1f} MB")
-    assert ok >= 1 and busy >= 1 and ok + busy == 400
-    assert grown_mb < 100, grown_mb
-    np.testing.assert_allclose(call(session, keys.sim(0, "fk"), {"q": q[0]})["hand"][0], want)
+    f = FL.flood(session, p.pid, sim=0, n=400)
+    print(f"\nflood: {f.ok} answered, {f.busy} busy, sim peak RSS +{f.grown_mb:.1f} MB")
+    assert f.other == [] and f.ok >= 1 and f.busy >= 1 and f.ok + f.busy == 400
+    assert f.grown_mb < 100, f.grown_mb
+    assert f.after_ok
 
 
 @pytest.fixture
