@@ -32,13 +32,23 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan_core.py --sizes 1e5,1e6 --plans 100 $(if $(MODEL),--model $(MODEL))
 
 # issue 15's campaigns: 10,000 fuzzed requests, the planner killed mid-query 10 times, the learner
-# killed while writing 10 times, sims killed 10 times in one babbling run, 50 clients x 200 plans
+# killed while writing 10 times, sims killed 10 times in one babbling run, 50 clients x 200 plans,
+# the router restarted 5 times during babbling and 5 during planning, the disk full 8 times,
+# 8 concurrent babble clients, floods on a bounded queue and requests over the size limit, the
+# secured deployment's refusals, 5 runs across two hosts with the link down (the disk and two-host
+# ones need root; without it they say so and skip)
 campaign: $(STAMP)
 	$(BIN)/python benchmarks/campaign_fuzz.py
 	$(BIN)/python benchmarks/campaign_kill.py
 	$(BIN)/python benchmarks/campaign_learner_kill.py
 	$(BIN)/python benchmarks/campaign_sim_kill.py
 	$(BIN)/python benchmarks/campaign_load.py
+	$(BIN)/python benchmarks/campaign_router_restart.py
+	$(BIN)/python benchmarks/campaign_disk_full.py
+	$(BIN)/python benchmarks/campaign_babble_clients.py
+	$(BIN)/python benchmarks/campaign_queue.py
+	$(BIN)/python benchmarks/campaign_secure.py
+	$(BIN)/python benchmarks/campaign_two_hosts.py
 
 down: $(STAMP)
 	$(BIN)/reach down
