@@ -121,8 +121,11 @@ class Corrector:
         """(T, 10) [q, qd] every dt: the minimum-jerk submovement q0 -> q_goal in duration_s s."""
         duration = max(self.dt, round(self.conf.duration_s / self.dt) * self.dt)
         # a sensed pose can sit a hair outside a limit (the servo against a joint stop): the sim
-        # refuses commands outside, so the submovement starts from the pose clipped into them
+        # refuses commands outside, so the submovement starts from the pose clipped into them, and
+        # ends at its goal clipped too (the return to the best pose aims at such a sensed pose: one
+        # 1.3e-9 rad past j1's limit ended an E6 run)
         q0 = np.clip(np.asarray(q0, np.float64), _LIM[:, 0], _LIM[:, 1])
+        q_goal = np.clip(np.asarray(q_goal, np.float64), _LIM[:, 0], _LIM[:, 1])
         q, qd = oracle.min_jerk(q0, q_goal, duration, self.dt)
         return np.concatenate([q, qd], axis=1)
 

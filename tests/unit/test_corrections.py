@@ -74,3 +74,22 @@ def test_a_step_that_overshoots_is_retried_at_half_its_length():
     assert ends[0].stopped == "no_progress" and ends[0].n == 2
     assert np.isclose(ends[0].final_error_m, e0, rtol=1e-6)  # back where it started
     assert ends[2].stopped == "within_tol" and ends[2].final_error_m <= 1e-4 < e0
+
+
+def test_a_return_to_a_sensed_pose_past_a_limit_stays_inside_the_limits():
+    """The arm against j1's stop is sensed a hair past its limit; a submovement back to that pose
+    (the return to the best pose) must still be a command the sim takes (an E6 run ended on one
+    1.3e-9 rad past the limit)."""
+    from reach.shared.body import arm, sim
+    from reach.shared.config import CorrectConf
+    from reach.shared.planning.corrections import Corrector
+
+    lim = arm.LIMITS[:arm.N_ACTIVE]
+    rng = np.random.default_rng(4)
+    q_n = lim.mean(axis=1) + 0.05 * rng.normal(size=(600, 5))
+    corr = Corrector.from_samples(q_n, q_n[:, :3], CorrectConf(k=64), 0.05)
+    q0 = np.array([0.4979, lim[1, 1], -0.0789, 1.2088, 0.0967])
+    sensed = q0 + np.array([0.01, 1.26e-9, 0.0, -0.01, 0.0])  # past j1's upper limit
+    cmd = corr.commands(q0, sensed)
+    sim.validate_command(cmd, 0.05)  # raises CommandError when outside the limits
+    assert cmd[-1, 1] == lim[1, 1] and np.all(cmd[:, :5] <= lim[:, 1]) and np.all(cmd[:, :5] >= lim[:, 0])
