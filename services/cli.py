@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     g = c.add_mutually_exclusive_group()
     g.add_argument("--test", action="store_true", help="held-out test goals with oracle trajectories")
     g.add_argument("--kind", choices=LazyChoices(_babble_kinds),
-                   help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc")
+                   help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc (3 cm), offarc5: 5 cm off")
     c.add_argument("--strategy", choices=config.choices(config.BabbleConf, "strategy"),
                    help="training sets: where each episode starts; paper: a babbled start, chained: where the "
                         "previous reach ended (no reset), random-start: a random pose near the arc "

@@ -10,7 +10,6 @@ Sections follow the services and the paper:
 - ``plan``:   planning (eq. 3, Alg. 2): eta_B, tau_B, lambda, max_step, mode.
 - ``eval``:   the evaluator (section VI).
 - ``zenoh``, ``paths``: deployment.
-
 Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
 
 Every field carries its own schema, and everything else is derived from it: an enumeration is a
@@ -175,9 +174,8 @@ class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
     seed: int = 1  # the training babbling
-    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation goals, the
-    # results are reported on the test goals, never looked at while choosing. The plan defaults were chosen
-    # on goals of seed 1001, so 1001 is the validation seed and the test seed is a fresh one.
+    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation goals, the results on the
+    # test goals, never looked at while choosing. The plan defaults were chosen on seed 1001 (validation); 3001 is fresh.
     test_seed: int = 3001
     validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
@@ -188,6 +186,7 @@ class BabbleConf:
     # how the training episodes start (shared/babbling/strategies.py); chained: chain_length episodes per chain
     strategy: Literal["paper", "chained", "random-start", "curious"] = field(default="paper", metadata=meta(label="strategy"))
     chain_length: int = field(default=20, metadata=bound(1, 10000, unit="episodes"))
+    curious_batch: int = field(default=400, metadata=bound(1, 100000, unit="episodes"))  # curious: between two relearnings
 
 
 @dataclass
@@ -307,6 +306,7 @@ class EvalConf:
     quick: bool = False
     success_cm: tuple[float, ...] = (1.0, 2.0, 5.0)
     off_arc_offsets: tuple[float, ...] = (0.03, -0.03)  # E6: m above/below, inside/outside
+    off_arc5_offsets: tuple[float, ...] = (0.05, -0.05)  # the offarc5 set (issue 11's 5 cm goal), m as off_arc_offsets
     seed: int = 7
     # LWLR inverse-model baseline (shared/evaluation/inverse_models.py): k nearest babbled samples, width in m
     lwlr_k: int = 32

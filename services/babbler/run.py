@@ -29,7 +29,7 @@ Executor = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
 
 @dataclass
 class RunParams:
-    kind: str  # train | test | heldout | offarc
+    kind: str  # babble.KINDS: train | test | heldout | offarc | offarc5 | jittered | pushed
     episodes: int
     starts: int
     seed: int
@@ -137,7 +137,8 @@ class BabbleRun:
         self.store.write_params(dict(kind=self.params.kind, episodes=self.params.episodes, starts=self.params.starts,
                                      seed=self.params.seed, task=to_dict(self.cfg)["task"],
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
-                                             if k in ("via_points", "via_sigma")}, **self.params.stored()))
+                                             if k in ("via_points", "via_sigma")}, **self.params.stored(),
+                                     **self.offsets()))
         self.store.repair()
         self.done = self.store.done_ids() & set(range(self.params.episodes))
         todo = [i for i in range(self.params.episodes) if i not in self.done]
@@ -148,6 +149,13 @@ class BabbleRun:
         for i in todo:
             self.todo.put(i)
         return len(todo)
+
+    def offsets(self) -> dict[str, Any]:
+        """offarc5: its offsets (m), recorded so that a set of other offsets under its name is refused
+        (offarc's are not recorded: its sets were stored before, and must still resume)."""
+        if self.params.kind != "offarc5":
+            return {}
+        return {"off_arc5_offsets": list(self.cfg.eval.off_arc5_offsets)}
 
     def worker(self, name: str, execute: Executor) -> None:
         """Pull episodes until none are left; give an episode back if its execution fails."""

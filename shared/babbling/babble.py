@@ -19,8 +19,10 @@ from reach.shared.babbling import oracle, start_sets, strategies, task
 from reach.shared.config import Config
 from reach.shared.errors import BadRequest
 
-# heldout: E6 starts; offarc: E6 goals; jittered, pushed: starts off the babbled ones (start_sets.py)
-KINDS = ("train", "test", "heldout", "offarc", "jittered", "pushed")
+# heldout: E6 starts; offarc: E6 goals (eval.off_arc_offsets), offarc5: 5 cm off (eval.off_arc5_offsets, issue 11);
+# jittered, pushed: starts off the babbled ones (start_sets.py)
+KINDS = ("train", "test", "heldout", "offarc", "offarc5", "jittered", "pushed")
+OFF_ARC_KINDS = {"offarc": "off_arc_offsets", "offarc5": "off_arc5_offsets"}  # kind -> its EvalConf offsets
 
 
 @dataclass
@@ -46,10 +48,12 @@ def general_starts(cfg: Config, n_starts: int) -> np.ndarray:
                            posture=None)[0]
 
 
-def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
-    """E6: a goal a few cm off the arc (above, below, inside or outside it)."""
+def off_arc_goal(cfg: Config, rng: np.random.Generator, kind: str = "offarc") -> np.ndarray:
+    """E6: a goal (3,) m a few cm off the arc (above, below, inside or outside it): one of the
+    kind's offsets (m; offarc: eval.off_arc_offsets, offarc5: eval.off_arc5_offsets), drawn from rng."""
     g = task.sample_goals(rng, cfg, 1)[0]
-    off = cfg.eval.off_arc_offsets[rng.integers(len(cfg.eval.off_arc_offsets))]
+    offsets = getattr(cfg.eval, OFF_ARC_KINDS[kind])
+    off = offsets[rng.integers(len(offsets))]
     direction = rng.integers(2)  # 0: vertical, 1: radial
     if direction == 0:
         return g + np.array([0.0, 0.0, off])
@@ -59,14 +63,14 @@ def off_arc_goal(cfg: Config, rng: np.random.Generator) -> np.ndarray:
 
 
 def _draw_goal(cfg: Config, rng: np.random.Generator, kind: str) -> np.ndarray:
-    return off_arc_goal(cfg, rng) if kind == "offarc" else task.sample_goals(rng, cfg, 1)[0]
+    return off_arc_goal(cfg, rng, kind) if kind in OFF_ARC_KINDS else task.sample_goals(rng, cfg, 1)[0]
 
 
 def episode_specs(cfg: Config, seed: int, ids: list[int] | np.ndarray, q_starts: np.ndarray,
                   kind: str = "train", strategy: str = "paper", chain_length: int | None = None) -> list[EpisodeSpec]:
     """The plans of episodes ``ids`` (vectorised IK). train: random via points; test, heldout,
-    offarc, jittered, pushed: the oracle (no variation); offarc draws goals a few cm off the arc
-    (E6); the caller passes the held-out ``q_starts`` for heldout and jittered; jittered and
+    offarc, offarc5, jittered, pushed: the oracle (no variation); offarc draws goals a few cm off the
+    arc (E6), offarc5 5 cm off; the caller passes the held-out ``q_starts`` for heldout and jittered; jittered and
     pushed move each episode's start off its pose (start_sets.py).
 
     Each episode draws from its own generator default_rng([seed, id]): goals until IK reaches one,

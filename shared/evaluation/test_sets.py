@@ -28,10 +28,12 @@ class GoalSet:
 ON_ARC = GoalSet(label="on-arc", kind="test", held_out_starts=False)
 HELD_OUT_STARTS = GoalSet(label="held-out starts", kind="heldout", held_out_starts=True)
 OFF_ARC = GoalSet(label="off-arc goals", kind="offarc", held_out_starts=False)
+# issue 11's goal "5 cm off the arc after curious babbling": not among E6's default three, run by its label
+OFF_ARC_5 = GoalSet(label="off-arc goals 5 cm", kind="offarc5", held_out_starts=False)
 # starts off every babbled one (shared/babbling/start_sets.py): each episode its own start pose
 JITTERED_STARTS = GoalSet(label="jittered starts", kind="jittered", held_out_starts=True)
 PUSHED_STARTS = GoalSet(label="pushed starts", kind="pushed", held_out_starts=False)
-SETS = {ts.label: ts for ts in (ON_ARC, HELD_OUT_STARTS, OFF_ARC, JITTERED_STARTS, PUSHED_STARTS)}
+SETS = {ts.label: ts for ts in (ON_ARC, HELD_OUT_STARTS, OFF_ARC, OFF_ARC_5, JITTERED_STARTS, PUSHED_STARTS)}
 
 
 def for_variable(variable: str, conditions: list[str] | None = None) -> tuple[GoalSet, ...]:

@@ -14,7 +14,7 @@ run = run_cli
 @pytest.mark.parametrize("argv, words", [
     (["plan", "--target", "0.4", "0.2", "0.1", "--mode", "magic"], "choose from 'default', 'faithful'"),
     (["learn", "--variant", "wide"], "choose from 'lnr', 'fix', 'par'"),
-    (["babble", "--kind", "sometimes"], "choose from 'train', 'test', 'heldout', 'offarc', 'jittered', 'pushed'"),
+    (["babble", "--kind", "sometimes"], "choose from 'train', 'test', 'heldout', 'offarc', 'offarc5', 'jittered', 'pushed'"),
     (["babble", "--strategy", "zigzag"], "choose from 'paper', 'chained', 'random-start', 'curious'"),
     (["experiment", "E99"], "invalid choice: 'E99'"),
 ])
