@@ -112,7 +112,8 @@ def run_curious(cfg: Config, home: Path, episodes: int, starts: int, seed: int, 
             measured_with=record["batches"][-1]["model"] if record["batches"] else None,
             median_distance_m=float(np.median(finite)) if finite.size else None,
             unplanned=int((~np.isfinite(d)).sum()) if d is not None else None,
-            competence=model.competence, **model.as_dict()))
+            # a copy: the interest model's lists grow with the next batches, this batch's record must not
+            competence=[list(c) for c in model.competence], **model.as_dict()))
         store.atomic_write(rec_path, json.dumps(record, indent=1).encode())
     record["seconds"] = round(time.monotonic() - t0, 1)
     return record

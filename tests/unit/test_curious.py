@@ -24,6 +24,8 @@ def test_a_curious_run_measures_competence_between_batches_and_resumes(tmp_path)
     assert b[0]["measured_with"] is None and b[0]["median_distance_m"] is None  # nothing learnt yet
     assert b[1]["measured_with"] == b[0]["model"] and b[2]["measured_with"] == b[1]["model"]
     assert b[2]["counts"] and sum(b[2]["counts"]) == 16  # two batches of competences recorded
+    # each batch's record keeps the competences as they were then (not the later batches' too)
+    assert [sum(map(len, x["competence"])) for x in b] == [0, 8, 16]
     assert abs(sum(b[2]["weights"]) - 1.0) < 1e-4  # rounded to 6 digits in the record
     ds = store.DatasetStore(tmp_path, curious.dataset_name(8, 24, 3)).load()
     assert ds.n_episodes == 24
