@@ -5,7 +5,8 @@
                            params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
                            execute?: bool, sim?: int, record?: bool (default true: log to rerun when on),
                            obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m,
-                           corrections?: int (with execute: a submovement budget, default 0)}
+                           corrections?: int (with execute: a submovement budget, default 0),
+                           model?: a stored version to plan with (default: the current one)}
                           -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
                               model, timing_ms, start_neuron, n_goal_neurons, mode,
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
@@ -59,7 +60,8 @@ START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
                                                        "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool),
                                                        "obstacles": obstacles.OBSTACLES, "margin": obstacles.MARGIN,
-                                                       "corrections": codec.Scalar(int, lo=0, hi=50)})
+                                                       "corrections": codec.Scalar(int, lo=0, hi=50),
+                                                       "model": codec.Scalar(str)})
 STATUS = codec.Schema()
 
 REC_BACKLOG = 4  # plans waiting to be logged to rerun, at most
@@ -92,6 +94,7 @@ class PlannerService(Service):
         super().__init__(cfg, port, instance)
         self.home = home_dir(cfg)
         self.planner: ReachPlanner | None = None
+        self.pin: ReachPlanner | None = None  # the model a request named, when not the current one
         self.rec: viz.Recorder | None = None
         self.rec_tried = False
         self.rec_pool: ThreadPoolExecutor | None = None
@@ -120,6 +123,24 @@ class PlannerService(Service):
         if self.planner is None:
             raise PlanError("no_model", "no model loaded: run `reach learn` first")
         return self.planner
+
+    def pinned(self, version: str) -> "ReachPlanner":
+        """The planner of the stored model ``version``, current or not: a curious babbling run
+        measures competence with the model it had learnt, whatever became CURRENT meanwhile (the
+        last one named is kept loaded; a 2400-trajectory model takes seconds to load)."""
+        from reach.shared.planning.reach_planner import ReachPlanner
+        store.check_name(version, "model")
+        cur = self.planner
+        if cur is not None and cur.model.version == version:
+            return cur
+        with self.lock:
+            if self.pin is None or self.pin.model.version != version:
+                try:
+                    m = store.load_model(self.home, version)
+                except FileNotFoundError:
+                    raise PlanError("no_model", f"model {version} is not stored", "model") from None
+                self.pin = ReachPlanner(m, self.cfg.task.dt)
+            return self.pin
 
     def on_announce(self, msg: dict[str, Any]) -> None:
         # anyone may publish here: a version that is no plain name never becomes a path
@@ -165,7 +186,7 @@ class PlannerService(Service):
     # -- handlers ----------------------------------------------------------------------------
 
     def plan(self, req: dict[str, Any]) -> dict[str, Any]:
-        p = self.current()
+        p = self.pinned(req["model"]) if "model" in req else self.current()
         rec = self.recorder() if req.get("record", True) else None
         conf = dataclasses.replace(self.cfg.plan, **req.get("params", {}))
         sim = req.get("sim", 0)

@@ -251,6 +251,32 @@ def test_planner_plans_around_obstacles_and_the_sim_executes_with_them(planner_w
     assert isinstance(out["contacts"], int) and isinstance(out["contact_links"], list)
 
 
+def test_planner_plans_with_a_named_stored_model_whatever_is_current(cfg, tmp_path, monkeypatch):
+    """``model`` pins the version (a curious run measures with the model it learnt): a stored model
+    that is not CURRENT plans, the current one stays loaded, and a missing or bad name is refused."""
+    import dataclasses
+    from reach.services.common import store
+    from reach.shared.planning.reach_planner import ReachPlanner
+    from test_inhibition import diamond_model
+    home = tmp_path / "home"
+    monkeypatch.setenv("REACH_HOME", str(home))
+    old = diamond_model()
+    store.save_model(home, old, make_current=False)
+    svc = PlannerService(cfg, FakePort())
+    current = dataclasses.replace(diamond_model(), version="m-current")
+    svc.planner = ReachPlanner(current, cfg.task.dt)
+    msg = {"goal": {"target": [0.40, 0.0, 0.0]}, "start": {"joints": np.zeros(5)}, "record": False,
+           "params": {"start_group": 1, "start_fallback": 1, "smooth": False}}
+    assert reply(svc, keys.PLANNER_PLAN, msg)["model"] == "m-current"
+    out = reply(svc, keys.PLANNER_PLAN, {**msg, "model": old.version})
+    assert out["model"] == old.version and out["neurons"].tolist() == [0, 1, 4]
+    assert svc.planner.model.version == "m-current"  # the pinned model did not replace the current one
+    e = error_of(svc, keys.PLANNER_PLAN, {**msg, "model": "m-nowhere"})
+    assert e.code == "no_model" and e.field == "model" and "m-nowhere" in e.message
+    e = error_of(svc, keys.PLANNER_PLAN, {**msg, "model": "../models"})
+    assert e.code == "bad_request" and e.field == "model"
+
+
 # --- babbler, learner, evaluator: what they refuse before any work -----------------------------
 
 def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatch):
