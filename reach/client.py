@@ -95,9 +95,10 @@ def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None
                    chain_length: int | None = None) -> dict[str, Any]:
     """The babbler's request, with the configuration's defaults: ``episodes`` (train: babble.episodes;
     test sets: the paper's sizes), ``seed`` (babble.seed for training, babble.test_seed otherwise);
-    ``starts`` 1 or task.n_starts; ``kind`` train | test | heldout | offarc; ``strategy`` paper |
-    chained | random-start and ``chain_length`` (babble.strategy, babble.chain_length; training sets
-    only: a training request always says its strategy, so the babbler's own default never applies)."""
+    ``starts`` 1 or task.n_starts; ``kind`` babble.KINDS; ``strategy`` paper | chained |
+    random-start | curious and ``chain_length`` (babble.strategy, babble.chain_length; training sets
+    only: a training request always says its strategy, so the babbler's own default never applies;
+    curious: babble.curious_batch too)."""
     from reach.shared.babbling import babble, strategies
     if kind not in babble.KINDS:
         raise BadRequest(f"kind: unknown kind {kind!r} ({'|'.join(babble.KINDS)})", field="kind")
@@ -119,6 +120,8 @@ def babble_request(cfg: Config, kind: str = "train", episodes: int | None = None
         req["strategy"] = cfg.babble.strategy
         if cfg.babble.strategy == "chained":
             req["chain_length"] = cfg.babble.chain_length
+        if cfg.babble.strategy == "curious":
+            req["curious_batch"] = cfg.babble.curious_batch
     return req
 
 

@@ -96,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="heldout: E6 test goals from held-out starts; offarc: E6 goals off the arc (3 cm), offarc5: 5 cm off")
     c.add_argument("--strategy", choices=config.choices(config.BabbleConf, "strategy"),
                    help="training sets: where each episode starts; paper: a babbled start, chained: where the "
-                        "previous reach ended (no reset), random-start: a random pose near the arc "
+                        "previous reach ended (no reset), random-start: a random pose near the arc, curious: "
+                        "goals where competence grows, learning between batches of babble.curious_batch "
                         "(default: babble.strategy)")
     c.add_argument("--chain-length", type=positive_int,
                    help="with --strategy chained: episodes per chain, the first from a babbled start "

@@ -101,7 +101,7 @@ def cmd_babble(args, cfg) -> int:
         from reach.services.babbler import curious
         from reach.services.common.supervise import home_dir
         t0 = time.monotonic()
-        rec = curious.run_curious(cfg, home_dir(cfg), req["episodes"], req["starts"], req["seed"],
+        rec = curious.run_curious(cfg, home_dir(cfg), req["episodes"], req["starts"], req["seed"], req["curious_batch"],
                                   progress=lambda what, d, n: print(f"{what}: {d}/{n}", flush=True))
         print(f"dataset {rec['dataset']}: {rec['episodes']} curious episodes in {len(rec['batches'])} batches, "
               f"{time.monotonic() - t0:.1f} s; the interest record is curious.json beside it")
@@ -126,6 +126,11 @@ def cmd_babble(args, cfg) -> int:
                                chain_length=args.chain_length)
             finally:
                 bar.close()
+        if "batches" in out:  # curious: its goals lie around the arc, not on it
+            print(f"dataset {out['dataset']}: {out['episodes']} curious episodes ({out['new']} new) in "
+                  f"{out['batches']} batches, {out['seconds']:.1f} s, {out['retried']} retried, model {out['model']}; "
+                  "the interest record is curious.json beside it")
+            return 0
     print(f"dataset {out['dataset']}: {out['episodes']} episodes ({out['new']} new) in {out['seconds']:.1f} s "
           f"= {out['eps_per_s']:.1f} episodes/s, {out['retried']} retried, "
           f"ends on the arc within {out['max_arc_error_m'] * 1000:.2f} mm")

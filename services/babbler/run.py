@@ -38,7 +38,6 @@ class RunParams:
 
     def __post_init__(self) -> None:
         strategies.check(self.strategy, self.chain_length, self.kind)  # BadRequest naming the field
-        strategies.check_pure(self.strategy)  # curious: services/babbler/curious.py
 
     @classmethod
     def of(cls, cfg: Config, kind: str, episodes: int, starts: int, seed: int) -> "RunParams":
@@ -90,10 +89,14 @@ def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any])
                 goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
 
 
-def arc_error(cfg: Config, hand: np.ndarray, end_only: bool = False) -> float:
-    """Largest distance (m) of the first and last hand position from the arc (``end_only``: of the
-    last: a random-start episode starts off the arc by design)."""
-    return float(np.max(task.distance_to_arc(cfg, hand[[-1]] if end_only else hand[[0, -1]])))
+# the hand positions of an episode that lie on the arc: first and last (random-start: the last, it
+# starts off the arc by design; curious: the first, its goals lie around the arc by design)
+ON_ARC_ROWS = {"random-start": [-1], "curious": [0]}
+
+
+def arc_error(cfg: Config, hand: np.ndarray, strategy: str = "paper") -> float:
+    """Largest distance (m) from the arc of the hand positions (T, 3) that lie on it (ON_ARC_ROWS)."""
+    return float(np.max(task.distance_to_arc(cfg, hand[ON_ARC_ROWS.get(strategy, [0, -1])])))
 
 
 class WorkerPool:
@@ -125,6 +128,8 @@ class BabbleRun:
         self.todo: queue.Queue[int] = queue.Queue()
         self.lock = threading.Lock()
         self.done: set[int] = set()
+        self.wanted: set[int] = set()  # the ids this run is to store (all of them; curious: so far)
+        self.specs: dict[int, babble.EpisodeSpec] = {}
         self.attempts: dict[int, int] = {}
         self.retried = 0
         self.max_arc_error = 0.0
@@ -134,6 +139,7 @@ class BabbleRun:
 
     def prepare(self) -> int:
         """Record parameters, find what is already stored, queue the rest; returns #todo."""
+        strategies.check_pure(self.params.strategy)  # curious: services/babbler/curious_services.py
         self.store.write_params(dict(kind=self.params.kind, episodes=self.params.episodes, starts=self.params.starts,
                                      seed=self.params.seed, task=to_dict(self.cfg)["task"],
                                      babble={k: v for k, v in to_dict(self.cfg)["babble"].items()
@@ -143,12 +149,20 @@ class BabbleRun:
         self.done = self.store.done_ids() & set(range(self.params.episodes))
         todo = [i for i in range(self.params.episodes) if i not in self.done]
         # plan everything up front with the vectorised IK (per-episode planning cost 9 ms)
-        self.specs = {s.episode_id: s for s in
-                      babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind,
-                                           self.params.strategy, self.params.chain_length)}
-        for i in todo:
-            self.todo.put(i)
-        return len(todo)
+        return self.queue(babble.episode_specs(self.cfg, self.params.seed, todo, self.q_starts, self.params.kind,
+                                               self.params.strategy, self.params.chain_length))
+
+    def queue(self, specs: list[babble.EpisodeSpec]) -> int:
+        """Add planned episodes to do (a curious run: one batch at a time, after ``prepare``'s
+        bookkeeping is done by its caller); returns how many were added. ``wait`` again after it."""
+        self.stop.clear()
+        with self.lock:
+            for s in specs:
+                self.specs[s.episode_id] = s
+                self.wanted.add(s.episode_id)
+        for s in specs:
+            self.todo.put(s.episode_id)
+        return len(specs)
 
     def offsets(self) -> dict[str, Any]:
         """offarc5: its offsets (m), recorded so that a set of other offsets under its name is refused
@@ -182,7 +196,7 @@ class BabbleRun:
                 self.todo.put(i)
                 return  # this executor is suspect: the pool re-adds it once its sim is back
             rec = episode_record(self.cfg, spec, reply)
-            err = arc_error(self.cfg, rec["hand"], end_only=self.params.strategy == "random-start")
+            err = arc_error(self.cfg, rec["hand"], self.params.strategy)
             try:
                 self.store.write_episode(rec)  # on disk first ...
             except Exception as e:  # a full disk: what is stored stays, the run stops and says why
@@ -202,7 +216,7 @@ class BabbleRun:
 
     def finished(self) -> bool:
         with self.lock:
-            return len(self.done) >= self.params.episodes
+            return self.wanted <= self.done
 
     def wait(self, pool: WorkerPool, rediscover: Callable[[WorkerPool], None] | None = None,
              timeout: float = 3600.0) -> None:

@@ -1,9 +1,12 @@
 """The babbler service: babbles on every live sim in parallel.
 
-    reach/babbler/run       {episodes, starts, seed, kind?: train|test|heldout|offarc,
-                             strategy?: paper|chained|random-start (curious: refused, in process only), chain_length?} (train only;
-                             default: babble.strategy, babble.chain_length)
-                            -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m}
+    reach/babbler/run       {episodes, starts, seed, kind?: babble.KINDS,
+                             strategy?: paper|chained|random-start|curious, chain_length?, curious_batch?} (train
+                             only; default: babble.strategy, babble.chain_length, babble.curious_batch)
+                            -> {dataset, episodes, new, seconds, eps_per_s, retried, max_arc_error_m
+                                [, batches, model: curious]}
+                            curious: batch by batch, learning and measuring competence through the
+                            learner and the planner (services/babbler/curious_services.py)
     reach/babbler/progress  {dataset, done, total} while a run goes on
     reach/babbler/episode   every stored episode (after it is on disk): {dataset, episode_id, start_id,
                             goal, q_goal, seed, samples, hand}
@@ -41,8 +44,8 @@ class BabblerService(Service):
     @classmethod
     def publishes(cls, instance: str) -> dict[str, str]:
         return {keys.BABBLER_PROGRESS: "{dataset, done, total} while a run goes on (may drop)",
-                keys.BABBLER_EPISODE: "{dataset, episode_id, start_id, goal, q_goal, seed, samples, hand} "
-                                      "each episode once it is stored"}
+                keys.BABBLER_EPISODE: "{dataset, episode_id, start_id, goal, q_goal, seed, samples, hand"
+                                      "[, online: false (curious)]} each episode once it is stored"}
 
     def __init__(self, cfg: config.Config, port: Port, instance: str | int = "0") -> None:
         super().__init__(cfg, port, instance)
@@ -76,6 +79,17 @@ class BabblerService(Service):
                                   reliable=False)
 
         rec = viz.Recorder.from_env(f"babble-{params.name()}")
+        if params.strategy == "curious":
+            from reach.services.babbler import curious_services
+            try:
+                out = curious_services.serve(self, params, req.get("curious_batch", cfg.babble.curious_batch), progress,
+                                             rec.babble_episode if rec else None)
+            finally:
+                if rec:
+                    rec.close()
+            self.log.info("babble %s: %d curious episodes (%d new) in %d batches, %.1f s", out["dataset"],
+                          out["episodes"], out["new"], out["batches"], out["seconds"])
+            return out
         b = BabbleRun(cfg, self.home, params, progress=progress,
                       announce=lambda ep: self.port.publish(keys.BABBLER_EPISODE, ep),
                       rerun_log=rec.babble_episode if rec else None)

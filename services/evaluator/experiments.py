@@ -232,7 +232,7 @@ class ServiceBackend:
         p = RunParams.of(self.cfg, kind, episodes, starts, seed)  # training sets: babble.strategy
         req = dict(episodes=episodes, starts=starts, seed=seed, kind=kind)
         if kind == "train":
-            req.update(strategy=p.strategy, chain_length=p.chain_length)
+            req.update(strategy=p.strategy, chain_length=p.chain_length, curious_batch=self.cfg.babble.curious_batch)
         out = self._call(keys.BABBLER_RUN, req, 6 * 3600)
         return out["dataset"], DatasetStore(self.home, out["dataset"]).load()
 

@@ -7,7 +7,8 @@
     reach/learner/progress  {stage, done, total} while training
     reach/learner/announce  {version, path, metrics, online: bool} when a new model is ready
 Online bundle updates (paper VII): episodes announced by the babbler on reach/babbler/episode
-update B of the current model by eq. 1 with the neurons fixed, every bundle.online_batch episodes.
+update B of the current model by eq. 1 with the neurons fixed, every bundle.online_batch episodes
+(but a curious run's, ``online: false``: it relearns the model after each batch itself).
 """
 
 from __future__ import annotations
@@ -113,7 +114,8 @@ class LearnerService(Service):
             raise NotFound(str(e), code="no_model", field="version") from None
 
     def on_episode(self, ep: dict[str, Any]) -> None:
-        if not self.cfg.bundle.online or store.current_version(self.home) is None:
+        # online: false: a curious run's episode; that run relearns the whole model after each batch
+        if not self.cfg.bundle.online or ep.get("online") is False or store.current_version(self.home) is None:
             return
         self.buffer.append(ep)
         if len(self.buffer) >= self.cfg.bundle.online_batch:

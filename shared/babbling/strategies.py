@@ -37,7 +37,7 @@ from reach.shared.errors import BadRequest
 
 STRATEGIES: tuple[str, ...] = config.choices(config.BabbleConf, "strategy")
 # Request fields (the babbler's run, `reach babble --strategy/--chain-length`) -> the keys they set.
-FLAGS = {"strategy": "babble.strategy", "chain_length": "babble.chain_length"}
+FLAGS = {"strategy": "babble.strategy", "chain_length": "babble.chain_length", "curious_batch": "babble.curious_batch"}
 
 # random-start: the hand of a start lies within this (m) of the arc's circle, radially and in height
 # (the brief's +-10 cm: the neighbourhood that live reaches start from and end in).
@@ -75,12 +75,12 @@ def check(strategy: str, chain_length: int, kind: str = "train") -> None:
 
 def check_pure(strategy: str) -> None:
     """BadRequest naming the field for a strategy whose episodes are not a pure function of (seed,
-    id): curious babbling learns between batches, so only the in-process curious run makes it
-    (services/babbler/curious.py: ``reach babble --local --strategy curious``, or an in-process
-    experiment), not the babbler's parallel runs."""
+    id), so cannot all be planned up front: curious babbling learns between batches, and its run
+    (services/babbler/curious.py; the babbler service serves it with curious_services.py) plans
+    each batch's goals from what the model has learnt."""
     if strategy == "curious":
-        raise BadRequest("strategy: curious babbling learns between its batches and runs in one process: "
-                         "`reach babble --local --strategy curious` (or `reach experiment ... --local`)",
+        raise BadRequest("strategy: curious babbling plans each batch after learning from the ones before: "
+                         "run it with services/babbler/curious.py (`reach babble --strategy curious`)",
                          field="strategy")
 
 

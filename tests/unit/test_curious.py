@@ -41,10 +41,12 @@ def test_a_curious_run_measures_competence_between_batches_and_resumes(tmp_path)
     assert again["batches"] == before["batches"]  # resumed: every batch was done
 
 
-def test_curious_is_refused_where_episodes_must_be_pure():
+def test_curious_is_refused_where_episodes_must_be_planned_up_front(tmp_path):
     import pytest
-    from reach.services.babbler.run import RunParams
+    from reach.services.babbler.run import BabbleRun, RunParams
     from reach.shared.errors import BadRequest
-    with pytest.raises(BadRequest, match="runs in one process") as e:
-        RunParams("train", 100, 8, 1, "curious")
+    p = RunParams("train", 100, 8, 1, "curious")
+    assert p.name() == curious.dataset_name(8, 100, 1)  # the curious run's dataset
+    with pytest.raises(BadRequest, match="plans each batch") as e:
+        BabbleRun(config.load(), tmp_path, p).prepare()
     assert e.value.field == "strategy"

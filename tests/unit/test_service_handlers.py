@@ -294,6 +294,12 @@ def test_babbler_learner_evaluator_refuse_bad_requests(cfg, tmp_path, monkeypatc
     e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN,
                  {"episodes": 5, "starts": 8, "kind": "test", "strategy": "chained"})  # test sets: the paper's
     assert e.code == "bad_request" and e.field == "strategy"
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN, {"episodes": 5, "starts": 8, "kind": "offarc5",
+                                                               "strategy": "curious"})
+    assert e.code == "bad_request" and e.field == "strategy"
+    e = error_of(BabblerService(cfg, port), keys.BABBLER_RUN,
+                 {"episodes": 5, "starts": 8, "strategy": "curious", "curious_batch": 0})
+    assert e.code == "bad_request" and e.field == "curious_batch"
     learner = LearnerService(cfg, port)
     assert error_of(learner, keys.LEARNER_TRAIN, {}).code == "no_dataset"
     e = error_of(learner, keys.LEARNER_TRAIN, {"set": ["ae.nope=1"]})
