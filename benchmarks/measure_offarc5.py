@@ -31,13 +31,13 @@ CONDITION = "off-arc goals 5 cm"
 GOAL_MEDIAN_CM, GOAL_WITHIN, GOAL_SHARE = 1.5, 2.0, 80.0  # the issue's goal: median <= 1.5 cm, >= 80 % within 2 cm
 
 
-def run(strategy: str, out: Path, test: int) -> float:
+def run(strategy: str, out: Path, test: int, sets: list[str]) -> float:
     """E6's 5 cm condition for one strategy; its wall time in s."""
     from reach.services.common.supervise import home_dir
     from reach.services.evaluator import runner
     from reach.services.evaluator.experiments import LocalBackend
     from reach.shared import config
-    cfg = config.load(None, [f"babble.strategy={strategy}"])
+    cfg = config.load(None, [f"babble.strategy={strategy}", *sets])
     t0 = time.monotonic()
     sizes = None if test == 1200 else {"test": test}
     runner.run(LocalBackend(cfg, home_dir(cfg)), cfg, ["E6"], out, False, conditions=[CONDITION], sizes=sizes,
@@ -84,11 +84,12 @@ def main() -> int:
     ap.add_argument("--out", type=Path, required=True, help="folder for <strategy>/ reports and table.md/json")
     ap.add_argument("--test", type=int, default=1200, help="test goals (E6: 1200)")
     ap.add_argument("--table-only", action="store_true", help="only the table, from OUT/<strategy>/results.jsonl")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="configuration override")
     a = ap.parse_args()
     walls = {}
     if not a.table_only:
         for s in STRATEGIES:
-            walls[s] = round(run(s, a.out / s, a.test), 1)
+            walls[s] = round(run(s, a.out / s, a.test, a.set), 1)
             print(f"{s}: {walls[s]} s", flush=True)
     print(table(a.out, walls), end="")
     return 0
