@@ -1,5 +1,6 @@
 """The results prose, generated from report.json so that it cannot drift from the numbers (issue
-10, defect 6): per experiment the paper's trend, each learned method's computed trends (direction,
+10, defect 6): a main table (each method's median distance per experiment and condition), then per
+experiment the paper's trend, each learned method's computed trends (direction,
 monotone or not, the medians, the verdict) and where the planner stands against the learned
 baselines; a markdown block between the markers the README includes it with.
 
@@ -64,6 +65,43 @@ def _versus(e: dict, method: str = "planner") -> list[str]:
     return out
 
 
+# the main table's columns, in this order where present; the oracle uses the body's kinematic model
+# (an upper bound), every other method only the babbled data
+TABLE_METHODS = ("planner", "weighted", "corrected", "faithful", "faithful-group", "replay", "nn", "lwlr", "oracle")
+PLANNERS = ("planner", "weighted", "corrected", "faithful", "faithful-group")  # report a reached share
+
+
+def main_table(report: dict) -> list[str]:
+    """One markdown row per experiment and condition: each method's median distance (cm), the
+    planner modes' reached share, and the learned method with the lowest median (the oracle is
+    not learned: it is left out of that column)."""
+    exps = report.get("experiments") or {}
+    present = {c["method"] for e in exps.values() for c in e.get("table", [])}
+    cols = [m for m in TABLE_METHODS if m in present]
+    if not cols:
+        return []
+    L = ["| exp | condition | " + " | ".join(cols) + " | best learned |",
+         "|---|---|" + "---|" * len(cols) + "---|"]
+    for exp, e in exps.items():
+        cells = {(c["condition"], c["method"]): c for c in e.get("table", [])}
+        for cond in e.get("conditions", []):
+            row, best = [], None
+            for m in cols:
+                c = cells.get((cond, m))
+                if c is None:
+                    row.append("–")
+                    continue
+                v = as_float(c["distance_cm"]["median"])
+                text = fmt(v)
+                if m in PLANNERS and c.get("reached") is not None and math.isfinite(as_float(c["reached"])):
+                    text += f", {100 * as_float(c['reached']):.0f} %"
+                row.append(text)
+                if m != "oracle" and math.isfinite(v) and (best is None or v < best[1]):
+                    best = (m, v)
+            L.append(f"| {exp} | {cond} | " + " | ".join(row) + f" | {best[0] if best else '–'} |")
+    return L
+
+
 def render(report: dict) -> str:
     """The markdown block (markers included) for the report.json content ``report``."""
     run = (report.get("meta") or {}).get("run") or {}
@@ -76,6 +114,10 @@ def render(report: dict) -> str:
         L.append(f"- seed {s['seed']}: {s['role']}")
     if run.get("seeds"):
         L.append("")
+    table = main_table(report)
+    if table:
+        L += ["Median end-effector distance (cm) on the test goals, executed in the sim; after a planner mode, "
+              "the share of plans that reached their goal group:", ""] + table + [""]
     tally: dict[str, int] = {}
     for exp, e in (report.get("experiments") or {}).items():
         L.append(f"**{exp}: {e.get('title', exp)}.** Paper: {e.get('trend') or '(not given)'}")

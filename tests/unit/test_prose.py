@@ -58,3 +58,24 @@ def test_prose_holds_the_corrected_method_against_the_baselines_too():
     text = prose.render(report_of(rows))
     assert "- planner against the learned baselines" in text and "- corrected against the learned baselines" in text
     assert "planner loses by" in text and "corrected wins by" in text
+
+
+def test_the_main_table_gives_each_method_per_condition_and_the_best_learned_one():
+    rows = synthetic_results()
+    for r in [r for r in rows if r["method"] == "planner"]:
+        b = copy.deepcopy(r)
+        b.update(method="nn", distance_m=r["distance_m"] * 1e-4)  # better than every learned method
+        rows.append(b)
+    rep = report_of(rows)
+    table = prose.main_table(rep)
+    e = rep["experiments"]["E3a"]
+    assert len(table) == 2 + len(e["conditions"])
+    header = [h.strip() for h in table[0].strip("|").split("|")]
+    assert header[:2] == ["exp", "condition"] and header[-1] == "best learned" and "oracle" in header
+    cells = {(c["condition"], c["method"]): c for c in e["table"]}
+    for cond, line in zip(e["conditions"], table[2:]):
+        vals = dict(zip(header, [v.strip() for v in line.strip("|").split("|")]))
+        assert vals["planner"].startswith(fmt(cells[(cond, "planner")]["distance_cm"]["median"]))
+        assert vals["nn"] == fmt(cells[(cond, "nn")]["distance_cm"]["median"])
+        assert vals["best learned"] == "nn"  # the oracle is better still, but not learned
+    assert "\n".join(table) in prose.render(rep)
