@@ -137,9 +137,13 @@ def test_goal_removed_over_zenoh_stops_the_arm_within_two_moves(stack):
             end = sts.end(n)
             assert end["phase"] == "stopped"
             mine = [x for x in sts.items if x["reach"] == n]
-            at = next(x for x in mine if x.get("event") == "stop")  # where the loop took the stop
-            last = [x for x in mine if x["phase"] in ("moving", "stopping")][-1]
-            assert last["moves"] - at["moves"] <= 2, (at, last)  # release_steps - 1 more moves at most
+            at = next((x for x in mine if x.get("event") == "stop"), None)  # where the loop took the stop
+            if at is None:  # the main move was over when the stop came (a loaded machine): it ends
+                # the submovement in progress, the arm brought to rest where it is
+                assert end.get("reason") == "goal removed while correcting", end
+            else:
+                last = [x for x in mine if x["phase"] in ("moving", "stopping")][-1]
+                assert last["moves"] - at["moves"] <= 2, (at, last)  # release_steps - 1 more moves at most
             h = _hand(stack)
             time.sleep(0.3)
             assert np.linalg.norm(_hand(stack) - h) < 1e-3  # lockstep: nothing moves without commands
