@@ -98,7 +98,8 @@ def main_table(report: dict) -> list[str]:
                 row.append(text)
                 if m != "oracle" and math.isfinite(v) and (best is None or v < best[1]):
                     best = (m, v)
-            L.append(f"| {exp} | {cond} | " + " | ".join(row) + f" | {best[0] if best else '–'} |")
+            cell = str(cond).replace("|", "\\|")  # |A'|=3: a bare pipe would split the cell
+            L.append(f"| {exp} | {cell} | " + " | ".join(row) + f" | {best[0] if best else '–'} |")
     return L
 
 

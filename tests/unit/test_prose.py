@@ -79,3 +79,15 @@ def test_the_main_table_gives_each_method_per_condition_and_the_best_learned_one
         assert vals["nn"] == fmt(cells[(cond, "nn")]["distance_cm"]["median"])
         assert vals["best learned"] == "nn"  # the oracle is better still, but not learned
     assert "\n".join(table) in prose.render(rep)
+
+
+def test_the_main_table_escapes_a_pipe_in_a_condition():
+    rep = report_of(synthetic_results())
+    e = rep["experiments"]["E3a"]
+    old = e["conditions"][0]
+    e["conditions"][0] = "|A'|=3"
+    for c in e["table"]:
+        if c["condition"] == old:
+            c["condition"] = "|A'|=3"
+    row = prose.main_table(rep)[2]
+    assert row.startswith("| E3a | \\|A'\\|=3 | ") and row.count(" | ") == len(prose.main_table(rep)[0].split(" | ")) - 1
