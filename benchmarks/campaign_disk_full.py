@@ -58,10 +58,7 @@ def main() -> int:
             procs = Procs(tmp, free_port())
             procs.env["REACH_HOME"] = str(home)
             try:
-                procs.start("router", "reach.services.router")
-                procs.start("sim-0", "reach.services.sim", "--id", "0")
-                for name in ("babbler", "learner", "planner"):
-                    procs.start(name, f"reach.services.{name}")
+                procs.start_core()
                 cfg = config.load(None, procs.sets)
                 with open_session(cfg, connect_timeout_ms=10000) as s:
                     wait_alive(s, [("sim", "0"), ("babbler", "0"), ("learner", "0"), ("planner", "0")], timeout=90)

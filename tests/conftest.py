@@ -48,6 +48,14 @@ class Procs:
         self.procs[name] = p
         return p
 
+    def start_core(self) -> None:
+        """The router, sim 0, the babbler, the learner and the planner: the stack a fault or
+        security scenario runs against (wait for their liveliness tokens afterwards)."""
+        self.start("router", "reach.services.router")
+        self.start("sim-0", "reach.services.sim", "--id", "0")
+        for name in ("babbler", "learner", "planner"):
+            self.start(name, f"reach.services.{name}")
+
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         p = self.procs.pop(name)
         try:

@@ -42,10 +42,7 @@ def stack(tmp: Path, tiny_home: Path) -> Iterator[dict[str, Any]]:
     procs.sets = [f"zenoh.router=tls/localhost:{port}", f"zenoh.secure_dir={d}"]
     shutil.copytree(tiny_home, tmp / "home", dirs_exist_ok=True)
     try:
-        procs.start("router", "reach.services.router")
-        procs.start("sim-0", "reach.services.sim", "--id", "0")
-        for name in ("babbler", "learner", "planner"):
-            procs.start(name, f"reach.services.{name}")
+        procs.start_core()
         cfg = config.load(None, procs.sets)
         with open_session(cfg, connect_timeout_ms=10000) as s:
             wait_alive(s, SERVICES, timeout=90)
