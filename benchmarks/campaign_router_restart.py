@@ -108,11 +108,13 @@ def main() -> int:
                [[len(plans), f"{fl['ok']} / {fl['wrong']} / {fl['error']} / {fl['no reply']}",
                  med_max([p.answered_s for p in plans]), f"{good}/{10 * len(plans)}"]])
     print(back, bab, pl, sep="\n\n")
+    tokens = [t for bk in [*b.reconnect_s, *(p.reconnect_s for p in plans)] for w in R.SERVICES
+              if isinstance(t := bk[w], (int, float)) and np.isfinite(t)] or [float("nan")]
     note = (f"Seconds from the new router's start (median / max over the restarts); each time the router was "
             f"SIGKILLed and down {args.down:g} s. A token is counted at the first look of a fresh session (every 20 ms "
             f"plus a 0.3 s liveliness query) that sees it. The services' sessions are zenoh clients that retry their "
-            f"router on zenoh's own schedule (deploy/zenoh-client.json5 sets none): they came back in step, about "
-            f"1 s after the new router started, whatever its start took. Restarts during babbling came with "
+            f"router on zenoh's own schedule (deploy/zenoh-client.json5 sets none): every service's token came back "
+            f"{min(tokens):.2f}-{max(tokens):.2f} s after the new router started. Restarts during babbling came with "
             f"{', '.join(map(str, b.stored_at))} of {args.episodes} episodes on disk (drawn with seed {args.seed}); the "
             f"client's first request died with the router, the run went on in the babbler and the same request "
             f"afterwards returned it. The planning client's no-reply count is its queries while no router was there "
