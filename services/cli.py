@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
              "unless you pass those overrides. --obstacles instead chooses the obstacle experiment's "
              "plan.hand_clearance (m) on E8's scenes and pairs over validation goals, by the share of reaches that "
              "reach their goal group without an arm-obstacle contact and end within 2 cm.",
-             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan\n  reach tune --obstacles")
+             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan\n  reach tune --obstacles\n  reach tune --obstacles --arm")
     c.add_argument("--quick", action="store_true",
                    help="small sizes (400 training trajectories, 16 goals; --obstacles: 200 goals, 4 reaches per scene)")
     c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
@@ -209,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="no plan grid: choose the corrections on the configured plan settings")
     c.add_argument("--obstacles", action="store_true",
                    help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's five scenes)")
+    c.add_argument("--arm", action="store_true",
+                   help="with --obstacles: the clearance of planner-arm (its model learned with ae.vision = arm)")
     c.set_defaults(fn=commands.cmd_tune)
 
     c = _sub(sub, "view", "open a run's recording in the rerun viewer, or the live stream",

@@ -327,7 +327,8 @@ def cmd_tune(args, cfg) -> int:
     from reach.services.common.supervise import home_dir
     from reach.services.evaluator import tune
     out = Path(args.out or f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
-    rec = tune.run(cfg, home_dir(cfg), out, args.quick, args.keep_plan, getattr(args, "obstacles", False))
+    rec = tune.run(cfg, home_dir(cfg), out, args.quick, args.keep_plan, getattr(args, "obstacles", False),
+                   getattr(args, "arm", False))
     print(tune.summary(rec, cfg, out))
     return 0
 

@@ -145,8 +145,7 @@ class RobotConf:
     kv: tuple[float, ...] = (40.0, 40.0, 20.0, 20.0, 4.0)  # velocity gain, Nm s/rad
     wrist_kp: float = 40.0
     settle_s: float = 0.5  # hold of the last command after an execute, before the final state
-    # The forearm (elbow J3 to wrist J4, 0.27747 m) as a multiple of the Meka's: growth (E10).
-    forearm_scale: float = field(default=1.0, metadata=bound(0.5, 1.5, unit="x"))
+    forearm_scale: float = field(default=1.0, metadata=bound(0.5, 1.5, unit="x"))  # forearm (J3-J4, 0.27747 m) x the Meka's: E10
 
 
 @dataclass
@@ -174,8 +173,7 @@ class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
     seed: int = 1  # the training babbling
-    # Seeds of the goal sets (issue 10, defect 3): every parameter is chosen on the validation goals, the results on the
-    # test goals, never looked at while choosing. The plan defaults were chosen on seed 1001 (validation); 3001 is fresh.
+    # Goal sets' seeds (issue 10): parameters are chosen on validation goals (1001), results reported on test goals (3001).
     test_seed: int = 3001
     validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
@@ -204,6 +202,8 @@ class AutoencoderConf:
     test_fraction: float = 0.1
     seed: int = 0
     threads: int = 1  # torch threads; 1 on a 2-core machine (with a sim busy on the other core, 2 threads ran 2x slower)
+    # what of the camera's view joins a(t): the hand (the paper), or hand, elbow and wrist (shared/body/features.py)
+    vision: Literal["hand", "arm"] = field(default="hand", metadata=meta(label="vision"))
 
 
 @dataclass

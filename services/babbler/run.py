@@ -85,8 +85,11 @@ def starts_for(cfg: Config, p: RunParams) -> np.ndarray:
 
 
 def episode_record(cfg: Config, spec: babble.EpisodeSpec, reply: dict[str, Any]) -> dict[str, Any]:
-    return dict(samples=np.asarray(reply["samples"]), hand=np.asarray(reply["hand"]), start_id=spec.start_id,
-                goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
+    rec = dict(samples=np.asarray(reply["samples"]), hand=np.asarray(reply["hand"]), start_id=spec.start_id,
+               goal=spec.goal, q_goal=spec.plan.q_goal, seed=spec.seed, episode_id=spec.episode_id)
+    if "elbow_wrist" in reply:  # ae.vision = arm's extra vision (a sim older than it sends none)
+        rec["elbow_wrist"] = np.asarray(reply["elbow_wrist"])
+    return rec
 
 
 # the hand positions of an episode that lie on the arc: first and last (random-start: the last, it

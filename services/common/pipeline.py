@@ -53,4 +53,5 @@ def episodes_to_dataset(eps: list[dict[str, Any]], dt: float) -> Dataset:
                    np.concatenate([[0], np.cumsum(lens)]).astype(np.int64),
                    np.array([int(e["start_id"]) for e in eps], np.int32), np.array([e["goal"] for e in eps]),
                    np.array([e["q_goal"] for e in eps]), np.array([int(e["seed"]) for e in eps], np.int64),
-                   np.array([int(e["episode_id"]) for e in eps], np.int64), dt)
+                   np.array([int(e["episode_id"]) for e in eps], np.int64), dt,
+                   np.concatenate([e["elbow_wrist"] for e in eps]) if eps and all("elbow_wrist" in e for e in eps) else None)

@@ -32,6 +32,8 @@ from reach.shared.learning.dataset import Dataset
 from reach.shared.learning.model import Model
 
 EPISODE_FIELDS = ("samples", "hand", "start_id", "goal", "q_goal", "seed", "episode_id")
+# stored where the sim reported them (episodes babbled before it did lack them): ae.vision = arm's
+OPTIONAL_EPISODE_FIELDS = ("elbow_wrist",)
 
 
 def _full(path: Path, e: OSError) -> StorageFull:
@@ -114,7 +116,8 @@ class DatasetStore:
 
     def write_episode(self, ep: dict[str, Any]) -> str:
         """Write one episode atomically; return its checksum."""
-        data = npz_bytes({k: np.asarray(ep[k]) for k in EPISODE_FIELDS})
+        names = EPISODE_FIELDS + tuple(k for k in OPTIONAL_EPISODE_FIELDS if k in ep)
+        data = npz_bytes({k: np.asarray(ep[k]) for k in names})
         atomic_write(self.episode_path(int(ep["episode_id"])), data)
         return sha256(data)
 
@@ -174,7 +177,7 @@ class DatasetStore:
             p = self.episode_path(i)
             checks[p.name] = file_sha256(p)
             with np.load(p) as z:
-                parts.append({k: z[k] for k in EPISODE_FIELDS})
+                parts.append({k: z[k] for k in EPISODE_FIELDS + OPTIONAL_EPISODE_FIELDS if k in z})
         lens = [len(e["samples"]) for e in parts]
         arrays = dict(
             samples=np.concatenate([e["samples"] for e in parts]) if parts else np.zeros((0, 23)),
@@ -185,6 +188,8 @@ class DatasetStore:
             q_goal=np.array([e["q_goal"] for e in parts]).reshape(-1, 5),
             seed=np.array([int(e["seed"]) for e in parts], np.int64),
             episode_id=np.array(ids, np.int64), dt=np.array(dt))
+        if parts and all("elbow_wrist" in e for e in parts):
+            arrays["elbow_wrist"] = np.concatenate([e["elbow_wrist"] for e in parts])
         data = npz_bytes(arrays)
         atomic_write(self.root / "dataset.npz", data)
         manifest = dict(name=self.name, created=time.strftime("%Y-%m-%dT%H:%M:%S"), n_episodes=len(ids),

@@ -259,7 +259,9 @@ class ServiceBackend:
         params = {f.name: getattr(conf, f.name) for f in dataclasses.fields(conf)}
         # record=False: the evaluator logs its own per-test view; the map activity of
         # thousands of plans would swamp the recording (about 1.2 MB a plan)
-        msg = dict(goal={"target": target}, start={"joints": q0}, params=params, record=False)
+        # pinned to the handle's model: E8 plans with two models of one run (planner, planner-arm)
+        msg = dict(goal={"target": target}, start={"joints": q0}, params=params, record=False,
+                   model=handle["version"])
         if scene is not None:
             msg.update(scene.to_dict())
         try:

@@ -8,7 +8,11 @@ it, goal outside every obstacle plus the margin, the arm clear of the scene at t
 first ``exp.reaches`` of them. Per reach, on the same start/goal pair:
 
   planner     default mode with the scene's obstacles as inhibited neurons, plan.hand_clearance from
-              the experiment's fixed settings (plan ms: ReachPlan's total)
+              the experiment's fixed settings (plan ms: ReachPlan's total); the paper's layout: the
+              map knows the hand only
+  planner-arm the same planner on a model learned with ae.vision = arm from the same episodes: the
+              map knows elbow and wrist too, and inhibits a neuron whose predicted arm (shoulder -
+              elbow - wrist - hand) meets an obstacle (obstacle_scenes.ARM_SETTINGS)
   rrtconnect  IK + RRTConnect + shortcutting + time law (plan ms: the pipeline's total)
   oracle      the test set's own trajectory (IK + minimum jerk), obstacle-blind
   replay      the replay baseline, obstacle-blind
@@ -38,7 +42,8 @@ from reach.shared.config import Config
 from reach.shared.evaluation import inverse_models, obstacle_scenes, obstacle_table, replay, scoring, test_sets
 from reach.shared.learning.dataset import Dataset
 
-METHODS = ("planner", "rrtconnect", "oracle", "replay", "nn", "lwlr")
+METHODS = ("planner", "planner-arm", "rrtconnect", "oracle", "replay", "nn", "lwlr")
+PLANNERS = ("planner", "planner-arm")  # the learned planners: one model each
 SEED_STRIDE = 100_000  # rrtconnect's seed: scene index x this + pair
 
 
@@ -60,17 +65,24 @@ def reach_pairs(cfg: Config, spec: obstacle_scenes.SceneSpec, checker: Collision
     return idx if limit is None else idx[:limit]
 
 
-def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.SceneSpec, handle: Any,
+def planner_settings(exp: Any, method: str) -> list[str]:
+    """The settings a learned planner of E8 runs with: the experiment's fixed ones, and for
+    planner-arm obstacle_scenes.ARM_SETTINGS after them."""
+    return list(exp.fixed) + (list(obstacle_scenes.ARM_SETTINGS) if method == "planner-arm" else [])
+
+
+def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.SceneSpec, handles: dict[str, Any],
               test: Dataset, q_starts: np.ndarray, train: Dataset, emit: Callable | None = None,
               lwlr: dict | None = None) -> list[dict]:
-    """Every method on every reach of one scene; returns the records. lwlr: LWLR's k and
-    bandwidth (None: the configured ones)."""
+    """Every method on every reach of one scene; returns the records. handles: learned planner
+    method -> the backend's model handle; lwlr: LWLR's k and bandwidth (None: the configured ones)."""
     lwlr = lwlr or dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth)
     scene = spec.scene(cfg)
     checker = CollisionChecker(cfg.robot, scene)
-    lo, hi = backend.model_norm(handle)
+    lo, hi = backend.model_norm(handles["planner"])  # the joints' ranges: the same data, the same in both
     dt, name = cfg.task.dt, spec.name
-    plan_conf = config.override(cfg, exp.fixed).plan  # plan.hand_clearance among the fixed settings
+    # plan.hand_clearance among each planner's settings
+    plan_confs = {m: config.override(cfg, planner_settings(exp, m)).plan for m in handles}
     rows: list[dict] = []
     babbled = inverse_models.babbled_samples(train)
     for pair, k in enumerate(reach_pairs(cfg, spec, checker, test, q_starts, exp.starts, exp.reaches)):
@@ -83,12 +95,13 @@ def run_scene(backend, cfg: Config, exp: Any, si: int, spec: obstacle_scenes.Sce
             r.update(obstacle_table.contact_fields(ex, cmd, plan_ms, pair), _executed=ex["hand"])
             return r
 
-        p = backend.plan(handle, plan_conf, target, q0, scene=scene)
-        if "error" in p:
-            new.append(_failed("planner", exp.name, name, k, target, p["message"], pair, None))
-        else:
+        for method, handle in handles.items():
+            p = backend.plan(handle, plan_confs[method], target, q0, scene=scene)
+            if "error" in p:
+                new.append(_failed(method, exp.name, name, k, target, p["message"], pair, None))
+                continue
             ex = backend.execute(p["commands"], p["commands"][0, :5], scene)
-            new.append(scored("planner", ex, p["path_q"], p["commands"], p["timing_ms"]["total"], steps=p["steps"],
+            new.append(scored(method, ex, p["path_q"], p["commands"], p["timing_ms"]["total"], steps=p["steps"],
                               path_latent=p["path_latent"], reached=bool(p["reached"])))
             new[-1]["_planned"] = p["predicted_hand"]
         cp = plan_rrtconnect(cfg, q0, target, scene, seed=si * SEED_STRIDE + pair, checker=checker)
@@ -123,7 +136,7 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     _, validation = backend.dataset(test_sets.ON_ARC.kind, min(cfg.eval.validation_goals, exp.test), exp.starts,
                                     cfg.babble.validation_seed)
     q_starts = babble.start_poses(cfg, exp.starts)
-    handle = backend.learn(config.override(cfg, exp.fixed), tr_name)
+    handles = {m: backend.learn(config.override(cfg, planner_settings(exp, m)), tr_name) for m in PLANNERS}
     specs = obstacle_scenes.by_name()
     lwlr = None
     if cfg.eval.lwlr_choose:  # on the validation goals, as the other experiments choose it
@@ -132,7 +145,7 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     for si, name in enumerate(exp.conditions):
         if progress:
             progress(f"{exp.name} {name}", si, len(exp.conditions))
-        rows += run_scene(backend, cfg, exp, si, specs[name], handle, test, q_starts, train, emit, lwlr)
+        rows += run_scene(backend, cfg, exp, si, specs[name], handles, test, q_starts, train, emit, lwlr)
     if progress:
         progress(exp.name, len(exp.conditions), len(exp.conditions))
     scenes = list(exp.conditions)
@@ -142,7 +155,9 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
               dict(caption="Obstacles: planning time and the planner's goals on the pairs rrtconnect solved without "
                            "contact (goals: collided <= 2 %, reached >= 90 %, median end distance <= 1.5 cm; "
                            "time ratio >= 10)",
-                   columns=obstacle_table.RATIO_COLUMNS, rows=obstacle_table.ratio_table(rows, scenes)),
+                   columns=obstacle_table.RATIO_COLUMNS, rows=obstacle_table.ratio_table(rows, scenes, PLANNERS)),
+              dict(caption="Obstacles: which arm bodies touched, per scene and method",
+                   columns=obstacle_table.LINKS_COLUMNS, rows=obstacle_table.links_table(rows, scenes, METHODS)),
               dict(caption="Obstacles: the scenes (shared/evaluation/obstacle_scenes.py)",
                    columns=["scene", "arc deg", "what", "margin (m)"],
                    rows=[[s, specs[s].arc_deg, specs[s].what, specs[s].margin] for s in scenes])]

@@ -45,10 +45,10 @@ from reach.shared.body import kinematics
 COLORS = {"planner": (31, 119, 180, 255), "faithful": (255, 127, 14, 255), "oracle": (44, 160, 44, 255),
           "replay": (214, 39, 40, 255), "rrtconnect": (127, 127, 127, 255), "faithful-group": (188, 189, 34, 255),
           "nn": (148, 103, 189, 255), "lwlr": (140, 86, 75, 255), "corrected": (23, 190, 207, 255),
-          "weighted": (227, 119, 194, 255)}
+          "weighted": (227, 119, 194, 255), "planner-arm": (0, 0, 128, 255)}
 COLOR_NAMES = {"planner": "blue", "faithful": "orange", "oracle": "green", "replay": "red", "rrtconnect": "grey",
                "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan",
-               "weighted": "pink"}
+               "weighted": "pink", "planner-arm": "navy"}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
 # methods whose hand paths per test are not drawn (their metrics are): weighted mode's paths are
 # default mode's in about three plans of four and took 13 % of a full E6 recording (21.8 MB with them)

@@ -133,10 +133,12 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
 
 def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 1200,
                    reaches: int = 60, grid: tuple[float, ...] | None = None,
-                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Choose the obstacle experiment's plan.hand_clearance (m) on the validation goals (issue 13).
+                   progress: Callable[[str], None] | None = None, method: str = "planner") -> dict[str, Any]:
+    """Choose the obstacle experiment's plan.hand_clearance (m) on the validation goals (issue 13),
+    for its learned planner ``method`` (obstacles.PLANNERS: planner, or planner-arm on a model
+    learned with ae.vision = arm).
 
-    The model is E8's (its fixed settings except the clearance) learned from the training
+    The model is E8's (the method's settings except the clearance) learned from the training
     babbling (babble.seed); the reaches are E8's own pairs (obstacles.reach_pairs: start and
     goal on opposite sides of the scene, the arm clear of it at the start) of an on-arc goal set
     of ``validation`` goals of babble.validation_seed from the ``starts`` babbled starts, the
@@ -153,7 +155,8 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     from reach.shared.evaluation import obstacle_scenes, test_sets
     grid = tuple(tuning.CLEARANCE_GRID if grid is None else grid)
     t0 = time.monotonic()
-    fixed = [f for f in experiments()["E8"].fixed if not f.startswith("plan.hand_clearance=")]
+    fixed = [f for f in obstacles.planner_settings(experiments()["E8"], method)
+             if not f.startswith("plan.hand_clearance=")]
     mcfg = config.override(cfg, fixed)
     name, _ = backend.dataset("train", train, starts, cfg.babble.seed)
     val_name, val = backend.dataset(test_sets.ON_ARC.kind, validation, starts, cfg.babble.validation_seed)
@@ -178,7 +181,7 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                  for t in tuning.clearance_choice([r for r in records if r["scene"] == s.name])["trials"]
                  if any(r["scene"] == s.name for r in records)]
     version = handle.model.version if hasattr(handle, "model") else handle["version"]
-    return dict(setup=dict(starts=starts, train=train, dataset=name, validation_set=val_name,
+    return dict(setup=dict(method=method, starts=starts, train=train, dataset=name, validation_set=val_name,
                            validation_goals=val.n_episodes, reaches_per_scene=reaches, model=version, fixed=fixed,
                            scenes=[s.name for s in obstacle_scenes.SCENES]),
                 seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
@@ -203,16 +206,18 @@ def _obstacle_reach(backend, handle: Any, conf: config.PlanConf, scene: Any, tar
 
 
 def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool = False,
-        obstacles: bool = False) -> dict[str, Any]:
+        obstacles: bool = False, arm: bool = False) -> dict[str, Any]:
     """tune() in this process (LocalBackend); writes out/tune.json and returns its record.
     keep_plan: no plan grid (the configured settings), the corrections chosen on them.
-    obstacles: tune_obstacles() instead (the obstacle experiment's plan.hand_clearance)."""
+    obstacles: tune_obstacles() instead (the obstacle experiment's plan.hand_clearance; with
+    ``arm`` planner-arm's, on a model learned with ae.vision = arm)."""
     from reach.services.evaluator.experiments import LocalBackend
     say = lambda m: print("tune:", m, flush=True)  # noqa: E731
     if obstacles:
         # quick: enough validation goals that every scene has a few straddling pairs
         sizes = dict(train=400, validation=200, reaches=4) if quick else dict(train=2400, validation=1200, reaches=60)
-        rec = tune_obstacles(LocalBackend(cfg, home), cfg, progress=say, **sizes)
+        rec = tune_obstacles(LocalBackend(cfg, home), cfg, progress=say, method="planner-arm" if arm else "planner",
+                             **sizes)
     else:
         sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
         grid = {k: (getattr(cfg.plan, k),) for k in tuning.PLAN_GRID} if keep_plan else None
@@ -227,11 +232,11 @@ def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
     if "clearance" in rec:  # tune_obstacles' record
         c = rec["clearance"]
         shares = ", ".join(f"{t['clearance']:g} m {t['success']:.1%}" for t in c["trials"])
-        head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}), "
+        head = (f"{rec['setup'].get('method', 'planner')}: chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}), "
                 f"{rec['setup']['reaches_per_scene']} reaches per scene at most: plan.hand_clearance={c['choice']} m "
                 f"(success {shares}; configured {c['configured']})")
     else:
-        head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
+        head = (f"{rec['setup'].get('method', 'planner')}: chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
                 f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
                 f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m; corrections "
                 f"{rec['correct']['choice']} (mean {rec['correct']['score']:.4f} cm; "
@@ -252,9 +257,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="no plan grid: choose the corrections on the configured plan settings")
     p.add_argument("--obstacles", action="store_true",
                    help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's scenes)")
+    p.add_argument("--arm", action="store_true",
+                   help="with --obstacles: planner-arm's clearance (a model learned with ae.vision = arm)")
     args = p.parse_args(argv)
     cfg = load_config(args)
-    rec = run(cfg, home_dir(cfg), Path(args.out), args.quick, args.keep_plan, args.obstacles)
+    rec = run(cfg, home_dir(cfg), Path(args.out), args.quick, args.keep_plan, args.obstacles, args.arm)
     print(summary(rec, cfg, Path(args.out)))
     return 0
 

@@ -1,7 +1,8 @@
 """The planner service: plans reaches with the current model.
 
     reach/planner/plan    {goal: {target: [x, y, z]} | {state: (23,)},
-                           start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state),
+                           start?: {joints: (5,)} | {state: (23,)}   (default: sim 0's current state;
+                                   a state has 29 features for a model learned with ae.vision = arm),
                            params?: {mode, eta_B, tau_B, lam, max_step, spread_per_step, goal_radius, ...},
                            execute?: bool, sim?: int, record?: bool (default true: log to rerun when on),
                            obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m,
@@ -46,7 +47,6 @@ from reach.services.common.service import Port, Service
 from reach.services.common.supervise import home_dir
 from reach.services.common.zenoh_io import NoReply
 from reach.shared import config
-from reach.shared.body import features
 from reach.shared.errors import ReachError
 from reach.shared.planning import goals
 from reach.shared.wire import codec, keys, obstacles
@@ -55,8 +55,9 @@ if TYPE_CHECKING:
     from reach.shared.planning.reach_planner import ReachPlanner
 
 PARAMS = codec.schema_of(config.PlanConf)  # every PlanConf field, with its choices and bounds
-GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((features.DIM,))}, one_of=("target", "state"))
-START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((features.DIM,))}, one_of=("joints", "state"))
+# a state's width is the model's (23, or 29 with ae.vision = arm): ReachPlanner.plan checks it
+GOAL = codec.Schema(optional={"target": codec.Array((3,)), "state": codec.Array((None,))}, one_of=("target", "state"))
+START = codec.Schema(optional={"joints": codec.Array((5,)), "state": codec.Array((None,))}, one_of=("joints", "state"))
 PLAN = codec.Schema(required={"goal": GOAL}, optional={"start": START, "params": PARAMS, "execute": codec.Scalar(bool),
                                                        "sim": codec.Scalar(int, lo=0), "record": codec.Scalar(bool),
                                                        "obstacles": obstacles.OBSTACLES, "margin": obstacles.MARGIN,

@@ -3,6 +3,7 @@
     reach/sim/<id>/execute  {cmd: (T, 10) [q_cmd, qd_cmd] every task.dt, start?: (5,),
                              obstacles?: [{box: ...} | {sphere: ...} | {capsule: ...}], margin?: m}
                             -> {samples: (T, 23) a(t), hand: (T, 3) chest frame, t: (T,),
+                                elbow_wrist: (T, 6) elbow and wrist in the head frame (m),
                                 final_q: (5,), final_hand: (3,), wall_s
                                 [, contacts, first_contact_s, max_penetration_m, contact_links]}
     reach/sim/<id>/fk       {q: (5,) or (K, 5)} -> {hand: (K, 3)}

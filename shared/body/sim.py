@@ -34,6 +34,12 @@ _LIM = arm.LIMITS[:N_J]
 _VMAX = 2.0 * arm.VEL_LIMITS[:N_J]  # commands faster than twice the joint's limit are refused
 _TOL = 1e-9  # rad: slack on the limits for round-off in callers' arithmetic
 _HEAD_R, _HEAD_P = arm.head_rotation(), arm.HEAD_POS  # arm.chest_to_head, unrolled for the hot loop
+
+
+def _elbow_wrist_ids(m: mujoco.MjModel) -> list[int]:
+    """Body ids of the elbow (J3's body origin) and the wrist (J4's): the forearm capsule spans them.
+    Looked up per model: a scene's model may number its bodies differently."""
+    return [m.body("elbow_link").id, m.body("forearm_roll_link").id]
 _MAX_SCENES = 16  # scenes whose MjData a Sim keeps
 
 
@@ -56,6 +62,7 @@ class SimState:
     qd: np.ndarray  # (5,)
     hand: np.ndarray  # (3,) chest frame
     hand_head: np.ndarray  # (3,) head camera frame
+    elbow_wrist: np.ndarray | None = None  # (6,) elbow (J3) and wrist (J4) origins, head camera frame
 
 
 @dataclass
@@ -63,6 +70,8 @@ class Execution:
     """The sampled motor-sensory trajectory of one executed command.
 
     samples (T, 23) a(t_k) in the ``shared.features`` layout; hand (T, 3) chest frame, m;
+    elbow_wrist (T, 6) the elbow (J3) and wrist (J4) origins as the head camera sees them, m (the
+    arm layout's extra vision, ae.vision = "arm");
     t (T,) s since the start of the execution (k * dt); final_q (5,) rad and final_hand (3,) m
     after the settle hold; wall_s the wall-clock time the execution took.
 
@@ -83,6 +92,7 @@ class Execution:
     first_contact_s: float | None = None
     max_penetration_m: float = 0.0
     contact_links: tuple[str, ...] = field(default=())
+    elbow_wrist: np.ndarray | None = None
 
     def contact_report(self) -> dict:
         """The contact fields as plain data (for a reply)."""
@@ -91,8 +101,11 @@ class Execution:
 
     def as_dict(self) -> dict[str, np.ndarray | float]:
         """The execution as a message map (the sim service's execute reply)."""
-        return dict(samples=self.samples, hand=self.hand, t=self.t, final_q=self.final_q,
-                    final_hand=self.final_hand, wall_s=float(self.wall_s))
+        out = dict(samples=self.samples, hand=self.hand, t=self.t, final_q=self.final_q,
+                   final_hand=self.final_hand, wall_s=float(self.wall_s))
+        if self.elbow_wrist is not None:
+            out["elbow_wrist"] = self.elbow_wrist
+        return out
 
 
 # ----------------------------------------------------------------------------- validation
@@ -303,8 +316,9 @@ class Sim:
         """The current state (kinematics refreshed, so it is right right after mj_step too)."""
         mujoco.mj_kinematics(self.model, self.data)
         hand = self._hand_xpos()
+        ew = ((self.data.xpos[_elbow_wrist_ids(self.model)] - _HEAD_P) @ _HEAD_R).reshape(6)
         return SimState(time=float(self.data.time), q=self.data.qpos[:N_J].copy(),
-                        qd=self.data.qvel[:N_J].copy(), hand=hand, hand_head=arm.chest_to_head(hand))
+                        qd=self.data.qvel[:N_J].copy(), hand=hand, hand_head=arm.chest_to_head(hand), elbow_wrist=ew)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Hand positions (K, 3) m, chest frame, for q (5,) or (K, 5) rad (wrist 0). Uses scratch data."""
@@ -345,7 +359,8 @@ class Sim:
         T = len(cmd)
         ctrl = hermite(cmd, self.dt, n)  # ((T-1) n, 10), the whole command precomputed
         q, qd = np.empty((T, N_J)), np.empty((T, N_J))
-        hand, hand_head = np.empty((T, 3)), np.empty((T, 3))
+        hand, hand_head, ew = np.empty((T, 3)), np.empty((T, 3)), np.empty((T, 2, 3))
+        ew_ids = _elbow_wrist_ids(m)
         t = np.empty(T)
         t0 = d.time
         ctrl_view = d.ctrl[: 2 * N_J]  # a view: assigning into it sets the first 10 actuators
@@ -357,6 +372,7 @@ class Sim:
             hand[k] = d.site_xpos[self._hand]
             # row by row, so the streamed a_k and the returned samples agree to the bit
             hand_head[k] = (hand[k] - _HEAD_P) @ _HEAD_R  # = arm.chest_to_head(hand[k])
+            ew[k] = (d.xpos[ew_ids] - _HEAD_P) @ _HEAD_R
             q[k], qd[k] = d.qpos[:N_J], d.qvel[:N_J]
             t[k] = d.time - t0
             if on_sample is not None:
@@ -381,7 +397,8 @@ class Sim:
                     watch.control_step(m, d, self.substeps)
         mujoco.mj_kinematics(m, d)
         ex = Execution(samples=samples, hand=hand, t=t, final_q=d.qpos[:N_J].copy(),
-                       final_hand=self._hand_xpos(), wall_s=time.perf_counter() - t_wall)
+                       final_hand=self._hand_xpos(), wall_s=time.perf_counter() - t_wall,
+                       elbow_wrist=ew.reshape(T, 6))
         if watch is not None:
             ex.contacts, ex.first_contact_s, ex.max_penetration_m = watch.steps, watch.first, watch.depth
             ex.contact_links = tuple(m.body(b).name for b in sorted(watch.links) if b >= 0)

@@ -43,6 +43,11 @@ from reach.shared.config import Config
 # value E8 used before, then picked from quick E8 runs on the test goals (seed 3001), which the
 # rules forbid; the validation choice is the same value, so it stands, now chosen on validation.
 HAND_CLEARANCE_M = 0.03
+# planner-arm (services/evaluator/obstacles.py): the map learned with the elbow and wrist (ae.vision
+# = arm), the body the chain of shoulder, elbow, wrist and hand (shared/planning/inhibition.py); its
+# clearance is the links' reach around that chain (forearm capsule 3.5 cm, palm 4.5 cm half-width).
+ARM_CLEARANCE_M = 0.04
+ARM_SETTINGS = ("ae.vision=arm", f"plan.hand_clearance={ARM_CLEARANCE_M}")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -57,23 +57,23 @@ def cell(rows: list[dict]) -> dict:
                 physical_jerk=_median(ran, "physical_jerk"), plan_ms=_median(rows, "plan_ms"))
 
 
-def goals_check(rows: list[dict]) -> dict:
+def goals_check(rows: list[dict], method: str = "planner") -> dict:
     """The issue's planner goals on the pairs for which rrtconnect found a path (and executed it
-    without contact): the planner's collided % and reached % there, its median end distance
+    without contact): ``method``'s collided % and reached % there, its median end distance
     (cm), and n."""
     ok = {r["pair"] for r in rows if r["method"] == "rrtconnect" and r.get("reached") and not r.get("collided")}
-    pl = [r for r in rows if r["method"] == "planner" and r["pair"] in ok]
+    pl = [r for r in rows if r["method"] == method and r["pair"] in ok]
     c = cell(pl)
     return dict(n=len(pl), collided_pct=c["collided_pct"], reached_pct=c["reached_pct"], distance_cm=c["distance_cm"])
 
 
-def time_ratio(rows: list[dict]) -> float | None:
-    """Median rrtconnect plan time / median planner plan time over the pairs both planned."""
+def time_ratio(rows: list[dict], method: str = "planner") -> float | None:
+    """Median rrtconnect plan time / median ``method`` plan time over the pairs both planned."""
     t = {(r["method"], r["pair"]): r.get("plan_ms") for r in rows if r.get("plan_ms") is not None}
-    both = sorted({p for m, p in t if m == "planner"} & {p for m, p in t if m == "rrtconnect"})
+    both = sorted({p for m, p in t if m == method} & {p for m, p in t if m == "rrtconnect"})
     if not both:
         return None
-    pl = np.median([t[("planner", p)] for p in both])
+    pl = np.median([t[(method, p)] for p in both])
     return float(np.median([t[("rrtconnect", p)] for p in both]) / pl) if pl > 0 else None
 
 
@@ -92,20 +92,43 @@ def table(rows: list[dict], scenes: Sequence[str], methods: Sequence[str]) -> li
     return out
 
 
-def ratio_table(rows: list[dict], scenes: Sequence[str]) -> list[list]:
-    """[scene, pairs, rrtconnect / planner median plan time, the planner's collided % / reached % /
-    median end distance on the pairs rrtconnect solved without contact]."""
+def ratio_table(rows: list[dict], scenes: Sequence[str], planners: Sequence[str] = ("planner",)) -> list[list]:
+    """[scene, planner, pairs, rrtconnect / planner median plan time, the planner's collided % /
+    reached % / median end distance on the pairs rrtconnect solved without contact], a row per
+    scene and learned planner (``planners``: the methods that ran)."""
     out = []
     for s in scenes:
         rs = [r for r in rows if r["condition"] == s]
-        g = goals_check(rs)
-        out.append([s, len({r["pair"] for r in rs}), _cell(time_ratio(rs)), g["n"], _cell(g["collided_pct"]),
-                    _cell(g["reached_pct"]), _cell(g["distance_cm"])])
+        for m in planners:
+            if not any(r["method"] == m for r in rs):
+                continue
+            g = goals_check(rs, m)
+            out.append([s, m, len({r["pair"] for r in rs}), _cell(time_ratio(rs, m)), g["n"], _cell(g["collided_pct"]),
+                        _cell(g["reached_pct"]), _cell(g["distance_cm"])])
     return out
 
 
-RATIO_COLUMNS = ["scene", "pairs", "plan time rrtconnect / planner (median)", "rrtconnect solved",
+RATIO_COLUMNS = ["scene", "planner", "pairs", "plan time rrtconnect / planner (median)", "rrtconnect solved",
                  "planner collided % there", "planner reached % there", "planner end dist median there (cm)"]
+
+
+def links_table(rows: list[dict], scenes: Sequence[str], methods: Sequence[str]) -> list[list]:
+    """[scene, method, collided reaches, each arm body's share of them (%), most first]: which
+    link touched the obstacle (a reach may touch with several)."""
+    out = []
+    for s in scenes:
+        for m in methods:
+            hit = [r for r in rows if r["condition"] == s and r["method"] == m and r.get("collided")]
+            if not hit:
+                continue
+            names = sorted({b for r in hit for b in r.get("contact_links", [])})
+            share = {b: 100.0 * sum(b in r.get("contact_links", []) for r in hit) / len(hit) for b in names}
+            text = ", ".join(f"{b} {share[b]:.0f}" for b in sorted(names, key=lambda b: -share[b]))
+            out.append([s, m, len(hit), text])
+    return out
+
+
+LINKS_COLUMNS = ["scene", "method", "collided", "links that touched, % of the collided reaches"]
 
 
 def _cell(v: float | None) -> float | str:

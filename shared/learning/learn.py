@@ -1,7 +1,7 @@
 """The learner's three passes over babbled episodes (paper V, section VI first paragraphs), pure.
 
 ``learn(ds, cfg)``:
-1. normalise the 23 features min-max over the dataset, train the autoencoder (pass 1, IV-A);
+1. normalise the 23 features (29 with ae.vision = arm) min-max over the dataset, train the autoencoder (pass 1, IV-A);
 2. encode every point, u = z * scale into the unit ball, res = medRes(u) * resolution_factor
    (eq. 5), centres = every point's grid cell and its +-neighbours (V-B), W = augment(C) (eq. 4);
 3. fire the top-phi neurons of every point, co-activations of consecutive points (Alg. 1),
@@ -51,7 +51,8 @@ def _version(checksum: str, cfg_dict: dict[str, Any], salt: str) -> str:
 
 def _decode_connected(ae: Autoencoder, mm: MinMax, W: np.ndarray, connected: np.ndarray,
                       scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """decoded (Nc, 23) float32 in physical units and hand (Nc, 3) float32 in the chest frame."""
+    """decoded (Nc, 23) (29: ae.vision = arm) float32 in physical units and hand (Nc, 3) float32 in
+    the chest frame."""
     Z = W[connected, 1:].astype(np.float64) / scale  # drop the pseudo-feature, back to z
     decoded = mm.invert(decode(ae, Z)).astype(np.float32)
     hand = arm.head_to_chest(decoded[:, features.VISION].astype(np.float64)).astype(np.float32)
@@ -82,8 +83,9 @@ def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: 
 
     # Pass 1: normalisation and the autoencoder.
     tic = time.perf_counter()
-    mm = fit_minmax(ds.samples)
-    Xn = mm.apply(ds.samples)
+    A = ds.states(cfg.ae.vision)  # (sum T, 23), or 29 with the elbow and wrist (features.py)
+    mm = fit_minmax(A)
+    Xn = mm.apply(A)
     planned = epochs_for(int(len(Xn) * (1.0 - cfg.ae.val_fraction - cfg.ae.test_fraction)), cfg.ae)
     ae, report = train_autoencoder(Xn, ep, cfg.ae, lambda e, v: prog("autoencoder", min(0.99, e / planned)))
     prog("autoencoder", 1.0)
@@ -140,7 +142,7 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
     t_all = time.perf_counter()
     torch.set_num_threads(max(1, cfg.ae.threads))
     ae, mm, nmap = _cached(model)
-    X = encode_states(model, ds_new.samples)
+    X = encode_states(model, ds_new.states(features.vision_of(len(model.norm_lo))))
     t, clock = sample_times(len(ds_new.samples), ds_new.dt, model.clock)
     B, stats = _bundle_pass(nmap, X, ds_new.episode_index(), t, clock, cfg, B0=model.B, t0=model.clock)
     tic = time.perf_counter()

@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from reach.shared.body import arm, features
 from reach.shared.config import ClosedLoopConf, PlanConf
+from reach.shared.errors import BadRequest
 from reach.shared.planning.loop import ClosedLoop
 from reach.shared.planning.reach_planner import ReachPlanner
 
@@ -195,6 +196,9 @@ class ClosedLoopReacher:
             raise ValueError("readout: latent | sensed")
         if lc.uncovered not in ("reenter", "stop", "take"):
             raise ValueError("uncovered: reenter | stop | take")
+        if planner.vision != "hand":  # its body senses and relocalises in the paper's 23
+            raise BadRequest("the closed loop reads the paper's layout (ae.vision = hand); a model learned with "
+                             "vision arm plans open-loop only", field="ae.vision")
         self.p, self.conf, self.dt, self.loop_conf = planner, conf, dt, lc
         self.confirm_tol, self.track_tol, self.max_approach = lc.confirm_tol, lc.track_tol, lc.max_approach
         self.readout, self.readout_k, self.readout_radius = lc.readout, max(1, int(lc.readout_k)), lc.readout_radius

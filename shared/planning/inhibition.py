@@ -2,10 +2,13 @@
 the location of an obstacle could exert inhibitory activities").
 
 A neuron is inhibited when the body it predicts lies inside an obstacle grown by the scene's
-margin. What the map predicts of the body is what it learned, nothing else: today the decoded
-hand of each connected neuron (``Model.hand``, chest frame, m). No forward kinematics and no
-collision checking: the forearm is invisible to the map, so a plan around an obstacle may still
-sweep the forearm through it (the obstacle experiment measures how often).
+margin. What the map predicts of the body is what it learned, nothing else: with the paper's
+layout the decoded hand of each connected neuron (``Model.hand``, chest frame, m), so the forearm
+is invisible to the map and a plan around an obstacle may still sweep it through (the obstacle
+experiment measures how often); with ``ae.vision = "arm"`` the decoded elbow and wrist too, and
+the body is the chain shoulder - elbow - wrist - hand sampled every ``SPACING_M`` at most
+(``body_points``). The shoulder is the one point not decoded: it does not move. No forward
+kinematics and no collision checking against a model of the arm.
 
 An inhibited neuron takes no part in a plan: spreading does not pass it (the wavefront never
 activates it, so its beta stays 0), the competition never fires it (only active neurons are
@@ -16,9 +19,40 @@ from __future__ import annotations
 
 import numpy as np
 
-from reach.shared.body.scene import Scene
+from reach.shared.body import arm
+from reach.shared.body.scene import Box, Obstacle, Scene, Sphere
 from reach.shared.errors import BadRequest
 from reach.shared.planning.images import GoalImage, StartImage
+
+
+# Largest gap between two body points on a link (m): below the smallest grown obstacle
+# (a 2 cm wall plus a 1 cm margin on either side), so no obstacle slips between two of them.
+SPACING_M = 0.04
+# The nominal link lengths (m: shoulder-elbow, elbow-wrist, wrist-hand; arm.ORIGINS, arm.HAND_OFFSET)
+# set how many points each link gets; a neuron's own decoded points set where they lie.
+_LINKS_M = (0.28, 0.278, 0.124)
+
+
+def body_points(hand: np.ndarray, elbow_wrist: np.ndarray | None = None,
+                spacing: float = SPACING_M) -> np.ndarray:
+    """The predicted body per connected neuron, (Nc, K, 3) float32 m, chest frame.
+
+    hand: (Nc, 3) decoded hands; elbow_wrist: (Nc, 6) decoded elbow and wrist (chest frame), or None
+    (the paper's layout: K = 1, the hand alone). With them: points along shoulder -> elbow ->
+    wrist -> hand, every ``spacing`` m at most on each link (K = 2 + sum of the links' counts)."""
+    hand = np.asarray(hand, np.float32)
+    if elbow_wrist is None:
+        return hand[:, None, :]
+    ew = np.asarray(elbow_wrist, np.float32)
+    shoulder = np.broadcast_to(np.asarray(arm.ORIGINS[0], np.float32), hand.shape)
+    chain = (shoulder, ew[:, :3], ew[:, 3:], hand)
+    out = []
+    for (a, b), length in zip(zip(chain[:-1], chain[1:]), _LINKS_M):
+        n = max(1, int(np.ceil(length / spacing)))
+        t = (np.arange(n, dtype=np.float32) / n)[None, :, None]
+        out.append(a[:, None, :] + t * (b - a)[:, None, :])
+    out.append(hand[:, None, :])
+    return np.concatenate(out, axis=1)
 
 
 def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene,
@@ -31,15 +65,38 @@ def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene
     the neuron index of each row. n: the map's neuron count. Neurons with no row stay free (they
     have no synapse, so no plan reaches them anyway).
     """
-    pts = np.asarray(body, np.float64)
+    pts = np.asarray(body)
     if pts.ndim == 2:
         pts = pts[:, None, :]
     mask = np.zeros(int(n), bool)
     if not scene or len(pts) == 0:
         return mask
-    inside = scene.inside(pts.reshape(-1, 3), scene.margin + float(clearance)).reshape(pts.shape[:2]).any(axis=1)
-    mask[np.asarray(connected, np.int64)[inside]] = True
+    grow = scene.margin + float(clearance)
+    # Only the neurons whose body's bounding box meets an obstacle's (grown) box can be inside
+    # one: the exact test runs on those (a few per cent of the map for a scene's obstacles).
+    lo, hi = pts.min(axis=1), pts.max(axis=1)
+    near = np.zeros(len(pts), bool)
+    for o in scene.obstacles:
+        olo, ohi = _bounds(o)
+        near |= np.all((hi >= olo - grow) & (lo <= ohi + grow), axis=1)
+    rows = np.flatnonzero(near)
+    if rows.size:
+        cand = pts[rows].astype(np.float64)
+        inside = scene.inside(cand.reshape(-1, 3), grow).reshape(cand.shape[:2]).any(axis=1)
+        mask[np.asarray(connected, np.int64)[rows[inside]]] = True
     return mask
+
+
+def _bounds(o: Obstacle) -> tuple[np.ndarray, np.ndarray]:
+    """The axis-aligned box (lo, hi) (3,) m around an obstacle."""
+    if isinstance(o, Box):
+        c, h = np.asarray(o.centre, float), np.asarray(o.half_size, float)
+        return c - h, c + h
+    if isinstance(o, Sphere):
+        c = np.asarray(o.centre, float)
+        return c - o.radius, c + o.radius
+    a, b = np.asarray(o.start, float), np.asarray(o.end, float)
+    return np.minimum(a, b) - o.radius, np.maximum(a, b) + o.radius
 
 
 def start_image(start: StartImage, inhibited: np.ndarray) -> StartImage:

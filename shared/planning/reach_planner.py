@@ -68,12 +68,16 @@ class ReachPlan:
     entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
 
 
-def rest_state(q: np.ndarray) -> np.ndarray:
-    """The motor-sensory state (23,) of the arm resting at joints q (5,): commanded = measured."""
+def rest_state(q: np.ndarray, vision: str = "hand") -> np.ndarray:
+    """The motor-sensory state (23,) (29: vision arm) of the arm resting at joints q (5,):
+    commanded = measured; what the camera sees is a stand-in for the sim's view of that pose."""
     q = np.asarray(q, np.float64)
     hand = arm.chest_to_head(kinematics.fk_hand(q))
     z = np.zeros(5)
-    return features.assemble(q[None], z[None], q[None], z[None], hand[None])[0]
+    ew = None
+    if vision == "arm":  # rows elbow, wrist of kinematics.POINT_NAMES
+        ew = arm.chest_to_head(kinematics.joint_positions(q)[[2, 3]]).reshape(1, 6)
+    return features.assemble(q[None], z[None], q[None], z[None], hand[None], ew)[0]
 
 
 class ReachPlanner:
@@ -96,6 +100,9 @@ class ReachPlanner:
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
+        # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
+        self.vision = features.vision_of(model.decoded.shape[1])
+        self._body: np.ndarray | None = None
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -116,20 +123,40 @@ class ReachPlanner:
         if mask is None:
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
-            mask = inhibition.inhibited_mask(self.model.hand, self.model.connected, self.graph.n, scene, clearance)
+            mask = inhibition.inhibited_mask(self.body(), self.model.connected, self.graph.n, scene, clearance)
             self._inhibited[key] = mask
         return mask
 
+    def check_state(self, a: np.ndarray) -> None:
+        """BadRequest (field state) unless a has the model's width (23, or 29 with vision arm)."""
+        shape, dim = np.shape(a), features.dim_of(self.vision)
+        if shape != (dim,):
+            raise BadRequest(f"state: this model learned {dim} features (ae.vision = {self.vision}), "
+                             f"got shape {list(shape)}", field="state")
+
+    def body(self) -> np.ndarray:
+        """The body each connected neuron predicts, (Nc, K, 3) float32 m, chest frame
+        (inhibition.body_points: the hand alone, or the arm's chain with vision arm); built once."""
+        if self._body is None:
+            ew = None
+            if self.vision == "arm":
+                d = self.model.decoded
+                ew = np.concatenate([arm.head_to_chest(d[:, features.ELBOW].astype(np.float64)),
+                                     arm.head_to_chest(d[:, features.WRIST].astype(np.float64))], axis=1)
+            self._body = inhibition.body_points(self.model.hand, ew)
+        return self._body
+
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:
-        """The connected neuron nearest the motor-sensory state a (23,)."""
+        """The connected neuron nearest the motor-sensory state a (23,) (29: a model with vision arm)."""
+        self.check_state(a)
         return goals.state_goal(self.model, self.encoder.encode(np.asarray(a, np.float64)), self.tree_connected)
 
     def start_neuron(self, joints: np.ndarray | None = None, state: np.ndarray | None = None) -> int:
         """The paper's start: the connected neuron nearest the start state."""
         if (joints is None) == (state is None):
             raise ValueError("start: give joints or state")
-        return self.neuron_of_state(rest_state(joints) if joints is not None else state)
+        return self.neuron_of_state(rest_state(joints, self.vision) if joints is not None else state)
 
     def start_group(self, joints: np.ndarray | None = None, state: np.ndarray | None = None,
                     k: int = 16) -> np.ndarray:
@@ -174,6 +201,9 @@ class ReachPlanner:
         around the obstacles of ``scene`` (None or empty: none)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
+        for a in (start_state, goal_state):
+            if a is not None:
+                self.check_state(a)
         mask = None
         if scene:
             if not getattr(mode, "inhibits", False):

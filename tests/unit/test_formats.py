@@ -26,6 +26,7 @@ DATASET = {  # data/<dataset>/dataset.npz
     "seed": (("E",), "int64"),
     "episode_id": (("E",), "int64"),
     "dt": ((), "float64"),
+    "elbow_wrist": (("R", 6), "float64"),
 }
 EPISODE = {  # data/<dataset>/episodes/ep-<id>.npz
     "samples": (("T", 23), "float64"),
@@ -35,6 +36,7 @@ EPISODE = {  # data/<dataset>/episodes/ep-<id>.npz
     "q_goal": ((5,), "float64"),
     "seed": ((), "int64"),
     "episode_id": ((), "int64"),
+    "elbow_wrist": (("T", 6), "float64"),
 }
 MODEL = {  # models/<version>/arrays.npz
     "norm_lo": ((23,), "float64"),

@@ -6,6 +6,8 @@ scene, has no contact.
 The box (4 cm cube) sits on the executed hand path of the free plan, half way along it; pairs
 where it would hold the target or touch the arm at the start are skipped. Thresholds from the
 figures this map gave when the test was written (printed with ``pytest -s``), with a margin.
+The second test puts the box on the forearm's path instead, away from the hand's: only the map
+learned with the elbow and wrist (ae.vision = arm) sees it.
 """
 
 from __future__ import annotations
@@ -13,11 +15,19 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
+from reach.services.babbler.run import RunParams, run_local
+from reach.services.common.store import DatasetStore
+from reach.shared import config
+from reach.shared.body import arm
 from reach.shared.body.collision import CollisionChecker
 from reach.shared.body.scene import scene_from_obstacles
+from reach.shared.errors import BadRequest
+from reach.shared.learning.learn import learn
+from reach.shared.planning.reach_planner import ReachPlanner
 
-from test_properties_learned import learned  # noqa: F401 - the module fixture
+from test_properties_learned import EPISODES, OVERRIDES, SEED, learned  # noqa: F401 - the module fixture
 
 HALF = 0.02  # m, the box's half size
 CLEARANCE = 0.03  # m, plan.hand_clearance: the palm around the hand point
@@ -67,3 +77,64 @@ def test_a_box_on_the_path_is_gone_around_without_contact(learned):  # noqa: F81
     assert tried >= 6
     assert blind_hits == tried  # the box is on the path: the scene bites
     assert around >= tried // 2
+
+
+# --- the arm layout: the map sees the forearm (ae.vision = arm) -----------------------------------
+
+ARM_CLEARANCE = 0.04  # m: the forearm capsule's radius (3.5 cm) and a little
+
+
+@pytest.fixture(scope="module")
+def learned_arm(tmp_path_factory) -> ReachPlanner:
+    """The same babbling as ``learned`` (its episodes, seed and sizes), learned with ae.vision = arm."""
+    cfg = config.load(overrides=OVERRIDES + ["ae.vision=arm"])
+    home = tmp_path_factory.mktemp("learned_arm")
+    s = run_local(cfg, home, RunParams("train", EPISODES, 8, SEED))
+    return ReachPlanner(learn(DatasetStore(home, s.dataset).load(), cfg), cfg.task.dt)
+
+
+def test_a_box_on_the_forearm_is_gone_around_only_by_the_map_that_sees_the_forearm(learned, learned_arm):  # noqa: F811
+    """A box where the forearm passes half way through a free reach, away from the hand's path:
+    the hand-only map cannot see it, the arm map inhibits the neurons whose forearm meets it."""
+    sim, cfg = learned.sim, learned.cfg
+    tried, arm_around, hand_around, blind_hits = 0, 0, 0, 0
+    for s0, g1, _, _ in learned.pairs:
+        q0 = learned.qs[s0]
+        free = learned_arm.plan(cfg.plan, target=g1, start_joints=q0)
+        if not free.reached:
+            continue
+        ex_free = sim.execute(free.commands, start=free.commands[0, :5])
+        ew = ex_free.elbow_wrist[len(ex_free.hand) // 2]
+        centre = arm.head_to_chest(0.5 * (ew[:3] + ew[3:]))  # the forearm's middle, half way through
+        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
+        # away from the hand's whole path (so the hand-only map has nothing to inhibit there), the
+        # target outside, the arm clear of it at the start
+        if scene.signed_distance(ex_free.hand).min() < 0.06 or not CollisionChecker(cfg.robot, scene).is_valid(q0):
+            continue
+        tried += 1
+        sim.set_scene(scene)
+        try:
+            blind_hits += sim.execute(free.commands, start=free.commands[0, :5]).contacts > 0
+            res = {}
+            for name, rp, clearance in (("arm", learned_arm, ARM_CLEARANCE), ("hand", learned.rp, CLEARANCE)):
+                conf = dataclasses.replace(cfg.plan, hand_clearance=clearance)
+                try:
+                    p = rp.plan(conf, target=g1, start_joints=q0, scene=scene)
+                except BadRequest:  # every goal or start neuron inhibited
+                    res[name] = False
+                    continue
+                assert not p.inhibited[p.neurons].any()
+                ex = sim.execute(p.commands, start=p.commands[0, :5]) if p.reached else None
+                res[name] = ex is not None and ex.contacts == 0 and np.linalg.norm(ex.final_hand - g1) < 0.03
+        finally:
+            sim.set_scene(None)
+        arm_around += res["arm"]
+        hand_around += res["hand"]
+        print(f"pair start {s0}: arm map around without contact {res['arm']}, hand map {res['hand']}")
+    print(f"\n{tried} pairs with a box on the forearm's path: the blind plan collides in {blind_hits}; around "
+          f"without contact: the arm map {arm_around}, the hand map {hand_around}")
+    # when written: 4 pairs, the blind plan collides in 4; around without contact: the arm map 2,
+    # the hand map 0 (it inhibits nothing there: the hand never comes near the box)
+    assert tried >= 3
+    assert blind_hits >= tried - 1  # the box is on the forearm's path: the scene bites
+    assert arm_around > hand_around
