@@ -47,12 +47,37 @@ def body_points(hand: np.ndarray, elbow_wrist: np.ndarray | None = None,
     shoulder = np.broadcast_to(np.asarray(arm.ORIGINS[0], np.float32), hand.shape)
     chain = (shoulder, ew[:, :3], ew[:, 3:], hand)
     out = []
-    for (a, b), length in zip(zip(chain[:-1], chain[1:]), _LINKS_M):
-        n = max(1, int(np.ceil(length / spacing)))
-        t = (np.arange(n, dtype=np.float32) / n)[None, :, None]
+    for (a, b), n in zip(zip(chain[:-1], chain[1:]), link_counts(spacing)):
+        t = (np.arange(n, dtype=np.float32) / np.float32(n))[None, :, None]
         out.append(a[:, None, :] + t * (b - a)[:, None, :])
     out.append(hand[:, None, :])
     return np.concatenate(out, axis=1)
+
+
+def link_counts(spacing: float = SPACING_M) -> np.ndarray:
+    """(3,) int64: the points body_points puts on each link (shoulder-elbow, elbow-wrist, wrist-hand)."""
+    return np.array([max(1, int(np.ceil(length / spacing))) for length in _LINKS_M], np.int64)
+
+
+def chain_mask(hand: np.ndarray, elbow_wrist: np.ndarray, connected: np.ndarray, n: int, scene: Scene,
+               clearance: float = 0.0, spacing: float = SPACING_M) -> np.ndarray:
+    """(n,) bool: the neurons whose predicted arm chain (``body_points(hand, elbow_wrist)``) has a
+    point inside an obstacle of ``scene`` plus its margin and ``clearance`` m: the same mask as
+    ``inhibited_mask(body_points(...))``, computed by a compiled kernel without the (Nc, K, 3)
+    points (shared/planning/body_kernels.py). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
+    from reach.shared.planning import body_kernels
+    mask = np.zeros(int(n), bool)
+    if not scene or len(hand) == 0:
+        return mask
+    chain = np.concatenate([np.asarray(elbow_wrist, np.float32).reshape(-1, 2, 3),
+                            np.asarray(hand, np.float32)[:, None, :]], axis=1)
+    kinds, params, bounds = body_kernels.pack(scene)
+    inside = np.zeros(len(chain), bool)
+    shoulder = np.asarray(arm.ORIGINS[0], np.float32).astype(np.float64)
+    body_kernels.chain_inside(chain, shoulder, link_counts(spacing), kinds, params, bounds,
+                              float(scene.margin + float(clearance)), inside)
+    mask[np.asarray(connected, np.int64)[inside]] = True
+    return mask
 
 
 def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene,

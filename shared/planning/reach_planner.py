@@ -102,7 +102,7 @@ class ReachPlanner:
         self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
-        self._body: np.ndarray | None = None
+        self._ew: np.ndarray | None = None
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -123,7 +123,11 @@ class ReachPlanner:
         if mask is None:
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
-            mask = inhibition.inhibited_mask(self.body(), self.model.connected, self.graph.n, scene, clearance)
+            m = self.model
+            if self.vision == "arm":
+                mask = inhibition.chain_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene, clearance)
+            else:
+                mask = inhibition.inhibited_mask(m.hand, m.connected, self.graph.n, scene, clearance)
             self._inhibited[key] = mask
         return mask
 
@@ -134,17 +138,15 @@ class ReachPlanner:
             raise BadRequest(f"state: this model learned {dim} features (ae.vision = {self.vision}), "
                              f"got shape {list(shape)}", field="state")
 
-    def body(self) -> np.ndarray:
-        """The body each connected neuron predicts, (Nc, K, 3) float32 m, chest frame
-        (inhibition.body_points: the hand alone, or the arm's chain with vision arm); built once."""
-        if self._body is None:
-            ew = None
-            if self.vision == "arm":
-                d = self.model.decoded
-                ew = np.concatenate([arm.head_to_chest(d[:, features.ELBOW].astype(np.float64)),
-                                     arm.head_to_chest(d[:, features.WRIST].astype(np.float64))], axis=1)
-            self._body = inhibition.body_points(self.model.hand, ew)
-        return self._body
+    def elbow_wrist(self) -> np.ndarray | None:
+        """The elbow and wrist each connected neuron predicts, (Nc, 6) float32 m, chest frame
+        (decoded from the head frame, as model.hand is); None for the paper's layout. Built once."""
+        if self._ew is None and self.vision == "arm":
+            d = self.model.decoded
+            self._ew = np.concatenate([arm.head_to_chest(d[:, features.ELBOW].astype(np.float64)),
+                                       arm.head_to_chest(d[:, features.WRIST].astype(np.float64))],
+                                      axis=1).astype(np.float32)
+        return self._ew
 
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:

@@ -132,3 +132,22 @@ def test_the_prefilter_changes_no_mask():
         mask = inhibition.inhibited_mask(pts, connected, 8000, scene, clearance)
         assert 0 < exact.sum() < 4000
         np.testing.assert_array_equal(mask[connected], exact)
+
+
+def test_the_compiled_chain_mask_is_the_points_mask():
+    """chain_mask (the kernel, no (Nc, K, 3) points) gives inhibited_mask(body_points(...))."""
+    rng = np.random.default_rng(9)
+    nc = 3000
+    hand = rng.uniform([0.2, 0.0, -0.1], [0.6, 0.5, 0.3], size=(nc, 3)).astype(np.float32)
+    ew = np.concatenate([rng.uniform([0.0, 0.1, -0.2], [0.2, 0.4, 0.1], size=(nc, 3)),
+                         rng.uniform([0.1, 0.1, -0.1], [0.4, 0.5, 0.3], size=(nc, 3))], axis=1).astype(np.float32)
+    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.05], "half_size": [0.03, 0.1, 0.02]}},
+                                  {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}},
+                                  {"capsule": {"from": [0.4, 0.0, 0.2], "to": [0.4, 0.4, 0.2], "radius": 0.02}}],
+                                 margin=0.01)
+    connected = np.arange(nc) + 7
+    for clearance in (0.0, 0.04):
+        want = inhibition.inhibited_mask(inhibition.body_points(hand, ew), connected, nc + 7, scene, clearance)
+        got = inhibition.chain_mask(hand, ew, connected, nc + 7, scene, clearance)
+        assert 0 < want.sum() < nc
+        np.testing.assert_array_equal(got, want)
