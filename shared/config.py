@@ -173,8 +173,7 @@ class BabbleConf:
     episodes: int = 700
     starts: int = 1  # 1: the fixed start; 8: the eight starts
     seed: int = 1  # the training babbling
-    # Goal sets' seeds (issue 10): parameters are chosen on validation goals (1001), results reported on test goals (3001).
-    test_seed: int = 3001
+    test_seed: int = 3001  # goal sets (issue 10): parameters chosen on validation goals (1001), results on test (3001)
     validation_seed: int = 1001  # used for nothing but choosing parameters
     via_points: int = 1  # random intermediate joint-space via points per episode
     via_sigma: float = 0.25  # rad, spread of the random via-point offsets
@@ -250,9 +249,10 @@ class PlanConf:
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
-    # Obstacles (shared/planning/inhibition.py): inhibited when the decoded hand lies within the scene's
-    # margin + hand_clearance of one (the palm reaches ~5 cm beyond the hand point); none without obstacles.
+    # Obstacles (shared/planning/inhibition.py): a neuron whose predicted body lies within margin + clearance of one is
+    # inhibited; the larger clearances of clearance_ladder are tried first, a plan that does not reach falls back.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
+    clearance_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 0.2, unit="m"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 

@@ -147,8 +147,10 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     in the sim with the scene. A reach is a success when the plan reached its goal group AND the
     executed reach had no arm-obstacle contact AND it ended within tuning.SUCCESS_END_M (2 cm) of
     the goal; the choice is the highest share of successes over all scenes pooled, ties to the
-    smaller clearance (tuning.clearance_choice). No test goal is looked at. Returns the record
-    (choice, per-clearance and per-scene trials, every reach, seeds)."""
+    smaller clearance (tuning.clearance_choice); then the clearance ladder (plan.clearance_ladder,
+    tried largest first, falling back on a plan that does not reach) with the most successes, from
+    the same reaches (tuning.ladder_choice), which is what ``set`` applies. No test goal is looked
+    at. Returns the record (choices, per-clearance and per-scene trials, every reach, seeds)."""
     from reach.services.evaluator import obstacles
     from reach.services.evaluator.experiments import experiments
     from reach.shared.body.collision import CollisionChecker
@@ -156,7 +158,7 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     grid = tuple(tuning.CLEARANCE_GRID if grid is None else grid)
     t0 = time.monotonic()
     fixed = [f for f in obstacles.planner_settings(experiments()["E8"], method)
-             if not f.startswith("plan.hand_clearance=")]
+             if not f.startswith(("plan.hand_clearance=", "plan.clearance_ladder="))]
     mcfg = config.override(cfg, fixed)
     name, _ = backend.dataset("train", train, starts, cfg.babble.seed)
     val_name, val = backend.dataset(test_sets.ON_ARC.kind, validation, starts, cfg.babble.validation_seed)
@@ -177,6 +179,7 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                          f"{np.mean([tuning.obstacle_success(r) for r in rs]):.0%} success" if rs else
                          f"obstacles {spec.name}: no pairs")
     choice = tuning.clearance_choice(records)
+    ladder = tuning.ladder_choice(records, grid)
     per_scene = [dict(scene=s.name, **t) for s in obstacle_scenes.SCENES
                  for t in tuning.clearance_choice([r for r in records if r["scene"] == s.name])["trials"]
                  if any(r["scene"] == s.name for r in records)]
@@ -187,7 +190,9 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                 seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
                 clearance=dict(choice, grid=list(grid), per_scene=per_scene, configured=cfg.plan.hand_clearance,
                                score_unit="share of validation reaches that succeed (0..1)"),
-                reaches=records, set=[f"plan.hand_clearance={choice['choice']}"],
+                ladder=dict(ladder, trials=sorted(ladder["trials"], key=lambda t: -t["success"])[:20],
+                            score_unit="share of validation reaches that succeed (0..1)"),
+                reaches=records, set=tuning.ladder_settings(ladder["choice"]),
                 seconds=round(time.monotonic() - t0, 1))
 
 
@@ -235,6 +240,10 @@ def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
         head = (f"{rec['setup'].get('method', 'planner')}: chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}), "
                 f"{rec['setup']['reaches_per_scene']} reaches per scene at most: plan.hand_clearance={c['choice']} m "
                 f"(success {shares}; configured {c['configured']})")
+        if "ladder" in rec:
+            lad = rec["ladder"]
+            head += (f"; the clearance ladder {' -> '.join(f'{x:g}' for x in lad['choice'])} m: success "
+                     f"{lad['score']:.1%}")
     else:
         head = (f"{rec['setup'].get('method', 'planner')}: chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
                 f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "

@@ -16,6 +16,8 @@ share, ties to the smaller clearance.
 
 from __future__ import annotations
 
+import itertools
+
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -130,3 +132,50 @@ def clearance_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCES
     return dict(choice=best["clearance"], score=best["success"], trials=trials,
                 procedure=f"highest share of successes (reached, no contact, end within {100 * end_m:g} cm), "
                           "ties to the smaller clearance")
+
+
+def ladder_outcome(records: Sequence[Mapping[str, Any]], ladder: Sequence[float]) -> list[Mapping[str, Any]]:
+    """What plan.clearance_ladder = ladder[:-1] with plan.hand_clearance = ladder[-1] (descending,
+    m) does on each (scene, pair) of ``records`` (one reach record per scene, pair and clearance
+    of the ladder): the record of its first clearance whose plan reached, else the last one's.
+    Exact, not a model of it: plans and executions are deterministic, and ReachPlanner.plan
+    returns the first plan of the ladder that reaches."""
+    by = {(r["scene"], r["pair"], float(r["clearance"])): r for r in records}
+    out = []
+    for scene, pair in sorted({(r["scene"], r["pair"]) for r in records}):
+        tries = [by[(scene, pair, float(c))] for c in ladder]
+        out.append(next((r for r in tries if r.get("reached")), tries[-1]))
+    return out
+
+
+def ladder_choice(records: Sequence[Mapping[str, Any]], grid: Sequence[float], max_steps: int = 3,
+                  end_m: float = SUCCESS_END_M) -> dict[str, Any]:
+    """The clearance ladder with the highest share of successes (obstacle_success, every scene
+    pooled) among the descending ladders of 1 .. ``max_steps`` clearances of ``grid`` (a ladder
+    of one is a plain plan.hand_clearance), from the per-clearance validation records; ties to
+    the shorter ladder, then to the one listed first (larger clearances first). Returns
+    ``{"choice": [c, ...] descending, "score", "trials": [{"ladder", "success", "collided",
+    "reached"}], "procedure"}``."""
+    desc = sorted({float(c) for c in grid}, reverse=True)
+    trials = []
+    for k in range(1, max_steps + 1):
+        for lad in itertools.combinations(desc, k):
+            rs = ladder_outcome(records, lad)
+            ran = [r for r in rs if r.get("collided") is not None]
+            trials.append(dict(ladder=list(lad), success=float(np.mean([obstacle_success(r, end_m) for r in rs])),
+                               collided=float(np.mean([bool(r["collided"]) for r in ran])) if ran else None,
+                               reached=float(np.mean([bool(r.get("reached")) for r in rs]))))
+    best = trials[0]
+    for t in trials[1:]:
+        if round(t["success"], 9) > round(best["success"], 9):
+            best = t
+    return dict(choice=best["ladder"], score=best["success"], trials=trials,
+                procedure=f"highest share of successes over descending ladders of 1-{max_steps} clearances of "
+                          "the grid (the first clearance whose plan reaches is used), ties to the shorter ladder")
+
+
+def ladder_settings(ladder: Sequence[float]) -> list[str]:
+    """The overrides that apply a ladder (descending): plan.hand_clearance its last, smallest
+    clearance, plan.clearance_ladder the others."""
+    lad = [float(c) for c in ladder]
+    return [f"plan.hand_clearance={lad[-1]}", f"plan.clearance_ladder=[{', '.join(repr(c) for c in lad[:-1])}]"]

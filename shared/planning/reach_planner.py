@@ -24,6 +24,7 @@ Scratch from the planner's pool.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -66,6 +67,7 @@ class ReachPlan:
     result: PlanResult | None = None
     inhibited: np.ndarray | None = None  # (N,) bool the neurons the scene inhibited (None: no scene)
     entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
+    clearance: float | None = None  # with a scene: the clearance (m) of the plan returned (plan.clearance_ladder)
 
 
 def rest_state(q: np.ndarray, vision: str = "hand") -> np.ndarray:
@@ -200,7 +202,36 @@ class ReachPlanner:
              record: bool = False, scene: Scene | None = None) -> ReachPlan:
         """One reach from start_joints (5,) rad or start_state (23,) to a target (3,) m (chest
         frame) or goal_state (23,), in the mode conf.mode (BadRequest for an unknown one),
-        around the obstacles of ``scene`` (None or empty: none)."""
+        around the obstacles of ``scene`` (None or empty: none).
+
+        With a scene and ``conf.clearance_ladder``: the ladder's clearances (largest first), then
+        conf.hand_clearance; the first plan that reaches is returned (a clearance whose images are
+        all inhibited counts as not reaching), else the last one's. timing_ms["total"] counts
+        every try; ReachPlan.clearance says which clearance it is."""
+        kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
+                  record=record, scene=scene)
+        ladder = sorted({float(c) for c in conf.clearance_ladder} - {float(conf.hand_clearance)}, reverse=True)
+        if not scene or not ladder:
+            return self._plan_once(conf, **kw)
+        t0 = time.perf_counter()
+        for c in ladder:
+            try:
+                rp = self._plan_once(dataclasses.replace(conf, hand_clearance=c), **kw)
+            except BadRequest as e:
+                if e.field != "obstacles" or (target is not None and scene.which(np.asarray(target, float)) is not None):
+                    raise  # a target inside an obstacle stays refused
+                continue
+            if rp.reached:
+                rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
+                return rp
+        rp = self._plan_once(conf, **kw)
+        rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
+        return rp
+
+    def _plan_once(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
+                   start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
+                   record: bool = False, scene: Scene | None = None) -> ReachPlan:
+        """plan() at one clearance (conf.hand_clearance)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
         for a in (start_state, goal_state):
@@ -255,4 +286,5 @@ class ReachPlanner:
                          goal_neurons=goal.neurons, mode=conf.mode,
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                                         total=1e3 * (t3 - t0)), result=res,
-                         inhibited=mask, entry_rad=res.entry_rad)
+                         inhibited=mask, entry_rad=res.entry_rad,
+                         clearance=float(conf.hand_clearance) if mask is not None else None)

@@ -195,6 +195,26 @@ class Scalar:
 
 
 @dataclass(frozen=True)
+class Items:
+    """A list of numbers, each checked as ``item`` (its type and bounds), returned as a tuple
+    (a configuration tuple field, e.g. plan.clearance_ladder)."""
+
+    item: Scalar
+    max_len: int = 64
+
+    def check(self, value: Any, where: str) -> tuple:
+        if _is_nd(value):
+            value = _unpack_nd(value, where)
+        if isinstance(value, np.ndarray):
+            value = value.tolist() if value.ndim == 1 else None
+        if not isinstance(value, (list, tuple)):
+            raise MessageError(where, f"expected a list of numbers, got {type(value).__name__}")
+        if len(value) > self.max_len:
+            raise MessageError(where, f"{len(value)} items, at most {self.max_len}")
+        return tuple(self.item.check(v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+@dataclass(frozen=True)
 class Any_:
     """Free-form value (e.g. a parameter-override map checked elsewhere)."""
 
@@ -237,11 +257,11 @@ class Schema:
 def schema_of(conf_class: type) -> Schema:
     """The wire schema of a configuration section (e.g. ``schema_of(PlanConf)``, the planner's
     ``params``): every field optional, typed, with its Literal choices and bounds
-    (``reach.shared.config.specs``); tuple fields are arrays of any length."""
+    (``reach.shared.config.specs``); tuple fields are lists whose items have the bounds."""
     out: dict[str, Any] = {}
     for name, s in config.specs(conf_class).items():
         if s.type is tuple:
-            out[name] = Array((None,), kind="i" if s.item is int else "f")
+            out[name] = Items(Scalar(s.item, None, s.lo, s.hi, s.lo_open))
         else:
             out[name] = Scalar(s.type, s.choices, s.lo, s.hi, s.lo_open)
     return Schema(optional=out)

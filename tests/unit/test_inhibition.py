@@ -145,3 +145,23 @@ def test_reach_planner_refuses_a_target_inside_an_obstacle(diamond):
         diamond.plan(dataclasses.replace(CONF, mode="faithful"), target=HANDS[4], start_joints=np.zeros(5),
                      scene=scene)
     assert e.value.field == "obstacles" and "faithful" in str(e.value)
+
+
+def test_the_clearance_ladder_takes_the_largest_clearance_that_reaches(diamond):
+    conf = dataclasses.replace(CONF, start_group=1, start_fallback=1, smooth=False)
+    scene = scene_from_obstacles(BOX, margin=0.01)
+    q0 = np.zeros(5)
+    # 0.02 m: only neuron 1 is inhibited (the others lie >= 0.04 m from the box), the plan goes around
+    rp = diamond.plan(dataclasses.replace(conf, clearance_ladder=(0.02,)), target=HANDS[4], start_joints=q0, scene=scene)
+    assert rp.reached and rp.clearance == 0.02 and rp.neurons.tolist() == [0, 2, 3, 4]
+    # 0.035 m inhibits every neuron (no start, no goal): it falls back to hand_clearance 0
+    with pytest.raises(BadRequest):
+        diamond.plan(dataclasses.replace(conf, hand_clearance=0.035), target=HANDS[4], start_joints=q0, scene=scene)
+    rp = diamond.plan(dataclasses.replace(conf, clearance_ladder=(0.035,)), target=HANDS[4], start_joints=q0, scene=scene)
+    assert rp.reached and rp.clearance == 0.0 and rp.neurons.tolist() == [0, 2, 3, 4]
+    assert rp.timing_ms["total"] > 0
+    # a target inside the obstacle stays refused, whatever the ladder
+    with pytest.raises(BadRequest) as e:
+        diamond.plan(dataclasses.replace(conf, clearance_ladder=(0.035,)), target=[0.35, 0.0, 0.015],
+                     start_joints=q0, scene=scene)
+    assert "inside" in str(e.value)

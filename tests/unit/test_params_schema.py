@@ -22,7 +22,8 @@ HAND_TYPED = codec.Schema(optional={
 ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "mode": codec.Scalar(str, ("default", "faithful", "faithful-group", "weighted")),
          "facility": codec.Scalar(float, lo=0.0, hi=100.0),
-         "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0)}
+         "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0),
+         "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2))}
 
 
 def test_derived_schema_is_the_hand_typed_one():
@@ -70,3 +71,12 @@ def test_open_lower_bound():
     assert s.check(1e-12, "x") == 1e-12
     with pytest.raises(codec.MessageError, match=r"outside \(0.0"):
         s.check(0.0, "x")
+
+
+def test_a_tuple_field_is_a_bounded_list():
+    schema = codec.schema_of(config.PlanConf)
+    assert schema.check({"clearance_ladder": [0.05, 0.03]}, "params") == {"clearance_ladder": (0.05, 0.03)}
+    with pytest.raises(codec.MessageError, match=r"params.clearance_ladder\[1\]"):
+        schema.check({"clearance_ladder": [0.05, -0.1]}, "params")
+    with pytest.raises(codec.MessageError, match="list of numbers"):
+        schema.check({"clearance_ladder": 0.05}, "params")

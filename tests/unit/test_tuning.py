@@ -75,3 +75,23 @@ def test_the_clearance_grid_holds_the_default_and_the_earlier_value():
     from reach.shared.config import PlanConf
     assert PlanConf().hand_clearance in tuning.CLEARANCE_GRID and 0.03 in tuning.CLEARANCE_GRID
     assert list(tuning.CLEARANCE_GRID) == sorted(tuning.CLEARANCE_GRID)
+
+
+def _reach(scene, pair, c, reached, collided, d=0.005):
+    return dict(scene=scene, pair=pair, clearance=c, reached=reached, collided=collided, distance_m=d)
+
+
+def test_a_ladder_uses_the_first_clearance_that_reaches_and_the_best_ladder_wins():
+    recs = [  # pair 0: 0.05 reaches without contact; pair 1: 0.05 fails, 0.03 collides, 0.01 reaches clean
+        _reach("box", 0, 0.05, True, False), _reach("box", 0, 0.03, True, True), _reach("box", 0, 0.01, True, True),
+        _reach("box", 1, 0.05, False, None, None), _reach("box", 1, 0.03, True, True), _reach("box", 1, 0.01, True, False),
+    ]
+    out = tuning.ladder_outcome(recs, [0.05, 0.03])
+    assert [(r["pair"], r["clearance"]) for r in out] == [(0, 0.05), (1, 0.03)]
+    out = tuning.ladder_outcome(recs, [0.05])  # nothing reaches: the last clearance's record stands
+    assert out[1]["clearance"] == 0.05 and not out[1]["reached"]
+    c = tuning.ladder_choice(recs, (0.01, 0.03, 0.05))
+    assert c["choice"] == [0.05, 0.01] and c["score"] == 1.0  # both pairs clean; no single clearance does it
+    singles = {t["ladder"][0]: t["success"] for t in c["trials"] if len(t["ladder"]) == 1}
+    assert singles == {0.05: 0.5, 0.03: 0.0, 0.01: 0.5}
+    assert tuning.ladder_settings([0.05, 0.01]) == ["plan.hand_clearance=0.01", "plan.clearance_ladder=[0.05]"]
