@@ -34,20 +34,27 @@ from reach.shared.body.scene import DEFAULT_MARGIN_M, Scene, scene_from_obstacle
 from reach.shared.config import Config
 
 
-# The planner's plan.hand_clearance in the obstacle experiment (m): the palm payload reaches ~5 cm
-# from the hand point the map predicts. Chosen by `reach tune --obstacles` on the validation goals
-# (babble.validation_seed 1001: 1200 on-arc goals, E8's pairs, the first 60 per scene, 300
-# reaches per clearance; docs/measurements/hand_clearance.md), by the share of reaches that
-# reached their goal group without an arm-obstacle contact and ended within 2 cm: 0 -> 25.0 %,
-# 0.01 -> 34.0 %, 0.02 -> 41.0 %, 0.03 -> 47.3 %, 0.05 -> 37.0 %, 0.08 -> 19.3 %. 0.03 is the
-# value E8 used before, then picked from quick E8 runs on the test goals (seed 3001), which the
-# rules forbid; the validation choice is the same value, so it stands, now chosen on validation.
-HAND_CLEARANCE_M = 0.03
-# planner-arm (services/evaluator/obstacles.py): the map learned with the elbow and wrist (ae.vision
-# = arm), the body the chain of shoulder, elbow, wrist and hand (shared/planning/inhibition.py); its
-# clearance is the links' reach around that chain (forearm capsule 3.5 cm, palm 4.5 cm half-width).
-ARM_CLEARANCE_M = 0.04
-ARM_SETTINGS = ("ae.vision=arm", f"plan.hand_clearance={ARM_CLEARANCE_M}")
+# The learned planners' clearances in the obstacle experiment (m): how far every obstacle is grown
+# when the planner decides which neurons are inhibited (shared/planning/inhibition.py), tried
+# largest first down the ladder (plan.clearance_ladder) until a plan reaches. Chosen by `reach tune
+# --obstacles [--arm]` on the validation goals (babble.validation_seed 1001: 1200 on-arc goals,
+# E8's pairs, the first 60 per scene, 300 reaches per clearance), by the share of reaches that
+# reached their goal group without an arm-obstacle contact and ended within 2 cm, over the
+# descending ladders of 1-3 clearances of tuning.CLEARANCE_GRID (docs/measurements/hand_clearance.md):
+# planner (the paper's layout: the map knows the hand) 0.05 -> 0.03 -> 0.02 m, 61.0 % (a single
+# clearance: 0.03 m, 55.0 %); planner-arm (ae.vision = arm: the map knows elbow and wrist too)
+# 0.05 -> 0.03 -> 0.01 m, 67.0 % (a single clearance: 0.03 m, 59.3 %).
+HAND_CLEARANCE_M, HAND_LADDER_M = 0.02, (0.05, 0.03)
+ARM_CLEARANCE_M, ARM_LADDER_M = 0.01, (0.05, 0.03)
+
+
+def _settings(clearance: float, ladder: tuple[float, ...]) -> tuple[str, str]:
+    return f"plan.hand_clearance={clearance}", f"plan.clearance_ladder=[{','.join(map(str, ladder))}]"
+
+
+HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M)  # among E8's fixed settings
+# planner-arm (services/evaluator/obstacles.py): its model learned with ae.vision = arm, after E8's
+ARM_SETTINGS = ("ae.vision=arm", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M))
 
 
 @dataclass(frozen=True, kw_only=True)

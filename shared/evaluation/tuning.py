@@ -178,4 +178,4 @@ def ladder_settings(ladder: Sequence[float]) -> list[str]:
     """The overrides that apply a ladder (descending): plan.hand_clearance its last, smallest
     clearance, plan.clearance_ladder the others."""
     lad = [float(c) for c in ladder]
-    return [f"plan.hand_clearance={lad[-1]}", f"plan.clearance_ladder=[{', '.join(repr(c) for c in lad[:-1])}]"]
+    return [f"plan.hand_clearance={lad[-1]}", f"plan.clearance_ladder=[{','.join(repr(c) for c in lad[:-1])}]"]

@@ -44,5 +44,7 @@ def test_tune_obstacles_scores_the_clearances_on_validation_pairs_of_every_scene
     c = rec["clearance"]
     assert [t["clearance"] for t in c["trials"]] == [0.0, 0.05] and c["choice"] in (0.0, 0.05)
     assert c == {**c, **tuning.clearance_choice(rec["reaches"])}  # the record's choice is the rule's
-    assert rec["set"] == [f"plan.hand_clearance={c['choice']}"]
-    assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path)
+    lad = rec["ladder"]  # the ladder from the same reaches, which is what `set` applies
+    assert lad["choice"] == tuning.ladder_choice(rec["reaches"], (0.0, 0.05))["choice"]
+    assert rec["set"] == tuning.ladder_settings(lad["choice"])
+    assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path) and "ladder" in summary(rec, cfg, tmp_path)
