@@ -95,3 +95,8 @@ def test_a_ladder_uses_the_first_clearance_that_reaches_and_the_best_ladder_wins
     singles = {t["ladder"][0]: t["success"] for t in c["trials"] if len(t["ladder"]) == 1}
     assert singles == {0.05: 0.5, 0.03: 0.0, 0.01: 0.5}
     assert tuning.ladder_settings([0.05, 0.01]) == ["plan.hand_clearance=0.01", "plan.clearance_ladder=[0.05]"]
+
+
+def test_the_clearance_page_is_generated_from_its_records():
+    from reach.services.evaluator import clearance_page
+    assert (clearance_page.DOCS / "hand_clearance.md").read_text() == clearance_page.page(*clearance_page.load())

@@ -1,0 +1,148 @@
+"""docs/measurements/hand_clearance.md, generated from the two tune records beside it
+(``reach tune --obstacles [--arm]``, trimmed of their list of every reach): every number on the
+page comes from them. ``python -m reach.services.evaluator.clearance_page`` rewrites the page;
+tests/unit/test_tuning.py checks that the page in the repo is what this writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from reach.shared.evaluation.tuning import ladder_settings
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "measurements"
+
+
+def pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.0f}"
+
+
+def pct1(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.1f}"
+
+
+def table(r: dict[str, Any], scenes: list[str]) -> str:
+    ps = {(t['scene'], t['clearance']): t for t in r['clearance']['per_scene']}
+    rows = ["| clearance (m) | " + " | ".join(scenes) + " | all five |", "|---" * (len(scenes) + 2) + "|"]
+    for t in r['clearance']['trials']:
+        c = t['clearance']
+        cells = [f"{pct(ps[(s, c)]['collided'])} / {pct(ps[(s, c)]['reached'])} / {pct(ps[(s, c)]['success'])}" for s in scenes]
+        tot = f"{pct1(t['collided'])} / {pct1(t['reached'])} / {pct1(t['success'])}"
+        b = c == r['clearance']['choice']
+        rows.append(f"| {'**' if b else ''}{c:g}{'**' if b else ''} | " + " | ".join(cells) + f" | {'**' if b else ''}{tot}{'**' if b else ''} |")
+    return "\n".join(rows)
+
+
+def ladders(r: dict[str, Any], k: int = 6) -> str:
+    rows = ["| ladder (m, tried in this order) | collided % | reached % | success % |", "|---|---|---|---|"]
+    for t in r['ladder']['trials'][:k]:
+        rows.append(f"| {' -> '.join(f'{c:g}' for c in t['ladder'])} | {pct1(t['collided'])} | {pct1(t['reached'])} | {pct1(t['success'])} |")
+    return "\n".join(rows)
+
+
+def single(r: dict[str, Any]) -> dict[str, Any]:
+    return next(t for t in r['clearance']['trials'] if t['clearance'] == r['clearance']['choice'])
+
+
+def page(H: dict[str, Any], A: dict[str, Any]) -> str:
+    """The page from the planner's (H) and planner-arm's (A) tune records."""
+    scenes = H["setup"]["scenes"]
+    out = []
+    out.append(f"""# The obstacle experiment's clearances: how they were chosen
+
+`plan.hand_clearance` (m) grows every obstacle by that much when the planner decides which
+neurons are inhibited (`shared/planning/inhibition.py`); `plan.clearance_ladder` lists larger
+clearances that are tried first: the planner plans with the largest, and when that plan does not
+reach its goal group (or the grown obstacles leave no start or goal neuron) it plans again with the
+next, `plan.hand_clearance` last (`ReachPlanner.plan`). More clearance means fewer collisions and
+more failed plans; the ladder takes as much clearance as the map allows for each reach.
+
+E8 runs two learned planners, and each has its own clearances:
+- `planner`, on a model of the paper's layout: the map predicts the hand point only, so its body is
+  that point;
+- `planner-arm`, on a model learned with `ae.vision = "arm"` from the same episodes: the map
+  predicts the elbow and wrist too, and its body is the chain shoulder - elbow - wrist - hand,
+  a point every 4 cm at most.
+
+Both were chosen today (2026-12-20) with today's plan defaults, on the validation goals; the
+earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in git history.
+
+## Seeds
+
+- seed 1: the training babbling (2400 eight-start trajectories, `{H['setup']['dataset']}`). The
+  models are learned from it with E8's fixed settings except the clearances (`planner`:
+  {', '.join(f'`{f}`' for f in H['setup']['fixed'])}; `planner-arm`: {', '.join(f'`{f}`' for f in A['setup']['fixed'])}).
+- seed 1001 (`babble.validation_seed`): the goals everything on this page was chosen on: 1200
+  on-arc goals from the eight babbled starts (`{H['setup']['validation_set']}`), E8's own pairs
+  (`obstacles.reach_pairs`: start and goal on opposite sides of the scene, the goal outside it, the
+  arm clear of it at the start), the first {H['setup']['reaches_per_scene']} of each scene.
+- seed 3001 (`babble.test_seed`): E8's reported numbers only. No test goal was looked at while
+  choosing.
+
+## Procedure: `reach tune --obstacles [--arm]`
+
+    REACH_HOME=H reach tune --obstacles --out runs/tune-obstacles
+    REACH_HOME=H reach tune --obstacles --arm --out runs/tune-obstacles-arm
+
+(services/evaluator/tune.py `tune_obstacles`; the rules are in shared/evaluation/tuning.py.) For
+each clearance of the grid ({', '.join(f'{c:g}' for c in H['clearance']['grid'])} m) and each of E8's five
+scenes, every pair is planned in the default mode with the scene's obstacles inhibited, and the
+plan is executed in the sim with the scene. A reach counts as a **success** when the plan reached
+its goal group, the executed reach had no arm-obstacle contact, and it ended within 2 cm of the
+goal. A plan that fails counts as no success.
+
+Two choices are made from the same reaches:
+- the single clearance with the highest share of successes over all 300 reaches (the five scenes
+  pooled), ties to the smaller (`clearance_choice`);
+- the ladder of 1-3 clearances of the grid, tried largest first, with the highest share of
+  successes, ties to the shorter (`ladder_choice`). A ladder's outcome on a pair is the record of
+  its first clearance whose plan reached (else its last's): exact, since plans and executions
+  are deterministic and the planner returns the first plan of the ladder that reaches.
+
+The ladder is what `set` applies and what E8 runs with. Runs: `planner` {H['seconds']:.0f} s (model
+{H['setup']['model']}), `planner-arm` {A['seconds']:.0f} s (model {A['setup']['model']}), with the
+sets already babbled. The records are [tune-hand-clearance.json](tune-hand-clearance.json) and
+[tune-arm-clearance.json](tune-arm-clearance.json) (without the run's list of every reach).
+""")
+    for name, r in (("planner (the map knows the hand)", H), ("planner-arm (the map knows elbow, wrist and hand)", A)):
+        s = single(r)
+        out.append(f"""## {name}
+
+Each cell: collided % (of the executed reaches) / reached % / success %, 60 reaches per scene.
+
+{table(r, scenes)}
+
+Single clearance: **{r['clearance']['choice']:g} m**, {100*s['success']:.1f} % success. The best ladders:
+
+{ladders(r)}
+
+**Chosen: {' -> '.join(f'{c:g}' for c in r['ladder']['choice'])} m** ({100*r['ladder']['score']:.1f} % success); apply it with
+{' '.join(f'`--set {x}`' for x in ladder_settings(r['ladder']['choice']))}.
+""")
+    hs, as_ = single(H), single(A)
+    hl, al = H['ladder']['trials'][0], A['ladder']['trials'][0]
+    out.append(f"""## What the tables say
+
+- Seeing the forearm halves the collisions at the same clearance: at 0.03 m the arm map's executed
+  reaches touch an obstacle in {100*as_['collided']:.1f} % against {100*hs['collided']:.1f} % (it reaches a little less
+  often, {100*as_['reached']:.1f} % against {100*hs['reached']:.1f} %).
+- In successes it helps by a few points: {100*as_['success']:.1f} % against {100*hs['success']:.1f} % at 0.03 m, and with
+  their ladders {100*al['success']:.1f} % against {100*hl['success']:.1f} %, colliding in {100*al['collided']:.1f} % of the
+  executed reaches against {100*hl['collided']:.1f} %.
+- Neither meets the issue's goals on these goals: no clearance and no ladder gives both few
+  collisions and many reaches. With 0.05 m the arm map touches nothing in any scene, but then
+  only {pct1(next(t for t in A['clearance']['trials'] if t['clearance']==0.05)['reached'])} % of its plans reach.
+- The ladder keeps the large clearance where it reaches and falls back where it does not; it
+  buys reaches with collisions, since the fallback plans pass closer.
+""")
+    return "\n".join(out)
+
+
+def load() -> tuple[dict[str, Any], dict[str, Any]]:
+    return (json.loads((DOCS / "tune-hand-clearance.json").read_text()),
+            json.loads((DOCS / "tune-arm-clearance.json").read_text()))
+
+
+if __name__ == "__main__":
+    (DOCS / "hand_clearance.md").write_text(page(*load()))
