@@ -153,8 +153,20 @@ def test_compiled_default_mode_equals_the_numpy_reference_on_the_learned_map(lea
 
 # How many plans must move for the test to mean anything. Faithful mode's single goal neuron (the
 # paper's, issue 10) leaves most starts of this small map without a path (1 of 12 moved when
-# written); the graded group of faithful-group moved in more than 3.
+# written, 0 of 12 after the numpy and scipy builds changed the map's bits on 2026-12-20); the
+# graded group of faithful-group moved in more than 3. The faithful modes get FAITHFUL_EXTRA more
+# pairs (faithful_pairs), so that a few of them move on any map.
 MIN_MOVED = {"faithful": 1, "faithful-group": 3}
+FAITHFUL_EXTRA = 36
+
+
+def faithful_pairs(learned: Learned, mode: str) -> list:
+    """learned.pairs, and for the faithful modes FAITHFUL_EXTRA more drawn alike (another seed)."""
+    if not mode.startswith("faithful"):
+        return learned.pairs
+    if not hasattr(learned, "_extra"):
+        learned._extra = draw_pairs(learned.cfg, learned.rp, FAITHFUL_EXTRA, seed=321)
+    return learned.pairs + learned._extra
 
 
 @pytest.mark.parametrize("mode", ["faithful", "faithful-group"])
@@ -166,7 +178,7 @@ def test_faithful_first_move_not_before_the_activity_can_have_reached(learned, m
     B = learned.rp.model.B
     conf = dataclasses.replace(learned.cfg.plan, mode=mode)
     moved = []
-    for s0, g1, _, _ in learned.pairs:
+    for s0, g1, _, _ in faithful_pairs(learned, mode):
         p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0])
         res = p.result
         idx, gamma = goal_used(learned.rp, g1, conf, p)
@@ -187,7 +199,7 @@ def test_planned_paths_follow_synapses(learned, mode):
     B = learned.rp.model.B
     conf = dataclasses.replace(learned.cfg.plan, mode=mode)
     moves = 0
-    for s0, g1, _, _ in learned.pairs:
+    for s0, g1, _, _ in faithful_pairs(learned, mode):
         p = learned.rp.plan(conf, target=g1, start_joints=learned.qs[s0])
         path = p.neurons
         if mode == "default" and p.reason == "no_path":  # counted in the test above; BFS agrees

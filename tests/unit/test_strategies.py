@@ -3,7 +3,7 @@ where the previous plan ended, random starts near the arc; all pure functions of
 
 from __future__ import annotations
 
-import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,13 +18,28 @@ from reach.shared.errors import BadRequest
 CFG = config.Config()
 L = 5  # chain length of these tests (the default, 20, needs longer runs to show a boundary)
 
-# Computed with babble.episode_specs before strategies existed (commit 35e8c92): (seed, ids,
-# n_starts, kind) -> sha256 of every spec's ids, start, goal, q_goal, commands and via offsets.
-PAPER_GOLDEN = {
-    (1, (0, 1, 2, 7, 8, 13, 299), 8, "train"): "303f7588f4d665657ba659c4f22bbb46673e454e3fb81e639da7f237584623b0",
-    (5, (3, 40, 41), 1, "train"): "573408fbd01d0727a1f51d8b2378d5d84669b32527f66f5e37c354832d793ddb",
-    (1, (0, 1, 9), 8, "test"): "78354dc23ef1ba3279f90594009573bbf59985ced024655f384342563f7f9524",
-}
+# The paper's episode specs as babble.episode_specs made them before strategies existed (commit
+# 35e8c92), (seed, ids, n_starts, kind) per key: every spec's ids, start, goal, q_goal, commands
+# and via offsets, in golden_paper_specs.npz. Written by running that commit's code (2026-12-20).
+# Compared within 1e-9 rad (m), not bit for bit: the bits follow the numpy and scipy builds (a
+# sha256 over them, which this test held before, changed with the machine's environment while
+# that commit's own code gave the same specs as today's).
+PAPER_KEYS = [(1, (0, 1, 2, 7, 8, 13, 299), 8, "train"), (5, (3, 40, 41), 1, "train"), (1, (0, 1, 9), 8, "test")]
+GOLDEN = Path(__file__).with_name("golden_paper_specs.npz")
+FIELDS = ("q_start", "goal", "q_goal", "cmd", "via")
+
+
+def assert_paper(specs: list[babble.EpisodeSpec], key: tuple) -> None:
+    """specs equal the golden ones of PAPER_KEYS[key] (ids exactly, arrays within 1e-9)."""
+    k = PAPER_KEYS.index(key)
+    with np.load(GOLDEN) as z:
+        want = sorted({n.split("/")[1] for n in z.files if n.startswith(f"k{k}/")}, key=lambda e: int(e[2:]))
+        assert [f"ep{s.episode_id}" for s in specs] == want
+        for s in specs:
+            p = f"k{k}/ep{s.episode_id}/"
+            assert z[p + "meta"].tolist() == [s.episode_id, s.seed, s.start_id]
+            for name, a in zip(FIELDS, (s.q_start, s.goal, s.plan.q_goal, s.plan.cmd, s.plan.via)):
+                np.testing.assert_allclose(np.asarray(a, np.float64), z[p + name], atol=1e-9, rtol=0, err_msg=p + name)
 
 
 @pytest.fixture(scope="module")
@@ -32,26 +47,17 @@ def starts8() -> np.ndarray:
     return babble.start_poses(CFG, 8)
 
 
-def digest(specs: list[babble.EpisodeSpec]) -> str:
-    h = hashlib.sha256()
-    for s in specs:
-        h.update(f"{s.episode_id}|{s.seed}|{s.start_id};".encode())
-        for a in (s.q_start, s.goal, s.plan.q_goal, s.plan.cmd, s.plan.via):
-            h.update(np.ascontiguousarray(a, np.float64).tobytes())
-    return h.hexdigest()
-
-
 def same(a: babble.EpisodeSpec, b: babble.EpisodeSpec) -> bool:
     return (a.episode_id == b.episode_id and a.start_id == b.start_id and np.array_equal(a.q_start, b.q_start)
             and np.array_equal(a.goal, b.goal) and np.array_equal(a.plan.cmd, b.plan.cmd))
 
 
-@pytest.mark.parametrize("key", list(PAPER_GOLDEN))
+@pytest.mark.parametrize("key", PAPER_KEYS)
 def test_paper_specs_unchanged(key):
     seed, ids, n_starts, kind = key
     qs = babble.start_poses(CFG, n_starts)
-    assert digest(babble.episode_specs(CFG, seed, list(ids), qs, kind)) == PAPER_GOLDEN[key]
-    assert digest(babble.episode_specs(CFG, seed, list(ids), qs, kind, strategy="paper")) == PAPER_GOLDEN[key]
+    assert_paper(babble.episode_specs(CFG, seed, list(ids), qs, kind), key)
+    assert_paper(babble.episode_specs(CFG, seed, list(ids), qs, kind, strategy="paper"), key)
 
 
 def test_chained_starts_where_the_previous_plan_ended(starts8):
@@ -86,7 +92,7 @@ def test_chained_same_specs_in_any_order(starts8):
 def test_chains_of_one_are_the_paper(starts8):
     ids = [0, 1, 2, 7, 8, 13, 299]
     chained = babble.episode_specs(CFG, 1, ids, starts8, strategy="chained", chain_length=1)
-    assert digest(chained) == PAPER_GOLDEN[(1, tuple(ids), 8, "train")]
+    assert_paper(chained, (1, tuple(ids), 8, "train"))
 
 
 def test_random_starts_within_limits_near_the_arc_and_new(starts8):
