@@ -162,3 +162,36 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
                    columns=["scene", "arc deg", "what", "margin (m)"],
                    rows=[[s, specs[s].arc_deg, specs[s].what, specs[s].margin] for s in scenes])]
     return rows, {"_tables": tables}
+
+
+def readme_table(report: dict) -> str:
+    """The README's E8 table from a report.json (its dict): per scene the collided % of every
+    method, the reached % and median end distance of the planners and rrtconnect, and the median
+    plan times with the ratio rrtconnect / planner; the README holds this text exactly
+    (tests/unit/test_obstacle_experiment.py)."""
+    from reach.services.evaluator.markdown import fmt
+    main, ratio = report["experiments"]["E8"]["tables"][:2]
+    cols, rcols = main["columns"], ratio["columns"]
+    cell = {(r[0], r[1]): r for r in main["rows"]}
+    scenes = list(dict.fromkeys(r[0] for r in main["rows"]))
+    methods = [m for m in METHODS if any((s, m) in cell for s in scenes)]
+    planners = [m for m in ("planner", "planner-arm", "rrtconnect") if m in methods]
+
+    def get(s: str, m: str, col: str) -> str:
+        r = cell.get((s, m))
+        v = None if r is None else r[cols.index(col)]
+        return "–" if v is None or v == "–" else fmt(v)
+
+    rat = {(r[0], r[1]): r[rcols.index("plan time rrtconnect / planner (median)")] for r in ratio["rows"]}
+    head = ("| scene | collided %: " + " / ".join(methods) + " | reached %: " + " / ".join(planners)
+            + " | end dist median (cm): " + " / ".join(planners) + " | plan median (ms): " + " / ".join(planners)
+            + " | rrtconnect / planner time: " + " / ".join(p for p in planners if p != "rrtconnect") + " |")
+    lines = [head, "|---|---|---|---|---|---|"]
+    for s in scenes:
+        lines.append(f"| {s} | " + " / ".join(get(s, m, "collided %") for m in methods)
+                     + " | " + " / ".join(get(s, m, "reached %") for m in planners)
+                     + " | " + " / ".join(get(s, m, "end dist median (cm)") for m in planners)
+                     + " | " + " / ".join(get(s, m, "plan median (ms)") for m in planners)
+                     + " | " + " / ".join(fmt(rat[(s, p)]) if isinstance(rat.get((s, p)), (int, float)) else "–"
+                                          for p in planners if p != "rrtconnect") + " |")
+    return "\n".join(lines)
