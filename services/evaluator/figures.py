@@ -36,7 +36,7 @@ def variable_label(variable: str) -> str:
 
 COLORS = {"planner": "tab:blue", "faithful": "tab:orange", "oracle": "tab:green", "replay": "tab:red",
           "rrtconnect": "tab:gray", "faithful-group": "tab:olive", "nn": "tab:purple", "lwlr": "tab:brown",
-          "corrected": "tab:cyan", "weighted": "tab:pink"}
+          "corrected": "tab:cyan", "weighted": "tab:pink", "planner-arm": "navy"}
 N_BINS = 8  # goal-y bins of the *_vs_y figures
 LOG_RATIO = 20.0  # box plots go to a log axis when p95/p5 of the positive values exceeds this
 

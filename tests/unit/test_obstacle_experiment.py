@@ -58,3 +58,13 @@ def test_E8_is_registered_with_quick_and_full_sizes():
     assert quick.reaches < 10 and full.reaches >= 200 and full.test >= 1000
     assert any(f.startswith("plan.hand_clearance=") for f in full.fixed)
     assert "E8" not in runner.resolve(["all"], True)  # all: the paper's protocol and E6, as before
+
+
+def test_the_readme_holds_the_e8_table_of_the_committed_report():
+    import json
+    from pathlib import Path
+    from reach.services.evaluator.obstacles import readme_table
+    root = Path(__file__).resolve().parents[2]
+    report = json.loads((root / "docs/results/E8/report.json").read_text())
+    table = readme_table(report)
+    assert "planner-arm" in table and table in (root / "README.md").read_text()
