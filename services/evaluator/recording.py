@@ -50,6 +50,10 @@ COLOR_NAMES = {"planner": "blue", "faithful": "orange", "oracle": "green", "repl
                "faithful-group": "olive", "nn": "purple", "lwlr": "brown", "corrected": "cyan",
                "weighted": "pink", "planner-arm": "navy"}
 ARM_TESTS = 100  # test goals per condition whose planner reach is drawn with the arm at every sample
+# test goals per condition drawn one by one (target, hand paths, the per-test scatter points); the
+# distributions hold every test. All 1200 of a demo's conditions took the web viewer here 50-54 s
+# to load (17.8 MB); without their paths or without their scatter points 31-33 s each.
+DRAWN_TESTS = 400
 # methods whose hand paths per test are not drawn (their metrics are): weighted mode's paths are
 # default mode's in about three plans of four and took 13 % of a full E6 recording (21.8 MB with them)
 NO_PATHS = ("weighted",)
@@ -93,6 +97,7 @@ class EvalRecording:
         self.sample = 0  # the sample timeline
         self.current: tuple[str, str] | None = None
         self.arms: dict[tuple[str, str], int] = {}
+        self.drawn: dict[tuple[str, str], set] = {}  # the test goals drawn per (exp, condition)
         self.plans: dict[tuple[str, str], int] = {}
         self.styled: set[str] = set()
         # (exp, metric) -> (cond, method) -> values: the distributions, logged at close
@@ -147,6 +152,15 @@ class EvalRecording:
             self.current = key
         if m == "planner":
             self.test += 1
+        drawn_ids = self.drawn.setdefault(key, set())  # the condition's first DRAWN_TESTS test goals
+        if row.get("test") not in drawn_ids and len(drawn_ids) < DRAWN_TESTS:
+            drawn_ids.add(row.get("test"))
+        if row.get("test") not in drawn_ids:  # counted in the distributions only
+            for metric, v in (("distance_cm", row.get("distance_m")), ("norm_jerk", row.get("norm_jerk"))):
+                if v is not None:
+                    self.values.setdefault((exp, metric), {}).setdefault((cond, m), []).append(
+                        float(100 * v if metric == "distance_cm" else v))
+            return
         rec.time("test", self.test)
         base = f"world/tests/{part(exp)}/{part(cond)}"
         if m == self.methods[0] or m == "planner":

@@ -142,3 +142,18 @@ def test_distributions_are_shares_of_the_test_goals_in_shared_log_bins(tmp_path)
     assert np.allclose(bars["oracle"] - bars["faithful"], step)
     note = column(ents["/metrics/E6/histograms"], "TextDocument:text")[0]
     assert "distance_cm" in note and "norm_jerk" in note and "on-arc" in note
+
+
+def test_only_the_first_tests_of_a_condition_are_drawn_but_every_test_is_in_the_distributions(tmp_path, monkeypatch):
+    monkeypatch.setattr(recording, "DRAWN_TESTS", 3)
+    path = tmp_path / "recording.rrd"
+    run_recording(path, 7, np.random.default_rng(3))
+    ents = read_rrd(path)
+    for m in METHODS:
+        assert ents[f"/metrics/E6/on-arc/{m}/distance_cm"]["rows"] == 3 + 1  # the drawn tests and its static style
+        assert ents[f"/world/tests/E6/on-arc/{m}/executed"]["rows"] == 3
+    # the distribution holds all 7: every method's bars add up to 100 % of them (7 goals: multiples of 1/7)
+    hist = ents["/metrics/E6/on-arc/planner/distance_cm_hist"]
+    values = np.asarray(column(hist, "BarChart:values")[0]["buffer"], dtype=float)
+    assert abs(values.sum() - 100.0) < 1e-3
+    assert np.allclose(values * 7 / 100, np.round(values * 7 / 100), atol=1e-4) and (values > 0).any()
