@@ -105,6 +105,23 @@ def obstacle_success(rec: Mapping[str, Any], end_m: float = SUCCESS_END_M) -> bo
     return bool(rec.get("reached")) and rec.get("collided") is False and d is not None and float(d) <= end_m
 
 
+def _shares(rs: Sequence[Mapping[str, Any]], end_m: float) -> dict[str, float | None]:
+    """success, collided (of the executed reaches; None: none executed) and reached shares of rs."""
+    ran = [r for r in rs if r.get("collided") is not None]
+    return dict(success=float(np.mean([obstacle_success(r, end_m) for r in rs])),
+                collided=float(np.mean([bool(r["collided"]) for r in ran])) if ran else None,
+                reached=float(np.mean([bool(r.get("reached")) for r in rs])))
+
+
+def _first_best(trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """The trial with the highest success, the earliest on a tie (float noise rounded off)."""
+    best = trials[0]
+    for t in trials[1:]:
+        if round(t["success"], 9) > round(best["success"], 9):
+            best = t
+    return best
+
+
 def clearance_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCESS_END_M) -> dict[str, Any]:
     """The choice of plan.hand_clearance from the validation reaches ``records`` (each with
     ``clearance`` m, ``scene`` and obstacle_success's fields): the clearance with the highest
@@ -117,18 +134,8 @@ def clearance_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCES
         by.setdefault(float(r["clearance"]), []).append(r)
     if not by:
         raise ValueError("clearance_choice: no records")
-    trials = []
-    for c in sorted(by):
-        rs = by[c]
-        ran = [r for r in rs if r.get("collided") is not None]
-        trials.append(dict(clearance=c, n=len(rs), success=float(np.mean([obstacle_success(r, end_m) for r in rs])),
-                           collided=float(np.mean([bool(r["collided"]) for r in ran])) if ran else None,
-                           reached=float(np.mean([bool(r.get("reached")) for r in rs]))))
-    # ascending order + strict ">" keeps the smaller clearance on a tie; round off float noise
-    best = trials[0]
-    for t in trials[1:]:
-        if round(t["success"], 9) > round(best["success"], 9):
-            best = t
+    trials = [dict(clearance=c, n=len(by[c]), **_shares(by[c], end_m)) for c in sorted(by)]
+    best = _first_best(trials)  # ascending: a tie keeps the smaller clearance
     return dict(choice=best["clearance"], score=best["success"], trials=trials,
                 procedure=f"highest share of successes (reached, no contact, end within {100 * end_m:g} cm), "
                           "ties to the smaller clearance")
@@ -160,15 +167,8 @@ def ladder_choice(records: Sequence[Mapping[str, Any]], grid: Sequence[float], m
     trials = []
     for k in range(1, max_steps + 1):
         for lad in itertools.combinations(desc, k):
-            rs = ladder_outcome(records, lad)
-            ran = [r for r in rs if r.get("collided") is not None]
-            trials.append(dict(ladder=list(lad), success=float(np.mean([obstacle_success(r, end_m) for r in rs])),
-                               collided=float(np.mean([bool(r["collided"]) for r in ran])) if ran else None,
-                               reached=float(np.mean([bool(r.get("reached")) for r in rs]))))
-    best = trials[0]
-    for t in trials[1:]:
-        if round(t["success"], 9) > round(best["success"], 9):
-            best = t
+            trials.append(dict(ladder=list(lad), **_shares(ladder_outcome(records, lad), end_m)))
+    best = _first_best(trials)  # shorter ladders first: a tie keeps the shorter
     return dict(choice=best["ladder"], score=best["success"], trials=trials,
                 procedure=f"highest share of successes over descending ladders of 1-{max_steps} clearances of "
                           "the grid (the first clearance whose plan reaches is used), ties to the shorter ladder")
