@@ -72,6 +72,12 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
                                            "execute": True, "obstacles": box, "margin": 0.01,
                                            "params": {"hand_clearance": 0.03}}, timeout=60)
     assert po["n_inhibited"] > 0 and isinstance(po["contacts"], int) and isinstance(po["contact_links"], list)
+    assert po["clearance_m"] == 0.03
+    # a clearance ladder on the wire (a list): the reply names the clearance of the plan it returns
+    pl = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
+                                           "obstacles": box, "params": {"hand_clearance": 0.01,
+                                                                        "clearance_ladder": [0.05, 0.03]}}, timeout=60)
+    assert pl["clearance_m"] in (0.05, 0.03, 0.01) and (pl["reached"] or pl["clearance_m"] == 0.01)
     # weighted mode through the service (plan.mode is a request parameter)
     pw = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
                                            "params": {"mode": "weighted", "facility": 2.0}, "execute": True}, timeout=60)
