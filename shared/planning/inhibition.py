@@ -39,7 +39,7 @@ def body_points(hand: np.ndarray, elbow_wrist: np.ndarray | None = None,
 
     hand: (Nc, 3) decoded hands; elbow_wrist: (Nc, 6) decoded elbow and wrist (chest frame), or None
     (the paper's layout: K = 1, the hand alone). With them: points along shoulder -> elbow ->
-    wrist -> hand, every ``spacing`` m at most on each link (K = 2 + sum of the links' counts)."""
+    wrist -> hand, every ``spacing`` m at most on each link (K = the links' counts summed, plus the hand)."""
     hand = np.asarray(hand, np.float32)
     if elbow_wrist is None:
         return hand[:, None, :]
