@@ -27,6 +27,10 @@ from reach_pairs import draw_pairs
 
 OVERRIDES = ["ae.max_updates=600"]
 ENDS = ("arrived", "stopped", "failed")
+# The control step of the main move at which the tests act from outside (change the goal, remove
+# it, push): early in the move, since a main move of the small map can be as short as 6 moves
+# (it was on 2026-12-20, when the numpy/scipy builds changed the map; the tests waited for step 8).
+MID_STEP = 3
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +120,7 @@ def test_goal_changed_over_zenoh_mid_way_is_sought(stack):
     try:
         for s0, g1, g2, _ in stack["pairs"][:3]:
             n = _start(stack, s0, g1)
-            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= MID_STEP)
             assert call(stack["session"], keys.REACHER_GOAL, {"target": g2})["reach"] == n
             end = sts.end(n)
             hand = _hand(stack)
@@ -132,7 +136,7 @@ def test_goal_removed_over_zenoh_stops_the_arm_within_two_moves(stack):
     try:
         for s0, g1, _, _ in stack["pairs"][:3]:
             n = _start(stack, s0, g1)
-            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= MID_STEP)
             call(stack["session"], keys.REACHER_GOAL, {"stop": True})
             end = sts.end(n)
             assert end["phase"] == "stopped"
@@ -157,7 +161,7 @@ def test_a_push_from_outside_is_absorbed(stack):
         d = []
         for s0, g1, _, _ in stack["pairs"][:3]:
             n = _start(stack, s0, g1)
-            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+            sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= MID_STEP)
             before = call(stack["session"], keys.sim(0, "state"))["q"]
             assert call(stack["session"], keys.sim(0, "push"), {"dq": [2.0, -1.5, 0.0, 1.0, 0.0]})["pushes"] >= 1
             end = sts.end(n)
@@ -178,7 +182,7 @@ def test_a_force_on_the_hand_from_outside_is_absorbed(stack):
         s0, g1, _, _ = stack["pairs"][3]
         call(stack["session"], keys.sim(1, "reset"), {"q": stack["qs"][s0]})
         n = call(stack["session"], keys.REACHER_GOAL, {"target": np.asarray(g1), "sim": 1})["reach"]
-        sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= 8)
+        sts.wait(lambda s: s["reach"] == n and s["phase"] == "moving" and s["step"] >= MID_STEP)
         out = call(stack["session"], keys.sim(1, "push"), {"force": [0.0, 0.0, -30.0], "duration_s": 0.5})
         assert out["pushes"] >= 1
         end = sts.end(n)
