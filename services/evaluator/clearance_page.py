@@ -42,7 +42,51 @@ def ladders(r: dict[str, Any], k: int = 6) -> str:
 
 
 def single(r: dict[str, Any]) -> dict[str, Any]:
-    return next(t for t in r['clearance']['trials'] if t['clearance'] == r['clearance']['choice'])
+    """r's trial at its chosen single clearance."""
+    return trial_at(r, r['clearance']['choice'])
+
+
+def trial_at(r: dict[str, Any], c: float) -> dict[str, Any]:
+    """r's single-clearance trial at c m."""
+    return next(t for t in r['clearance']['trials'] if t['clearance'] == c)
+
+
+def findings(H: dict[str, Any], A: dict[str, Any]) -> list[str]:
+    """The page's bullets, every number and every comparison computed from the records."""
+    c = H['clearance']['choice']
+    hs, as_ = trial_at(H, c), trial_at(A, c)
+    hl, al = H['ladder']['trials'][0], A['ladder']['trials'][0]
+    ratio = as_['collided'] / hs['collided'] if hs['collided'] else float('nan')
+    out = [f"- At {c:g} m (the planner's single choice) the arm map's executed reaches touch an obstacle in "
+           f"{pct1(as_['collided'])} % against {pct1(hs['collided'])} % ({ratio:.2f} times as often); they reach "
+           f"their goal group in {pct1(as_['reached'])} % against {pct1(hs['reached'])} %.",
+           f"- Successes: {pct1(as_['success'])} % against {pct1(hs['success'])} % at {c:g} m; with their ladders "
+           f"{pct1(al['success'])} % against {pct1(hl['success'])} %, colliding in {pct1(al['collided'])} % of the "
+           f"executed reaches against {pct1(hl['collided'])} %."]
+    meets = [(name, t) for name, r in (("planner", H), ("planner-arm", A))
+             for t in r['clearance']['trials'] + r['ladder']['trials']
+             if t['collided'] is not None and t['collided'] <= 0.02 and t['reached'] >= 0.9]
+    n_lad = min(len(H['ladder']['trials']), len(A['ladder']['trials']))  # the records keep the best ones
+    out.append(f"- No single clearance and none of the {n_lad} best ladders of either map gives both collisions "
+               "<= 2 % and reaches >= 90 % on these goals." if not meets else
+               "- Collisions <= 2 % with reaches >= 90 % on these goals: " + "; ".join(
+                   f"{name} {t.get('ladder', t.get('clearance'))}" for name, t in meets) + ".")
+    ps = A['clearance']['per_scene']
+    clean = [t['clearance'] for t in A['clearance']['trials']
+             if all(not x['collided'] for x in ps if x['clearance'] == t['clearance'])]
+    if clean:
+        c0 = min(clean)
+        out.append(f"- From {c0:g} m on the arm map touches nothing in any scene, but then only "
+                   f"{pct1(trial_at(A, c0)['reached'])} % of its plans reach.")
+    for name, r in (("planner", H), ("planner-arm", A)):
+        lad = r['ladder']['trials'][0]
+        top = trial_at(r, lad['ladder'][0])
+        out.append(f"- {name}'s ladder reaches in {pct1(lad['reached'])} % and collides in {pct1(lad['collided'])} % "
+                   f"of the executed reaches; its largest clearance alone ({lad['ladder'][0]:g} m) "
+                   f"{pct1(top['reached'])} % and {pct1(top['collided'])} %: the fallbacks buy reaches with "
+                   "collisions." if lad['collided'] > (top['collided'] or 0) and lad['reached'] > top['reached'] else
+                   f"- {name}'s ladder reaches in {pct1(lad['reached'])} % and collides in {pct1(lad['collided'])} %.")
+    return out
 
 
 def page(H: dict[str, Any], A: dict[str, Any]) -> str:
@@ -120,22 +164,7 @@ Single clearance: **{r['clearance']['choice']:g} m**, {100*s['success']:.1f} % s
 **Chosen: {' -> '.join(f'{c:g}' for c in r['ladder']['choice'])} m** ({100*r['ladder']['score']:.1f} % success); apply it with
 {' '.join(f'`--set {x}`' for x in ladder_settings(r['ladder']['choice']))}.
 """)
-    hs, as_ = single(H), single(A)
-    hl, al = H['ladder']['trials'][0], A['ladder']['trials'][0]
-    out.append(f"""## What the tables say
-
-- Seeing the forearm halves the collisions at the same clearance: at 0.03 m the arm map's executed
-  reaches touch an obstacle in {100*as_['collided']:.1f} % against {100*hs['collided']:.1f} % (it reaches a little less
-  often, {100*as_['reached']:.1f} % against {100*hs['reached']:.1f} %).
-- In successes it helps by a few points: {100*as_['success']:.1f} % against {100*hs['success']:.1f} % at 0.03 m, and with
-  their ladders {100*al['success']:.1f} % against {100*hl['success']:.1f} %, colliding in {100*al['collided']:.1f} % of the
-  executed reaches against {100*hl['collided']:.1f} %.
-- Neither meets the issue's goals on these goals: no clearance and no ladder gives both few
-  collisions and many reaches. With 0.05 m the arm map touches nothing in any scene, but then
-  only {pct1(next(t for t in A['clearance']['trials'] if t['clearance']==0.05)['reached'])} % of its plans reach.
-- The ladder keeps the large clearance where it reaches and falls back where it does not; it
-  buys reaches with collisions, since the fallback plans pass closer.
-""")
+    out.append("## What the tables say\n\n" + "\n".join(findings(H, A)) + "\n")
     return "\n".join(out)
 
 

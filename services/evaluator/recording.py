@@ -156,10 +156,7 @@ class EvalRecording:
         if row.get("test") not in drawn_ids and len(drawn_ids) < DRAWN_TESTS:
             drawn_ids.add(row.get("test"))
         if row.get("test") not in drawn_ids:  # counted in the distributions only
-            for metric, v in (("distance_cm", row.get("distance_m")), ("norm_jerk", row.get("norm_jerk"))):
-                if v is not None:
-                    self.values.setdefault((exp, metric), {}).setdefault((cond, m), []).append(
-                        float(100 * v if metric == "distance_cm" else v))
+            self.metrics(row, drawn=False)
             return
         rec.time("test", self.test)
         base = f"world/tests/{part(exp)}/{part(cond)}"
@@ -183,10 +180,14 @@ class EvalRecording:
             self.front(planner.model, rp, k)
             rec.rec.reset_time()  # the plan's timelines must not stick to the test rows that follow
             rec.time("test", self.test)
-        if row.get("distance_m") is not None:
-            self.metric(exp, "distance_cm", cond, m, 100 * row["distance_m"])
-        if row.get("norm_jerk") is not None:
-            self.metric(exp, "norm_jerk", cond, m, row["norm_jerk"])
+        self.metrics(row)
+
+    def metrics(self, row: dict, drawn: bool = True) -> None:
+        """A result record's distance (cm) and norm jerk, each as metric() takes it."""
+        d, j = row.get("distance_m"), row.get("norm_jerk")
+        for name, value in (("distance_cm", None if d is None else 100 * d), ("norm_jerk", j)):
+            if value is not None:
+                self.metric(row["experiment"], name, row["condition"], row["method"], value, drawn)
 
     def arm(self, entity: str, q: np.ndarray, color: tuple[int, ...]) -> None:
         """The arm's links (shoulder, upper arm, elbow, wrist, palm, hand: kinematics.joint_positions)
@@ -258,15 +259,17 @@ class EvalRecording:
         self.rec.rec.log("world/map/neurons", self.rr.Points3D(hand[idx], colors=[(160, 160, 160, 60)],
                                                                radii=0.0015))
 
-    def metric(self, exp: str, metric: str, cond: str, method: str, value: float) -> None:
-        """One test goal's value as a point of the series ``cond method`` (a scatter over tests)."""
+    def metric(self, exp: str, metric: str, cond: str, method: str, value: float, drawn: bool = True) -> None:
+        """One test goal's value in its distribution, and when ``drawn`` as a point of the series
+        ``cond method`` (a scatter over tests)."""
         rr = self.rr
         entity = f"metrics/{part(exp)}/{part(cond)}/{method}/{metric}"
-        if entity not in self.styled:
+        if drawn and entity not in self.styled:
             self.styled.add(entity)
             self.rec.rec.log(entity, rr.SeriesPoints(names=f"{cond} {method}", colors=[COLORS.get(method, (200,) * 4)],
                                                      marker_sizes=[2.0]), static=True)
-        self.rec.rec.log(entity, rr.Scalars(float(value)))
+        if drawn:
+            self.rec.rec.log(entity, rr.Scalars(float(value)))
         self.values.setdefault((exp, metric), {}).setdefault((cond, method), []).append(float(value))
 
     def distributions(self) -> None:

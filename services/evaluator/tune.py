@@ -245,7 +245,7 @@ def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
             head += (f"; the clearance ladder {' -> '.join(f'{x:g}' for x in lad['choice'])} m: success "
                      f"{lad['score']:.1%}")
     else:
-        head = (f"{rec['setup'].get('method', 'planner')}: chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
+        head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
                 f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "
                 f"LWLR k={rec['lwlr']['k']}, bandwidth={rec['lwlr']['bandwidth']} m; corrections "
                 f"{rec['correct']['choice']} (mean {rec['correct']['score']:.4f} cm; "

@@ -34,13 +34,13 @@ _LIM = arm.LIMITS[:N_J]
 _VMAX = 2.0 * arm.VEL_LIMITS[:N_J]  # commands faster than twice the joint's limit are refused
 _TOL = 1e-9  # rad: slack on the limits for round-off in callers' arithmetic
 _HEAD_R, _HEAD_P = arm.head_rotation(), arm.HEAD_POS  # arm.chest_to_head, unrolled for the hot loop
+_MAX_SCENES = 16  # scenes whose MjData a Sim keeps
 
 
 def _elbow_wrist_ids(m: mujoco.MjModel) -> list[int]:
     """Body ids of the elbow (J3's body origin) and the wrist (J4's): the forearm capsule spans them.
     Looked up per model: a scene's model may number its bodies differently."""
     return [m.body("elbow_link").id, m.body("forearm_roll_link").id]
-_MAX_SCENES = 16  # scenes whose MjData a Sim keeps
 
 
 class CommandError(BadRequest):

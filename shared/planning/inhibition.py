@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from reach.shared.body import arm
-from reach.shared.body.scene import Box, Obstacle, Scene, Sphere
+from reach.shared.body.scene import Scene
 from reach.shared.errors import BadRequest
 from reach.shared.planning.images import GoalImage, StartImage
 
@@ -99,29 +99,17 @@ def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene
     grow = scene.margin + float(clearance)
     # Only the neurons whose body's bounding box meets an obstacle's (grown) box can be inside
     # one: the exact test runs on those (a few per cent of the map for a scene's obstacles).
+    from reach.shared.planning import body_kernels
     lo, hi = pts.min(axis=1), pts.max(axis=1)
     near = np.zeros(len(pts), bool)
-    for o in scene.obstacles:
-        olo, ohi = _bounds(o)
-        near |= np.all((hi >= olo - grow) & (lo <= ohi + grow), axis=1)
+    for b in body_kernels.pack(scene)[2]:  # each obstacle's (lo, hi)
+        near |= np.all((hi >= b[:3] - grow) & (lo <= b[3:] + grow), axis=1)
     rows = np.flatnonzero(near)
     if rows.size:
         cand = pts[rows].astype(np.float64)
         inside = scene.inside(cand.reshape(-1, 3), grow).reshape(cand.shape[:2]).any(axis=1)
         mask[np.asarray(connected, np.int64)[rows[inside]]] = True
     return mask
-
-
-def _bounds(o: Obstacle) -> tuple[np.ndarray, np.ndarray]:
-    """The axis-aligned box (lo, hi) (3,) m around an obstacle."""
-    if isinstance(o, Box):
-        c, h = np.asarray(o.centre, float), np.asarray(o.half_size, float)
-        return c - h, c + h
-    if isinstance(o, Sphere):
-        c = np.asarray(o.centre, float)
-        return c - o.radius, c + o.radius
-    a, b = np.asarray(o.start, float), np.asarray(o.end, float)
-    return np.minimum(a, b) - o.radius, np.maximum(a, b) + o.radius
 
 
 def start_image(start: StartImage, inhibited: np.ndarray) -> StartImage:

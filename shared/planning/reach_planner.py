@@ -214,13 +214,15 @@ class ReachPlanner:
         if not scene or not ladder:
             return self._plan_once(conf, **kw)
         t0 = time.perf_counter()
+        if target is not None:  # refused whatever the clearance (it grows the map's obstacles, not the scene)
+            inhibition.refuse_target(scene, target)
         for c in ladder:
             try:
                 rp = self._plan_once(dataclasses.replace(conf, hand_clearance=c), **kw)
             except BadRequest as e:
-                if e.field != "obstacles" or (target is not None and scene.which(np.asarray(target, float)) is not None):
-                    raise  # a target inside an obstacle stays refused
-                continue
+                if e.field != "obstacles":
+                    raise
+                continue  # every start or goal neuron inhibited at this clearance: the next one
             if rp.reached:
                 rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
                 return rp

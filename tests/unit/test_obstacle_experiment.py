@@ -68,3 +68,25 @@ def test_the_readme_holds_the_e8_table_of_the_committed_report():
     report = json.loads((root / "docs/results/E8/report.json").read_text())
     table = readme_table(report)
     assert "planner-arm" in table and table in (root / "README.md").read_text()
+
+
+def test_the_readme_e8_prose_cites_the_committed_report():
+    """The README's E8 bullets are hand-written; their figures are checked against report.json."""
+    import json
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())  # line breaks folded
+    tables = json.loads((root / "docs/results/E8/report.json").read_text())["experiments"]["E8"]["tables"]
+    cols = tables[0]["columns"]
+    cell = {(r[0], r[1]): r for r in tables[0]["rows"]}
+    col = lambda s, m, c: float(cell[(s, m)][cols.index(c)])  # noqa: E731
+    for s in ("wall", "gap", "box", "pillar"):
+        arm, hand = col(s, "planner-arm", "collided %"), col(s, "planner", "collided %")
+        assert f"{arm:.1f} against {hand:.1f} %" in readme or f"{arm:.1f} against {hand:.1f}" in readme, s
+    assert f"{col('pillar', 'planner-arm', 'reached %'):.1f} against {col('pillar', 'planner', 'reached %'):.1f}" in readme
+    ratios = [float(r[3]) for r in tables[1]["rows"]]
+    assert f"ratio {min(ratios):.2f}-{max(ratios):.2f}" in readme
+    blind = [col(s, m, "collided %") for s in ("box", "wall", "pillar", "gap") for m in ("oracle", "nn", "lwlr")]
+    assert f"{min(blind):g}-{max(blind):g} % of the reaches" in readme
+    replay = [col(s, "replay", "collided %") for s in ("box", "wall", "pillar", "shelf", "gap")]
+    assert f"replay in {min(replay):g}-{max(replay):g} %" in readme
