@@ -10,7 +10,8 @@ the navigation on. The viewer is a canvas (egui in wasm), so the page has no DOM
 "loaded": it counts as settled at the first of ``--stable`` consecutive screenshots that are
 identical (pixel for pixel, the viewer repaints only when something changes), and not blank. The
 seconds are measured from the navigation, so they include downloading and compiling the viewer's
-wasm, streaming the recording over gRPC-web and the first layout. Prints the times and the
+wasm, fetching the recording (over HTTP from `reach view --web`'s file server,
+services/common/rrd_http.py) and the first layout. Prints the times and the
 machine's load average before and after; keeps the timestamps (timings.json), the screenshots and
 the final one under --out; writes its table to docs/benchmarks.md (section viewer_load).
 
@@ -63,14 +64,28 @@ def wait_for_quiet(max_load: float, wait: float) -> tuple[float, float, float]:
     return load
 
 
-def serve(rrd: Path, port: int, log: Path) -> tuple[subprocess.Popen, str]:
-    """`reach view --web RRD` in its own process group; the URL it prints."""
+def serve(rrd: Path, port: int, log: Path, via: str = "http") -> tuple[subprocess.Popen, str]:
+    """`reach view --web RRD` in its own process group; the URL it prints. via "grpc": the baseline
+    that `reach view --web` replaced, the viewer's own server streaming the file over gRPC
+    (`rerun --serve-web --port P RRD`, the page connecting to rerun+http://127.0.0.1:P/proxy)."""
     reach = Path(sys.executable).with_name("reach")
     # no DISPLAY and no BROWSER: were it to try to open a browser, it would fail or hang here
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "BROWSER")}
     out = open(log, "w")
-    proc = subprocess.Popen([str(reach), "view", "--web", "--web-port", str(port), str(rrd)], stdout=out,
-                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    if via == "grpc":
+        from urllib.parse import quote
+        import socket
+        from reach.services.common import viz
+        with socket.socket() as sk:
+            sk.bind(("127.0.0.1", 0))
+            grpc = sk.getsockname()[1]
+        cmd = [viz.rerun_binary() or "rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port),
+               "--port", str(grpc), str(rrd)]
+        out.write(f"web viewer at http://127.0.0.1:{port}?url={quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}\n")
+        out.flush()
+    else:
+        cmd = [str(reach), "view", "--web", "--web-port", str(port), str(rrd)]
+    proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     t_end = time.monotonic() + 60
     while time.monotonic() < t_end:
         if m := URL.search(log.read_text()):
@@ -196,14 +211,14 @@ def save_figure(src: Path, dst: Path, max_bytes: int = 300_000) -> int:
     return buf.tell()
 
 
-def load_one(rrd: Path, out: Path, args: argparse.Namespace) -> dict:
+def load_one(rrd: Path, out: Path, args: argparse.Namespace, via: str = "http") -> dict:
     """Wait for a quiet machine, serve ``rrd``, measure; the result, also in out/timings.json."""
     from websockets.sync.client import connect
     out.mkdir(parents=True, exist_ok=True)
     load0 = wait_for_quiet(args.max_load, args.wait)
     size_mb = rrd.stat().st_size / 1e6
     print(f"viewer_load: {rrd} ({size_mb:.1f} MB), load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}")
-    server, url = serve(rrd, args.port, out / "reach-view.log")
+    server, url = serve(rrd, args.port, out / "reach-view.log", via)
     try:
         with tempfile.TemporaryDirectory() as profile:
             chrome, ws_url = launch(Path(profile))
@@ -215,7 +230,7 @@ def load_one(rrd: Path, out: Path, args: argparse.Namespace) -> dict:
     finally:
         stop(server)
     load1 = os.getloadavg()
-    res.update(recording=str(rrd), size_mb=round(size_mb, 2), url=url, interval_s=args.interval,
+    res.update(recording=str(rrd), size_mb=round(size_mb, 2), url=url, via=via, interval_s=args.interval,
                stable=args.stable, load_before=load0, load_after=load1, cores=os.cpu_count())
     (out / "timings.json").write_text(json.dumps(res, indent=1))
     settled = res["settled_s"]
@@ -239,11 +254,17 @@ def main() -> None:
     p.add_argument("--figure", type=Path, default=None,
                    help="copy the first recording's final screenshot there (<= 300 kB)")
     p.add_argument("--labels", default=None, help="the recordings' names in the table, comma-separated")
+    p.add_argument("--via", default=None,
+                   help="per recording, comma-separated: http (`reach view --web`, the default) or grpc (the "
+                        "viewer's own gRPC stream of the file, the baseline it replaced)")
     p.add_argument("--no-write", action="store_true", help="do not write docs/benchmarks.md")
     args = p.parse_args()
     labels = args.labels.split(",") if args.labels else args.runs
     if len(labels) != len(args.runs):
         sys.exit("viewer_load: --labels names each recording once")
+    vias = args.via.split(",") if args.via else ["http"] * len(args.runs)
+    if len(vias) != len(args.runs) or set(vias) - {"http", "grpc"}:
+        sys.exit("viewer_load: --via gives http or grpc for each recording")
     try:
         import websockets  # noqa: F401
     except ImportError:
@@ -252,18 +273,18 @@ def main() -> None:
     results = []
     for i, run in enumerate(args.runs):
         rrd = Path(run) / "recording.rrd" if Path(run).is_dir() else Path(run)
-        results.append(load_one(rrd, out / str(i), args))
+        results.append(load_one(rrd, out / str(i), args, vias[i]))
     if args.figure is not None:
         n = save_figure(out / "0" / results[0]["final"], args.figure)
         print(f"viewer_load: {args.figure} ({n / 1e3:.0f} kB)")
     if not args.no_write:
-        rows = [[label, f"{r['size_mb']:.1f}", r["first_paint_s"],
+        rows = [[label, r["via"], f"{r['size_mb']:.1f}", r["first_paint_s"],
                  r["settled_s"] if r["settled_s"] is not None else f"> {args.timeout:.0f}",
                  f"{r['load_before'][0]:.2f} / {r['load_after'][0]:.2f}"] for label, r in zip(labels, results)]
-        write_section("viewer_load", table(["recording", "MB", "first paint, s", "settled, s",
+        write_section("viewer_load", table(["recording", "served", "MB", "first paint, s", "settled, s",
                                             "load avg (1 min) before / after"], rows),
                       dict(title="rerun web viewer load time (headless chromium, SwiftShader)",
-                           note=f"`reach view --web` serving the file, chromium {args.interval} s between "
+                           note=f"served: http = `reach view --web` (the file over HTTP), grpc = the viewer's own gRPC stream of the file (`rerun --serve-web FILE`, what `reach view --web` ran before); chromium {args.interval} s between "
                                 f"screenshots; seconds from the navigation to the first non-blank screenshot and "
                                 f"to the first of {args.stable} identical ones in a row (a screenshot's time is "
                                 f"when it came back: a busy viewer delays it). The load average is the machine's "

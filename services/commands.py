@@ -420,26 +420,33 @@ def cmd_view(args, cfg) -> int:
         src = [proxy]
     env = {**os.environ, **supervise.rerun_env(supervise.home_dir(cfg))}  # analytics off
     if args.web:
+        import socket
         from urllib.parse import quote, urlparse
+        from reach.services.common.rrd_http import RecordingServer
         if args.run is None:
-            grpc, extra = urlparse(src[0]).port, src
-        else:  # the viewer serves the recording itself: a free loopback port, never the proxy's
-            import socket
+            grpc, extra, files = urlparse(src[0]).port, src, None
+            sources = [f"rerun+http://127.0.0.1:{grpc}/proxy"]
+        else:  # the recording goes over HTTP (rrd_http.py says why); the viewer's gRPC port is a free one, never the proxy's
             with socket.socket() as sk:
                 sk.bind(("127.0.0.1", 0))
                 grpc = sk.getsockname()[1]
-            extra = ["--port", str(grpc), *src]
+            extra, files = ["--port", str(grpc)], RecordingServer([Path(s) for s in src])
+            sources = files.urls
         # --serve-web: serve the viewer over HTTP without trying to open a browser (--web-viewer
         # would, and on a headless machine that fails or hangs)
         cmd = [exe, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(args.web_port), *extra]
-        url = quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
-        print(f"reach: web viewer at http://127.0.0.1:{args.web_port}?url={url} (from another machine: "
-              f"ssh -L {args.web_port}:127.0.0.1:{args.web_port} -L {grpc}:127.0.0.1:{grpc} HOST); Ctrl-C stops it",
+        query = "&".join(f"url={quote(u, safe='')}" for u in sources)
+        port = grpc if files is None else files.port
+        print(f"reach: web viewer at http://127.0.0.1:{args.web_port}/?{query} (from another machine: "
+              f"ssh -L {args.web_port}:127.0.0.1:{args.web_port} -L {port}:127.0.0.1:{port} HOST); Ctrl-C stops it",
               flush=True)
         try:
             return subprocess.call(cmd, env=env)
         except KeyboardInterrupt:
             return 0
+        finally:
+            if files is not None:
+                files.close()
     if sys.platform.startswith("linux") and not any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY",
                                                                                  "WAYLAND_SOCKET")):
         what = "the recording" if args.run else "the live stream"

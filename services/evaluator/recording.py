@@ -353,4 +353,6 @@ def blueprint(exps: dict[str, list[str]], methods: tuple[str, ...]) -> Any:
         rrb.Vertical(rrb.Horizontal(test_view, rrb.Tabs(map_view, babble_view)),
                      rrb.Tabs(*metric_tabs) if metric_tabs else rrb.TextDocumentView(origin="/notes"),
                      row_shares=[3, 2]),
-        rrb.TimePanel(timeline="test"), collapse_panels=False)
+        # paused: a file the viewer opens plays from its first test on, and at 30 tests a second
+        # a researcher would chase it (and the web viewer's load never settles while it plays)
+        rrb.TimePanel(timeline="test", play_state="paused"), collapse_panels=False)

@@ -4,6 +4,7 @@ reached with a short connect timeout."""
 
 import functools
 import os
+import re
 import signal
 import time
 
@@ -104,8 +105,11 @@ def test_view_web_serves_without_opening_a_browser(capsys, tmp_path, monkeypatch
         pytest.skip("no rerun viewer")
     assert rc == 0 and len(calls) == 1
     cmd = calls[0]
-    assert "--serve-web" in cmd and "--web-viewer" not in cmd and str(rrd) in cmd
-    assert cmd[cmd.index("--web-viewer-port") + 1] == "9123" and "http://127.0.0.1:9123" in out
+    # the viewer serves no file: the page fetches the recording over HTTP (services/common/rrd_http.py)
+    assert "--serve-web" in cmd and "--web-viewer" not in cmd and str(rrd) not in cmd
+    assert cmd[cmd.index("--web-viewer-port") + 1] == "9123"
+    url = re.search(r"web viewer at (\S+)", out).group(1)
+    assert url.startswith("http://127.0.0.1:9123/?url=http%3A%2F%2F127.0.0.1%3A") and url.endswith("recording.rrd")
 
 
 def test_sigterm_runs_finally_blocks(monkeypatch):

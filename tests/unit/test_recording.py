@@ -110,6 +110,15 @@ def test_recording_reads_back_with_its_entities_timelines_and_blueprint(tmp_path
     reader = rr.chunk.RrdReader(str(path))
     assert ents["/metrics/E6/histograms"]["static"]
     assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    # the time panel opens on the test timeline, paused (a file plays from its start otherwise)
+    panel = {}
+    for ch in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        if str(ch.entity_path) == "/time_panel":
+            batch = ch.to_record_batch()
+            panel.update({n.split(":")[-1]: batch.column(n)[0].as_py() for n in batch.schema.names
+                          if n.startswith("TimePanelBlueprint:")})
+    from rerun.blueprint.components import PlayState
+    assert panel == {"timeline": ["test"], "play_state": [PlayState.Paused.value]}, panel
 
 
 def test_size_grows_with_the_data_not_with_entities(tmp_path):
