@@ -43,7 +43,7 @@ from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
-from reach.shared.planning.time_law import smooth_path, time_law
+from reach.shared.planning.time_law import along_path, smooth_path, time_law
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -108,14 +108,18 @@ class ReachPlanner:
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """One trivial plan (a mover to itself), so that the compiled kernels are loaded (or, on a
-        fresh checkout, compiled: seconds) for this graph's array types now and not in the first
-        request."""
+        """One trivial plan (a mover to itself) and one time law, so that the compiled kernels are
+        loaded (or, on a fresh checkout, compiled: seconds) for this graph's array types now and
+        not in the first request."""
         if self.movers.size:
             m0 = int(self.movers[0])
             with self.scratch.take() as s:
                 for mode in ("default", "weighted"):
                     MODES[mode].plan(self.graph, StartImage.of(m0), GoalImage.seeded([m0]), PlanConf(), s)
+        q = np.zeros((4, arm.N_ACTIVE))
+        q[-1] += 0.1
+        u, _ = time_law(smooth_path(q, PlanConf().smooth_sigma), self.dt, self.min_duration)
+        along_path(u, q[:, :3])
 
     def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
@@ -279,8 +283,7 @@ class ReachPlanner:
         hand_path = self.model.hand[rows].astype(np.float64)
         if q_path.shape[0] == len(rows) + 1:
             hand_path = np.vstack([hand_path[:1], hand_path])
-        k = np.arange(len(hand_path), dtype=np.float64)
-        pred = np.stack([np.interp(u, k, hand_path[:, j]) for j in range(3)], axis=1)
+        pred = along_path(u, hand_path)
         t3 = time.perf_counter()
         return ReachPlan(reached=res.reached, reason=res.reason, steps=res.steps, neurons=res.neurons,
                          path_states=states, path_latent=self.model.W[res.neurons, 1:].astype(np.float64),

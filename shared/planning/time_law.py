@@ -9,20 +9,55 @@ its ends pinned, because decoder and grid jitter dominate the jerk (docs/measure
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from reach.shared.body import arm, min_jerk
 
-VEL = arm.VEL_LIMITS[:arm.N_ACTIVE]
+VEL = np.ascontiguousarray(arm.VEL_LIMITS[:arm.N_ACTIVE], np.float64)
+FINE = 400  # samples of the trial duration that measures the peak joint speeds
+
+_profiles: dict[int, np.ndarray] = {}  # n -> s(tau) at n samples (a plan's durations repeat)
+_weights: dict[float, np.ndarray] = {}  # sigma -> the Gaussian's weights
+
+
+def _kernels():
+    """The compiled kernels, imported on first use (numba loads in about 0.4 s: a process that
+    imports this module and never plays a path does not pay it)."""
+    from reach.shared.planning import time_law_kernels
+    return time_law_kernels
+
+
+def profile(n: int) -> np.ndarray:
+    """(n,) the minimum-jerk profile s(tau) at tau = linspace(0, 1, n), computed by numpy (cached)."""
+    p = _profiles.get(n)
+    if p is None:
+        if len(_profiles) > 4096:
+            _profiles.clear()
+        p = _profiles[n] = np.ascontiguousarray(min_jerk.profile_expanded(np.linspace(0.0, 1.0, n))[0])
+    return p
+
+
+def gaussian_weights(sigma: float, truncate: float = 4.0) -> np.ndarray:
+    """(2 r + 1,) scipy.ndimage.gaussian_filter1d's weights for sigma (neurons), r = int(truncate
+    sigma + 0.5), by scipy's own arithmetic (its _gaussian_kernel1d), reversed as it correlates."""
+    w = _weights.get(sigma)
+    if w is None:
+        r = int(truncate * float(sigma) + 0.5)
+        x = np.arange(-r, r + 1)
+        phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
+        w = _weights[sigma] = np.ascontiguousarray((phi / phi.sum())[::-1])
+    return w
 
 
 def smooth_path(q: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian smoothing of a joint path (L, 5) along the path with both ends pinned."""
+    """Gaussian smoothing of a joint path (L, 5) along the path with both ends pinned: scipy's
+    gaussian_filter1d (mode "nearest"), then s + (1 - lam) (q0 - s0) + lam (qL - sL), lam = 0..1
+    along the path (compiled: time_law_kernels.smooth)."""
     if len(q) < 3 or sigma <= 0:
         return q
-    s = gaussian_filter1d(q, sigma, axis=0, mode="nearest")
-    lam = np.linspace(0.0, 1.0, len(q))[:, None]
-    return s + (1 - lam) * (q[0] - s[0]) + lam * (q[-1] - s[-1])
+    q = np.ascontiguousarray(q, np.float64)
+    out = np.empty_like(q)
+    _kernels().smooth(q, gaussian_weights(float(sigma)), out)
+    return out
 
 
 def time_law(q: np.ndarray, dt: float, min_duration: float, vel_margin: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
@@ -30,35 +65,24 @@ def time_law(q: np.ndarray, dt: float, min_duration: float, vel_margin: float = 
 
     Returns u (T,) positions along the path in [0, L-1] (fractional path index) and the commands
     (T, 10) [q, qd] sampled every dt, starting and ending at rest; the duration is the shortest
-    multiple of dt >= min_duration that keeps every joint under vel_margin x its velocity limit.
+    multiple of dt >= min_duration that keeps every joint under vel_margin x its velocity limit
+    (measured at a trial duration of 1 s on FINE samples, then scaled: speed goes as 1 / T).
+    Compiled: time_law_kernels.duration and .commands.
     """
-    q = np.asarray(q, np.float64)
+    q = np.ascontiguousarray(q, np.float64)
     if len(q) == 1:
         q = np.vstack([q, q])
-    seg = np.linalg.norm(np.diff(q, axis=0), axis=1)
-    s_knots = np.concatenate([[0.0], np.cumsum(seg)])
-    total = s_knots[-1]
-    idx = np.arange(len(q), dtype=np.float64)
+    s_knots = np.empty(len(q))
+    k = _kernels()
+    n = k.duration(q, s_knots, profile(FINE + 1), float(dt), float(min_duration),
+                                  float(vel_margin), VEL)
+    return k.commands(q, s_knots, profile(n), float(dt))
 
-    def sample(T: float) -> tuple[np.ndarray, np.ndarray]:
-        n = max(int(np.ceil(T / dt - 1e-9)), 1) + 1
-        tau = np.linspace(0.0, 1.0, n)
-        s = total * min_jerk.profile_expanded(tau)[0]
-        u = np.interp(s, s_knots, idx) if total > 0 else np.zeros(n)
-        qs = np.stack([np.interp(u, idx, q[:, j]) for j in range(q.shape[1])], axis=1)
-        return u, qs
 
-    # speed scales as 1/T: measure at a fine trial duration, then scale
-    T0 = 1.0
-    fine = 400
-    tau = np.linspace(0, 1, fine + 1)
-    s = total * min_jerk.profile_expanded(tau)[0]
-    u_f = np.interp(s, s_knots, idx) if total > 0 else np.zeros_like(s)
-    q_f = np.stack([np.interp(u_f, idx, q[:, j]) for j in range(q.shape[1])], axis=1)
-    peak = np.abs(np.diff(q_f, axis=0)).max(axis=0) * fine / T0  # rad/s at T0
-    T = max(min_duration, float(np.max(peak / (vel_margin * VEL))) * T0)
-    T = np.ceil(T / dt - 1e-9) * dt
-    u, qs = sample(T)
-    qd = np.gradient(qs, dt, axis=0)
-    qd[0] = qd[-1] = 0.0
-    return u, np.hstack([qs, qd])
+def along_path(u: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """(T, K): each column of path (L, K) at the fractional path indices u (T,) (np.interp on
+    0..L-1, compiled)."""
+    path = np.ascontiguousarray(path, np.float64)
+    out = np.empty((len(u), path.shape[1]))
+    _kernels().along(np.ascontiguousarray(u, np.float64), path, out)
+    return out
