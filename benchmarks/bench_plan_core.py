@@ -48,9 +48,9 @@ from reach.shared.planning import (GoalImage, PlanGraph, Scratch, ScratchPool, S
                                    plan_default, plan_faithful, plan_weighted)
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plan_scaling.png"
-COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "floor med",
-           "ratio", "whole med", "whole p99", "weighted med", "weighted p99", "faithful med", "graph+scratch MiB",
-           "RSS GiB")
+COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "core whole-map med",
+           "compact / whole map", "floor med", "ratio", "whole med", "whole p99", "whole whole-map med", "weighted med",
+           "weighted p99", "faithful med", "graph+scratch MiB", "RSS GiB")
 
 
 def best(fn, reps: int) -> float:
@@ -64,9 +64,11 @@ def best(fn, reps: int) -> float:
 
 
 def planner_bytes(g: PlanGraph) -> int:
-    """Bytes of the prepared map (B and B.T) and one Scratch (wave, queue int32; fired bool)."""
-    arrays = (g.B.data, g.B.indices, g.B.indptr, g.P.data, g.P.indices, g.P.indptr)
-    return sum(a.nbytes for a in arrays) + 9 * g.n
+    """Bytes of the prepared map (B and B.T, the compact map's own index arrays, nodes and local)
+    and one Scratch (wave, queue int32; fired bool, on the whole map and on the compact one)."""
+    arrays = (g.B.data, g.B.indices, g.B.indptr, g.P.data, g.P.indices, g.P.indptr, g.cB.indices, g.cB.indptr,
+              g.cP.indices, g.cP.indptr, g.nodes, g.local)  # cB.data, cP.data are B's, P's
+    return sum(a.nbytes for a in arrays) + 9 * (g.n + g.nc)
 
 
 def rss_bytes() -> int:
@@ -91,7 +93,7 @@ def scanned_synapses(g: PlanGraph, s: StartImage, gl: GoalImage, conf: PlanConf,
     wf = Wavefront(g, gl.neurons, gl.seed_waves, conf.max_waves, scratch, blocked=gl.inhibited)
     try:
         wf.run_until_any(s.neurons[:max(1, int(conf.start_group))])
-        return int(indeg[scratch.queue[:wf.n_touched]].sum())
+        return int(indeg[wf.active].sum())
     finally:
         wf.reset()
 
@@ -134,7 +136,15 @@ def core_rows(g: PlanGraph, work: list[tuple[StartImage, GoalImage]], conf: Plan
             f = best(lambda: floor_search(P64, gl, r.waves - 1), reps)
             floor.append(f)
             ratio.append(c / f)
+    # the baseline of the same run: the same plans on the whole map (PlanGraph(compact=False): the
+    # planners as they ran before the compact map)
+    gw = PlanGraph(g.B, compact=False)
+    whole_map = np.array([best(lambda: plan_default(gw, s, gl, conf, scratch), reps) for s, gl in work])
+    del gw
     core = np.array(core)
+    print(f"  core on the whole map (the baseline), best of {reps}: median {1e3 * np.median(whole_map):.3f} ms, p99 "
+          f"{1e3 * np.percentile(whole_map, 99):.3f} ms; compact / whole map per plan: median "
+          f"{np.median(core / whole_map):.2f}")
     print(f"  core (spreading + walk), best of {reps}: median {1e3 * np.median(core):.3f} ms, p99 "
           f"{1e3 * np.percentile(core, 99):.3f} ms; reached {reached}/{len(work)}; touched median "
           f"{np.median(touched):.0f}, waves median {np.median(waves):.0f}")
@@ -143,7 +153,8 @@ def core_rows(g: PlanGraph, work: list[tuple[StartImage, GoalImage]], conf: Plan
           f"(p90 {np.percentile(ratio, 90):.2f})")
     return {"N": g.n, "synapses": g.B.nnz, "plans": len(work), "touched": np.median(touched), "points": (syn, core),
             "waves": np.median(waves), "core med": np.median(core), "core p99": np.percentile(core, 99),
-            "floor med": np.median(floor), "ratio": np.median(ratio)}
+            "floor med": np.median(floor), "ratio": np.median(ratio), "core whole-map med": np.median(whole_map),
+            "compact / whole map": np.median(core / whole_map)}
 
 
 def concurrency(plan_one, n_items: int, threads: int) -> tuple[float, bool]:
@@ -196,6 +207,12 @@ def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: i
     whole = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
     print(f"  whole ReachPlanner.plan, best of {reps}: median {1e3 * np.median(whole):.3f} ms, p99 "
           f"{1e3 * np.percentile(whole, 99):.3f} ms")
+    g0, rp.graph = rp.graph, PlanGraph(m.B, compact=False)  # the baseline: the planner on the whole map
+    whole0 = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
+    rp.graph = g0
+    print(f"  whole ReachPlanner.plan on the whole map (the baseline), best of {reps}: median "
+          f"{1e3 * np.median(whole0):.3f} ms, p99 {1e3 * np.percentile(whole0, 99):.3f} ms")
+    row["whole whole-map med"] = np.median(whole0)
     cw = dataclasses.replace(conf, mode="weighted")  # issue 11's spreading must meet the same budget
     tw = np.array([best(lambda: rp.plan(cw, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
     print(f"  weighted, whole plan, best of {reps}: median {1e3 * np.median(tw):.3f} ms, p99 "
@@ -256,7 +273,7 @@ def cell(c: str, v) -> str:
         return str(v)
     if c in ("N", "synapses", "plans", "touched", "waves"):
         return f"{int(v):,}"
-    if c == "ratio":
+    if c in ("ratio", "compact / whole map"):
         return f"{v:.2f}"
     if c == "graph+scratch MiB":
         return f"{v / 2**20:.0f}"
@@ -300,9 +317,12 @@ def main() -> None:
     write_section("plan_core", body, dict(title="plan_core (issue 14: core vs a compiled BFS, whole plan, faithful, "
                                                 "concurrency)", note=(
         "ms, wall-clock. core = plan_default (spreading + walk), best of --reps per plan, median / p99 over the "
-        "plans; floor = scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's "
+        "plans, on the compact map (PlanGraph.nodes: the neurons with a synapse); core whole-map = the same "
+        "plans on the whole map (PlanGraph(B, compact=False), the planner before the compact map: the baseline of "
+        "the same run), and compact / whole map their ratio per plan, median; floor = scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's "
         "wave), the compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, "
-        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); weighted = "
+        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law), whole "
+        "whole-map the same on the whole map; weighted = "
         "the same whole plan in weighted mode (plan.facility 1); faithful = "
         f"explicit K=1, median (whole plan on a model, core on a synthetic map). Per plan, core latency against "
         f"the synapses the spreading scanned, log-log: [figures/plan_scaling.png](figures/plan_scaling.png). {note}.")))

@@ -26,9 +26,12 @@ class PlanGraph:
     P: (N, N) CSR of B.T, row j = predecessors i of j (B[i, j] > 0): the wavefront's look-up.
     p_ends, b_ends: views P.indptr[1:], B.indptr[1:] (row ends, saves a temporary per wave).
     n: N. max_weight: the largest F[r, n] (0.0 for an empty map).
+    nodes: (nc,) int64, the neurons with a synapse, sorted; local: (N,) int32, each neuron's
+    position in nodes (-1: none); cB, cP: B and P on the nodes alone (nc x nc, indices local),
+    where the compiled spreading and walk run.
     """
 
-    def __init__(self, B: sp.spmatrix | sp.sparray) -> None:
+    def __init__(self, B: sp.spmatrix | sp.sparray, compact: bool = True) -> None:
         B = sp.csr_matrix(B)
         if B.shape[0] != B.shape[1]:
             raise ValueError(f"B must be square, got {B.shape}")
@@ -44,11 +47,32 @@ class PlanGraph:
         self.b_ends = B.indptr[1:]
         self.n = int(B.shape[0])
         self.max_weight = float(B.data.max()) if B.nnz else 0.0
+        # The compact map: the neurons with a synapse (nodes, in index order) and B, B.T over them
+        # alone. The spreading and the walk run on it: their random reads (row starts, arrival
+        # waves) then fall in arrays a quarter the size on a learned map (a quarter of the neurons
+        # are connected), 1.0 -> 0.6 ms per spreading on the eight-start model (docs/measurements/
+        # planning.md). The order of the nodes is the neurons', so every row keeps its synapses'
+        # order, and ties are broken as on the whole map: plans are the same to the neuron.
+        # compact=False: every neuron is a node (the planners then run on the whole map, as before
+        # the compact map; tests and benchmarks compare the two)
+        self.nodes = (np.flatnonzero((np.diff(B.indptr) > 0) | (np.diff(self.P.indptr) > 0)).astype(np.int64)
+                      if compact else np.arange(self.n, dtype=np.int64))
+        self.nc = int(self.nodes.size)
+        self.local = np.full(self.n, -1, np.int32)  # neuron -> node, -1: no synapse
+        self.local[self.nodes] = np.arange(self.nc, dtype=np.int32)
+        self.cB, self.cP = _on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local)
 
     def successors(self, r: int) -> tuple[np.ndarray, np.ndarray]:
         """(n (k,) int32, F[r, n] (k,) float32): the successors of neuron r (row r of B)."""
         lo, hi = self.B.indptr[r], self.B.indptr[r + 1]
         return self.B.indices[lo:hi], self.B.data[lo:hi]
+
+
+def _on_nodes(M: sp.csr_matrix, nodes: np.ndarray, local: np.ndarray) -> sp.csr_matrix:
+    """M (N, N) CSR restricted to the rows and columns ``nodes`` (every row outside them is empty
+    and every stored column is one of them), renumbered by ``local``; its data shared with M."""
+    indptr = np.append(M.indptr[nodes], M.indptr[-1]).astype(M.indptr.dtype)
+    return sp.csr_matrix((M.data, local[M.indices], indptr), shape=(nodes.size, nodes.size))
 
 
 def as_graph(B: PlanGraph | sp.spmatrix | sp.sparray) -> PlanGraph:

@@ -105,7 +105,8 @@ class ClosedLoop:
         if key == self._goal_key and self._front is not None and self._release_left < 0:
             return  # the same goal: keep the spreading state
         self._drop()
-        self._front = Wavefront(self.g, idx, seeds, self.conf.max_waves, self._scratch)
+        # on the whole map: the loop reads and fires neurons by their indices step by step
+        self._front = Wavefront(self.g, idx, seeds, self.conf.max_waves, self._scratch, compact=False)
         self._goal_key, self._goal_set = key, set(idx.tolist())
         self.status = "waiting"
 

@@ -23,6 +23,7 @@ class Scratch:
     queue: (n,) int32, the wavefront's active neurons in arrival order (any content: written before
     it is read).
     Every user restores wave to -1 and fired to False before it lets go (``clean`` checks).
+    on_nodes(nc): the same arrays for the compact map, where the compiled planners run.
     """
 
     def __init__(self, n: int) -> None:
@@ -32,6 +33,14 @@ class Scratch:
         self.queue = np.zeros(self.n, np.int32)
         self._dist: np.ndarray | None = None
         self._via: np.ndarray | None = None
+        self._nodes: Scratch | None = None
+
+    def on_nodes(self, nc: int) -> "Scratch":
+        """The scratch of the compact map (PlanGraph.nodes, nc of them): a Scratch of nc neurons,
+        made on first use and kept (a new one when nc changes)."""
+        if self._nodes is None or self._nodes.n != nc:
+            self._nodes = Scratch(nc)
+        return self._nodes
 
     @property
     def dist(self) -> np.ndarray:
@@ -54,6 +63,8 @@ class Scratch:
         rest = bool((self.wave == -1).all() and not self.fired.any())
         if self._dist is not None:
             rest = rest and bool(np.isinf(self._dist).all() and (self.via == -1).all())
+        if self._nodes is not None:
+            rest = rest and self._nodes.clean
         return rest
 
 

@@ -16,6 +16,7 @@ from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import EMPTY, I64, as_idx
 
 _NONE_BLOCKED = np.zeros(0, bool)
+_NO_IDS = np.zeros(0, I64)
 
 
 def compiled_kernels():
@@ -49,31 +50,65 @@ class Wavefront:
     min over goal neurons g of (seed_g + hops from it to g along synapses). Latency code:
     beta_i = 1 - wave_i / (max_waves + 1) in (0, 1], 0 where inactive.
 
-    scratch: the caller's Scratch; the wavefront writes its ``wave`` (the arrival waves, -1 =
-    inactive) and ``queue`` (the active neurons in arrival order, each wave a contiguous run), and
-    reset() restores ``wave`` to -1.
+    It runs on the compact map (PlanGraph.nodes, cP) when every goal neuron has a synapse (always
+    on a model's connected neurons) and ``compact``, else on the whole map; the waves are the same
+    (the nodes keep the neurons' order, so even the arrival order within a wave is). Neurons in and
+    out of it (goal group, targets, frontier, trace, wave_of, run_all) are the map's indices.
+
+    scratch: the caller's Scratch (its on_nodes() part on the compact map); the wavefront writes
+    its ``wave`` (the arrival waves, -1 = inactive, in the wavefront's own numbering: ``ids``
+    maps it to neurons, None = the identity) and ``queue`` (the active neurons in arrival order,
+    each wave a contiguous run), and reset() restores ``wave`` to -1.
     blocked: (N,) bool, inhibited neurons (obstacles): never activated, so spreading does not
     pass them and their beta stays 0; None: none.
     record: keep ``trace``, (wave, its neurons (k,) int64 in arrival order, their beta (k,)) per wave.
     """
 
     def __init__(self, g: PlanGraph, idx: np.ndarray, seeds: np.ndarray, max_waves: int,
-                 scratch: Scratch, record: bool = False, blocked: np.ndarray | None = None) -> None:
+                 scratch: Scratch, record: bool = False, blocked: np.ndarray | None = None,
+                 compact: bool = True) -> None:
         idx, seeds = as_idx(idx), as_idx(seeds)
         check_goal(g.n, idx, seeds, blocked)
         order = np.argsort(seeds, kind="stable")
-        self.g, self.max_waves, self.wave, self.record = g, int(max_waves), scratch.wave, record
-        self._queue = scratch.queue
+        loc = g.local[idx]
+        self.compact = bool(compact and (loc >= 0).all())
+        if self.compact:
+            sc, self._P, self.ids = scratch.on_nodes(g.nc), g.cP, g.nodes
+            self._seed_idx = loc[order].astype(I64)
+            self._ids = _NO_IDS if blocked is None else g.nodes  # the kernel reads blocked[ids[c]]
+        else:
+            sc, self._P, self.ids = scratch, g.P, None
+            self._seed_idx = idx[order]
+            self._ids = _NO_IDS
+        # the map's own mask (N,): the kernel reads it through the numbering, as gathering it onto
+        # the nodes would cost O(nodes) per plan and the touched part is a few per cent of them
         self._blocked = _NONE_BLOCKED if blocked is None else np.ascontiguousarray(blocked, bool)
-        self._seed_idx, self._seed_w, self._next_seed = idx[order], seeds[order], 0
+        self.g, self.max_waves, self.wave, self.record = g, int(max_waves), sc.wave, record
+        self.scratch = sc  # the scratch of the wavefront's numbering (the walk's refractory set)
+        self._queue = sc.queue
+        self._seed_w, self._next_seed = seeds[order], 0
         self.w = -1  # the last wave computed
         self._head = self._tail = 0  # queue[head:tail]: the frontier (the last wave's neurons)
         self.trace: list[tuple[int, np.ndarray, np.ndarray]] = []
 
+    def _neurons(self, k: np.ndarray) -> np.ndarray:
+        """The map's indices (int64) of positions k in the wavefront's numbering."""
+        return (k if self.ids is None else self.ids[k]).astype(I64)
+
+    def local(self, idx: np.ndarray) -> np.ndarray:
+        """Neurons idx (k,) in the wavefront's numbering (int64; -1 for a neuron off the compact map)."""
+        idx = as_idx(idx)
+        return idx if self.ids is None else self.g.local[idx].astype(I64)
+
     @property
     def frontier(self) -> np.ndarray:
         """The last wave's neurons (k,) int32 (a copy)."""
-        return self._queue[self._head:self._tail].copy()
+        return self._neurons(self._queue[self._head:self._tail]).astype(np.int32)
+
+    @property
+    def active(self) -> np.ndarray:
+        """The active neurons (m,) int64, in arrival order."""
+        return self._neurons(self._queue[:self._tail])
 
     @property
     def n_touched(self) -> int:
@@ -91,8 +126,11 @@ class Wavefront:
         or -1). With ``record``, one wave per kernel call, so that each wave lands in the trace."""
         if targets.size and (targets.min() < 0 or targets.max() >= self.g.n):
             raise ValueError("target neuron index out of range")  # the kernel does not check bounds
+        t_loc = self.local(targets)
+        # off the compact map a target is never active (no synapse, not a goal neuron): left out
+        t_loc = t_loc[t_loc >= 0] if self.ids is not None else t_loc
         k = compiled_kernels()
-        P = self.g.P
+        P = self._P
         step = -1 if max_new is None else int(max_new)
         if self.record and step != 0:
             step = 1
@@ -101,16 +139,17 @@ class Wavefront:
             w0 = self.w
             code, self._head, self._tail, self.w, self._next_seed, hit = k.spread(
                 P.indptr, P.indices, self.wave, self._queue, self._head, self._tail, self.w,
-                self._seed_idx, self._seed_w, self._next_seed, self._blocked, targets, limit, step)
+                self._seed_idx, self._seed_w, self._next_seed, self._blocked, self._ids, t_loc, limit, step)
+            hit = int(hit) if hit < 0 or self.ids is None else int(self.ids[hit])
             if not self.record:
-                return k.STATUS[code], int(hit)
+                return k.STATUS[code], hit
             if self.w > w0 and self._tail > self._head:
-                new = self._queue[self._head:self._tail].astype(I64)
+                new = self._neurons(self._queue[self._head:self._tail])
                 self.trace.append((self.w, new, self.beta(new)))
             done += self.w - w0
             # code 3: one wave ran and nothing stops the spreading: go on unless max_new ran
             if code != 3 or (max_new is not None and done >= max_new):
-                return k.STATUS[code], int(hit)
+                return k.STATUS[code], hit
 
     def advance(self) -> np.ndarray:
         """Compute wave w + 1 (unless exhausted); return its new neurons (k,) int32."""
@@ -131,11 +170,20 @@ class Wavefront:
     def run_all(self, max_hops: int) -> np.ndarray:
         """Spread until exhausted or wave ``max_hops``; return the active neurons, sorted (m,)."""
         self._spread(EMPTY, int(max_hops), None)
-        return np.sort(self._queue[:self._tail].astype(I64))
+        return self._neurons(np.sort(self._queue[:self._tail]))  # the numbering keeps the order
+
+    def wave_of(self, idx: int | np.ndarray) -> np.ndarray | int:
+        """The arrival waves of neurons idx (k,) int32, -1 inactive; an int for an int."""
+        if np.ndim(idx) == 0:
+            return int(self.wave_of(np.array([int(idx)]))[0])
+        loc = self.local(idx)
+        if self.ids is None:
+            return self.wave[loc]
+        return np.where(loc >= 0, self.wave[np.maximum(loc, 0)], -1).astype(np.int32)
 
     def beta(self, idx: np.ndarray) -> np.ndarray:
         """Latency-coded beta of neurons idx (k,): 1 - wave / (max_waves + 1), 0 if inactive."""
-        w = self.wave[idx]
+        w = self.wave_of(as_idx(idx))
         return np.where(w >= 0, 1.0 - w / (self.max_waves + 1.0), 0.0)
 
     def reset(self) -> None:

@@ -186,21 +186,44 @@ def test_compiled_plans_equal_the_numpy_reference(world, lam):
         assert len(reasons) >= 2, reasons  # F outvotes beta: some walks stop short of the goal
 
 
-def test_sliced_spreading_and_trace_equal_the_reference(world):
+@pytest.mark.parametrize("compact", [True, False])
+def test_sliced_spreading_and_trace_equal_the_reference(world, compact):
+    """On the compact map (the default) and on the whole map the waves and each wave's neurons are
+    the reference's; the two maps give the same arrival order."""
     m, g, S, G = world
+    assert g.nc < g.n  # the synthetic map has neurons without a synapse, as a learned one does
+    everyone = np.arange(g.n)
     for s, q in list(zip(S, G))[:10]:
         ref = RefWavefront(g, [q], [0], 400, g.n)
-        wf = Wavefront(g, np.array([q]), np.array([0]), 400, Scratch(g.n), record=True)
+        wf = Wavefront(g, np.array([q]), np.array([0]), 400, Scratch(g.n), record=True, compact=compact)
+        assert wf.compact == compact
         while True:  # the closed loop's slices: 3 waves per call
             st_ref = ref.run_until_any(np.array([s]), 3)
             st = wf.run_until_any(np.array([s]), 3)
-            assert st == st_ref and wf.w == ref.w and (wf.wave == ref.wave).all()
+            assert st == st_ref and wf.w == ref.w and (wf.wave_of(everyone) == ref.wave).all()
             if st[0] != "waiting":
                 break
         assert [(w, sorted(n.tolist())) for w, n, _ in wf.trace] == \
             [(w, sorted(n.tolist())) for w, n in ref.trace]
+        if compact:  # the compact map keeps the neurons' order: the arrival order is the whole map's
+            whole = Wavefront(g, np.array([q]), np.array([0]), 400, Scratch(g.n), record=True, compact=False)
+            assert whole.run_until_any(np.array([s])) == st
+            assert [(w, n.tolist(), b.tolist()) for w, n, b in whole.trace] == \
+                [(w, n.tolist(), b.tolist()) for w, n, b in wf.trace]
+            whole.reset()
         wf.reset()
         assert (wf.wave == -1).all()
+
+
+def test_a_goal_neuron_without_synapses_spreads_on_the_whole_map(world):
+    """A goal group with a neuron that has no synapse cannot live on the compact map: the
+    wavefront runs on the whole map then, with the same answer for the neurons it shares."""
+    m, g, S, G = world
+    lonely = int(np.setdiff1d(np.arange(g.n), g.nodes)[0])
+    wf = Wavefront(g, np.array([G[0], lonely]), np.array([0, 5]), 400, Scratch(g.n))
+    assert not wf.compact
+    assert wf.run_until(lonely) == "reached" and wf.wave_of(lonely) == 5
+    wf.reset()
 
 
 def test_indices_are_checked_before_the_kernel_runs(world):

@@ -133,11 +133,14 @@ def test_compiled_default_mode_equals_the_numpy_reference_on_the_learned_map(lea
     reference), on the start images and goal images ReachPlanner makes on a learned map (the
     configured goal image and the widened one it re-plans with after no path)."""
     from test_planning_kernels import ref_plan
-    from reach.shared.planning import Scratch, StartImage, plan_default
+    from reach.shared.planning import Scratch, StartImage, plan_default, plan_weighted
     rp, conf = learned.rp, learned.cfg.plan
     wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
         conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
+    from reach.shared.planning import PlanGraph
     scratch, moved = Scratch(rp.graph.n), 0
+    whole = PlanGraph(rp.model.B, compact=False)
+    assert rp.graph.nc == rp.model.connected.size < whole.nc == rp.graph.n
     for s0, g1, g2, s1 in learned.pairs:
         for q, target in ((learned.qs[s0], g1), (learned.qs[s1], g2)):
             starts = rp.start_group(q, None, conf.start_group * conf.start_fallback)
@@ -146,6 +149,14 @@ def test_compiled_default_mode_equals_the_numpy_reference_on_the_learned_map(lea
                 r = plan_default(rp.graph, StartImage.of(starts), goal, c, scratch)
                 path, reason, waves, touched = ref_plan(rp.graph, starts, goal, c)
                 assert (r.neurons.tolist(), r.reason, r.waves, r.touched) == (list(path), reason, waves, touched)
+                # the compact map (the planner's) and the whole map plan the same, neuron for neuron
+                w = plan_default(whole, StartImage.of(starts), goal, c, scratch)
+                assert (w.neurons.tolist(), w.reason, w.waves, w.touched) == (r.neurons.tolist(), r.reason, r.waves,
+                                                                              r.touched)
+                wc, ww = (plan_weighted(gr, StartImage.of(starts), goal, c, scratch, record=True) for gr in (rp.graph, whole))
+                assert (wc.neurons.tolist(), wc.reason, wc.waves, wc.touched) == (ww.neurons.tolist(), ww.reason,
+                                                                                  ww.waves, ww.touched)
+                assert all(np.array_equal(a, b) for x, y in zip(wc.beta_trace, ww.beta_trace) for a, b in zip(x[1:], y[1:]))
                 moved += r.steps > 0
     assert moved >= len(learned.pairs)  # plans that move: the walks are compared, not only the waves
     assert scratch.clean

@@ -44,11 +44,13 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam
     reason).
     """
     k = compiled_kernels()
-    B = g.B
+    # on the wavefront's map (the compact one: its numbering keeps the neurons' order, so the
+    # successors come in the same order and ties break the same way)
+    B = g.cB if wf.compact else g.B
     buf = np.empty(max_steps + 2, I64)
-    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, scratch.fired, goals_sorted, int(start),
-                     float(lam), wf.max_waves + 1.0, int(max_steps), buf)
-    return buf[:n], k.REASON[code]
+    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, wf.local(goals_sorted),
+                     int(wf.local(start)[0]), float(lam), wf.max_waves + 1.0, int(max_steps), buf)
+    return (buf[:n] if wf.ids is None else wf.ids[buf[:n]]), k.REASON[code]
 
 
 def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage, conf: PlanConf,
@@ -112,7 +114,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
             status, r0 = wf.run_until_any(primary)
             if status == "no_path" and starts.size > primary.size:
                 # the wavefront is complete: take the most preferred candidate it reached
-                act = np.flatnonzero(wf.wave[starts] >= 0)
+                act = np.flatnonzero(wf.wave_of(starts) >= 0)
                 if act.size:
                     status, r0 = "reached", int(starts[act[0]])
             r0 = int(starts[0]) if r0 < 0 else r0
@@ -120,7 +122,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
         if status != "reached":
             path, reason = [r0], status
         else:
-            cap = max(int(conf.max_step), int(wf.wave[r0]) + 1)  # binds only if F can outvote beta
+            cap = max(int(conf.max_step), wf.wave_of(r0) + 1)  # binds only if F can outvote beta
             path, reason = _walk(g, r0, wf, goals_sorted, conf.lam, cap, scratch)
         waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
     finally:

@@ -34,6 +34,7 @@ from reach.shared.planning.sparse import I64
 from reach.shared.planning.wavefront import check_goal
 
 _NONE_BLOCKED = np.zeros(0, bool)
+_NO_IDS = np.zeros(0, I64)
 
 
 def _kernels():
@@ -68,44 +69,66 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
     inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
     blocked = _NONE_BLOCKED if goal.inhibited is None else np.ascontiguousarray(goal.inhibited, bool)
+    # on the compact map (PlanGraph.nodes) when every goal neuron has a synapse, as the wavefront
+    # does: the same arrivals in the same order (the nodes keep the neurons' order); a start neuron
+    # off it has no synapse and is never reached
+    loc = g.local[goal.neurons]
+    compact = bool((loc >= 0).all())
+    if compact:
+        sc, P, ids = scratch.on_nodes(g.nc), g.cP, g.nodes
+        goal_idx, s_loc = loc.astype(I64), g.local[starts].astype(I64)
+        ids_blocked = _NO_IDS if goal.inhibited is None else ids  # the kernel reads blocked[ids[c]]
+    else:
+        sc, P, ids, goal_idx, s_loc, ids_blocked = scratch, g.P, None, goal.neurons, starts, _NO_IDS
     primary = starts[:max(1, int(conf.start_group))]
-    dist, via, mark = scratch.dist, scratch.via, scratch.fired  # fired: the start image's mark here
+    p_loc = s_loc[:primary.size]
+    p_loc = p_loc[p_loc >= 0]
+    dist, via, mark = sc.dist, sc.via, sc.fired  # fired: the start image's mark here
     order = np.argsort(goal.seed_waves, kind="stable")
-    seed_idx = goal.neurons[order].astype(I64)
+    seed_idx = goal_idx[order].astype(I64)
     seed_tick = goal.seed_waves[order].astype(I64) * T
-    P = g.P
     t1 = time.perf_counter()
-    mark[primary] = True
+    mark[p_loc] = True
     nt = 0
+
+    def neuron(i: int) -> int:
+        return int(i) if ids is None or i < 0 else int(ids[i])
+
+    def arrival(i: np.ndarray) -> np.ndarray:  # dist of start neurons i (their local index), inf off the map
+        return np.where(i >= 0, dist[np.maximum(i, 0)], np.inf)
+
     try:
-        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, scratch.queue, seed_idx, seed_tick,
-                                 blocked, mark, limit, float(T), kappa * T, inv)
+        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, sc.queue, seed_idx, seed_tick,
+                                 blocked, ids_blocked if ids is not None else _NO_IDS, mark, limit, float(T),
+                                 kappa * T, inv)
         status = k.STATUS[code]
-        r0 = int(hit)
+        r0 = neuron(hit)
         if status != "reached":
-            reached = np.flatnonzero(np.isfinite(dist[starts]))
+            reached = np.flatnonzero(np.isfinite(arrival(s_loc)))
             if reached.size:
                 status, r0 = "reached", int(starts[reached[0]])
         r0 = int(starts[0]) if r0 < 0 else r0
+        r_loc = int(g.local[r0]) if ids is not None else r0
         t2 = time.perf_counter()
         if status == "reached":
             buf = np.empty(nt + 1, I64)
-            n = k.walk(via, r0, buf)
-            path, reason = buf[:n], "goal"
+            n = k.walk(via, r_loc, buf)
+            path, reason = (buf[:n] if ids is None else ids[buf[:n]]), "goal"
         else:
             path, reason = np.array([r0], I64), status
         trace = []
         if record and nt:
-            idx = scratch.queue[:nt].astype(I64)
-            trace = [(0, idx, 1.0 - dist[idx] / limit)]
-        t_start = float(dist[r0]) / T if np.isfinite(dist[r0]) else -1.0
+            idx = sc.queue[:nt].astype(I64)
+            trace = [(0, idx if ids is None else ids[idx], 1.0 - dist[idx] / limit)]
+        t_r0 = float(arrival(np.array([r_loc]))[0])
+        t_start = t_r0 / T if np.isfinite(t_r0) else -1.0
     except BaseException:  # spread may have written dist / via before it failed: clean all of it
         dist.fill(np.inf)
         via.fill(-1)
         raise
     finally:
-        mark[primary] = False
-        k.clear(dist, via, scratch.queue, nt)
+        mark[p_loc] = False
+        k.clear(dist, via, sc.queue, nt)
     t3 = time.perf_counter()
     waves = int(np.ceil(t_start)) + 1 if t_start >= 0 else 0
     moved = len(path) > 1
