@@ -48,9 +48,8 @@ from reach.shared.planning import (GoalImage, PlanGraph, Scratch, ScratchPool, S
                                    plan_default, plan_faithful, plan_weighted)
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plan_scaling.png"
-COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "core whole-map med",
-           "compact / whole map", "floor med", "ratio", "whole med", "whole p99", "whole whole-map med", "weighted med",
-           "weighted p99", "faithful med", "graph+scratch MiB", "RSS GiB")
+COLUMNS = ("map", "N", "synapses", "plans", "touched", "waves", "core med", "core p99", "floor med", "ratio",
+           "whole med", "whole p99", "weighted med", "weighted p99", "faithful med", "graph+scratch MiB", "RSS GiB")
 
 
 def best(fn, reps: int) -> float:
@@ -119,42 +118,55 @@ def plot_scaling(rows: list[dict], path: Path) -> None:
 
 
 def core_rows(g: PlanGraph, work: list[tuple[StartImage, GoalImage]], conf: PlanConf, reps: int) -> dict:
-    """Core vs floor over the plans ``work`` (start image, goal image)."""
+    """Core vs floor over the plans ``work`` (start image, goal image), and the compact map vs
+    the whole map (PlanGraph(B, compact=False): the planners as they ran before the compact map,
+    the baseline of the same run): best of ``reps`` per plan, the two maps in turns (which goes
+    first alternates per plan), then each plan once in order on each map (a planner serving a
+    stream of different goals: the cache holds the previous plan's part of the map, not this
+    one's). The floor runs last, since its (N,) arrays flush the cache."""
     scratch = Scratch(g.n)
+    gw = PlanGraph(g.B, compact=False)
     P64 = g.P.astype(np.float64)
     indeg = np.diff(g.P.indptr)
-    core, floor, ratio, touched, waves, reached, syn = [], [], [], [], [], 0, []
-    for s, gl in work:
+    core, core_w, touched, waves, results, syn = [], [], [], [], [], []
+    for k, (s, gl) in enumerate(work):
+        t = {}
+        for gr in ((g, gw) if k % 2 == 0 else (gw, g)):
+            plan_default(gr, s, gl, conf, scratch)
+            t[gr is g] = best(lambda: plan_default(gr, s, gl, conf, scratch), reps)
+        core.append(t[True])
+        core_w.append(t[False])
         r = plan_default(g, s, gl, conf, scratch)
-        c = best(lambda: plan_default(g, s, gl, conf, scratch), reps)
-        core.append(c)
+        results.append(r)
         syn.append(scanned_synapses(g, s, gl, conf, scratch, indeg))
         touched.append(r.touched)
         waves.append(r.waves)
-        reached += r.reason == "goal"
+    once = {}
+    for gr in (g, gw):
+        once[gr is g] = np.array([best(lambda: plan_default(gr, s, gl, conf, scratch), 1) for s, gl in work])
+    del gw
+    floor, ratio = [], []
+    for (s, gl), r, c in zip(work, results, core):
         if r.reason == "goal":
             f = best(lambda: floor_search(P64, gl, r.waves - 1), reps)
             floor.append(f)
             ratio.append(c / f)
-    # the baseline of the same run: the same plans on the whole map (PlanGraph(compact=False): the
-    # planners as they ran before the compact map)
-    gw = PlanGraph(g.B, compact=False)
-    whole_map = np.array([best(lambda: plan_default(gw, s, gl, conf, scratch), reps) for s, gl in work])
-    del gw
-    core = np.array(core)
-    print(f"  core on the whole map (the baseline), best of {reps}: median {1e3 * np.median(whole_map):.3f} ms, p99 "
-          f"{1e3 * np.percentile(whole_map, 99):.3f} ms; compact / whole map per plan: median "
-          f"{np.median(core / whole_map):.2f}")
+    core, core_w = np.array(core), np.array(core_w)
+    reached = sum(r.reason == "goal" for r in results)
     print(f"  core (spreading + walk), best of {reps}: median {1e3 * np.median(core):.3f} ms, p99 "
           f"{1e3 * np.percentile(core, 99):.3f} ms; reached {reached}/{len(work)}; touched median "
           f"{np.median(touched):.0f}, waves median {np.median(waves):.0f}")
+    print(f"  the same on the whole map (the baseline): median {1e3 * np.median(core_w):.3f} ms; compact / whole "
+          f"per plan: median {np.median(core / core_w):.2f}; each plan once: compact {1e3 * np.median(once[True]):.3f}"
+          f", whole map {1e3 * np.median(once[False]):.3f} ms median (ratio {np.median(once[True] / once[False]):.2f})")
     print(f"  floor (csgraph BFS from the goal group, limit = the start's wave), best of {reps}: median "
           f"{1e3 * np.median(floor):.3f} ms; ratio core / floor per plan: median {np.median(ratio):.2f} "
           f"(p90 {np.percentile(ratio, 90):.2f})")
     return {"N": g.n, "synapses": g.B.nnz, "plans": len(work), "touched": np.median(touched), "points": (syn, core),
             "waves": np.median(waves), "core med": np.median(core), "core p99": np.percentile(core, 99),
-            "floor med": np.median(floor), "ratio": np.median(ratio), "core whole-map med": np.median(whole_map),
-            "compact / whole map": np.median(core / whole_map)}
+            "floor med": np.median(floor), "ratio": np.median(ratio),
+            "compact": (np.median(core), np.median(core_w), np.median(core / core_w), np.median(once[True]),
+                        np.median(once[False]), np.median(once[True] / once[False]))}
 
 
 def concurrency(plan_one, n_items: int, threads: int) -> tuple[float, bool]:
@@ -204,15 +216,20 @@ def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: i
     for k in range(min(10, len(G))):  # warm-up: torch, caches, the compiled kernels
         rp.plan(conf, target=G[k], start_joints=Q[k])
     row = core_rows(rp.graph, work, conf, reps)
-    whole = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
+    # the whole plan on the compact map and (the baseline) on the whole map, in turns per goal
+    g_compact, g_whole = rp.graph, PlanGraph(m.B, compact=False)
+    whole, whole0 = [], []
+    for k, (t, q) in enumerate(zip(G, Q)):
+        for gr in ((g_compact, g_whole) if k % 2 == 0 else (g_whole, g_compact)):
+            rp.graph = gr
+            (whole if gr is g_compact else whole0).append(best(lambda: rp.plan(conf, target=t, start_joints=q), reps))
+    rp.graph = g_compact
+    del g_whole
+    whole, whole0 = np.array(whole), np.array(whole0)
     print(f"  whole ReachPlanner.plan, best of {reps}: median {1e3 * np.median(whole):.3f} ms, p99 "
-          f"{1e3 * np.percentile(whole, 99):.3f} ms")
-    g0, rp.graph = rp.graph, PlanGraph(m.B, compact=False)  # the baseline: the planner on the whole map
-    whole0 = np.array([best(lambda: rp.plan(conf, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
-    rp.graph = g0
-    print(f"  whole ReachPlanner.plan on the whole map (the baseline), best of {reps}: median "
+          f"{1e3 * np.percentile(whole, 99):.3f} ms; on the whole map (the baseline): median "
           f"{1e3 * np.median(whole0):.3f} ms, p99 {1e3 * np.percentile(whole0, 99):.3f} ms")
-    row["whole whole-map med"] = np.median(whole0)
+    row["whole whole-map"] = (np.median(whole), np.median(whole0))
     cw = dataclasses.replace(conf, mode="weighted")  # issue 11's spreading must meet the same budget
     tw = np.array([best(lambda: rp.plan(cw, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
     print(f"  weighted, whole plan, best of {reps}: median {1e3 * np.median(tw):.3f} ms, p99 "
@@ -273,7 +290,7 @@ def cell(c: str, v) -> str:
         return str(v)
     if c in ("N", "synapses", "plans", "touched", "waves"):
         return f"{int(v):,}"
-    if c in ("ratio", "compact / whole map"):
+    if c == "ratio":
         return f"{v:.2f}"
     if c == "graph+scratch MiB":
         return f"{v / 2**20:.0f}"
@@ -309,6 +326,14 @@ def main() -> None:
     if not rows:
         raise SystemExit("nothing to measure: give --model and/or --sizes")
     body = table(COLUMNS, [[cell(c, r.get(c)) for c in COLUMNS] for r in rows])
+    body += "\n\n" + table(("map", f"core, best of {a.reps}: compact / whole map, ms", "ratio (median per plan)",
+                            "core, each plan once: compact / whole map, ms", "ratio",
+                            f"whole plan, best of {a.reps}: compact / whole map, ms"),
+                           [[r["map"], f"{1e3 * r['compact'][0]:.3f} / {1e3 * r['compact'][1]:.3f}",
+                             f"{r['compact'][2]:.2f}", f"{1e3 * r['compact'][3]:.3f} / {1e3 * r['compact'][4]:.3f}",
+                             f"{r['compact'][5]:.2f}",
+                             (f"{1e3 * r['whole whole-map'][0]:.3f} / {1e3 * r['whole whole-map'][1]:.3f}"
+                              if "whole whole-map" in r else "-")] for r in rows])
     body += "\n\n" + table(("map", f"{a.threads} threads / 1, throughput", "cores the process got (CPU / wall)",
                             "answers identical to serial"),
                            [[mp, f"{x:.2f}", f"{c:.2f}", "yes" if same else "NO"] for mp, x, same, c in conc])
@@ -317,14 +342,15 @@ def main() -> None:
     write_section("plan_core", body, dict(title="plan_core (issue 14: core vs a compiled BFS, whole plan, faithful, "
                                                 "concurrency)", note=(
         "ms, wall-clock. core = plan_default (spreading + walk), best of --reps per plan, median / p99 over the "
-        "plans, on the compact map (PlanGraph.nodes: the neurons with a synapse); core whole-map = the same "
-        "plans on the whole map (PlanGraph(B, compact=False), the planner before the compact map: the baseline of "
-        "the same run), and compact / whole map their ratio per plan, median; floor = scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's "
-        "wave), the compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, "
-        "median; whole = ReachPlanner.plan (start and goal images, spreading, walk, decode, time law), whole "
-        "whole-map the same on the whole map; weighted = "
-        "the same whole plan in weighted mode (plan.facility 1); faithful = "
-        f"explicit K=1, median (whole plan on a model, core on a synthetic map). Per plan, core latency against "
+        "plans, on the compact map (PlanGraph.nodes: the neurons with a synapse); floor = "
+        "scipy.sparse.csgraph.dijkstra(B.T, goal group, unweighted, min_only, limit = the start's wave), the "
+        "compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, median; whole = "
+        "ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); weighted = the same whole "
+        "plan in weighted mode (plan.facility 1); faithful = explicit K=1, median (whole plan on a model, core on a "
+        "synthetic map). Second table, the baseline of the same run: the same plans on the whole map "
+        "(PlanGraph(B, compact=False), the planners before the compact map), measured in turns with the compact "
+        "map (best of --reps per plan, and each plan once in order: a planner serving different goals, whose cache "
+        "holds the previous plan's part of the map). Per plan, core latency against "
         f"the synapses the spreading scanned, log-log: [figures/plan_scaling.png](figures/plan_scaling.png). {note}.")))
 
 
