@@ -1,7 +1,7 @@
 """Planning (paper V-D): spreading activation and the competition on the bundle map B.
 
 One concept per module:
-  graph.py        PlanGraph: B and its transpose, prepared once, read-only
+  graph.py        PlanGraph: B and its transpose, and both on the compact map, prepared once, read-only
   scratch.py      Scratch, ScratchPool: the per-plan arrays (one per concurrent plan)
   eq3.py          eq. 3's explicit and semi-implicit steps
   wavefront.py    the latency-coded wavefront (default mode's spreading)
@@ -15,6 +15,7 @@ One concept per module:
   loop.py         ClosedLoop: default mode one step at a time (properties 3 and 4)
   goals.py        goal groups of a learned model (image of completion)
   time_law.py     smoothing and the minimum-jerk time law of a joint path
+  time_law_kernels.py  its compiled kernels (bit-identical to the numpy code they replaced)
   reach_planner.py  ReachPlanner: a learned model's reaches end to end
   closed_loop.py  ClosedLoopReacher: the closed loop with a body
 """
