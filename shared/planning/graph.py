@@ -28,7 +28,8 @@ class PlanGraph:
     n: N. max_weight: the largest F[r, n] (0.0 for an empty map).
     nodes: (nc,) int64, the neurons with a synapse, sorted; local: (N,) int32, each neuron's
     position in nodes (-1: none); cB, cP: B and P on the nodes alone (nc x nc, indices local),
-    where the compiled spreading and walk run.
+    where the compiled spreading and walk run. compact: False when built without it (nodes are
+    every neuron, cB and cP are B and P, the planners run on the whole map).
     """
 
     def __init__(self, B: sp.spmatrix | sp.sparray, compact: bool = True) -> None:
@@ -53,14 +54,16 @@ class PlanGraph:
         # are connected), 1.0 -> 0.6 ms per spreading on the eight-start model (docs/measurements/
         # planning.md). The order of the nodes is the neurons', so every row keeps its synapses'
         # order, and ties are broken as on the whole map: plans are the same to the neuron.
-        # compact=False: every neuron is a node (the planners then run on the whole map, as before
-        # the compact map; tests and benchmarks compare the two)
+        # compact=False: no compact map (every neuron a node, cB, cP are B, P), and the planners run
+        # on the whole map as before it (tests and benchmarks compare the two)
+        self.compact = bool(compact)
         self.nodes = (np.flatnonzero((np.diff(B.indptr) > 0) | (np.diff(self.P.indptr) > 0)).astype(np.int64)
                       if compact else np.arange(self.n, dtype=np.int64))
         self.nc = int(self.nodes.size)
         self.local = np.full(self.n, -1, np.int32)  # neuron -> node, -1: no synapse
         self.local[self.nodes] = np.arange(self.nc, dtype=np.int32)
-        self.cB, self.cP = _on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local)
+        self.cB, self.cP = ((_on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local))
+                            if compact else (B, self.P))
 
     def successors(self, r: int) -> tuple[np.ndarray, np.ndarray]:
         """(n (k,) int32, F[r, n] (k,) float32): the successors of neuron r (row r of B)."""

@@ -16,7 +16,7 @@ VEL = np.ascontiguousarray(arm.VEL_LIMITS[:arm.N_ACTIVE], np.float64)
 FINE = 400  # samples of the trial duration that measures the peak joint speeds
 
 _profiles: dict[int, np.ndarray] = {}  # n -> s(tau) at n samples (a plan's durations repeat)
-_weights: dict[float, np.ndarray] = {}  # sigma -> the Gaussian's weights
+_weights: dict[tuple[float, float], np.ndarray] = {}  # (sigma, truncate) -> the Gaussian's weights
 
 
 def _kernels():
@@ -39,13 +39,25 @@ def profile(n: int) -> np.ndarray:
 def gaussian_weights(sigma: float, truncate: float = 4.0) -> np.ndarray:
     """(2 r + 1,) scipy.ndimage.gaussian_filter1d's weights for sigma (neurons), r = int(truncate
     sigma + 0.5), by scipy's own arithmetic (its _gaussian_kernel1d), reversed as it correlates."""
-    w = _weights.get(sigma)
+    key = (float(sigma), float(truncate))
+    w = _weights.get(key)
     if w is None:
+        if len(_weights) > 64:
+            _weights.clear()
         r = int(truncate * float(sigma) + 0.5)
         x = np.arange(-r, r + 1)
         phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
-        w = _weights[sigma] = np.ascontiguousarray((phi / phi.sum())[::-1])
+        w = _weights[key] = np.ascontiguousarray((phi / phi.sum())[::-1])
     return w
+
+
+def _path(q: np.ndarray, columns: int | None, name: str) -> np.ndarray:
+    """q as a C-contiguous float64 (L >= 1, columns) array, else ValueError naming it (the kernels
+    do not check bounds)."""
+    q = np.ascontiguousarray(q, np.float64)
+    if q.ndim != 2 or len(q) < 1 or (columns is not None and q.shape[1] != columns):
+        raise ValueError(f"{name} must be (L >= 1, {columns or 'K'}), got shape {q.shape}")
+    return q
 
 
 def smooth_path(q: np.ndarray, sigma: float) -> np.ndarray:
@@ -54,7 +66,7 @@ def smooth_path(q: np.ndarray, sigma: float) -> np.ndarray:
     along the path (compiled: time_law_kernels.smooth)."""
     if len(q) < 3 or sigma <= 0:
         return q
-    q = np.ascontiguousarray(q, np.float64)
+    q = _path(q, None, "q")
     out = np.empty_like(q)
     _kernels().smooth(q, gaussian_weights(float(sigma)), out)
     return out
@@ -69,20 +81,27 @@ def time_law(q: np.ndarray, dt: float, min_duration: float, vel_margin: float = 
     (measured at a trial duration of 1 s on FINE samples, then scaled: speed goes as 1 / T).
     Compiled: time_law_kernels.duration and .commands.
     """
-    q = np.ascontiguousarray(q, np.float64)
+    q = _path(q, VEL.size, "q")
+    if not (np.isfinite(dt) and dt > 0 and np.isfinite(min_duration) and min_duration >= 0
+            and np.isfinite(vel_margin) and vel_margin > 0):
+        raise ValueError(f"time law: dt ({dt}) and vel_margin ({vel_margin}) must be finite and > 0, "
+                         f"min_duration ({min_duration}) finite and >= 0")
+    if not np.isfinite(q).all():
+        raise ValueError("time law: the joint path has a non-finite position")
     if len(q) == 1:
         q = np.vstack([q, q])
     s_knots = np.empty(len(q))
     k = _kernels()
-    n = k.duration(q, s_knots, profile(FINE + 1), float(dt), float(min_duration),
-                                  float(vel_margin), VEL)
+    n = k.duration(q, s_knots, profile(FINE + 1), float(dt), float(min_duration), float(vel_margin), VEL)
+    if n < 2:  # the kernel's duration over int64 (a margin or dt that makes it astronomically long)
+        raise ValueError(f"time law: the duration at dt {dt} and vel_margin {vel_margin} is beyond any sample count")
     return k.commands(q, s_knots, profile(n), float(dt))
 
 
 def along_path(u: np.ndarray, path: np.ndarray) -> np.ndarray:
     """(T, K): each column of path (L, K) at the fractional path indices u (T,) (np.interp on
     0..L-1, compiled)."""
-    path = np.ascontiguousarray(path, np.float64)
+    path = _path(path, None, "path")
     out = np.empty((len(u), path.shape[1]))
     _kernels().along(np.ascontiguousarray(u, np.float64), path, out)
     return out

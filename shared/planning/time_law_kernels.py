@@ -75,6 +75,8 @@ def _interp_index(x, xp):
 def interp(x, xp, fp):
     """np.interp(x, xp, fp) for one x: numpy's formula, fp[j] where x equals xp[j], else the slope
     (fp[j+1] - fp[j]) / (xp[j+1] - xp[j]) times (x - xp[j]) plus fp[j] (from j + 1 where that is nan)."""
+    if np.isnan(x):
+        return x  # numpy's answer for a nan position
     n = xp.size
     j = _interp_index(x, xp)
     if j < 0:
@@ -115,7 +117,8 @@ def _index(L):
 def duration(q, s_knots, prof_fine, dt, min_duration, vel_margin, vel):
     """The time law's sample count n for a path q (L >= 2, J): the shortest multiple of dt >=
     min_duration that keeps every joint under vel_margin x vel (J,) rad/s, measured on the profile
-    prof_fine (fine + 1,) at a trial duration of 1 s (speed goes as 1 / T). Writes the arc-length
+    prof_fine (fine + 1,) at a trial duration of 1 s (speed goes as 1 / T); -1 when that duration
+    is not finite or beyond 2^40 samples. Writes the arc-length
     knots s_knots (L,) (cumulative Euclidean segment lengths, numpy's order of sums)."""
     L, J = q.shape
     s_knots[0] = 0.0
@@ -136,6 +139,8 @@ def duration(q, s_knots, prof_fine, dt, min_duration, vel_margin, vel):
             peak = max(peak, abs(qf[i + 1, j] - qf[i, j]))
         T = max(T, peak * fine / 1.0 / (vel_margin * vel[j]))
     T = max(min_duration, T * 1.0)
+    if not T / dt < 2.0 ** 40:  # nan, inf or beyond any sample count: math.ceil's int would be undefined
+        return -1
     T = math.ceil(T / dt - 1e-9) * dt
     return max(int(math.ceil(T / dt - 1e-9)), 1) + 1
 

@@ -71,7 +71,7 @@ class Wavefront:
         check_goal(g.n, idx, seeds, blocked)
         order = np.argsort(seeds, kind="stable")
         loc = g.local[idx]
-        self.compact = bool(compact and (loc >= 0).all())
+        self.compact = bool(compact and g.compact and (loc >= 0).all())
         if self.compact:
             sc, self._P, self.ids = scratch.on_nodes(g.nc), g.cP, g.nodes
             self._seed_idx = loc[order].astype(I64)

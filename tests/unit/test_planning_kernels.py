@@ -215,6 +215,34 @@ def test_sliced_spreading_and_trace_equal_the_reference(world, compact):
         assert (wf.wave == -1).all()
 
 
+def test_compact_and_whole_map_plan_the_same_with_and_without_lonely_goal_neurons(world):
+    """plan_default and plan_weighted on the compact map (PlanGraph's default) and on the whole map
+    (PlanGraph(B, compact=False): the code before the compact map): the same paths, reasons, waves
+    and touched counts, also for goal groups with a neuron without synapses (which fall back to the
+    whole map) and with inhibited neurons."""
+    from reach.shared.planning import plan_weighted
+    m, g, S, G = world
+    whole = PlanGraph(m.B, compact=False)
+    assert not whole.compact and whole.cP is whole.P
+    lonely = np.setdiff1d(np.arange(g.n), g.nodes)[:3]
+    rng = np.random.default_rng(5)
+    blocked = rng.random(g.n) < 0.02
+    conf = dataclasses.replace(PlanConf(), facility=1.0)
+    scratch = Scratch(g.n)
+    moved = 0
+    for k, (s, q) in enumerate(list(zip(S, G))[:20]):
+        idx = np.array([q]) if k % 3 else np.concatenate([[q], lonely])
+        goal = GoalImage.seeded(idx, np.arange(idx.size), inhibited=blocked if k % 4 == 1 else None)
+        for plan in (plan_default, plan_weighted):
+            a = plan(g, StartImage.of([s]), goal, conf, scratch, record=True)
+            b = plan(whole, StartImage.of([s]), goal, conf, scratch, record=True)
+            assert (a.neurons.tolist(), a.reason, a.waves, a.touched) == (b.neurons.tolist(), b.reason, b.waves,
+                                                                          b.touched), (k, plan.__name__)
+            assert [(w, n.tolist()) for w, n, _ in a.beta_trace] == [(w, n.tolist()) for w, n, _ in b.beta_trace]
+            moved += a.steps > 0
+    assert moved >= 10 and scratch.clean
+
+
 def test_a_goal_neuron_without_synapses_spreads_on_the_whole_map(world):
     """A goal group with a neuron that has no synapse cannot live on the compact map: the
     wavefront runs on the whole map then, with the same answer for the neurons it shares."""

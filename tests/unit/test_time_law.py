@@ -96,3 +96,28 @@ def test_time_law_keeps_under_the_velocity_limits_and_ends_at_rest():
         assert (np.abs(qd) <= VEL).all()
         assert not qd[0].any() and not qd[-1].any()
         assert np.array_equal(cmd[0, :5], q[0]) and np.allclose(cmd[-1, :5], q[-1], atol=1e-12)
+
+
+def test_bad_input_is_refused_by_name_not_read_out_of_bounds():
+    """The kernels check no bounds: the wrappers refuse what the numpy code refused (an empty path,
+    the wrong number of joints, non-finite times) with a ValueError naming it."""
+    q = np.zeros((4, 5))
+    q[-1] += 0.2
+    for bad in (np.zeros((0, 5)), np.zeros((4, 6)), np.zeros(5)):
+        with pytest.raises(ValueError, match="q must be"):
+            T.time_law(bad, 0.05, 1.0)
+    for dt, md, vm in ((0.0, 1.0, 0.9), (np.nan, 1.0, 0.9), (0.05, np.inf, 0.9), (0.05, -1.0, 0.9), (0.05, 1.0, 0.0)):
+        with pytest.raises(ValueError, match="time law"):
+            T.time_law(q, dt, md, vm)
+    with pytest.raises(ValueError, match="beyond any sample count"):
+        T.time_law(q, 0.05, 1.0, 1e-20)
+    with pytest.raises(ValueError, match="non-finite"):
+        T.time_law(np.vstack([q, [np.inf] * 5]), 0.05, 1.0)
+    with pytest.raises(ValueError, match="path must be"):
+        T.along_path(np.zeros(3), np.zeros((0, 3)))
+    # a nan position along the path is numpy's nan, not a neighbour's value
+    hand = np.array([[0.0, 1, 2], [0.0, 1, 2], [1, 2, 3]])
+    assert np.isnan(T.along_path(np.array([np.nan, 0.5]), hand)[0]).all()
+    assert np.array_equal(T.along_path(np.array([0.5]), hand), [[0.0, 1, 2]])
+    # the weights' cache tells the truncation apart
+    assert T.gaussian_weights(2.0, 3.0).size == 13 and T.gaussian_weights(2.0).size == 17

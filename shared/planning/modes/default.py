@@ -30,7 +30,7 @@ from reach.shared.planning.wavefront import Wavefront, compiled_kernels
 
 
 def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam: float,
-          max_steps: int, scratch: Scratch) -> tuple[np.ndarray, Reason]:
+          max_steps: int) -> tuple[np.ndarray, Reason]:
     """Alg. 2's competition from start on the wavefront's latency code, until a local source
     (compiled: kernels.walk).
 
@@ -123,7 +123,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
             path, reason = [r0], status
         else:
             cap = max(int(conf.max_step), wf.wave_of(r0) + 1)  # binds only if F can outvote beta
-            path, reason = _walk(g, r0, wf, goals_sorted, conf.lam, cap, scratch)
+            path, reason = _walk(g, r0, wf, goals_sorted, conf.lam, cap)
         waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
     finally:
         wf.reset()

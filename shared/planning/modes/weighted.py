@@ -73,7 +73,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     # does: the same arrivals in the same order (the nodes keep the neurons' order); a start neuron
     # off it has no synapse and is never reached
     loc = g.local[goal.neurons]
-    compact = bool((loc >= 0).all())
+    compact = bool(g.compact and (loc >= 0).all())
     if compact:
         sc, P, ids = scratch.on_nodes(g.nc), g.cP, g.nodes
         goal_idx, s_loc = loc.astype(I64), g.local[starts].astype(I64)
