@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # conftest.free_port
 from results import table, write_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,11 +75,9 @@ def serve(rrd: Path, port: int, log: Path, via: str = "http") -> tuple[subproces
     out = open(log, "w")
     if via == "grpc":
         from urllib.parse import quote
-        import socket
+        from conftest import free_port
         from reach.services.common import viz
-        with socket.socket() as sk:
-            sk.bind(("127.0.0.1", 0))
-            grpc = sk.getsockname()[1]
+        grpc = free_port()
         cmd = [viz.rerun_binary() or "rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port),
                "--port", str(grpc), str(rrd)]
         out.write(f"web viewer at http://127.0.0.1:{port}?url={quote(f'rerun+http://127.0.0.1:{grpc}/proxy', safe='')}\n")

@@ -14,8 +14,12 @@ changes (online learning).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
+
+from reach.shared.planning.scratch import Scratch
 
 
 class PlanGraph:
@@ -65,10 +69,57 @@ class PlanGraph:
         self.cB, self.cP = ((_on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local))
                             if compact else (B, self.P))
 
+    def numbering(self, goal: np.ndarray, compact: bool = True) -> "Numbering":
+        """The map a plan from the goal neurons ``goal`` (k,) runs on: the compact one when this
+        graph has it, ``compact`` and every goal neuron has a synapse (a goal neuron off it would be
+        lost), else the whole map."""
+        if compact and self.compact and (self.local[goal] >= 0).all():
+            return Numbering(self, self.nodes, self.cB, self.cP)
+        return Numbering(self, None, self.B, self.P)
+
     def successors(self, r: int) -> tuple[np.ndarray, np.ndarray]:
         """(n (k,) int32, F[r, n] (k,) float32): the successors of neuron r (row r of B)."""
         lo, hi = self.B.indptr[r], self.B.indptr[r + 1]
         return self.B.indices[lo:hi], self.B.data[lo:hi]
+
+
+@dataclass(frozen=True, eq=False)
+class Numbering:
+    """Where a plan's compiled kernels run, and the translation of neuron indices in and out.
+
+    ids: (nc,) int64, the neuron at each position (PlanGraph.nodes), or None on the whole map
+    (positions are neurons); B, P: the CSR matrices in that numbering.
+    """
+
+    g: PlanGraph
+    ids: np.ndarray | None
+    B: sp.csr_matrix
+    P: sp.csr_matrix
+
+    @property
+    def compact(self) -> bool:
+        return self.ids is not None
+
+    def local(self, idx: np.ndarray) -> np.ndarray:
+        """Neurons idx (k,) as positions (int64; -1 for a neuron off the compact map)."""
+        idx = np.asarray(idx, np.int64)
+        return idx if self.ids is None else self.g.local[idx].astype(np.int64)
+
+    def neurons(self, k: np.ndarray) -> np.ndarray:
+        """The neurons (int64) at positions k (k,)."""
+        return (k if self.ids is None else self.ids[k]).astype(np.int64)
+
+    def scratch(self, scratch: Scratch) -> Scratch:
+        """The part of ``scratch`` in this numbering (Scratch.on_nodes on the compact map)."""
+        return scratch if self.ids is None else scratch.on_nodes(self.g.nc)
+
+    def blocked_ids(self, blocked: np.ndarray | None) -> np.ndarray:
+        """The kernels' ``ids`` argument for an (N,) mask ``blocked`` (read as blocked[ids[c]]):
+        the nodes on the compact map with a mask, (0,) otherwise (the mask is read as blocked[c])."""
+        return _NO_IDS if blocked is None or self.ids is None else self.ids
+
+
+_NO_IDS = np.zeros(0, np.int64)
 
 
 def _on_nodes(M: sp.csr_matrix, nodes: np.ndarray, local: np.ndarray) -> sp.csr_matrix:

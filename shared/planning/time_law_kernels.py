@@ -153,11 +153,8 @@ def commands(q, s_knots, prof, dt):
     n = prof.size
     u = np.empty(n)
     cmd = np.empty((n, 2 * J))
-    qs = np.empty((n, J))
+    qs = cmd[:, :J]  # the positions, written in place
     _warp(q, _index(L), s_knots, s_knots[L - 1], prof, u, qs)
-    for i in range(n):
-        for j in range(J):
-            cmd[i, j] = qs[i, j]
     for j in range(J):
         cmd[0, J + j] = 0.0
         cmd[n - 1, J + j] = 0.0

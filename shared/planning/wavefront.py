@@ -16,7 +16,6 @@ from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import EMPTY, I64, as_idx
 
 _NONE_BLOCKED = np.zeros(0, bool)
-_NO_IDS = np.zeros(0, I64)
 
 
 def compiled_kernels():
@@ -70,16 +69,11 @@ class Wavefront:
         idx, seeds = as_idx(idx), as_idx(seeds)
         check_goal(g.n, idx, seeds, blocked)
         order = np.argsort(seeds, kind="stable")
-        loc = g.local[idx]
-        self.compact = bool(compact and g.compact and (loc >= 0).all())
-        if self.compact:
-            sc, self._P, self.ids = scratch.on_nodes(g.nc), g.cP, g.nodes
-            self._seed_idx = loc[order].astype(I64)
-            self._ids = _NO_IDS if blocked is None else g.nodes  # the kernel reads blocked[ids[c]]
-        else:
-            sc, self._P, self.ids = scratch, g.P, None
-            self._seed_idx = idx[order]
-            self._ids = _NO_IDS
+        self.num = g.numbering(idx, compact)
+        self.compact, self.ids, self._P = self.num.compact, self.num.ids, self.num.P
+        sc = self.num.scratch(scratch)
+        self._seed_idx = self.num.local(idx)[order]
+        self._ids = self.num.blocked_ids(blocked)  # the kernel reads blocked[ids[c]] on the compact map
         # the map's own mask (N,): the kernel reads it through the numbering, as gathering it onto
         # the nodes would cost O(nodes) per plan and the touched part is a few per cent of them
         self._blocked = _NONE_BLOCKED if blocked is None else np.ascontiguousarray(blocked, bool)
@@ -93,12 +87,11 @@ class Wavefront:
 
     def _neurons(self, k: np.ndarray) -> np.ndarray:
         """The map's indices (int64) of positions k in the wavefront's numbering."""
-        return (k if self.ids is None else self.ids[k]).astype(I64)
+        return self.num.neurons(k)
 
     def local(self, idx: np.ndarray) -> np.ndarray:
         """Neurons idx (k,) in the wavefront's numbering (int64; -1 for a neuron off the compact map)."""
-        idx = as_idx(idx)
-        return idx if self.ids is None else self.g.local[idx].astype(I64)
+        return self.num.local(as_idx(idx))
 
     @property
     def frontier(self) -> np.ndarray:
@@ -127,8 +120,7 @@ class Wavefront:
         if targets.size and (targets.min() < 0 or targets.max() >= self.g.n):
             raise ValueError("target neuron index out of range")  # the kernel does not check bounds
         t_loc = self.local(targets)
-        # off the compact map a target is never active (no synapse, not a goal neuron): left out
-        t_loc = t_loc[t_loc >= 0] if self.ids is not None else t_loc
+        t_loc = t_loc[t_loc >= 0]  # off the compact map a target is never active (no synapse, not a goal neuron)
         k = compiled_kernels()
         P = self._P
         step = -1 if max_new is None else int(max_new)
@@ -140,7 +132,7 @@ class Wavefront:
             code, self._head, self._tail, self.w, self._next_seed, hit = k.spread(
                 P.indptr, P.indices, self.wave, self._queue, self._head, self._tail, self.w,
                 self._seed_idx, self._seed_w, self._next_seed, self._blocked, self._ids, t_loc, limit, step)
-            hit = int(hit) if hit < 0 or self.ids is None else int(self.ids[hit])
+            hit = int(hit) if hit < 0 else int(self._neurons(np.array([hit]))[0])
             if not self.record:
                 return k.STATUS[code], hit
             if self.w > w0 and self._tail > self._head:

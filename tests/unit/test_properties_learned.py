@@ -156,6 +156,7 @@ def test_compiled_default_mode_equals_the_numpy_reference_on_the_learned_map(lea
                 wc, ww = (plan_weighted(gr, StartImage.of(starts), goal, c, scratch, record=True) for gr in (rp.graph, whole))
                 assert (wc.neurons.tolist(), wc.reason, wc.waves, wc.touched) == (ww.neurons.tolist(), ww.reason,
                                                                                   ww.waves, ww.touched)
+                assert len(wc.beta_trace) == len(ww.beta_trace)
                 assert all(np.array_equal(a, b) for x, y in zip(wc.beta_trace, ww.beta_trace) for a, b in zip(x[1:], y[1:]))
                 moved += r.steps > 0
     assert moved >= len(learned.pairs)  # plans that move: the walks are compared, not only the waves

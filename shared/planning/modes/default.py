@@ -46,11 +46,11 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam
     k = compiled_kernels()
     # on the wavefront's map (the compact one: its numbering keeps the neurons' order, so the
     # successors come in the same order and ties break the same way)
-    B = g.cB if wf.compact else g.B
+    B = wf.num.B
     buf = np.empty(max_steps + 2, I64)
     n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, wf.local(goals_sorted),
                      int(wf.local(start)[0]), float(lam), wf.max_waves + 1.0, int(max_steps), buf)
-    return (buf[:n] if wf.ids is None else wf.ids[buf[:n]]), k.REASON[code]
+    return wf.num.neurons(buf[:n]), k.REASON[code]
 
 
 def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage, conf: PlanConf,

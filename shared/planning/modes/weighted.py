@@ -34,7 +34,6 @@ from reach.shared.planning.sparse import I64
 from reach.shared.planning.wavefront import check_goal
 
 _NONE_BLOCKED = np.zeros(0, bool)
-_NO_IDS = np.zeros(0, I64)
 
 
 def _kernels():
@@ -69,17 +68,12 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
     inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
     blocked = _NONE_BLOCKED if goal.inhibited is None else np.ascontiguousarray(goal.inhibited, bool)
-    # on the compact map (PlanGraph.nodes) when every goal neuron has a synapse, as the wavefront
-    # does: the same arrivals in the same order (the nodes keep the neurons' order); a start neuron
-    # off it has no synapse and is never reached
-    loc = g.local[goal.neurons]
-    compact = bool(g.compact and (loc >= 0).all())
-    if compact:
-        sc, P, ids = scratch.on_nodes(g.nc), g.cP, g.nodes
-        goal_idx, s_loc = loc.astype(I64), g.local[starts].astype(I64)
-        ids_blocked = _NO_IDS if goal.inhibited is None else ids  # the kernel reads blocked[ids[c]]
-    else:
-        sc, P, ids, goal_idx, s_loc, ids_blocked = scratch, g.P, None, goal.neurons, starts, _NO_IDS
+    # on the compact map (PlanGraph.numbering) when every goal neuron has a synapse, as the
+    # wavefront: the same arrivals in the same order (the nodes keep the neurons' order); a start
+    # neuron off it has no synapse and is never reached
+    num = g.numbering(goal.neurons)
+    sc, P = num.scratch(scratch), num.P
+    goal_idx, s_loc = num.local(goal.neurons), num.local(starts)
     primary = starts[:max(1, int(conf.start_group))]
     p_loc = s_loc[:primary.size]
     p_loc = p_loc[p_loc >= 0]
@@ -92,15 +86,14 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     nt = 0
 
     def neuron(i: int) -> int:
-        return int(i) if ids is None or i < 0 else int(ids[i])
+        return int(i) if i < 0 else int(num.neurons(np.array([i]))[0])
 
     def arrival(i: np.ndarray) -> np.ndarray:  # dist of start neurons i (their local index), inf off the map
         return np.where(i >= 0, dist[np.maximum(i, 0)], np.inf)
 
     try:
         code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, sc.queue, seed_idx, seed_tick,
-                                 blocked, ids_blocked if ids is not None else _NO_IDS, mark, limit, float(T),
-                                 kappa * T, inv)
+                                 blocked, num.blocked_ids(goal.inhibited), mark, limit, float(T), kappa * T, inv)
         status = k.STATUS[code]
         r0 = neuron(hit)
         if status != "reached":
@@ -108,18 +101,18 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
             if reached.size:
                 status, r0 = "reached", int(starts[reached[0]])
         r0 = int(starts[0]) if r0 < 0 else r0
-        r_loc = int(g.local[r0]) if ids is not None else r0
+        r_loc = int(num.local(np.array([r0]))[0])
         t2 = time.perf_counter()
         if status == "reached":
             buf = np.empty(nt + 1, I64)
             n = k.walk(via, r_loc, buf)
-            path, reason = (buf[:n] if ids is None else ids[buf[:n]]), "goal"
+            path, reason = num.neurons(buf[:n]), "goal"
         else:
             path, reason = np.array([r0], I64), status
         trace = []
         if record and nt:
             idx = sc.queue[:nt].astype(I64)
-            trace = [(0, idx if ids is None else ids[idx], 1.0 - dist[idx] / limit)]
+            trace = [(0, num.neurons(idx), 1.0 - dist[idx] / limit)]
         t_r0 = float(arrival(np.array([r_loc]))[0])
         t_start = t_r0 / T if np.isfinite(t_r0) else -1.0
     except BaseException:  # spread may have written dist / via before it failed: clean all of it
