@@ -13,13 +13,12 @@ Sections follow the services and the paper:
 Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
 
 Every field carries its own schema, and everything else is derived from it: an enumeration is a
-``Literal[...]`` type (its values are the only ones allowed), bounds and units sit in the field's
-metadata, written ``field(default=6, metadata=bound(2, 10))`` (closed interval; ``lo_open=True``
-excludes ``lo``; ``unit=`` names the unit where a comment would; ``label=`` is the word or symbol an
-error message uses). :func:`validate` checks every field against its :func:`specs` (plus the
-cross-field rules it lists), :func:`choices` gives the CLI its choices, and
-``reach.shared.wire.codec.schema_of`` turns a section into a wire schema (the planner's
-``params``).
+``Literal[...]`` type (its values are the only ones allowed), bounds and units sit in the field's metadata,
+written ``field(default=6, metadata=bound(2, 10))`` (closed interval; ``lo_open=True`` excludes ``lo``;
+``unit=`` names the unit where a comment would; ``label=`` is the word or symbol an error message uses).
+:func:`validate` checks every field against its :func:`specs` (plus the cross-field rules it lists),
+:func:`choices` gives the CLI its choices, and ``reach.shared.wire.codec.schema_of`` turns a section
+into a wire schema (the planner's ``params``).
 """
 
 from __future__ import annotations
@@ -249,10 +248,11 @@ class PlanConf:
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
-    # Obstacles (shared/planning/inhibition.py): a neuron whose predicted body lies within margin + clearance of one is
-    # inhibited; the larger clearances of clearance_ladder are tried first, a plan that does not reach falls back.
+    # Obstacles (shared/planning/inhibition.py): a neuron whose predicted body (body: its points, or the arm's shape on them,
+    # body_template.py) within margin + clearance of one is inhibited; clearance_ladder's larger ones first, down on no reach.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
     clearance_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 0.2, unit="m"))
+    body: Literal["points", "template"] = field(default="points", metadata=meta(label="body"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 

@@ -48,6 +48,11 @@ ARMATURE = (0.05, 0.05, 0.02, 0.02, 0.005, 0.005, 0.005)
 DAMPING = (0.5, 0.5, 0.3, 0.3, 0.05, 0.1, 0.1)
 # Capsule radii of the segments (m), for looks and inertia only.
 _R_UPPER, _R_FORE, _R_JOINT = 0.045, 0.035, 0.05
+# The hand (palm and fingers as one box): its centre this far out from the wrist flange along the
+# hand offset, its half sizes (m: across the palm's thickness, across its width, along the hand offset).
+PALM_CENTRE_M = 0.0624  # H2R3 payload centre of mass 0.0624 m out from the flange [E]
+PALM_HALF_M = (0.02, 0.045, 0.05)
+LINK_RADII_M = (_R_UPPER, _R_FORE)  # the upper arm's and the forearm's largest capsule radius
 FLOOR_Z = -1.0  # m below the chest frame origin
 # Names of the arm's geoms (the links J0..J6 and the hand payload), in body order.
 ARM_GEOMS = ("shoulder_g", "upper_arm_g", "upper_arm_roll_g", "forearm_g", "forearm_roll_g", "wrist_pitch_g",
@@ -78,7 +83,7 @@ def _arm_bodies(forearm_scale: float = 1.0) -> str:
     upper_mid = -0.5 * np.array([0.0, 0.0, o[2][2]])  # half way up the upper arm, on J2's axis
     fore_mid = -0.5 * np.array([0.0, 0.0, o[4][2]])  # half way up the forearm, on J4's axis
     hand_dir = arm.HAND_OFFSET / np.linalg.norm(arm.HAND_OFFSET)
-    palm_c = 0.0624 * hand_dir  # H2R3 payload centre of mass 0.0624 m out from the flange [E]
+    palm_c = PALM_CENTRE_M * hand_dir
     # (geom xml, per body); each body: name, joint index.
     geoms = [
         f'<geom name="shoulder_g" type="sphere" size="{_R_JOINT}" mass="{m[0]}" class="arm"/>',
@@ -108,7 +113,7 @@ def _arm_bodies(forearm_scale: float = 1.0) -> str:
     opened.append(
         f'<site name="hand" pos="{_v(arm.HAND_OFFSET)}" size="0.012" rgba="1 0.3 0.1 1"/>'
         f'<body name="palm" gravcomp="1">'
-        f'<geom name="palm_g" type="box" pos="{_v(palm_c)}" size="0.02 0.045 0.05" '
+        f'<geom name="palm_g" type="box" pos="{_v(palm_c)}" size="{_v(np.asarray(PALM_HALF_M))}" '
         f'zaxis="{_v(hand_dir)}" mass="{arm.HAND_MASS}" class="arm"/></body>')
     return "".join(opened) + "</body>" * len(names)
 

@@ -37,7 +37,7 @@ from reach.shared.config import PlanConf
 from reach.shared.errors import BadRequest
 from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
-from reach.shared.planning import goals, inhibition
+from reach.shared.planning import body_template, goals, inhibition
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes import MODES, mode_of
@@ -101,7 +101,7 @@ class ReachPlanner:
         self.q_span = self._q_scale[1]  # (5,) rad, each joint's range in the model (entry distances)
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
-        self._inhibited: dict[tuple[Scene, float], np.ndarray] = {}  # masks of the scenes seen (a few)
+        self._inhibited: dict[tuple[Scene, float, str], np.ndarray] = {}  # masks of the scenes seen (a few)
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
@@ -121,16 +121,24 @@ class ReachPlanner:
         u, _ = time_law(smooth_path(q, PlanConf().smooth_sigma), self.dt, self.min_duration)
         along_path(u, q[:, :3])
 
-    def inhibited(self, scene: Scene, clearance: float = 0.0) -> np.ndarray:
-        """(N,) bool: the neurons ``scene`` inhibits (their decoded hand inside an obstacle plus
-        the margin and ``clearance`` m); computed once per scene and clearance."""
-        key = (scene, float(clearance))
+    def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points") -> np.ndarray:
+        """(N,) bool: the neurons ``scene`` inhibits (their predicted body within the margin and
+        ``clearance`` m of an obstacle; body: plan.body, "points" the decoded points, "template"
+        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body."""
+        key = (scene, float(clearance), body)
         mask = self._inhibited.get(key)
         if mask is None:
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
             m = self.model
-            if self.vision == "arm":
+            if body == "template":
+                if self.vision != "arm":
+                    raise BadRequest("plan.body: the template needs a map that knows elbow and wrist "
+                                     f"(a model learned with ae.vision = arm); this one learned {self.vision!r}",
+                                     field="plan.body")
+                mask = body_template.template_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene,
+                                                   clearance)
+            elif self.vision == "arm":
                 mask = inhibition.chain_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene, clearance)
             else:
                 mask = inhibition.inhibited_mask(m.hand, m.connected, self.graph.n, scene, clearance)
@@ -251,7 +259,7 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
-            mask = self.inhibited(scene, conf.hand_clearance)
+            mask = self.inhibited(scene, conf.hand_clearance, conf.body)
         start = mode.start_image(self, conf, start_joints, start_state)
         if mask is not None:
             start = inhibition.start_image(start, mask)

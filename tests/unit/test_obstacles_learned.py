@@ -138,3 +138,26 @@ def test_a_box_on_the_forearm_is_gone_around_only_by_the_map_that_sees_the_forea
     assert tried >= 3
     assert blind_hits >= tried - 1  # the box is on the forearm's path: the scene bites
     assert arm_around > hand_around
+
+
+def test_the_arm_template_needs_the_arm_map_and_its_plans_keep_out(learned, learned_arm):  # noqa: F811
+    """plan.body = template on the hand-only map is refused naming plan.body; on the arm map a plan
+    around a box on the free reach's path fires no neuron the template inhibits."""
+    cfg = learned.cfg
+    conf = dataclasses.replace(cfg.plan, body="template")
+    for s0, g1, _, _ in learned.pairs:
+        q0 = learned.qs[s0]
+        free = learned_arm.plan(cfg.plan, target=g1, start_joints=q0)
+        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
+        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
+        if not free.reached or np.linalg.norm(centre - g1) < 0.1 or not CollisionChecker(cfg.robot, scene).is_valid(q0):
+            continue
+        with pytest.raises(BadRequest, match="plan.body") as e:
+            learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
+        assert e.value.field == "plan.body"
+        p = learned_arm.plan(conf, target=g1, start_joints=q0, scene=scene)
+        points = learned_arm.inhibited(scene, 0.0, "points")
+        assert p.inhibited.sum() > points.sum()  # the palm's and the links' width: more of the map is out
+        assert not p.inhibited[p.neurons].any()
+        return
+    pytest.fail("no pair with a box on its path away from the target")

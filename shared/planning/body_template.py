@@ -1,0 +1,160 @@
+"""The arm's shape around the points the map learned (``plan.body = "template"``, ae.vision = arm).
+
+With ``plan.body = "points"`` (the default) a neuron is inhibited when one of its predicted points
+(shared/planning/inhibition.py ``body_points``: shoulder - elbow - wrist - hand) lies within margin +
+clearance of an obstacle: the clearance has to stand for the body's whole extent around a thin
+chain. The palm is a box 9 cm wide and 4 cm thick (shared/body/robot.py ``PALM_HALF_M``) that the
+chain runs along the middle of, so a clearance small enough for the plan to reach a goal near an
+obstacle lets the palm's side through it: of planner-arm's 61 collided reaches among E8's first
+60 validation pairs per scene (seed 1001, its ladder of 2026-12-20), 60 had a planned joint path
+that itself met the obstacle, not the execution, and 33 ended in a pose that did.
+
+The template puts the body's sizes on the learned points, and nothing else:
+  upper arm   spheres of ``LINK_RADII_M[0]`` on the shoulder - elbow points (the chain's own points)
+  forearm     spheres of ``LINK_RADII_M[1]`` on the elbow - wrist points, the wrist included
+  palm        a 5 x 5 grid of spheres of the palm's half thickness on its mid-plane, which fill the
+              palm box: the box's centre ``PALM_CENTRE_M`` out from the wrist along wrist -> hand,
+              its width across the plane of forearm (elbow -> wrist) and wrist -> hand
+so the clearance is left to stand for the map's prediction error and the scene's margin for safety.
+The palm's orientation comes from the three decoded points: the hand site sits 3 cm to the palm
+side of the forearm's axis (shared/body/arm.py ``HAND_OFFSET``), so elbow, wrist and hand span
+the plane the palm's width is normal to (on the eight-start arm model of 2026-12-20 the decoded
+points give the palm's width axis within 1.8 degrees median, 5.5 p90, of the one the decoded
+joints have). No forward kinematics of the joints: the shoulder is the one fixed point, as in the
+points rule, and its sphere is left out (it does not move, so it would inhibit every neuron or none).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from reach.shared.body import arm, robot
+from reach.shared.body.scene import Scene
+from reach.shared.planning import body_kernels
+from reach.shared.planning.inhibition import SPACING_M, link_counts
+
+PALM_GRID = 5  # spheres per side of the palm's mid-plane grid
+
+
+def palm_frame(elbow_wrist: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The palm box of each neuron from its decoded points: centre (Nc, 3), the unit axis along
+    wrist -> hand (Nc, 3) and the unit axis across the palm's width (Nc, 3); chest frame, m.
+    elbow_wrist (Nc, 6), hand (Nc, 3). The width axis is (wrist - elbow) x (hand - wrist),
+    normalised; nan where the two are parallel (the template then falls back to a sphere of
+    the palm's half width on each axis point)."""
+    ew, h = np.asarray(elbow_wrist, np.float64), np.asarray(hand, np.float64)
+    e, w = ew[:, :3], ew[:, 3:]
+    u = h - w
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    y = np.cross(w - e, u)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        y /= np.linalg.norm(y, axis=1, keepdims=True)
+    return w + robot.PALM_CENTRE_M * u, u, y
+
+
+def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
+                     spacing: float = SPACING_M) -> tuple[np.ndarray, np.ndarray]:
+    """The template as spheres, for tests and drawing: centres (Nc, K, 3) m and radii (K,) m, K
+    = the upper arm's and forearm's points (``link_counts``, the wrist included) + PALM_GRID^2.
+    The reference the kernel is tested against (it skips the (Nc, K, 3) array)."""
+    ew = np.asarray(elbow_wrist, np.float64)
+    n0, n1, _ = link_counts(spacing)
+    sh = np.broadcast_to(np.asarray(arm.ORIGINS[0], np.float64), (len(ew), 3))
+    t0 = (np.arange(n0) / n0)[None, :, None]
+    t1 = (np.arange(n1 + 1) / n1)[None, :, None]
+    upper = sh[:, None] + t0 * (ew[:, None, :3] - sh[:, None])
+    fore = ew[:, None, :3] + t1 * (ew[:, None, 3:] - ew[:, None, :3])
+    c, u, y = palm_frame(ew, hand)
+    hx, hy, hz = robot.PALM_HALF_M
+    s = np.linspace(-(hz - hx), hz - hx, PALM_GRID)
+    t = np.linspace(-(hy - hx), hy - hx, PALM_GRID)
+    palm = (c[:, None, None] + s[None, :, None, None] * u[:, None, None] + t[None, None, :, None] * y[:, None, None])
+    radii = np.r_[np.full(n0, robot.LINK_RADII_M[0]), np.full(n1 + 1, robot.LINK_RADII_M[1]),
+                  np.full(PALM_GRID ** 2, hx)]
+    return np.concatenate([upper, fore, palm.reshape(len(ew), -1, 3)], axis=1), radii
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sphere_meets(x, y, z, r, kinds, params, bounds, grow):
+    """Whether the sphere (x, y, z, r) comes within grow m of an obstacle."""
+    for o in range(kinds.shape[0]):
+        lim = grow + r  # outside an obstacle's bounding box grown by this: farther than grow from it
+        if (x < bounds[o, 0] - lim or x > bounds[o, 3] + lim or y < bounds[o, 1] - lim
+                or y > bounds[o, 4] + lim or z < bounds[o, 2] - lim or z > bounds[o, 5] + lim):
+            continue
+        if body_kernels._signed_distance(kinds[o], params[o], x, y, z) - r < grow:
+            return True
+    return False
+
+
+@numba.njit(cache=True, nogil=True)
+def template_inside(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, grow, out):
+    """out[i] = True when a sphere of neuron i's template (template_spheres, in the same order
+    and the same float64 arithmetic) comes within grow m of an obstacle; it stops at the first.
+
+    ew (Nc, 6), hand (Nc, 3) float64 chest frame m; shoulder (3,); counts (3,) int64 points per
+    link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
+    grid size; kinds, params, bounds as body_kernels.pack."""
+    n0, n1 = counts[0], counts[1]
+    g = int(palm[4])
+    hx, hy, hz = palm[1], palm[2], palm[3]
+    for i in range(ew.shape[0]):
+        hit = False
+        ex, ey, ez, wx, wy, wz = ew[i, 0], ew[i, 1], ew[i, 2], ew[i, 3], ew[i, 4], ew[i, 5]
+        for s in range(n0):
+            t = s / n0
+            if _sphere_meets(shoulder[0] + t * (ex - shoulder[0]), shoulder[1] + t * (ey - shoulder[1]),
+                             shoulder[2] + t * (ez - shoulder[2]), radii[0], kinds, params, bounds, grow):
+                hit = True
+                break
+        if not hit:
+            for s in range(n1 + 1):
+                t = s / n1
+                if _sphere_meets(ex + t * (wx - ex), ey + t * (wy - ey), ez + t * (wz - ez), radii[1],
+                                 kinds, params, bounds, grow):
+                    hit = True
+                    break
+        if not hit:
+            ux, uy, uz = hand[i, 0] - wx, hand[i, 1] - wy, hand[i, 2] - wz
+            nu = np.sqrt(ux * ux + uy * uy + uz * uz)
+            ux, uy, uz = ux / nu, uy / nu, uz / nu
+            ax, ay, az = wx - ex, wy - ey, wz - ez
+            yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
+            ny = np.sqrt(yx * yx + yy * yy + yz * yz)
+            cx, cy, cz = wx + palm[0] * ux, wy + palm[0] * uy, wz + palm[0] * uz
+            for a in range(g):
+                sa = -(hz - hx) + a * (2.0 * (hz - hx) / (g - 1))
+                if ny > 0.0:
+                    for b in range(g):
+                        tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
+                        if _sphere_meets(cx + sa * ux + tb * yx / ny, cy + sa * uy + tb * yy / ny,
+                                         cz + sa * uz + tb * yz / ny, hx, kinds, params, bounds, grow):
+                            hit = True
+                            break
+                # forearm and hand in line: the palm's width has no direction; a sphere of its half width
+                elif _sphere_meets(cx + sa * ux, cy + sa * uy, cz + sa * uz, hy, kinds, params, bounds, grow):
+                    hit = True
+                if hit:
+                    break
+        out[i] = hit
+
+
+def template_mask(hand: np.ndarray, elbow_wrist: np.ndarray, connected: np.ndarray, n: int,
+                  scene: Scene, clearance: float = 0.0, spacing: float = SPACING_M) -> np.ndarray:
+    """(n,) bool: the neurons whose template (template_spheres) comes within scene.margin +
+    clearance m of an obstacle of ``scene``. hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m;
+    connected (Nc,) the neuron of each row; a neuron with no row stays free (no plan reaches it)."""
+    mask = np.zeros(int(n), bool)
+    if not scene or len(hand) == 0:
+        return mask
+    kinds, params, bounds = body_kernels.pack(scene)
+    inside = np.zeros(len(hand), bool)
+    hx, hy, hz = robot.PALM_HALF_M
+    template_inside(np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64),
+                    np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing),
+                    np.asarray(robot.LINK_RADII_M, np.float64),
+                    np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64), kinds, params, bounds,
+                    float(scene.margin + float(clearance)), inside)
+    mask[np.asarray(connected, np.int64)[inside]] = True
+    return mask

@@ -1,0 +1,81 @@
+"""The arm's shape on the learned points (plan.body = template, shared/planning/body_template.py):
+its palm is the sim's palm box, its compiled mask is the numpy reference's, and it inhibits a
+neuron whose palm side meets an obstacle the points rule lets pass."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from reach.shared import config
+from reach.shared.body import kinematics, robot
+from reach.shared.body.scene import scene_from_obstacles
+from reach.shared.planning import body_template, inhibition
+
+RNG = np.random.default_rng(13)
+QS = RNG.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(40, 5))
+
+
+def _points(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """elbow_wrist (N, 6) and hand (N, 3) of joints q (N, 5), as a map that predicted them exactly would."""
+    p = kinematics.joint_positions(q)  # rows shoulder, j2, elbow, wrist, palm, hand
+    return np.concatenate([p[:, 2], p[:, 3]], axis=1), p[:, 5]
+
+
+def test_the_template_palm_is_the_sims_palm_box():
+    """From elbow, wrist and hand alone, the palm's centre and its width axis are those of the
+    MJCF's palm geom at the same joints, and every palm sphere lies inside the box."""
+    cfg = config.Config()
+    m = robot.load_model(cfg.robot)
+    d = mujoco.MjData(m)
+    g = m.geom("palm_g").id
+    np.testing.assert_allclose(m.geom_size[g], robot.PALM_HALF_M)
+    ew, hand = _points(QS)
+    centre, _, width = body_template.palm_frame(ew, hand)
+    spheres, radii = body_template.template_spheres(ew, hand)
+    k = body_template.PALM_GRID ** 2
+    for i, q in enumerate(QS):
+        d.qpos[:5] = q
+        mujoco.mj_kinematics(m, d)
+        R = d.geom_xmat[g].reshape(3, 3)
+        np.testing.assert_allclose(centre[i], d.geom_xpos[g], atol=1e-6)
+        assert abs(abs(width[i] @ R[:, 1]) - 1.0) < 1e-9  # the box's y axis: its 9 cm width
+        local = (spheres[i, -k:] - d.geom_xpos[g]) @ R  # palm spheres in the box's frame
+        assert np.all(np.abs(local) + radii[-k:, None] <= np.asarray(robot.PALM_HALF_M) + 1e-9)
+        # and together they reach the box's width and length to within the half thickness
+        assert np.allclose(np.abs(local).max(axis=0)[1:] + radii[-1], robot.PALM_HALF_M[1:])
+
+
+def test_the_compiled_mask_is_the_spheres_mask():
+    """template_mask (the kernel) gives the numpy test of template_spheres, for three kinds of
+    obstacle and two clearances; neurons with no row stay free."""
+    q = RNG.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(3000, 5))
+    ew, hand = _points(q)
+    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.0], "half_size": [0.03, 0.1, 0.02]}},
+                                  {"sphere": {"centre": [0.25, 0.3, -0.1], "radius": 0.05}},
+                                  {"capsule": {"from": [0.4, 0.0, 0.1], "to": [0.4, 0.4, 0.1], "radius": 0.02}}],
+                                 margin=0.01)
+    connected = np.arange(len(q)) * 2 + 1
+    spheres, radii = body_template.template_spheres(ew, hand)
+    gap = (scene.signed_distance(spheres.reshape(-1, 3)).reshape(spheres.shape[:2]) - radii).min(axis=1)
+    for clearance in (0.0, 0.03):
+        got = body_template.template_mask(hand, ew, connected, 2 * len(q) + 1, scene, clearance)
+        want = gap < scene.margin + clearance
+        assert 0 < want.sum() < len(q)
+        np.testing.assert_array_equal(got[connected], want)
+        assert not got[::2].any()
+
+
+def test_a_sphere_at_the_palms_side_is_seen_only_by_the_template():
+    """An obstacle 3 cm beside the palm's centre across its width (inside the 4.5 cm half width,
+    5 cm from the chain): the points rule at the same clearance lets the neuron pass, the template
+    inhibits it; moved 9 cm away, neither does."""
+    ew, hand = _points(QS[:1])
+    centre, _, width = body_template.palm_frame(ew, hand)
+    for offset, want in ((0.03, True), (0.09, False)):
+        p = centre[0] + (offset + 0.012) * width[0]
+        scene = scene_from_obstacles([{"sphere": {"centre": p.tolist(), "radius": 0.012}}], margin=0.005)
+        points = inhibition.chain_mask(hand.astype(np.float32), ew.astype(np.float32), np.array([0]), 1, scene)
+        template = body_template.template_mask(hand, ew, np.array([0]), 1, scene)
+        assert not points[0]
+        assert template[0] == want
