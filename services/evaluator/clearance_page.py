@@ -1,4 +1,4 @@
-"""docs/measurements/hand_clearance.md, generated from the two tune records beside it
+"""docs/measurements/hand_clearance.md, generated from the three tune records beside it
 (``reach tune --obstacles [--arm]``, trimmed of their list of every reach): every number on the
 page comes from them. ``python -m reach.services.evaluator.clearance_page`` rewrites the page;
 tests/unit/test_tuning.py checks that the page in the repo is what this writes."""
@@ -89,8 +89,23 @@ def findings(H: dict[str, Any], A: dict[str, Any]) -> list[str]:
     return out
 
 
-def page(H: dict[str, Any], A: dict[str, Any]) -> str:
-    """The page from the planner's (H) and planner-arm's (A) tune records."""
+def body_findings(A: dict[str, Any], P: dict[str, Any]) -> list[str]:
+    """Bullets comparing planner-arm's two bodies: the template (A) and the points (P)."""
+    al, pl = A['ladder']['trials'][0], P['ladder']['trials'][0]
+    fewer = pl['collided'] / al['collided'] if al['collided'] else float('inf')
+    return [f"- planner-arm with the template ({' -> '.join(f'{c:g}' for c in al['ladder'])} m) collides in "
+            f"{pct1(al['collided'])} % of the executed reaches against {pct1(pl['collided'])} % with the points "
+            f"({' -> '.join(f'{c:g}' for c in pl['ladder'])} m; {fewer:.1f} times as often), reaches in "
+            f"{pct1(al['reached'])} % against {pct1(pl['reached'])} % and succeeds in {pct1(al['success'])} % against "
+            f"{pct1(pl['success'])} %.",
+            "- The rule above picks each body's ladder by its successes, and a collision counts as much as a "
+            "plan that does not reach. Which body planner-arm runs is chosen by the collisions, the issue's "
+            "first goal: " + ("the template's." if al['collided'] < pl['collided'] else "the points'.")]
+
+
+def page(H: dict[str, Any], A: dict[str, Any], P: dict[str, Any]) -> str:
+    """The page from the planner's (H) and planner-arm's tune records: A with plan.body =
+    template (what E8 runs), P with the points body (the earlier planner-arm)."""
     scenes = H["setup"]["scenes"]
     out = []
     out.append(f"""# The obstacle experiment's clearances: how they were chosen
@@ -106,8 +121,12 @@ E8 runs two learned planners, and each has its own clearances:
 - `planner`, on a model of the paper's layout: the map predicts the hand point only, so its body is
   that point;
 - `planner-arm`, on a model learned with `ae.vision = "arm"` from the same episodes: the map
-  predicts the elbow and wrist too, and its body is the chain shoulder - elbow - wrist - hand,
-  a point every 4 cm at most.
+  predicts the elbow and wrist too. Its body (`plan.body`) is either the **points**, the chain
+  shoulder - elbow - wrist - hand with a point every 4 cm at most, or the **template**: the arm's
+  shape put on those points, spheres of the upper arm's and forearm's radius along them and a
+  grid of spheres filling the palm box, oriented by elbow, wrist and hand
+  (`shared/planning/body_template.py`). With the points the clearance has to stand for the palm's
+  9 cm width; with the template it stands for the map's prediction error. E8 runs the template.
 
 Both were chosen today (2026-12-20) with today's plan defaults, on the validation goals; the
 earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in git history.
@@ -116,7 +135,8 @@ earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in g
 
 - seed 1: the training babbling (2400 eight-start trajectories, `{H['setup']['dataset']}`). The
   models are learned from it with E8's fixed settings except the clearances (`planner`:
-  {', '.join(f'`{f}`' for f in H['setup']['fixed'])}; `planner-arm`: {', '.join(f'`{f}`' for f in A['setup']['fixed'])}).
+  {', '.join(f'`{f}`' for f in H['setup']['fixed'])}; `planner-arm`: {', '.join(f'`{f}`' for f in A['setup']['fixed'])};
+  with the points body {', '.join(f'`{f}`' for f in P['setup']['fixed'])}).
 - seed 1001 (`babble.validation_seed`): the goals everything on this page was chosen on: 1200
   on-arc goals from the eight babbled starts (`{H['setup']['validation_set']}`), E8's own pairs
   (`obstacles.reach_pairs`: start and goal on opposite sides of the scene, the goal outside it, the
@@ -145,11 +165,14 @@ Two choices are made from the same reaches:
   are deterministic and the planner returns the first plan of the ladder that reaches.
 
 The ladder is what `set` applies and what E8 runs with. Runs: `planner` {H['seconds']:.0f} s (model
-{H['setup']['model']}), `planner-arm` {A['seconds']:.0f} s (model {A['setup']['model']}), with the
-sets already babbled. The records are [tune-hand-clearance.json](tune-hand-clearance.json) and
-[tune-arm-clearance.json](tune-arm-clearance.json) (without the run's list of every reach).
+{H['setup']['model']}), `planner-arm` {A['seconds']:.0f} s (model {A['setup']['model']}), with the points
+{P['seconds']:.0f} s (model {P['setup']['model']}), with the sets already babbled. The records are
+[tune-hand-clearance.json](tune-hand-clearance.json), [tune-arm-clearance.json](tune-arm-clearance.json)
+and [tune-arm-points-clearance.json](tune-arm-points-clearance.json) (without the run's list of every reach).
 """)
-    for name, r in (("planner (the map knows the hand)", H), ("planner-arm (the map knows elbow, wrist and hand)", A)):
+    for name, r in (("planner (the map knows the hand)", H),
+                    ("planner-arm (the map knows elbow, wrist and hand; the template body)", A),
+                    ("planner-arm with the points body (before 2026-12-20 evening)", P)):
         s = single(r)
         out.append(f"""## {name}
 
@@ -164,13 +187,12 @@ Single clearance: **{r['clearance']['choice']:g} m**, {100*s['success']:.1f} % s
 **Chosen: {' -> '.join(f'{c:g}' for c in r['ladder']['choice'])} m** ({100*r['ladder']['score']:.1f} % success); apply it with
 {' '.join(f'`--set {x}`' for x in ladder_settings(r['ladder']['choice']))}.
 """)
-    out.append("## What the tables say\n\n" + "\n".join(findings(H, A)) + "\n")
+    out.append("## What the tables say\n\n" + "\n".join(findings(H, A) + body_findings(A, P)) + "\n")
     return "\n".join(out)
 
 
-def load() -> tuple[dict[str, Any], dict[str, Any]]:
-    return (json.loads((DOCS / "tune-hand-clearance.json").read_text()),
-            json.loads((DOCS / "tune-arm-clearance.json").read_text()))
+def load() -> tuple[dict[str, Any], ...]:
+    return tuple(json.loads((DOCS / f"tune-{name}-clearance.json").read_text()) for name in ("hand", "arm", "arm-points"))
 
 
 if __name__ == "__main__":

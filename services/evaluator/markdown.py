@@ -35,8 +35,9 @@ METHOD_NOTE = {
                  "robot sees (a local forward model over the neurons nearest its joints; config [correct])",
     "weighted": "default mode with weighted spreading: a synapse of weight F passes activity after "
                 "1 + kappa (1 - F / F_max) (plan.facility = kappa), so strong bundles are preferred (issue 11)",
-    "planner-arm": "our planner on a map learned with the elbow and wrist as the camera sees them (ae.vision = arm): "
-                   "a neuron whose predicted arm meets an obstacle is inhibited (E8)",
+    "planner-arm": "our planner on a map learned with the elbow and wrist as the camera sees them (ae.vision = arm), "
+                   "the arm's links and palm put on them (plan.body = template): a neuron whose predicted arm "
+                   "meets an obstacle is inhibited (E8)",
     "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, E8)",
 }
 

@@ -42,10 +42,14 @@ from reach.shared.config import Config
 # reached their goal group without an arm-obstacle contact and ended within 2 cm, over the
 # descending ladders of 1-3 clearances of tuning.CLEARANCE_GRID (docs/measurements/hand_clearance.md):
 # planner (the paper's layout: the map knows the hand) 0.05 -> 0.03 -> 0.02 m, 61.0 % (a single
-# clearance: 0.03 m, 55.0 %); planner-arm (ae.vision = arm: the map knows elbow and wrist too)
-# 0.05 -> 0.03 -> 0.01 m, 67.0 % (a single clearance: 0.03 m, 59.3 %).
+# clearance: 0.03 m, 55.0 %); planner-arm (ae.vision = arm: the map knows elbow and wrist too, and
+# plan.body = template puts the arm's links and palm on them, shared/planning/body_template.py)
+# 0.02 -> 0.01 -> 0 m, 65.0 %, 4.6 % of the executed reaches collided (a single clearance: 0.01 m,
+# 57.0 %). With the points body (the chain grown by the clearance alone) the same procedure chose
+# 0.05 -> 0.03 -> 0.01 m, 67.0 %, but 17.7 % collided: the template is planner-arm's body because
+# the issue's first goal is the collisions (docs/measurements/hand_clearance.md has both).
 HAND_CLEARANCE_M, HAND_LADDER_M = 0.02, (0.05, 0.03)
-ARM_CLEARANCE_M, ARM_LADDER_M = 0.01, (0.05, 0.03)
+ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.02, 0.01)
 
 
 def _settings(clearance: float, ladder: tuple[float, ...]) -> tuple[str, str]:
@@ -54,7 +58,7 @@ def _settings(clearance: float, ladder: tuple[float, ...]) -> tuple[str, str]:
 
 HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M)  # among E8's fixed settings
 # planner-arm (services/evaluator/obstacles.py): its model learned with ae.vision = arm, after E8's
-ARM_SETTINGS = ("ae.vision=arm", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M))
+ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M))
 
 
 @dataclass(frozen=True, kw_only=True)
