@@ -63,7 +63,7 @@ def main() -> None:
         for seeds, seed_w, targets in work:
             t0 = time.perf_counter()
             code, _, tail, w, _, _ = K.spread(M.indptr, M.indices, wave, queue, 0, 0, -1, new_of[seeds], seed_w, 0,
-                                              none, np.zeros(0, np.int64), new_of[targets], conf.max_waves, -1)
+                                              none, new_of[targets], conf.max_waves, -1)
             times.append(time.perf_counter() - t0)
             out.append((int(code), int(w), int(tail)))
             K.clear(wave, queue, tail)

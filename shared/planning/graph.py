@@ -68,6 +68,19 @@ class PlanGraph:
         self.local[self.nodes] = np.arange(self.nc, dtype=np.int32)
         self.cB, self.cP = ((_on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local))
                             if compact else (B, self.P))
+        self._gathered: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id(mask) -> (mask, on the nodes)
+
+    def gathered(self, blocked: np.ndarray) -> np.ndarray:
+        """blocked (N,) bool on the compact map's nodes, (nc,) bool; the last few kept by identity
+        (a mask is read-only to the planners: the planner caches and reuses it)."""
+        hit = self._gathered.get(id(blocked))
+        if hit is not None and hit[0] is blocked:
+            return hit[1]
+        if len(self._gathered) >= 16:
+            self._gathered.clear()
+        out = np.ascontiguousarray(np.asarray(blocked, bool)[self.nodes])
+        self._gathered[id(blocked)] = (blocked, out)
+        return out
 
     def numbering(self, goal: np.ndarray, compact: bool = True) -> "Numbering":
         """The map a plan from the goal neurons ``goal`` (k,) runs on: the compact one when this
@@ -113,13 +126,24 @@ class Numbering:
         """The part of ``scratch`` in this numbering (Scratch.on_nodes on the compact map)."""
         return scratch if self.ids is None else scratch.on_nodes(self.g.nc)
 
-    def blocked_ids(self, blocked: np.ndarray | None) -> np.ndarray:
-        """The kernels' ``ids`` argument for an (N,) mask ``blocked`` (read as blocked[ids[c]]):
-        the nodes on the compact map with a mask, (0,) otherwise (the mask is read as blocked[c])."""
-        return _NO_IDS if blocked is None or self.ids is None else self.ids
+    def mask(self, blocked: np.ndarray | None) -> np.ndarray:
+        """The kernels' ``blocked`` argument for an (N,) mask ``blocked`` (None: (0,), none),
+        indexed like their wave / dist arrays: on the compact map, the mask gathered onto the nodes.
+
+        Why gathered: the kernels then read blocked[c] (0.36 MB on the eight-start map) for each
+        touched synapse instead of an 8-byte node id and then the (N,) mask (1.5 MB), both at
+        random; that cut the spreading of E8's validation plans by 28-31 %
+        (docs/measurements/planning.md). The gathered mask is kept per mask object
+        (PlanGraph.gathered): the planner hands the same cached mask to every plan of a scene and
+        clearance, so the O(nodes) gather is paid once."""
+        if blocked is None:
+            return _NO_BLOCKED
+        if self.ids is None:
+            return np.ascontiguousarray(blocked, bool)
+        return self.g.gathered(blocked)
 
 
-_NO_IDS = np.zeros(0, np.int64)
+_NO_BLOCKED = np.zeros(0, bool)
 
 
 def _on_nodes(M: sp.csr_matrix, nodes: np.ndarray, local: np.ndarray) -> sp.csr_matrix:

@@ -25,9 +25,9 @@ REASON = ("goal", "stuck", "max_step")
 
 
 @numba.njit(cache=True, nogil=True)
-def _activate(c, w, wave, queue, tail, blocked, ids):
+def _activate(c, w, wave, queue, tail, blocked):
     """Activate neuron c at wave w unless it is active or blocked; returns the new queue tail."""
-    if wave[c] < 0 and (blocked.size == 0 or not blocked[c if ids.size == 0 else ids[c]]):
+    if wave[c] < 0 and (blocked.size == 0 or not blocked[c]):
         wave[c] = w
         queue[tail] = c
         tail += 1
@@ -35,7 +35,7 @@ def _activate(c, w, wave, queue, tail, blocked, ids):
 
 
 @numba.njit(cache=True, nogil=True)
-def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_seed, blocked, ids,
+def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_seed, blocked,
            targets, limit, max_new):
     """Run waves until a stop condition, as Wavefront.run_until_any's loop did, checked in order
     before each wave: one of ``targets`` active (0), nothing left to activate (1), wave ``limit``
@@ -45,15 +45,13 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
     arrival waves, -1 inactive (written). queue (N,) int32: the active neurons in arrival order;
     queue[head:tail] is the last wave's (the frontier). w: the last wave computed (-1 before the
     first). seed_idx, seed_w (k,) int64: goal neurons sorted by seed wave; next_seed: the first
-    not yet seeded. blocked: (N,) bool inhibited neurons, or (0,) for none; ids: (n,) int64 the
-    map's neuron of each position when the graph is the compact map (blocked is indexed by the
-    map's neurons: ids[c]), or (0,) when blocked is indexed like wave. targets (t,) int64.
+    not yet seeded. blocked: (N,) bool inhibited neurons, indexed like wave (on the compact map:
+    the mask gathered onto its nodes, Numbering.mask), or (0,) for none. targets (t,) int64.
     Returns (status, head, tail, w, next_seed, the first of targets in order that is active or -1).
     """
     done = 0
     n_seeds = seed_idx.size
     no_block = blocked.size == 0
-    no_ids = ids.size == 0
     while True:
         for t in targets:
             if wave[t] >= 0:
@@ -73,12 +71,12 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
             r = queue[p]
             for q in range(indptr[r], indptr[r + 1]):
                 c = indices[q]
-                if wave[c] < 0 and (no_block or not blocked[c if no_ids else ids[c]]):
+                if wave[c] < 0 and (no_block or not blocked[c]):
                     wave[c] = w
                     queue[tail] = c
                     tail += 1
         while next_seed < n_seeds and seed_w[next_seed] <= w:
-            tail = _activate(seed_idx[next_seed], w, wave, queue, tail, blocked, ids)
+            tail = _activate(seed_idx[next_seed], w, wave, queue, tail, blocked)
             next_seed += 1
         head = start
         done += 1

@@ -15,7 +15,6 @@ from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import EMPTY, I64, as_idx
 
-_NONE_BLOCKED = np.zeros(0, bool)
 
 
 def compiled_kernels():
@@ -73,10 +72,7 @@ class Wavefront:
         self.compact, self.ids, self._P = self.num.compact, self.num.ids, self.num.P
         sc = self.num.scratch(scratch)
         self._seed_idx = self.num.local(idx)[order]
-        self._ids = self.num.blocked_ids(blocked)  # the kernel reads blocked[ids[c]] on the compact map
-        # the map's own mask (N,): the kernel reads it through the numbering, as gathering it onto
-        # the nodes would cost O(nodes) per plan and the touched part is a few per cent of them
-        self._blocked = _NONE_BLOCKED if blocked is None else np.ascontiguousarray(blocked, bool)
+        self._blocked = self.num.mask(blocked)  # on the compact map: gathered onto its nodes
         self.g, self.max_waves, self.wave, self.record = g, int(max_waves), sc.wave, record
         self.scratch = sc  # the scratch of the wavefront's numbering (the walk's refractory set)
         self._queue = sc.queue
@@ -131,7 +127,7 @@ class Wavefront:
             w0 = self.w
             code, self._head, self._tail, self.w, self._next_seed, hit = k.spread(
                 P.indptr, P.indices, self.wave, self._queue, self._head, self._tail, self.w,
-                self._seed_idx, self._seed_w, self._next_seed, self._blocked, self._ids, t_loc, limit, step)
+                self._seed_idx, self._seed_w, self._next_seed, self._blocked, t_loc, limit, step)
             hit = int(hit) if hit < 0 else int(self._neurons(np.array([hit]))[0])
             if not self.record:
                 return k.STATUS[code], hit

@@ -48,7 +48,7 @@ def _arrive(n, t, frm, dist, via, touched, nt, head, ring, e_node, e_next, used,
 
 
 @numba.njit(cache=True, nogil=True)
-def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, blocked, ids, is_target, limit,
+def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit,
            base, span, inv_fmax):
     """Arrival times from the goal group backwards through B, until a target's is final.
 
@@ -61,14 +61,13 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
     float64, inf on entry: arrival ticks (written). via (N,) int32, -1 on entry: the successor
     each neuron's activity came from (written). touched (N,) int32: the neurons given a time, in
     that order (written). seed_idx (k,) int64, seed_tick (k,) int64, sorted by tick: goal neurons
-    and the tick each starts firing. blocked: (N,) bool inhibited neurons, or (0,). is_target
-    (N,) bool: the start image. ids: (n,) int64 the map's neuron of each position when the graph
-    is the compact map (blocked is then indexed by ids[c]), or (0,). limit: the latest arrival tick kept. Returns (status: 0 reached /
+    and the tick each starts firing. blocked: (N,) bool inhibited neurons, indexed like dist (on
+    the compact map: gathered onto its nodes, Numbering.mask), or (0,). is_target (N,) bool: the
+    start image. limit: the latest arrival tick kept. Returns (status: 0 reached /
     1 no_path / 2 max_waves (an arrival that would have improved a neuron's time, or a goal
     neuron's seed, fell beyond limit), the target reached or -1, touched count).
     """
     no_block = blocked.size == 0
-    no_ids = ids.size == 0
     ring = int(base + span + 0.5) + 2
     head = np.full(ring, -1, np.int64)
     e_node = np.empty(4096, np.int32)  # the bucket entries: pooled, linked per bucket, grown by doubling
@@ -89,7 +88,7 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
             s += 1
             if cur > limit:
                 cut = True  # a goal neuron that would start firing after the latest time kept
-            elif cur < dist[g] and (no_block or not blocked[g if no_ids else ids[g]]):
+            elif cur < dist[g] and (no_block or not blocked[g]):
                 nt, e_node, e_next, used, free = _arrive(g, cur, -1, dist, via, touched, nt, head, ring, e_node,
                                                          e_next, used, free)
                 pending += 1
@@ -109,7 +108,7 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
                 return 0, v, nt
             for q in range(indptr[v], indptr[v + 1]):
                 i = indices[q]
-                if not no_block and blocked[i if no_ids else ids[i]]:
+                if not no_block and blocked[i]:
                     continue
                 nd = cur + int(base + span * (1.0 - data[q] * inv_fmax) + 0.5)
                 if nd < dist[i] and nd > limit:

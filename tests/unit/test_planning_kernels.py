@@ -264,3 +264,24 @@ def test_indices_are_checked_before_the_kernel_runs(world):
         wf.run_until_any(np.array([S[0], -1]))
     with pytest.raises(ValueError, match="blocked"):
         Wavefront(g, np.array([G[0]]), np.array([0]), 400, Scratch(g.n), blocked=np.zeros(g.n - 1, bool))
+
+
+def test_a_mask_is_gathered_onto_the_compact_map_once_per_mask():
+    """Numbering.mask: on the compact map the (N,) mask read on its nodes, computed once per mask
+    object; on the whole map the mask itself; none: an empty array."""
+    import scipy.sparse as sp
+    from reach.shared.planning.graph import PlanGraph
+    B = sp.csr_matrix((np.ones(3, np.float32), ([0, 2, 5], [2, 5, 7])), shape=(9, 9))
+    g = PlanGraph(B)
+    num = g.numbering(np.array([7]))
+    blocked = np.zeros(9, bool)
+    blocked[[1, 5]] = True
+    got = num.mask(blocked)
+    np.testing.assert_array_equal(got, blocked[g.nodes])
+    assert num.mask(blocked) is got  # kept for the same mask object
+    other = blocked.copy()
+    other[2] = True
+    np.testing.assert_array_equal(num.mask(other), other[g.nodes])
+    assert num.mask(None).size == 0
+    whole = PlanGraph(B, compact=False).numbering(np.array([7]))
+    np.testing.assert_array_equal(whole.mask(blocked), blocked)

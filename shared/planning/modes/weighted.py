@@ -33,7 +33,6 @@ from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import I64
 from reach.shared.planning.wavefront import check_goal
 
-_NONE_BLOCKED = np.zeros(0, bool)
 
 
 def _kernels():
@@ -67,12 +66,12 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     T = k.TICKS
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
     inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
-    blocked = _NONE_BLOCKED if goal.inhibited is None else np.ascontiguousarray(goal.inhibited, bool)
     # on the compact map (PlanGraph.numbering) when every goal neuron has a synapse, as the
     # wavefront: the same arrivals in the same order (the nodes keep the neurons' order); a start
     # neuron off it has no synapse and is never reached
     num = g.numbering(goal.neurons)
     sc, P = num.scratch(scratch), num.P
+    blocked = num.mask(goal.inhibited)
     goal_idx, s_loc = num.local(goal.neurons), num.local(starts)
     primary = starts[:max(1, int(conf.start_group))]
     p_loc = s_loc[:primary.size]
@@ -93,7 +92,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
 
     try:
         code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, sc.queue, seed_idx, seed_tick,
-                                 blocked, num.blocked_ids(goal.inhibited), mark, limit, float(T), kappa * T, inv)
+                                 blocked, mark, limit, float(T), kappa * T, inv)
         status = k.STATUS[code]
         r0 = neuron(hit)
         if status != "reached":
