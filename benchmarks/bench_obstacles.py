@@ -1,0 +1,127 @@
+"""The learned planners against the classical pipeline on the same start/goal pairs, in one run:
+free space and E8's five scenes (issues 13 and 14: "side by side with RRTConnect").
+
+    .venv/bin/python benchmarks/bench_obstacles.py --home HOME [--pairs 50] [--set test]
+
+HOME is a REACH_HOME where E8 ran (`REACH_HOME=HOME reach experiment E8 --local`): its training
+set and its two models, found by their settings (planner: the paper's layout; planner-arm:
+ae.vision = arm, run with obstacle_scenes.ARM_SETTINGS). Pairs: E8's (obstacles.reach_pairs) on
+the on-arc goal set of ``--set`` (test: babble.test_seed 3001, what E8 reports; validation:
+1001), the first ``--pairs`` per scene; free space takes the box scene's pairs without the box.
+Per pair, in turns: each learned planner's whole plan (ReachPlanner.plan with E8's settings:
+the clearance ladder's retries included) and the pipeline's stages (IK, RRTConnect solve,
+shortcutting, ruckig time law; rrtconnect.plan_rrtconnect, E8's seed per pair). A scene's first
+plan builds its masks; that time is reported apart ("masks", the first plan's time) and the
+pair is planned again for the medians. Prints and writes to docs/benchmarks.md (section
+obstacles) the medians and the ratios rrtconnect solve / planner and pipeline / planner.
+Not collected by pytest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import table, write_section  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
+    ap.add_argument("--pairs", type=int, default=50, help="pairs per scene (the first N of E8's)")
+    ap.add_argument("--set", choices=("test", "validation"), default="test")
+    a = ap.parse_args()
+    import torch
+    torch.set_num_threads(1)
+    from reach.services.common import store
+    from reach.services.common.store import DatasetStore
+    from reach.services.evaluator import obstacles
+    from reach.services.evaluator.experiments import experiments
+    from reach.shared import config
+    from reach.shared.babbling import babble
+    from reach.shared.baselines.rrtconnect import plan_rrtconnect
+    from reach.shared.body.collision import CollisionChecker
+    from reach.shared.errors import ReachError
+    from reach.shared.evaluation import obstacle_scenes
+    from reach.shared.planning import goals
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+    cfg = config.load(None)
+    exp = experiments()["E8"]
+    seed = cfg.babble.test_seed if a.set == "test" else cfg.babble.validation_seed
+    goals_set = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{seed}").load()
+    q_starts = babble.start_poses(cfg, exp.starts)
+    planners: dict[str, tuple[ReachPlanner, config.PlanConf]] = {}
+    for method in obstacles.PLANNERS:
+        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
+        version = _model_for(a.home, mcfg, store)
+        planners[method] = (ReachPlanner(store.load_model(a.home, version), cfg.task.dt), mcfg.plan)
+        print(f"{method}: model {version}")
+    rows, specs = [], obstacle_scenes.by_name()
+    for si, name in enumerate(["free"] + [s.name for s in obstacle_scenes.SCENES]):
+        spec = specs["box" if name == "free" else name]
+        scene = spec.scene(cfg)
+        pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), goals_set, q_starts,
+                                      exp.starts, a.pairs)
+        if name == "free":
+            scene = None
+        checker = CollisionChecker(cfg.robot, scene)
+        t = {m: [] for m in planners}
+        first = {m: None for m in planners}
+        rrt = {k: [] for k in ("ik", "solve", "simplify", "time_law", "total")}
+        for pair, k in enumerate(pairs):
+            target, q0 = goals_set.goal[k], q_starts[goals_set.start_id[k]]
+            for m, (rp, conf) in planners.items():
+                for rep in range(2 if first[m] is None else 1):
+                    t0 = time.perf_counter()
+                    try:
+                        rp.plan(conf, target=target, start_joints=q0, scene=scene)
+                    except (ReachError, goals.Unreachable):
+                        pass  # refused (every goal neuron inhibited): its time still counts
+                    ms = 1e3 * (time.perf_counter() - t0)
+                    if first[m] is None:
+                        first[m] = ms
+                    else:
+                        t[m].append(ms)
+            cp = plan_rrtconnect(cfg, q0, target, scene, seed=si * obstacles.SEED_STRIDE + pair, checker=checker)
+            for key in rrt:
+                rrt[key].append(cp.timing_ms[key])
+        med = {m: float(np.median(v)) for m, v in t.items()}
+        r = {key: float(np.median(v)) for key, v in rrt.items()}
+        rows.append([name, len(pairs)] + [f"{med[m]:.2f}" for m in planners] + [f"{first[m]:.0f}" for m in planners]
+                    + [f"{r['ik']:.2f}", f"{r['solve']:.2f}", f"{r['simplify']:.2f}", f"{r['time_law']:.2f}",
+                       f"{r['total']:.2f}"]
+                    + [f"{r['solve'] / med[m]:.2f} / {r['total'] / med[m]:.2f}" for m in planners])
+        print(rows[-1], flush=True)
+    header = (["scene", "pairs"] + [f"{m} ms" for m in planners] + [f"{m} first plan (masks) ms" for m in planners]
+              + ["IK ms", "solve ms", "shortcut ms", "time law ms", "pipeline ms"]
+              + [f"solve / {m}, pipeline / {m}" for m in planners])
+    body = table(header, rows)
+    print("\n" + body)
+    write_section("obstacles", body, dict(
+        title="obstacles (issues 13, 14: the learned planners and IK + RRTConnect on the same pairs)",
+        note=(f"ms, wall-clock medians over E8's first {a.pairs} pairs per scene of the {a.set} goals (seed {seed}); "
+              "free = the box scene's pairs without obstacles. planner / planner-arm: ReachPlanner.plan with E8's "
+              "settings (clearance ladder retries included), the scene's first plan apart (it builds the masks); "
+              "pipeline = IK + RRTConnect solve + shortcutting + ruckig time law (shared/baselines/rrtconnect.py). "
+              "Last columns: the pipeline's solve and its total over each planner's median (> 1: the planner is faster).")))
+
+
+def _model_for(home: Path, mcfg, store) -> str:
+    """The newest model of ``home`` learned with mcfg's learning sections (ae, map, bundle)."""
+    from reach.shared import config
+    want = {s: config.to_dict(mcfg)[s] for s in ("ae", "map", "bundle")}
+    for d in sorted((home / "models").glob("m-*"), reverse=True):
+        man = store.model_manifest(home, d.name)
+        if all(man["config"].get(s) == v for s, v in want.items()):
+            return d.name
+    raise SystemExit(f"{home}: no model learned with {want}; run `REACH_HOME={home} reach experiment E8 --local`")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+"""How much of planner-arm's remaining collisions is the map's prediction error (issue 13), on the
+validation goals only (babble.validation_seed 1001): never on the test goals.
+
+    .venv/bin/python benchmarks/measure_template_error.py --home HOME [--pairs 60]
+
+HOME: a REACH_HOME where E8 ran (its planner-arm model: ae.vision = arm). On E8's first
+``--pairs`` validation pairs per scene, planner-arm plans with E8's settings (plan.body =
+template, its clearance ladder) twice, each plan executed in the sim with the scene:
+  learned  the template on the elbow, wrist and hand the map decodes (what the planner does)
+  exact    the template on the elbow, wrist and hand that forward kinematics gives at each
+           neuron's decoded joints: a diagnostic bound, not a planner (the planner knows no FK)
+The gap between the two is what the map's prediction error costs. Also the error itself: per
+connected neuron, the largest distance between a decoded point and the FK point (cm). Prints a
+markdown table; not collected by pytest, writes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--home", type=Path, required=True)
+    ap.add_argument("--pairs", type=int, default=60)
+    a = ap.parse_args()
+    import torch
+    torch.set_num_threads(1)
+    from bench_obstacles import _model_for
+    from reach.services.common import store
+    from reach.services.common.store import DatasetStore
+    from reach.services.evaluator import obstacles
+    from reach.services.evaluator.experiments import experiments
+    from reach.shared import config
+    from reach.shared.babbling import babble
+    from reach.shared.body import features, kinematics
+    from reach.shared.body.collision import CollisionChecker
+    from reach.shared.body.sim import Sim
+    from reach.shared.errors import ReachError
+    from reach.shared.evaluation import obstacle_scenes
+    from reach.shared.planning import body_template
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+    cfg = config.load(None)
+    exp = experiments()["E8"]
+    mcfg = config.override(cfg, obstacles.planner_settings(exp, "planner-arm"))
+    model = store.load_model(a.home, _model_for(a.home, mcfg, store))
+    val = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{cfg.babble.validation_seed}").load()
+    q_starts = babble.start_poses(cfg, exp.starts)
+    sim = Sim(cfg)
+    learned = ReachPlanner(model, cfg.task.dt)
+    exact = ReachPlanner(model, cfg.task.dt)
+    fk = kinematics.joint_positions(model.decoded[:, features.CMD_Q].astype(np.float64))  # shoulder, j2, elbow, wrist, palm, hand
+    ew_fk, hand_fk = np.concatenate([fk[:, 2], fk[:, 3]], axis=1), fk[:, 5]
+    ew, hand = learned.elbow_wrist().astype(np.float64), model.hand.astype(np.float64)
+    err = np.max(np.linalg.norm(np.stack([ew[:, :3] - ew_fk[:, :3], ew[:, 3:] - ew_fk[:, 3:], hand - hand_fk], 1), axis=2),
+                 axis=1)
+    print("decoded points against FK at the decoded joints, largest of elbow / wrist / hand per neuron, cm: "
+          f"median {100 * np.median(err):.2f}, p90 {100 * np.percentile(err, 90):.2f}, p99 {100 * np.percentile(err, 99):.2f}")
+    masks: dict = {}
+
+    def exact_mask(scene, clearance=0.0, body="points"):
+        key = (scene, float(clearance))
+        if key not in masks:
+            masks[key] = body_template.template_mask(hand_fk, ew_fk, model.connected, exact.graph.n, scene, clearance)
+        return masks[key]
+
+    exact.inhibited = exact_mask  # the diagnostic: the same planner, the template on FK points
+    rows, tot = [], {k: np.zeros(4, int) for k in ("learned", "exact")}
+    for spec in obstacle_scenes.SCENES:
+        scene = spec.scene(cfg)
+        pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts, a.pairs)
+        cell = {}
+        for name, rp in (("learned", learned), ("exact", exact)):
+            n = np.zeros(4, int)  # pairs, planned (not refused), reached, collided
+            for k in pairs:
+                target, q0 = val.goal[k], q_starts[val.start_id[k]]
+                n[0] += 1
+                try:
+                    p = rp.plan(mcfg.plan, target=target, start_joints=q0, scene=scene)
+                except ReachError:
+                    continue
+                n[1] += 1
+                n[2] += bool(p.reached)
+                sim.set_scene(scene)
+                try:
+                    n[3] += sim.execute(p.commands, start=p.commands[0, :5]).contacts > 0
+                finally:
+                    sim.set_scene(None)
+            cell[name] = n
+            tot[name] += n
+        rows.append([spec.name] + [f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}"
+                                   for c in (cell["learned"], cell["exact"])])
+        print(rows[-1], flush=True)
+    rows.append(["all"] + [f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}"
+                           for c in (tot["learned"], tot["exact"])])
+    print("\n| scene | collided / planned: the learned points | the FK points (bound) |\n|---|---|---|")
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+
+
+if __name__ == "__main__":
+    main()
