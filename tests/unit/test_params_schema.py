@@ -23,7 +23,8 @@ ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "mode": codec.Scalar(str, ("default", "faithful", "faithful-group", "weighted")),
          "facility": codec.Scalar(float, lo=0.0, hi=100.0),
          "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0),
-         "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2))}
+         "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2)),
+         "body": codec.Scalar(str, ("points", "template"))}
 
 
 def test_derived_schema_is_the_hand_typed_one():
