@@ -1,9 +1,10 @@
 """How much of planner-arm's remaining collisions is the map's prediction error (issue 13), on the
 validation goals only (babble.validation_seed 1001): never on the test goals.
 
-    .venv/bin/python benchmarks/measure_template_error.py --home HOME [--pairs 60]
+    .venv/bin/python benchmarks/measure_template_error.py --home HOME [--pairs 60] [--set KEY=VALUE ...]
 
-HOME: a REACH_HOME where E8 ran (its planner-arm model: ae.vision = arm). On E8's first
+HOME: a REACH_HOME where E8 ran (its planner-arm model: ae.vision = arm; with --set, settings
+after planner-arm's, a model learned with them: `reach --set ... learn --local`). On E8's first
 ``--pairs`` validation pairs per scene, planner-arm plans with E8's settings (plan.body =
 template, its clearance ladder) twice, each plan executed in the sim with the scene:
   learned  the template on the elbow, wrist and hand the map decodes (what the planner does)
@@ -30,6 +31,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--home", type=Path, required=True)
     ap.add_argument("--pairs", type=int, default=60)
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a setting after planner-arm's (e.g. an autoencoder option to compare)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -50,7 +53,7 @@ def main() -> None:
 
     cfg = config.load(None)
     exp = experiments()["E8"]
-    mcfg = config.override(cfg, obstacles.planner_settings(exp, "planner-arm"))
+    mcfg = config.override(cfg, obstacles.planner_settings(exp, "planner-arm") + a.sets)
     model = store.load_model(a.home, _model_for(a.home, mcfg, store))
     val = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{cfg.babble.validation_seed}").load()
     q_starts = babble.start_poses(cfg, exp.starts)
@@ -73,13 +76,13 @@ def main() -> None:
         return masks[key]
 
     exact.inhibited = exact_mask  # the diagnostic: the same planner, the template on FK points
-    rows, tot = [], {k: np.zeros(4, int) for k in ("learned", "exact")}
+    rows, tot = [], {k: np.zeros(5, int) for k in ("learned", "exact")}
     for spec in obstacle_scenes.SCENES:
         scene = spec.scene(cfg)
         pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts, a.pairs)
         cell = {}
         for name, rp in (("learned", learned), ("exact", exact)):
-            n = np.zeros(4, int)  # pairs, planned (not refused), reached, collided
+            n = np.zeros(5, int)  # pairs, planned (not refused), reached, collided, successes (E8's tune rule)
             for k in pairs:
                 target, q0 = val.goal[k], q_starts[val.start_id[k]]
                 n[0] += 1
@@ -91,19 +94,24 @@ def main() -> None:
                 n[2] += bool(p.reached)
                 sim.set_scene(scene)
                 try:
-                    n[3] += sim.execute(p.commands, start=p.commands[0, :5]).contacts > 0
+                    ex = sim.execute(p.commands, start=p.commands[0, :5])
                 finally:
                     sim.set_scene(None)
+                n[3] += ex.contacts > 0
+                n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
             cell[name] = n
             tot[name] += n
-        rows.append([spec.name] + [f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}"
-                                   for c in (cell["learned"], cell["exact"])])
+        rows.append([spec.name] + [_cell(c) for c in (cell["learned"], cell["exact"])])
         print(rows[-1], flush=True)
-    rows.append(["all"] + [f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}"
-                           for c in (tot["learned"], tot["exact"])])
-    print("\n| scene | collided / planned: the learned points | the FK points (bound) |\n|---|---|---|")
+    rows.append(["all"] + [_cell(c) for c in (tot["learned"], tot["exact"])])
+    print("\n| scene | collided / planned, reached, successes: the learned points | the FK points (bound) |\n|---|---|---|")
     for r in rows:
         print("| " + " | ".join(r) + " |")
+
+
+def _cell(c: np.ndarray) -> str:
+    """collided / planned (%), reached, successes of counts c (pairs, planned, reached, collided, successes)."""
+    return f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}, successes {c[4]} / {c[0]}"
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""docs/measurements/hand_clearance.md, generated from the three tune records beside it
+"""docs/measurements/hand_clearance.md, generated from the five tune records beside it
 (``reach tune --obstacles [--arm]``, trimmed of their list of every reach): every number on the
 page comes from them. ``python -m reach.services.evaluator.clearance_page`` rewrites the page;
 tests/unit/test_tuning.py checks that the page in the repo is what this writes."""
@@ -89,11 +89,24 @@ def findings(H: dict[str, Any], A: dict[str, Any]) -> list[str]:
     return out
 
 
+def ae_findings(H: dict[str, Any], A: dict[str, Any], H0: dict[str, Any], A0: dict[str, Any]) -> list[str]:
+    """Bullets comparing the autoencoder's training: the records H, A (E8's) against H0, A0 (3000 updates)."""
+    out = []
+    for name, r, r0 in (("planner", H, H0), ("planner-arm", A, A0)):
+        t, t0 = r['ladder']['trials'][0], r0['ladder']['trials'][0]
+        out.append(f"- {name} with {', '.join(f'`{f}`' for f in r['setup']['fixed'] if f.startswith('ae.max_updates')) or 'the same autoencoder'}"
+                   f" (its ladder {' -> '.join(f'{c:g}' for c in t['ladder'])} m) succeeds in {pct1(t['success'])} % against "
+                   f"{pct1(t0['success'])} % with the default 3000 updates ({' -> '.join(f'{c:g}' for c in t0['ladder'])} m), "
+                   f"collides in {pct1(t['collided'])} % against {pct1(t0['collided'])} % and reaches in "
+                   f"{pct1(t['reached'])} % against {pct1(t0['reached'])} %.")
+    return out
+
+
 def body_findings(A: dict[str, Any], P: dict[str, Any]) -> list[str]:
-    """Bullets comparing planner-arm's two bodies: the template (A) and the points (P)."""
+    """Bullets comparing planner-arm's two bodies on the same autoencoder: the template (A) and the points (P)."""
     al, pl = A['ladder']['trials'][0], P['ladder']['trials'][0]
     fewer = pl['collided'] / al['collided'] if al['collided'] else float('inf')
-    return [f"- planner-arm with the template ({' -> '.join(f'{c:g}' for c in al['ladder'])} m) collides in "
+    return [f"- With the default 3000 updates, planner-arm with the template ({' -> '.join(f'{c:g}' for c in al['ladder'])} m) collides in "
             f"{pct1(al['collided'])} % of the executed reaches against {pct1(pl['collided'])} % with the points "
             f"({' -> '.join(f'{c:g}' for c in pl['ladder'])} m; {fewer:.1f} times as often), reaches in "
             f"{pct1(al['reached'])} % against {pct1(pl['reached'])} % and succeeds in {pct1(al['success'])} % against "
@@ -103,9 +116,10 @@ def body_findings(A: dict[str, Any], P: dict[str, Any]) -> list[str]:
             "first goal: " + ("the template's." if al['collided'] < pl['collided'] else "the points'.")]
 
 
-def page(H: dict[str, Any], A: dict[str, Any], P: dict[str, Any]) -> str:
-    """The page from the planner's (H) and planner-arm's tune records: A with plan.body =
-    template (what E8 runs), P with the points body (the earlier planner-arm)."""
+def page(H: dict[str, Any], A: dict[str, Any], P: dict[str, Any], H0: dict[str, Any], A0: dict[str, Any]) -> str:
+    """The page from the tune records: H planner's and A planner-arm's (plan.body = template), with
+    E8's autoencoder; H0, A0 the same with the default 3000 updates; P planner-arm with the points
+    body and 3000 updates (the earlier planner-arm)."""
     scenes = H["setup"]["scenes"]
     out = []
     out.append(f"""# The obstacle experiment's clearances: how they were chosen
@@ -128,8 +142,10 @@ E8 runs two learned planners, and each has its own clearances:
   (`shared/planning/body_template.py`). With the points the clearance has to stand for the palm's
   9 cm width; with the template it stands for the map's prediction error. E8 runs the template.
 
-Both were chosen today (2026-12-20) with today's plan defaults, on the validation goals; the
-earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in git history.
+All were chosen today (2026-12-20) with today's plan defaults, on the validation goals; the
+earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in git history. E8's
+models train their autoencoder for `ae.max_updates = 12000` (4x the default), chosen on the same
+goals (the last section); the records with the default 3000 updates are kept beside them.
 
 ## Seeds
 
@@ -167,12 +183,15 @@ Two choices are made from the same reaches:
 The ladder is what `set` applies and what E8 runs with. Runs: `planner` {H['seconds']:.0f} s (model
 {H['setup']['model']}), `planner-arm` {A['seconds']:.0f} s (model {A['setup']['model']}), with the points
 {P['seconds']:.0f} s (model {P['setup']['model']}), with the sets already babbled. The records are
-[tune-hand-clearance.json](tune-hand-clearance.json), [tune-arm-clearance.json](tune-arm-clearance.json)
+[tune-hand-clearance.json](tune-hand-clearance.json), [tune-arm-clearance.json](tune-arm-clearance.json),
+[tune-hand-3000-clearance.json](tune-hand-3000-clearance.json), [tune-arm-3000-clearance.json](tune-arm-3000-clearance.json)
 and [tune-arm-points-clearance.json](tune-arm-points-clearance.json) (without the run's list of every reach).
 """)
     for name, r in (("planner (the map knows the hand)", H),
                     ("planner-arm (the map knows elbow, wrist and hand; the template body)", A),
-                    ("planner-arm with the points body (before 2026-12-20 evening)", P)):
+                    ("planner, the autoencoder's default 3000 updates", H0),
+                    ("planner-arm, the template body, 3000 updates", A0),
+                    ("planner-arm with the points body, 3000 updates (before 2026-12-20 evening)", P)):
         s = single(r)
         out.append(f"""## {name}
 
@@ -187,12 +206,13 @@ Single clearance: **{r['clearance']['choice']:g} m**, {100*s['success']:.1f} % s
 **Chosen: {' -> '.join(f'{c:g}' for c in r['ladder']['choice'])} m** ({100*r['ladder']['score']:.1f} % success); apply it with
 {' '.join(f'`--set {x}`' for x in ladder_settings(r['ladder']['choice']))}.
 """)
-    out.append("## What the tables say\n\n" + "\n".join(findings(H, A) + body_findings(A, P)) + "\n")
+    out.append("## What the tables say\n\n" + "\n".join(findings(H, A) + body_findings(A0, P) + ae_findings(H, A, H0, A0)) + "\n")
     return "\n".join(out)
 
 
 def load() -> tuple[dict[str, Any], ...]:
-    return tuple(json.loads((DOCS / f"tune-{name}-clearance.json").read_text()) for name in ("hand", "arm", "arm-points"))
+    return tuple(json.loads((DOCS / f"tune-{name}-clearance.json").read_text())
+                 for name in ("hand", "arm", "arm-points", "hand-3000", "arm-3000"))
 
 
 if __name__ == "__main__":

@@ -127,7 +127,7 @@ def experiments(quick: bool = False) -> dict[str, Experiment]:
         # the obstacle experiment (services/evaluator/obstacles.py): one condition per scene
         "E8": Experiment("E8", "Obstacles: inhibited neurons against IK + RRTConnect (beyond the paper)", 8, "scene",
                          [s.name for s in obstacle_scenes.SCENES],
-                         ["ae.latent_dim=6", "bundle.phi=3", *obstacle_scenes.HAND_SETTINGS],
+                         ["ae.latent_dim=6", "bundle.phi=3", obstacle_scenes.AE_SETTING, *obstacle_scenes.HAND_SETTINGS],
                          "not in the paper (its closing section): the planner avoids the obstacles the map sees "
                          "at a fraction of the classical pipeline's planning time", {},
                          reaches=4 if quick else 200, in_all=False, **(dict(train=400, test=60) if quick else

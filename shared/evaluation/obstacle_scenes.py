@@ -40,16 +40,25 @@ from reach.shared.config import Config
 # --obstacles [--arm]` on the validation goals (babble.validation_seed 1001: 1200 on-arc goals,
 # E8's pairs, the first 60 per scene, 300 reaches per clearance), by the share of reaches that
 # reached their goal group without an arm-obstacle contact and ended within 2 cm, over the
-# descending ladders of 1-3 clearances of tuning.CLEARANCE_GRID (docs/measurements/hand_clearance.md):
-# planner (the paper's layout: the map knows the hand) 0.05 -> 0.03 -> 0.02 m, 61.0 % (a single
-# clearance: 0.03 m, 55.0 %); planner-arm (ae.vision = arm: the map knows elbow and wrist too, and
-# plan.body = template puts the arm's links and palm on them, shared/planning/body_template.py)
-# 0.02 -> 0.01 -> 0 m, 65.0 %, 4.6 % of the executed reaches collided (a single clearance: 0.01 m,
-# 57.0 %). With the points body (the chain grown by the clearance alone) the same procedure chose
-# 0.05 -> 0.03 -> 0.01 m, 67.0 %, but 17.7 % collided: the template is planner-arm's body because
-# the issue's first goal is the collisions (docs/measurements/hand_clearance.md has both).
-HAND_CLEARANCE_M, HAND_LADDER_M = 0.02, (0.05, 0.03)
-ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.02, 0.01)
+# descending ladders of 1-3 clearances of tuning.CLEARANCE_GRID (docs/measurements/hand_clearance.md),
+# on models learned with AE_SETTING: planner (the paper's layout: the map knows the hand)
+# 0.08 -> 0.05 -> 0.03 m, 62.3 %, 12.8 % of the executed reaches collided; planner-arm (ae.vision =
+# arm: the map knows elbow and wrist too, and plan.body = template puts the arm's links and palm on
+# them, shared/planning/body_template.py) 0.08 -> 0.01 -> 0 m, 76.3 %, 3.1 % collided.
+# Earlier choices on the same goals, in the same page: with the autoencoder's default 3000 updates
+# planner 0.05 -> 0.03 -> 0.02 m (61.0 %, 23.1 % collided) and planner-arm 0.02 -> 0.01 -> 0 m (65.0 %,
+# 4.6 %); planner-arm with the points body (the chain grown by the clearance alone) 0.05 -> 0.03 ->
+# 0.01 m, 67.0 %, but 17.7 % collided: the template is planner-arm's body because the issue's first
+# goal is the collisions.
+HAND_CLEARANCE_M, HAND_LADDER_M = 0.03, (0.08, 0.05)
+ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
+# Both planners' autoencoders train 4x longer than the default (3000 updates): on the validation
+# goals, with each body's own ladder, planner-arm's successes rose from 65.0 to 76.3 % and its
+# collisions fell from 4.6 to 3.1 %, planner's 61.0 -> 62.3 % and 23.1 -> 12.8 % (the same tune);
+# its decoded elbow, wrist and hand lie 1.00 cm (median) from where FK puts them at the decoded
+# joints, against 1.06 (benchmarks/measure_template_error.py, ladder 0.02 -> 0.01 -> 0 m: 30000 updates gave 0.84 cm but fewer
+# successes, 205 against 226 of 300; a wider encoder, hidden [128, 64], 215).
+AE_SETTING = "ae.max_updates=12000"
 
 
 def _settings(clearance: float, ladder: tuple[float, ...]) -> tuple[str, str]:

@@ -57,7 +57,10 @@ def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
                      spacing: float = SPACING_M) -> tuple[np.ndarray, np.ndarray]:
     """The template as spheres, for tests and drawing: centres (Nc, K, 3) m and radii (K,) m, K
     = the upper arm's and forearm's points (``link_counts``, the wrist included) + PALM_GRID^2.
-    The reference the kernel is tested against (it skips the (Nc, K, 3) array)."""
+    The reference the kernel is tested against (it skips the (Nc, K, 3) array). Where forearm and
+    hand lie in line (palm_frame's nan width axis) the palm spheres here are nan and meet nothing;
+    the kernel puts a sphere of the palm's half width on each axis point there instead (decoded
+    points never fall exactly in line: the hand site is 3 cm off the forearm's axis)."""
     ew = np.asarray(elbow_wrist, np.float64)
     n0, n1, _ = link_counts(spacing)
     sh = np.broadcast_to(np.asarray(arm.ORIGINS[0], np.float64), (len(ew), 3))
