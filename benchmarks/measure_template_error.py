@@ -33,6 +33,7 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=60)
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="a setting after planner-arm's (e.g. an autoencoder option to compare)")
+    ap.add_argument("--label", default="", help="the results section's suffix (lower-case letters, digits, _)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -65,8 +66,14 @@ def main() -> None:
     ew, hand = learned.elbow_wrist().astype(np.float64), model.hand.astype(np.float64)
     err = np.max(np.linalg.norm(np.stack([ew[:, :3] - ew_fk[:, :3], ew[:, 3:] - ew_fk[:, 3:], hand - hand_fk], 1), axis=2),
                  axis=1)
-    print("decoded points against FK at the decoded joints, largest of elbow / wrist / hand per neuron, cm: "
-          f"median {100 * np.median(err):.2f}, p90 {100 * np.percentile(err, 90):.2f}, p99 {100 * np.percentile(err, 99):.2f}")
+    _, _, y_dec = body_template.palm_frame(ew, hand)
+    _, _, y_fk = body_template.palm_frame(ew_fk, hand_fk)
+    ang = np.degrees(np.arccos(np.clip(np.abs(np.sum(y_dec * y_fk, axis=1)), 0.0, 1.0)))
+    errors = (f"decoded elbow / wrist / hand against FK at the decoded joints, the largest of the three per neuron: "
+              f"median {100 * np.median(err):.2f} cm, p90 {100 * np.percentile(err, 90):.2f}, p99 "
+              f"{100 * np.percentile(err, 99):.2f}; the palm's width axis from the decoded points against the FK "
+              f"points: median {np.nanmedian(ang):.1f} deg, p90 {np.nanpercentile(ang, 90):.1f}")
+    print(errors)
     masks: dict = {}
 
     def exact_mask(scene, clearance=0.0, body="points"):
@@ -104,9 +111,16 @@ def main() -> None:
         rows.append([spec.name] + [_cell(c) for c in (cell["learned"], cell["exact"])])
         print(rows[-1], flush=True)
     rows.append(["all"] + [_cell(c) for c in (tot["learned"], tot["exact"])])
-    print("\n| scene | collided / planned, reached, successes: the learned points | the FK points (bound) |\n|---|---|---|")
-    for r in rows:
-        print("| " + " | ".join(r) + " |")
+    from results import table, write_section
+    body = table(["scene", "collided / planned, reached, successes: the learned points", "the FK points (bound)"], rows)
+    print("\n" + body)
+    write_section("template_error" + (f"_{a.label}" if a.label else ""), body, dict(
+        title=f"template_error{' ' + a.label if a.label else ''} (issue 13: what the map's prediction error costs planner-arm)",
+        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, planner-arm with "
+              f"E8's settings{' and ' + ', '.join(a.sets) if a.sets else ''} (model {model.version}), each plan executed in "
+              f"the sim with the scene; successes: reached, no contact, within 2 cm (E8's tune rule). Left: the template on "
+              f"the decoded points (the planner); right: on the FK points at each neuron's decoded joints (a bound, not a "
+              f"planner). {errors}.")))
 
 
 def _cell(c: np.ndarray) -> str:

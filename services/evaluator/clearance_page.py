@@ -145,7 +145,9 @@ E8 runs two learned planners, and each has its own clearances:
 All were chosen today (2026-12-20) with today's plan defaults, on the validation goals; the
 earlier choice (0.03 m for `planner`, 2026-12-18, earlier plan defaults) is in git history. E8's
 models train their autoencoder for `ae.max_updates = 12000` (4x the default), chosen on the same
-goals (the last section); the records with the default 3000 updates are kept beside them.
+goals among 3000, 12000 and 30000 updates and a wider encoder (docs/benchmarks.md, sections
+template_error_ae*; the last section here compares the ladders with 3000 and 12000 updates); the
+records with the default 3000 updates are kept beside them.
 
 ## Seeds
 

@@ -158,8 +158,9 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
                    columns=obstacle_table.RATIO_COLUMNS, rows=obstacle_table.ratio_table(rows, scenes, PLANNERS)),
               dict(caption="Obstacles: which arm bodies touched, per scene and method",
                    columns=obstacle_table.LINKS_COLUMNS, rows=obstacle_table.links_table(rows, scenes, METHODS)),
-              dict(caption="Obstacles: the learned planners' settings (each on its own model, learned from the same "
-                           "episodes; plan.clearance_ladder tried largest first, plan.hand_clearance last)",
+              dict(caption="Obstacles: the learned planners' settings, applied in this order, a later one replacing an "
+                           "earlier (each on its own model, learned from the same episodes; plan.clearance_ladder "
+                           "tried largest first, plan.hand_clearance last)",
                    columns=["method", "settings"],
                    rows=[[m, ", ".join(planner_settings(exp, m))] for m in PLANNERS]),
               dict(caption="Obstacles: the scenes (shared/evaluation/obstacle_scenes.py)",

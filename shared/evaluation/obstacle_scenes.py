@@ -56,8 +56,10 @@ ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
 # goals, with each body's own ladder, planner-arm's successes rose from 65.0 to 76.3 % and its
 # collisions fell from 4.6 to 3.1 %, planner's 61.0 -> 62.3 % and 23.1 -> 12.8 % (the same tune);
 # its decoded elbow, wrist and hand lie 1.00 cm (median) from where FK puts them at the decoded
-# joints, against 1.06 (benchmarks/measure_template_error.py, ladder 0.02 -> 0.01 -> 0 m: 30000 updates gave 0.84 cm but fewer
-# successes, 205 against 226 of 300; a wider encoder, hidden [128, 64], 215).
+# joints, against 1.06. The candidates, planner-arm on the same validation pairs with the ladder of
+# the time (0.02 -> 0.01 -> 0 m), successes of 300 (benchmarks/measure_template_error.py, sections
+# template_error_ae3000 / _hidden128 / _ae12000 / _ae30000 of docs/benchmarks.md): 3000 updates
+# 195, hidden [128, 64] 215, 12000 updates 226, 30000 updates 205 (0.84 cm, but fewer reach).
 AE_SETTING = "ae.max_updates=12000"
 
 

@@ -5,9 +5,10 @@ With ``plan.body = "points"`` (the default) a neuron is inhibited when one of it
 clearance of an obstacle: the clearance has to stand for the body's whole extent around a thin
 chain. The palm is a box 9 cm wide and 4 cm thick (shared/body/robot.py ``PALM_HALF_M``) that the
 chain runs along the middle of, so a clearance small enough for the plan to reach a goal near an
-obstacle lets the palm's side through it: of planner-arm's 61 collided reaches among E8's first
-60 validation pairs per scene (seed 1001, its ladder of 2026-12-20), 60 had a planned joint path
-that itself met the obstacle, not the execution, and 33 ended in a pose that did.
+obstacle lets the palm's side through it: with the points body planner-arm's validation reaches
+collided in 17.7 % (docs/measurements/tune-arm-points-clearance.json), always with the palm, and
+in a diagnostic run on those reaches (not kept) the planned joint path itself met the obstacle in
+60 of the 61 collided ones: the plan, not its execution.
 
 The template puts the body's sizes on the learned points, and nothing else:
   upper arm   spheres of ``LINK_RADII_M[0]`` on the shoulder - elbow points (the chain's own points)
@@ -18,10 +19,14 @@ The template puts the body's sizes on the learned points, and nothing else:
 so the clearance is left to stand for the map's prediction error and the scene's margin for safety.
 The palm's orientation comes from the three decoded points: the hand site sits 3 cm to the palm
 side of the forearm's axis (shared/body/arm.py ``HAND_OFFSET``), so elbow, wrist and hand span
-the plane the palm's width is normal to (on the eight-start arm model of 2026-12-20 the decoded
-points give the palm's width axis within 1.8 degrees median, 5.5 p90, of the one the decoded
-joints have). No forward kinematics of the joints: the shoulder is the one fixed point, as in the
-points rule, and its sphere is left out (it does not move, so it would inhibit every neuron or none).
+the plane the palm's width is normal to (on E8's arm model of 2026-12-20 the decoded points give
+the palm's width axis within 1.4 degrees median, 4.5 p90, of the one the decoded joints have;
+1.9 / 5.5 with the autoencoder's default 3000 updates: `benchmarks/measure_template_error.py`,
+docs/benchmarks.md sections template_error*). No forward kinematics of the joints:
+the shoulder is the one fixed point, as in the points rule, and the first upper-arm sphere sits on
+it (it does not move, so an obstacle there inhibits every neuron, as it does the points rule). The
+template is not a superset of the points: the hand site lies 1.1 cm beyond the palm box's end
+along wrist -> hand, and the sim has no geom there either.
 """
 
 from __future__ import annotations
@@ -41,8 +46,8 @@ def palm_frame(elbow_wrist: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, n
     """The palm box of each neuron from its decoded points: centre (Nc, 3), the unit axis along
     wrist -> hand (Nc, 3) and the unit axis across the palm's width (Nc, 3); chest frame, m.
     elbow_wrist (Nc, 6), hand (Nc, 3). The width axis is (wrist - elbow) x (hand - wrist),
-    normalised; nan where the two are parallel (the template then falls back to a sphere of
-    the palm's half width on each axis point)."""
+    normalised; nan where the two are parallel (the kernel then falls back to a sphere of the
+    box's half diagonal across it on each axis point)."""
     ew, h = np.asarray(elbow_wrist, np.float64), np.asarray(hand, np.float64)
     e, w = ew[:, :3], ew[:, 3:]
     u = h - w
@@ -59,7 +64,7 @@ def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
     = the upper arm's and forearm's points (``link_counts``, the wrist included) + PALM_GRID^2.
     The reference the kernel is tested against (it skips the (Nc, K, 3) array). Where forearm and
     hand lie in line (palm_frame's nan width axis) the palm spheres here are nan and meet nothing;
-    the kernel puts a sphere of the palm's half width on each axis point there instead (decoded
+    the kernel puts a sphere of the box's half diagonal across it on each axis point there instead (decoded
     points never fall exactly in line: the hand site is 3 cm off the forearm's axis)."""
     ew = np.asarray(elbow_wrist, np.float64)
     n0, n1, _ = link_counts(spacing)
@@ -93,8 +98,9 @@ def _sphere_meets(x, y, z, r, kinds, params, bounds, grow):
 
 @numba.njit(cache=True, nogil=True)
 def template_inside(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, grow, out):
-    """out[i] = True when a sphere of neuron i's template (template_spheres, in the same order
-    and the same float64 arithmetic) comes within grow m of an obstacle; it stops at the first.
+    """out[i] = True when a sphere of neuron i's template (template_spheres, in the same order,
+    float64, the same centres to the last bits) comes within grow m of an obstacle; it stops at
+    the first.
 
     ew (Nc, 6), hand (Nc, 3) float64 chest frame m; shoulder (3,); counts (3,) int64 points per
     link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
@@ -126,17 +132,21 @@ def template_inside(ew, hand, shoulder, counts, radii, palm, kinds, params, boun
             yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
             ny = np.sqrt(yx * yx + yy * yy + yz * yz)
             cx, cy, cz = wx + palm[0] * ux, wy + palm[0] * uy, wz + palm[0] * uz
+            if ny > 0.0:
+                yx, yy, yz = yx / ny, yy / ny, yz / ny
             for a in range(g):
                 sa = -(hz - hx) + a * (2.0 * (hz - hx) / (g - 1))
                 if ny > 0.0:
                     for b in range(g):
                         tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
-                        if _sphere_meets(cx + sa * ux + tb * yx / ny, cy + sa * uy + tb * yy / ny,
-                                         cz + sa * uz + tb * yz / ny, hx, kinds, params, bounds, grow):
+                        if _sphere_meets(cx + sa * ux + tb * yx, cy + sa * uy + tb * yy,
+                                         cz + sa * uz + tb * yz, hx, kinds, params, bounds, grow):
                             hit = True
                             break
-                # forearm and hand in line: the palm's width has no direction; a sphere of its half width
-                elif _sphere_meets(cx + sa * ux, cy + sa * uy, cz + sa * uz, hy, kinds, params, bounds, grow):
+                # forearm and hand in line: the palm's width has no direction; a sphere on each axis
+                # point as large as the box's half diagonal across it covers every roll of the box
+                elif _sphere_meets(cx + sa * ux, cy + sa * uy, cz + sa * uz, np.sqrt(hx * hx + hy * hy),
+                                   kinds, params, bounds, grow):
                     hit = True
                 if hit:
                     break

@@ -135,7 +135,8 @@ class Numbering:
         random; that cut the spreading of E8's validation plans by 28-31 %
         (docs/measurements/planning.md). The gathered mask is kept per mask object
         (PlanGraph.gathered): the planner hands the same cached mask to every plan of a scene and
-        clearance, so the O(nodes) gather is paid once."""
+        clearance (GoalImage keeps the array itself), so the O(nodes) gather, 0.46 ms on the
+        eight-start map, is paid once."""
         if blocked is None:
             return _NO_BLOCKED
         if self.ids is None:

@@ -59,7 +59,10 @@ class GoalImage:
     def __post_init__(self) -> None:
         object.__setattr__(self, "neurons", as_idx(self.neurons))
         if self.inhibited is not None:
-            object.__setattr__(self, "inhibited", np.asarray(self.inhibited, bool).ravel())
+            m = np.asarray(self.inhibited, bool)
+            # the planner's cached (N,) mask itself, not a view: PlanGraph.gathered keeps the mask
+            # gathered onto the compact map per mask object, and a new view would miss it every plan
+            object.__setattr__(self, "inhibited", m if m.ndim == 1 else m.ravel())
         if self.seed_waves is not None:
             object.__setattr__(self, "seed_waves", as_idx(self.seed_waves))
         if self.gamma is not None:

@@ -132,10 +132,7 @@ class ReachPlanner:
                 self._inhibited.clear()
             m = self.model
             if body == "template":
-                if self.vision != "arm":
-                    raise BadRequest("plan.body: the template needs a map that knows elbow and wrist "
-                                     f"(a model learned with ae.vision = arm); this one learned {self.vision!r}",
-                                     field="plan.body")
+                self._check_body(body)
                 mask = body_template.template_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene,
                                                    clearance)
             elif self.vision == "arm":
@@ -144,6 +141,13 @@ class ReachPlanner:
                 mask = inhibition.inhibited_mask(m.hand, m.connected, self.graph.n, scene, clearance)
             self._inhibited[key] = mask
         return mask
+
+    def _check_body(self, body: str) -> None:
+        """BadRequest (field plan.body) for the template on a map that does not know the forearm."""
+        if body == "template" and self.vision != "arm":
+            raise BadRequest("plan.body: the template needs a map that knows elbow and wrist "
+                             f"(a model learned with ae.vision = arm); this one learned {self.vision!r}",
+                             field="plan.body")
 
     def check_state(self, a: np.ndarray) -> None:
         """BadRequest (field state) unless a has the model's width (23, or 29 with vision arm)."""
@@ -220,6 +224,7 @@ class ReachPlanner:
         conf.hand_clearance; the first plan that reaches is returned (a clearance whose images are
         all inhibited counts as not reaching), else the last one's. timing_ms["total"] counts
         every try; ReachPlan.clearance says which clearance it is."""
+        self._check_body(conf.body)  # with or without a scene: the same request gets the same answer
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)
         ladder = sorted({float(c) for c in conf.clearance_ladder} - {float(conf.hand_clearance)}, reverse=True)

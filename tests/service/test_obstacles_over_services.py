@@ -25,7 +25,7 @@ from reach.shared.body.scene import scene_from_obstacles
 from reach.shared.errors import BadRequest
 from reach.shared.learning.learn import learn
 from reach.shared.planning.reach_planner import ReachPlanner
-from reach.shared.wire import keys
+from reach.shared.wire import codec, keys
 
 SETS = ["ae.max_updates=600"]  # the learned-map tests' OVERRIDES
 EPISODES, SEED, N_PAIRS = 240, 11, 12
@@ -66,15 +66,18 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
         blind = call(session, keys.sim(0, "execute"), {"cmd": free["commands"], "start": free["commands"][0, :5],
                                                        "obstacles": box, "margin": 0.01}, timeout=60)
         blind_hits += blind["contacts"] > 0
-        params = {"hand_clearance": CLEARANCE}
+        obstacle_req = {**req, "obstacles": box, "margin": 0.01, "params": {"hand_clearance": CLEARANCE},
+                        "execute": True}
         try:
             mine = core.plan(config.override(cfg, [f"plan.hand_clearance={CLEARANCE}"]).plan, target=g1,
                              start_joints=q0, scene=scene)
-        except BadRequest:
-            mine = None
-        p = call(session, keys.PLANNER_PLAN, {**req, "obstacles": box, "margin": 0.01, "params": params,
-                                              "execute": True}, timeout=60)
-        assert mine is not None and np.array_equal(p["neurons"], mine.neurons), "the service planned otherwise"
+        except BadRequest as e:  # every start or goal neuron inhibited: the service refuses it alike
+            with pytest.raises(codec.RemoteError) as r:
+                call(session, keys.PLANNER_PLAN, obstacle_req, timeout=60)
+            assert r.value.code == "bad_request" and r.value.field == e.field == "obstacles"
+            continue
+        p = call(session, keys.PLANNER_PLAN, obstacle_req, timeout=60)
+        assert np.array_equal(p["neurons"], mine.neurons), "the service planned otherwise than the core"
         assert p["n_inhibited"] == int(mine.inhibited.sum()) > 0 and p["clearance_m"] == CLEARANCE
         assert isinstance(p["contacts"], int) and isinstance(p["contact_links"], list)
         ok = p["reached"] and p["contacts"] == 0 and p["distance_m"] < 0.03

@@ -152,12 +152,32 @@ def test_the_arm_template_needs_the_arm_map_and_its_plans_keep_out(learned, lear
         scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
         if not free.reached or np.linalg.norm(centre - g1) < 0.1 or not CollisionChecker(cfg.robot, scene).is_valid(q0):
             continue
-        with pytest.raises(BadRequest, match="plan.body") as e:
-            learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
-        assert e.value.field == "plan.body"
+        for sc in (scene, None):  # refused with or without obstacles
+            with pytest.raises(BadRequest, match="plan.body") as e:
+                learned.rp.plan(conf, target=g1, start_joints=q0, scene=sc)
+            assert e.value.field == "plan.body"
         p = learned_arm.plan(conf, target=g1, start_joints=q0, scene=scene)
         points = learned_arm.inhibited(scene, 0.0, "points")
-        assert p.inhibited.sum() > points.sum()  # the palm's and the links' width: more of the map is out
+        # the links' and the palm's width: neurons the points rule lets pass are out (the template is
+        # no superset: the hand site lies 1.1 cm beyond the palm box, where the sim has no geom)
+        assert (p.inhibited & ~points).any()
         assert not p.inhibited[p.neurons].any()
         return
     pytest.fail("no pair with a box on its path away from the target")
+
+
+def test_plans_of_one_scene_share_one_gathered_mask(learned):  # noqa: F811
+    """The planner caches a scene's mask and every plan of that scene and clearance hands the same
+    array to the wavefront, so the compact map's gathered copy (PlanGraph.gathered) is made once."""
+    rp, cfg = learned.rp, learned.cfg
+    conf = dataclasses.replace(cfg.plan, hand_clearance=CLEARANCE)
+    (s0, g1, _, _), (s1, g2, _, _) = learned.pairs[:2]
+    from reach.shared.body import kinematics
+    hands = rp.model.hand.astype(np.float64)  # a sphere on a learned hand position far from both reaches' ends
+    ends = np.array([g1, g2, kinematics.fk_hand(learned.qs[s0]), kinematics.fk_hand(learned.qs[s1])])
+    centre = hands[np.argmax(np.linalg.norm(hands[:, None] - ends[None], axis=2).min(axis=1))]
+    scene = scene_from_obstacles([{"sphere": {"centre": centre.tolist(), "radius": 0.03}}], margin=0.01)
+    rp.graph._gathered.clear()
+    plans = [rp.plan(conf, target=g, start_joints=learned.qs[s], scene=scene) for s, g in ((s0, g1), (s1, g2))]
+    assert plans[0].inhibited is plans[1].inhibited and plans[0].inhibited.any()
+    assert [v[0] for v in rp.graph._gathered.values()] == [plans[0].inhibited]  # one mask, gathered once
