@@ -71,8 +71,11 @@ class PlanGraph:
         self._gathered: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id(mask) -> (mask, on the nodes)
 
     def gathered(self, blocked: np.ndarray) -> np.ndarray:
-        """blocked (N,) bool on the compact map's nodes, (nc,) bool; the last few kept by identity
-        (a mask is read-only to the planners: the planner caches and reuses it)."""
+        """blocked (N,) bool on the compact map's nodes, (nc,) bool. A read-only mask (the
+        planner's cached ones: ReachPlanner.inhibited) is gathered once and kept by identity, the
+        last few; a writable one is gathered anew each time, as its caller may change it in place."""
+        if blocked.flags.writeable:
+            return np.ascontiguousarray(np.asarray(blocked, bool)[self.nodes])
         hit = self._gathered.get(id(blocked))
         if hit is not None and hit[0] is blocked:
             return hit[1]
@@ -133,10 +136,10 @@ class Numbering:
         Why gathered: the kernels then read blocked[c] (0.36 MB on the eight-start map) for each
         touched synapse instead of an 8-byte node id and then the (N,) mask (1.5 MB), both at
         random; that cut the spreading of E8's validation plans by 28-31 %
-        (docs/measurements/planning.md). The gathered mask is kept per mask object
-        (PlanGraph.gathered): the planner hands the same cached mask to every plan of a scene and
-        clearance (GoalImage keeps the array itself), so the O(nodes) gather, 0.46 ms on the
-        eight-start map, is paid once."""
+        (docs/measurements/planning.md). The gathered mask is kept per read-only mask object
+        (PlanGraph.gathered): the planner hands the same cached, read-only mask to every plan of a
+        scene and clearance (GoalImage keeps the array itself), so the O(nodes) gather, 0.46 ms on
+        the eight-start map, is paid once; a caller's writable mask is gathered at each plan."""
         if blocked is None:
             return _NO_BLOCKED
         if self.ids is None:

@@ -139,6 +139,7 @@ class ReachPlanner:
                 mask = inhibition.chain_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene, clearance)
             else:
                 mask = inhibition.inhibited_mask(m.hand, m.connected, self.graph.n, scene, clearance)
+            mask.flags.writeable = False  # shared by every plan of the scene (and their gathered copy)
             self._inhibited[key] = mask
         return mask
 

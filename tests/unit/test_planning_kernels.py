@@ -267,8 +267,9 @@ def test_indices_are_checked_before_the_kernel_runs(world):
 
 
 def test_a_mask_is_gathered_onto_the_compact_map_once_per_mask():
-    """Numbering.mask: on the compact map the (N,) mask read on its nodes, computed once per mask
-    object; on the whole map the mask itself; none: an empty array."""
+    """Numbering.mask: on the compact map the (N,) mask read on its nodes, computed once per
+    read-only mask object and anew for a writable one; on the whole map the mask itself; none: an
+    empty array."""
     import scipy.sparse as sp
     from reach.shared.planning.graph import PlanGraph
     B = sp.csr_matrix((np.ones(3, np.float32), ([0, 2, 5], [2, 5, 7])), shape=(9, 9))
@@ -276,12 +277,15 @@ def test_a_mask_is_gathered_onto_the_compact_map_once_per_mask():
     num = g.numbering(np.array([7]))
     blocked = np.zeros(9, bool)
     blocked[[1, 5]] = True
-    got = num.mask(blocked)
+    got = num.mask(blocked)  # writable: its caller may change it, so it is gathered each time
     np.testing.assert_array_equal(got, blocked[g.nodes])
-    assert num.mask(blocked) is got  # kept for the same mask object
-    other = blocked.copy()
-    other[2] = True
-    np.testing.assert_array_equal(num.mask(other), other[g.nodes])
+    blocked[2] = True
+    np.testing.assert_array_equal(num.mask(blocked), blocked[g.nodes])
+    frozen = blocked.copy()
+    frozen.flags.writeable = False  # as ReachPlanner caches its masks: gathered once, kept
+    kept = num.mask(frozen)
+    np.testing.assert_array_equal(kept, frozen[g.nodes])
+    assert num.mask(frozen) is kept
     assert num.mask(None).size == 0
     whole = PlanGraph(B, compact=False).numbering(np.array([7]))
     np.testing.assert_array_equal(whole.mask(blocked), blocked)
