@@ -51,6 +51,7 @@ def test_curious_through_the_services_resumes_and_equals_the_local_run(procs, se
     while time.monotonic() < deadline and not (rec_path.exists() and len(ds_store.done_ids()) > 9):
         time.sleep(0.02)
     procs.kill("babbler")
+    stored_before = set(ds_store.done_ids())  # killed: that babbler stores nothing more
     t.join(timeout=60)
     assert isinstance(first.get("out"), Exception), first  # the first call never finished
     partial = json.loads(rec_path.read_text())["batches"]
@@ -67,7 +68,9 @@ def test_curious_through_the_services_resumes_and_equals_the_local_run(procs, se
     assert out["model"] == b[2]["model"]
     svc = ds_store.load(verify=True)
     assert svc.episode_id.tolist() == list(range(24)) and progress
-    assert {int(m["episode_id"]) for m in got} >= set(range(10, 24)) and all(m["online"] is False for m in got)
+    # every episode babbled after the kill is announced (one stored just before it may have lost its
+    # announcement with the killed process: it is kept, not babbled again)
+    assert {int(m["episode_id"]) for m in got} >= set(range(24)) - stored_before and all(m["online"] is False for m in got)
     # the learner learnt the batches' models and made no online update of curious episodes
     manifests = [store.model_manifest(home, p.name) for p in store.models_root(home).glob("m-*")]
     assert {x["model"] for x in b} <= {m["version"] for m in manifests}
