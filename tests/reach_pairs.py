@@ -27,3 +27,11 @@ def draw_pairs(cfg, rp: ReachPlanner, n: int, seed: int) -> list[tuple[int, np.n
             continue
         out.append((s0, g1, g2, s1))
     return out
+
+
+def box_on_path(hand: np.ndarray) -> np.ndarray:
+    """The point (3,) half way along a hand path (T, 3) by arc length: where the obstacle tests
+    put a box on a free reach's path."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(hand, axis=0), axis=1))]
+    k = int(np.searchsorted(s, s[-1] / 2))
+    return hand[min(k, len(hand) - 1)]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from reach_pairs import draw_pairs
+from reach_pairs import box_on_path, draw_pairs
 from reach.services.babbler.run import RunParams, run_local
 from reach.services.common import store
 from reach.services.common.store import DatasetStore
@@ -30,12 +30,6 @@ from reach.shared.wire import codec, keys
 SETS = ["ae.max_updates=600"]  # the learned-map tests' OVERRIDES
 EPISODES, SEED, N_PAIRS = 240, 11, 12
 HALF, CLEARANCE = 0.02, 0.03  # m: the box's half size, plan.hand_clearance (as test_obstacles_learned)
-
-
-def _box_on_path(hand: np.ndarray) -> np.ndarray:
-    """The point of a hand path (T, 3) half way along it by arc length."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(hand, axis=0), axis=1))]
-    return hand[min(int(np.searchsorted(s, s[-1] / 2)), len(hand) - 1)]
 
 
 @pytest.mark.slow
@@ -57,7 +51,7 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
         free = call(session, keys.PLANNER_PLAN, {**req, "execute": True}, timeout=60)
         if not free["reached"]:
             continue
-        box = [{"box": {"centre": _box_on_path(np.asarray(free["executed_hand"])).tolist(), "half_size": [HALF] * 3}}]
+        box = [{"box": {"centre": box_on_path(np.asarray(free["executed_hand"])).tolist(), "half_size": [HALF] * 3}}]
         scene = scene_from_obstacles(box, margin=0.01)
         if scene.inside(np.asarray(g1)[None], scene.margin + CLEARANCE)[0] or \
                 not CollisionChecker(cfg.robot, scene).is_valid(q0):

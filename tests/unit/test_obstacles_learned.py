@@ -27,17 +27,11 @@ from reach.shared.errors import BadRequest
 from reach.shared.learning.learn import learn
 from reach.shared.planning.reach_planner import ReachPlanner
 
+from reach_pairs import box_on_path
 from test_properties_learned import EPISODES, OVERRIDES, SEED, learned  # noqa: F401 - the module fixture
 
 HALF = 0.02  # m, the box's half size
 CLEARANCE = 0.03  # m, plan.hand_clearance: the palm around the hand point
-
-
-def box_on_path(hand: np.ndarray) -> np.ndarray:
-    """The point (3,) half way along a hand path (T, 3) by arc length."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(hand, axis=0), axis=1))]
-    k = int(np.searchsorted(s, s[-1] / 2))
-    return hand[min(k, len(hand) - 1)]
 
 
 def test_a_box_on_the_path_is_gone_around_without_contact(learned):  # noqa: F811
