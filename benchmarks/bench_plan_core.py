@@ -65,8 +65,10 @@ def best(fn, reps: int) -> float:
 def planner_bytes(g: PlanGraph) -> int:
     """Bytes of the prepared map (B and B.T, the compact map's own index arrays, nodes and local)
     and one Scratch (wave, queue int32; fired bool, on the whole map and on the compact one)."""
-    arrays = (g.B.data, g.B.indices, g.B.indptr, g.P.data, g.P.indices, g.P.indptr, g.cB.indices, g.cB.indptr,
-              g.cP.indices, g.cP.indptr, g.nodes, g.local)  # cB.data, cP.data are B's, P's
+    arrays = [g.B.data, g.B.indices, g.B.indptr, g.P.data, g.P.indices, g.P.indptr, g.cB.indices, g.cB.indptr,
+              g.cP.indices, g.cP.indptr, g.nodes, g.local]
+    # cB.data, cP.data are B's, P's in index order; in locality order they are copies
+    arrays += [c.data for c, w in ((g.cB, g.B), (g.cP, g.P)) if not np.shares_memory(c.data, w.data)]
     return sum(a.nbytes for a in arrays) + 9 * (g.n + g.nc)
 
 
@@ -117,56 +119,74 @@ def plot_scaling(rows: list[dict], path: Path) -> None:
     print(f"figure: {path}")
 
 
+MAPS = ("locality", "index", "whole")
+
+
+def baselines(g: PlanGraph) -> dict[str, PlanGraph]:
+    """The default graph g and the baselines of the same run, by name (MAPS): the compact map in
+    index order (PlanGraph(B, locality=False), the default before the locality order) and the
+    whole map (PlanGraph(B, compact=False), the planners before the compact map)."""
+    return {"locality": g, "index": PlanGraph(g.B, locality=False), "whole": PlanGraph(g.B, compact=False)}
+
+
+def turns(graphs: dict, k: int) -> list[str]:
+    """The maps' names in the order plan k runs on them (which goes first rotates per plan)."""
+    names = list(graphs)
+    return names[k % len(names):] + names[:k % len(names)]
+
+
 def core_rows(g: PlanGraph, work: list[tuple[StartImage, GoalImage]], conf: PlanConf, reps: int) -> dict:
-    """Core vs floor over the plans ``work`` (start image, goal image), and the compact map vs
-    the whole map (PlanGraph(B, compact=False): the planners as they ran before the compact map,
-    the baseline of the same run): best of ``reps`` per plan, the two maps in turns (which goes
-    first alternates per plan), then each plan once in order on each map (a planner serving a
-    stream of different goals: the cache holds the previous plan's part of the map, not this
-    one's). The floor runs last, since its (N,) arrays flush the cache."""
+    """Core vs floor over the plans ``work`` (start image, goal image), and the default map (the
+    compact map in locality order) vs the baselines of the same run (baselines()): best of
+    ``reps`` per plan, the maps in turns (turns()), then each plan once in order on each map (a
+    planner serving a stream of different goals: the cache holds the previous plan's part of the
+    map, not this one's). The floor runs last, since its (N,) arrays flush the cache."""
     scratch = Scratch(g.n)
-    gw = PlanGraph(g.B, compact=False)
+    graphs = baselines(g)
     P64 = g.P.astype(np.float64)
     indeg = np.diff(g.P.indptr)
-    core, core_w, touched, waves, results, syn = [], [], [], [], [], []
+    t_best = {name: [] for name in graphs}
+    touched, waves, results, syn = [], [], [], []
     for k, (s, gl) in enumerate(work):
-        t = {}
-        for gr in ((g, gw) if k % 2 == 0 else (gw, g)):
+        for name in turns(graphs, k):
+            gr = graphs[name]
             plan_default(gr, s, gl, conf, scratch)
-            t[gr is g] = best(lambda: plan_default(gr, s, gl, conf, scratch), reps)
-        core.append(t[True])
-        core_w.append(t[False])
+            t_best[name].append(best(lambda: plan_default(gr, s, gl, conf, scratch), reps))
         r = plan_default(g, s, gl, conf, scratch)
         results.append(r)
         syn.append(scanned_synapses(g, s, gl, conf, scratch, indeg))
         touched.append(r.touched)
         waves.append(r.waves)
-    once = {}
-    for gr in (g, gw):
-        once[gr is g] = np.array([best(lambda: plan_default(gr, s, gl, conf, scratch), 1) for s, gl in work])
-    del gw
+    once = {name: np.array([best(lambda: plan_default(gr, s, gl, conf, scratch), 1) for s, gl in work])
+            for name, gr in graphs.items()}
+    del graphs
+    t_best = {name: np.array(v) for name, v in t_best.items()}
+    core = t_best["locality"]
     floor, ratio = [], []
     for (s, gl), r, c in zip(work, results, core):
         if r.reason == "goal":
             f = best(lambda: floor_search(P64, gl, r.waves - 1), reps)
             floor.append(f)
             ratio.append(c / f)
-    core, core_w = np.array(core), np.array(core_w)
     reached = sum(r.reason == "goal" for r in results)
     print(f"  core (spreading + walk), best of {reps}: median {1e3 * np.median(core):.3f} ms, p99 "
           f"{1e3 * np.percentile(core, 99):.3f} ms; reached {reached}/{len(work)}; touched median "
           f"{np.median(touched):.0f}, waves median {np.median(waves):.0f}")
-    print(f"  the same on the whole map (the baseline): median {1e3 * np.median(core_w):.3f} ms; compact / whole "
-          f"per plan: median {np.median(core / core_w):.2f}; each plan once: compact {1e3 * np.median(once[True]):.3f}"
-          f", whole map {1e3 * np.median(once[False]):.3f} ms median (ratio {np.median(once[True] / once[False]):.2f})")
+    print("  baselines, best of {}: ".format(reps) + ", ".join(
+        f"{name} {1e3 * np.median(t_best[name]):.3f} ms (locality / {name} per plan: median "
+        f"{np.median(core / t_best[name]):.2f})" for name in MAPS[1:]) + "; each plan once: " + ", ".join(
+        f"{name} {1e3 * np.median(once[name]):.3f} ms" for name in MAPS))
     print(f"  floor (csgraph BFS from the goal group, limit = the start's wave), best of {reps}: median "
           f"{1e3 * np.median(floor):.3f} ms; ratio core / floor per plan: median {np.median(ratio):.2f} "
           f"(p90 {np.percentile(ratio, 90):.2f})")
     return {"N": g.n, "synapses": g.B.nnz, "plans": len(work), "touched": np.median(touched), "points": (syn, core),
             "waves": np.median(waves), "core med": np.median(core), "core p99": np.percentile(core, 99),
             "floor med": np.median(floor), "ratio": np.median(ratio),
-            "compact": (np.median(core), np.median(core_w), np.median(core / core_w), np.median(once[True]),
-                        np.median(once[False]), np.median(once[True] / once[False]))}
+            "compact": {"best": {name: np.median(v) for name, v in t_best.items()},
+                        "once": {name: np.median(v) for name, v in once.items()},
+                        "ratio index": np.median(core / t_best["index"]),
+                        "ratio whole": np.median(core / t_best["whole"]),
+                        "once ratio index": np.median(once["locality"] / once["index"])}}
 
 
 def concurrency(plan_one, n_items: int, threads: int) -> tuple[float, bool]:
@@ -216,20 +236,22 @@ def bench_model(home: Path, n_tests: int, n_faithful: int, reps: int, threads: i
     for k in range(min(10, len(G))):  # warm-up: torch, caches, the compiled kernels
         rp.plan(conf, target=G[k], start_joints=Q[k])
     row = core_rows(rp.graph, work, conf, reps)
-    # the whole plan on the compact map and (the baseline) on the whole map, in turns per goal
-    g_compact, g_whole = rp.graph, PlanGraph(m.B, compact=False)
-    whole, whole0 = [], []
+    # the whole plan on the compact map and (the baselines) on it in index order and on the whole map,
+    # in turns per goal
+    graphs = baselines(rp.graph)
+    t_all = {name: [] for name in graphs}
     for k, (t, q) in enumerate(zip(G, Q)):
-        for gr in ((g_compact, g_whole) if k % 2 == 0 else (g_whole, g_compact)):
-            rp.graph = gr
-            (whole if gr is g_compact else whole0).append(best(lambda: rp.plan(conf, target=t, start_joints=q), reps))
-    rp.graph = g_compact
-    del g_whole
-    whole, whole0 = np.array(whole), np.array(whole0)
+        for name in turns(graphs, k):
+            rp.graph = graphs[name]
+            t_all[name].append(best(lambda: rp.plan(conf, target=t, start_joints=q), reps))
+    rp.graph = graphs["locality"]
+    del graphs
+    whole = np.array(t_all["locality"])
     print(f"  whole ReachPlanner.plan, best of {reps}: median {1e3 * np.median(whole):.3f} ms, p99 "
-          f"{1e3 * np.percentile(whole, 99):.3f} ms; on the whole map (the baseline): median "
-          f"{1e3 * np.median(whole0):.3f} ms, p99 {1e3 * np.percentile(whole0, 99):.3f} ms")
-    row["whole whole-map"] = (np.median(whole), np.median(whole0))
+          f"{1e3 * np.percentile(whole, 99):.3f} ms; baselines: " + ", ".join(
+              f"{name} {1e3 * np.median(v):.3f} ms (p99 {1e3 * np.percentile(v, 99):.3f})" for name, v in t_all.items()
+              if name != "locality"))
+    row["whole baselines"] = {name: np.median(v) for name, v in t_all.items()}
     cw = dataclasses.replace(conf, mode="weighted")  # issue 11's spreading must meet the same budget
     tw = np.array([best(lambda: rp.plan(cw, target=t, start_joints=q), reps) for t, q in zip(G, Q)])
     print(f"  weighted, whole plan, best of {reps}: median {1e3 * np.median(tw):.3f} ms, p99 "
@@ -326,14 +348,16 @@ def main() -> None:
     if not rows:
         raise SystemExit("nothing to measure: give --model and/or --sizes")
     body = table(COLUMNS, [[cell(c, r.get(c)) for c in COLUMNS] for r in rows])
-    body += "\n\n" + table(("map", f"core, best of {a.reps}: compact / whole map, ms", "ratio (median per plan)",
-                            "core, each plan once: compact / whole map, ms", "ratio",
-                            f"whole plan, best of {a.reps}: compact / whole map, ms"),
-                           [[r["map"], f"{1e3 * r['compact'][0]:.3f} / {1e3 * r['compact'][1]:.3f}",
-                             f"{r['compact'][2]:.2f}", f"{1e3 * r['compact'][3]:.3f} / {1e3 * r['compact'][4]:.3f}",
-                             f"{r['compact'][5]:.2f}",
-                             (f"{1e3 * r['whole whole-map'][0]:.3f} / {1e3 * r['whole whole-map'][1]:.3f}"
-                              if "whole whole-map" in r else "-")] for r in rows])
+    body += "\n\n" + table(("map", f"core, best of {a.reps}: locality / index order / whole map, ms",
+                            "ratio locality / index (median per plan)", "ratio locality / whole",
+                            "core, each plan once: locality / index / whole, ms", "ratio locality / index",
+                            f"whole plan, best of {a.reps}: locality / index / whole, ms"),
+                           [[r["map"], " / ".join(f"{1e3 * r['compact']['best'][k]:.3f}" for k in MAPS),
+                             f"{r['compact']['ratio index']:.2f}", f"{r['compact']['ratio whole']:.2f}",
+                             " / ".join(f"{1e3 * r['compact']['once'][k]:.3f}" for k in MAPS),
+                             f"{r['compact']['once ratio index']:.2f}",
+                             (" / ".join(f"{1e3 * r['whole baselines'][k]:.3f}" for k in MAPS)
+                              if "whole baselines" in r else "-")] for r in rows])
     body += "\n\n" + table(("map", f"{a.threads} threads / 1, throughput", "cores the process got (CPU / wall)",
                             "answers identical to serial"),
                            [[mp, f"{x:.2f}", f"{c:.2f}", "yes" if same else "NO"] for mp, x, same, c in conc])
@@ -347,10 +371,12 @@ def main() -> None:
         "compiled BFS over the same part of the map, best of --reps; ratio = core / floor per plan, median; whole = "
         "ReachPlanner.plan (start and goal images, spreading, walk, decode, time law); weighted = the same whole "
         "plan in weighted mode (plan.facility 1); faithful = explicit K=1, median (whole plan on a model, core on a "
-        "synthetic map). Second table, the baseline of the same run: the same plans on the whole map "
-        "(PlanGraph(B, compact=False), the planners before the compact map), measured in turns with the compact "
-        "map (best of --reps per plan, and each plan once in order: a planner serving different goals, whose cache "
-        "holds the previous plan's part of the map). Per plan, core latency against "
+        "synthetic map). Second table, the baselines of the same run: the same plans on the compact map in "
+        "index order (PlanGraph(B, locality=False), the default before the locality order) and on the whole map "
+        "(PlanGraph(B, compact=False), the planners before the compact map), measured in turns with the default "
+        "(locality order: reverse Cuthill-McKee) (best of --reps per plan, and each plan once in order: a planner "
+        "serving different goals, whose cache holds the previous plan's part of the map). Per plan, core latency "
+        "against "
         f"the synapses the spreading scanned, log-log: [figures/plan_scaling.png](figures/plan_scaling.png). {note}.")))
 
 

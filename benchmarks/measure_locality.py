@@ -38,7 +38,7 @@ def main() -> None:
     _, G, Q = load_tests(a.model, None, a.tests)
     conf = config.load().plan
     P, n = rp.graph.P, rp.graph.n
-    conn = rp.graph.nodes
+    conn = np.sort(rp.graph.nodes)  # the connected neurons in index order (PlanGraph keeps them in locality order)
     sub = P[conn][:, conn].tocsr()
     t0 = time.perf_counter()
     order = reverse_cuthill_mckee((sub + sub.T).tocsr(), symmetric_mode=True)

@@ -30,13 +30,16 @@ class PlanGraph:
     P: (N, N) CSR of B.T, row j = predecessors i of j (B[i, j] > 0): the wavefront's look-up.
     p_ends, b_ends: views P.indptr[1:], B.indptr[1:] (row ends, saves a temporary per wave).
     n: N. max_weight: the largest F[r, n] (0.0 for an empty map).
-    nodes: (nc,) int64, the neurons with a synapse, sorted; local: (N,) int32, each neuron's
-    position in nodes (-1: none); cB, cP: B and P on the nodes alone (nc x nc, indices local),
-    where the compiled spreading and walk run. compact: False when built without it (nodes are
-    every neuron, cB and cP are B and P, the planners run on the whole map).
+    nodes: (nc,) int64, the neurons with a synapse, in the compact map's order (``locality``:
+    reverse Cuthill-McKee, else index order); local: (N,) int32, each neuron's position in nodes
+    (-1: none); cB, cP: B and P on the nodes alone (nc x nc, indices local, each row's synapses
+    in B's and P's order), where the compiled spreading and walk run. compact: False when built
+    without it (nodes are every neuron, cB and cP are B and P, the planners run on the whole map).
+    locality: whether the compact map's nodes are in locality order (False: index order, or no
+    compact map).
     """
 
-    def __init__(self, B: sp.spmatrix | sp.sparray, compact: bool = True) -> None:
+    def __init__(self, B: sp.spmatrix | sp.sparray, compact: bool = True, locality: bool = True) -> None:
         B = sp.csr_matrix(B)
         if B.shape[0] != B.shape[1]:
             raise ValueError(f"B must be square, got {B.shape}")
@@ -56,13 +59,20 @@ class PlanGraph:
         # alone. The spreading and the walk run on it: their random reads (row starts, arrival
         # waves) then fall in arrays a quarter the size on a learned map (a quarter of the neurons
         # are connected), 1.0 -> 0.6 ms per spreading on the eight-start model (docs/measurements/
-        # planning.md). The order of the nodes is the neurons', so every row keeps its synapses'
-        # order, and ties are broken as on the whole map: plans are the same to the neuron.
+        # planning.md). Every row keeps its synapses' order, and the kernels' work depends only on
+        # the order of the rows' synapses and of the goal group, never on the numbering, so a plan
+        # on the compact map is the one on the whole map relabelled: the same to the neuron.
+        # locality: the nodes in reverse Cuthill-McKee order of the undirected map (neighbours
+        # near each other in memory), as a map's numbering may scatter its connected neurons
+        # (docs/measurements/planning.md, section "Locality order").
         # compact=False: no compact map (every neuron a node, cB, cP are B, P), and the planners run
         # on the whole map as before it (tests and benchmarks compare the two)
         self.compact = bool(compact)
+        self.locality = bool(compact and locality)
         self.nodes = (np.flatnonzero((np.diff(B.indptr) > 0) | (np.diff(self.P.indptr) > 0)).astype(np.int64)
                       if compact else np.arange(self.n, dtype=np.int64))
+        if self.locality and self.nodes.size > 1:
+            self.nodes = self.nodes[_rcm(B, self.P, self.nodes)]
         self.nc = int(self.nodes.size)
         self.local = np.full(self.n, -1, np.int32)  # neuron -> node, -1: no synapse
         self.local[self.nodes] = np.arange(self.nc, dtype=np.int32)
@@ -150,11 +160,32 @@ class Numbering:
 _NO_BLOCKED = np.zeros(0, bool)
 
 
+def _rcm(B: sp.csr_matrix, P: sp.csr_matrix, nodes: np.ndarray) -> np.ndarray:
+    """(nc,) int64: positions into ``nodes`` in reverse Cuthill-McKee order of the undirected
+    map B + B.T restricted to them (scipy.sparse.csgraph; 1.5 s for 2.1e6 nodes and 7.7e6
+    synapses here). Deterministic: the same map gives the same order."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+    local = np.full(B.shape[0], -1, np.int64)
+    local[nodes] = np.arange(nodes.size)
+    S = (_on_nodes(B, nodes, local) + _on_nodes(P, nodes, local)).tocsr()
+    return reverse_cuthill_mckee(S, symmetric_mode=True).astype(np.int64)
+
+
 def _on_nodes(M: sp.csr_matrix, nodes: np.ndarray, local: np.ndarray) -> sp.csr_matrix:
     """M (N, N) CSR restricted to the rows and columns ``nodes`` (every row outside them is empty
-    and every stored column is one of them), renumbered by ``local``; its data shared with M."""
-    indptr = np.append(M.indptr[nodes], M.indptr[-1]).astype(M.indptr.dtype)
-    return sp.csr_matrix((M.data, local[M.indices], indptr), shape=(nodes.size, nodes.size))
+    and every stored column is one of them): row k is M's row nodes[k], its synapses in M's order
+    (not re-sorted: the kernels break ties by that order), columns renumbered by ``local``. Its
+    data is shared with M when the nodes are in index order."""
+    if nodes.size < 2 or (np.diff(nodes) > 0).all():  # index order: M's arrays as they lie
+        indptr = np.append(M.indptr[nodes], M.indptr[-1]).astype(M.indptr.dtype)
+        return sp.csr_matrix((M.data, local[M.indices], indptr), shape=(nodes.size, nodes.size))
+    lens = np.diff(M.indptr)[nodes]
+    indptr = np.zeros(nodes.size + 1, M.indptr.dtype)
+    np.cumsum(lens, out=indptr[1:])
+    src = np.repeat(M.indptr[nodes] - indptr[:-1], lens) + np.arange(indptr[-1], dtype=M.indptr.dtype)
+    out = sp.csr_matrix((M.data[src], local[M.indices[src]], indptr), shape=(nodes.size, nodes.size))
+    out.has_sorted_indices = False  # rows in M's synapse order, not by column: scipy must not assume sorted
+    return out
 
 
 def as_graph(B: PlanGraph | sp.spmatrix | sp.sparray) -> PlanGraph:

@@ -50,7 +50,7 @@ class Wavefront:
 
     It runs on the compact map (PlanGraph.nodes, cP) when every goal neuron has a synapse (always
     on a model's connected neurons) and ``compact``, else on the whole map; the waves are the same
-    (the nodes keep the neurons' order, so even the arrival order within a wave is). Neurons in and
+    (each row keeps its synapses' order, so even the arrival order within a wave is). Neurons in and
     out of it (goal group, targets, frontier, trace, wave_of, run_all) are the map's indices.
 
     scratch: the caller's Scratch (its on_nodes() part on the compact map); the wavefront writes
@@ -158,7 +158,7 @@ class Wavefront:
     def run_all(self, max_hops: int) -> np.ndarray:
         """Spread until exhausted or wave ``max_hops``; return the active neurons, sorted (m,)."""
         self._spread(EMPTY, int(max_hops), None)
-        return self._neurons(np.sort(self._queue[:self._tail]))  # the numbering keeps the order
+        return np.sort(self._neurons(self._queue[:self._tail]))
 
     def wave_of(self, idx: int | np.ndarray) -> np.ndarray | int:
         """The arrival waves of neurons idx (k,) int32, -1 inactive; an int for an int."""

@@ -205,7 +205,7 @@ def test_sliced_spreading_and_trace_equal_the_reference(world, compact):
                 break
         assert [(w, sorted(n.tolist())) for w, n, _ in wf.trace] == \
             [(w, sorted(n.tolist())) for w, n in ref.trace]
-        if compact:  # the compact map keeps the neurons' order: the arrival order is the whole map's
+        if compact:  # each row keeps its synapses' order: the arrival order is the whole map's
             whole = Wavefront(g, np.array([q]), np.array([0]), 400, Scratch(g.n), record=True, compact=False)
             assert whole.run_until_any(np.array([s])) == st
             assert [(w, n.tolist(), b.tolist()) for w, n, b in whole.trace] == \
@@ -241,6 +241,38 @@ def test_compact_and_whole_map_plan_the_same_with_and_without_lonely_goal_neuron
             assert [(w, n.tolist()) for w, n, _ in a.beta_trace] == [(w, n.tolist()) for w, n, _ in b.beta_trace]
             moved += a.steps > 0
     assert moved >= 10 and scratch.clean
+
+
+def test_locality_order_renumbers_the_compact_map_and_changes_no_plan(world):
+    """PlanGraph's compact map puts its nodes in reverse Cuthill-McKee order (the synthetic map
+    scatters its connected neurons over the index space at random): the same nodes, synapses
+    nearer in memory (a smaller median index gap between the two ends), each row's synapses in
+    B's order, and the same plans as in index order (PlanGraph(B, locality=False))."""
+    from reach.shared.planning import plan_weighted
+    m, g, S, G = world
+    plain = PlanGraph(m.B, locality=False)
+    assert g.locality and not plain.locality
+    assert (np.sort(g.nodes) == plain.nodes).all() and (g.nodes != plain.nodes).any()
+
+    def gap(gr: PlanGraph) -> float:
+        rows = np.repeat(np.arange(gr.nc), np.diff(gr.cP.indptr))
+        return float(np.median(np.abs(rows - gr.cP.indices)))
+
+    assert gap(g) < 0.2 * gap(plain), (gap(g), gap(plain))
+    for r in g.nodes[:50]:  # row r of the compact B is B's row r, relabelled, in B's order
+        lo, hi = g.cB.indptr[g.local[r]], g.cB.indptr[g.local[r] + 1]
+        np.testing.assert_array_equal(g.nodes[g.cB.indices[lo:hi]], g.successors(int(r))[0])
+    conf = dataclasses.replace(PlanConf(), facility=1.0)
+    scratch = Scratch(g.n)
+    for s, q in list(zip(S, G))[:20]:
+        goal = GoalImage.seeded(np.array([q]), np.array([0]))
+        for plan in (plan_default, plan_weighted):
+            a = plan(g, StartImage.of([s]), goal, conf, scratch, record=True)
+            b = plan(plain, StartImage.of([s]), goal, conf, scratch, record=True)
+            assert (a.neurons.tolist(), a.reason, a.waves, a.touched) == (b.neurons.tolist(), b.reason, b.waves,
+                                                                          b.touched)
+            assert [(w, n.tolist()) for w, n, _ in a.beta_trace] == [(w, n.tolist()) for w, n, _ in b.beta_trace]
+    assert scratch.clean
 
 
 def test_a_goal_neuron_without_synapses_spreads_on_the_whole_map(world):

@@ -44,11 +44,12 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam
     reason).
     """
     k = compiled_kernels()
-    # on the wavefront's map (the compact one: its numbering keeps the neurons' order, so the
-    # successors come in the same order and ties break the same way)
+    # on the wavefront's map (the compact one: each row keeps its synapses' order, so the
+    # successors come in the same order and ties break the same way); the kernel looks goal
+    # neurons up by bisection, so they are sorted in that numbering
     B = wf.num.B
     buf = np.empty(max_steps + 2, I64)
-    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, wf.local(goals_sorted),
+    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, np.sort(wf.local(goals_sorted)),
                      int(wf.local(start)[0]), float(lam), wf.max_waves + 1.0, int(max_steps), buf)
     return wf.num.neurons(buf[:n]), k.REASON[code]
 

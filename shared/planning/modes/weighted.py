@@ -67,7 +67,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
     inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
     # on the compact map (PlanGraph.numbering) when every goal neuron has a synapse, as the
-    # wavefront: the same arrivals in the same order (the nodes keep the neurons' order); a start
+    # wavefront: the same arrivals in the same order (each row keeps its synapses' order); a start
     # neuron off it has no synapse and is never reached
     num = g.numbering(goal.neurons)
     sc, P = num.scratch(scratch), num.P
