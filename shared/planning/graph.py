@@ -79,6 +79,23 @@ class PlanGraph:
         self.cB, self.cP = ((_on_nodes(B, self.nodes, self.local), _on_nodes(self.P, self.nodes, self.local))
                             if compact else (B, self.P))
         self._gathered: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id(mask) -> (mask, on the nodes)
+        self._delays: dict[tuple[int, float], np.ndarray] = {}  # (id(P or cP), kappa) -> delays
+
+    def delays(self, P: sp.csr_matrix, kappa: float) -> np.ndarray:
+        """Weighted mode's delay in ticks of each synapse of P (this graph's P or cP), (nnz,)
+        (weighted_kernels.delays): computed once per matrix and kappa, the last few kept."""
+        if P is not self.P and P is not self.cP:
+            raise ValueError("delays: P must be this graph's P or cP")
+        key = (id(P), float(kappa))
+        hit = self._delays.get(key)
+        if hit is None:
+            from reach.shared.planning.weighted_kernels import delays
+            if len(self._delays) >= 8:
+                self._delays.clear()
+            hit = delays(P.data, kappa, 1.0 / self.max_weight if self.max_weight > 0 else 0.0)
+            hit.flags.writeable = False
+            self._delays[key] = hit
+        return hit
 
     def gathered(self, blocked: np.ndarray) -> np.ndarray:
         """blocked (N,) bool on the compact map's nodes, (nc,) bool. A read-only mask (the

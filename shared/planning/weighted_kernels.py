@@ -7,6 +7,14 @@ neuron's arrival time is its cheapest path to the goal group under those delays:
 search backwards from the goal group (Dijkstra's, with Dial's bucket queue over integer ticks,
 TICKS per time unit), over the touched part of the map only, stopped as soon as a start neuron's
 arrival is final. Arrays as in kernels.py.
+
+The delays in ticks are computed once per map and kappa (``delays``, cached by PlanGraph) instead
+of at each synapse of each plan, arrival ticks are int32 (``UNREACHED``: none yet) and each bucket
+is an array, not a linked list of pooled entries; the search does the same operations in the same
+order as the kernel before (a neuron's time, the successor it came from, the touched order are
+the same: tests/unit/test_weighted_mode.py compares it with that kernel, kept in
+tests/weighted_reference.py), 2.0-2.3x faster on the eight-start model's plans
+(docs/measurements/planning.md, section "Weighted spreading").
 """
 
 from __future__ import annotations
@@ -16,64 +24,62 @@ import numpy as np
 
 STATUS = ("reached", "no_path", "max_waves")
 TICKS = 12  # ticks per time unit (one unweighted wave): delays in thirds of F_max are exact
+UNREACHED = np.int32(np.iinfo(np.int32).max)  # dist of a neuron no activity has reached
+
+
+def delays(data: np.ndarray, kappa: float, inv_fmax: float) -> np.ndarray:
+    """(nnz,) the delay in ticks of each synapse of weight data (nnz,) float32:
+    round(TICKS (1 + kappa (1 - F inv_fmax))), as int(x + 0.5) of float64 x (the arithmetic of
+    the kernel before, operation for operation); uint8 while the longest delay fits, else int32.
+    Raises ValueError for kappa < 0 (a delay below one wave would break the bucket queue)."""
+    if kappa < 0:
+        raise ValueError(f"plan.facility (kappa) must be >= 0, got {kappa}")
+    base, span = float(TICKS), float(kappa) * TICKS
+    d = (base + span * (1.0 - np.asarray(data).astype(np.float64) * inv_fmax) + 0.5).astype(np.int64)
+    return d.astype(np.uint8 if base + span + 0.5 < 255 else np.int32)
+
+
+def ring_size(kappa: float) -> int:
+    """Buckets in the ring: the longest delay + 2 (live arrivals span at most that many ticks)."""
+    return int(TICKS + float(kappa) * TICKS + 0.5) + 2
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _arrive(n, t, frm, dist, via, touched, nt, head, ring, e_node, e_next, used, free):
-    """Neuron n's activity arrives at tick t from its successor frm (-1: n is a goal neuron):
-    record it and put n in tick t's bucket. Returns (nt, e_node, e_next, used, free), the entry
-    arrays new when the pool grew."""
-    if dist[n] == np.inf:
-        touched[nt] = n
-        nt += 1
-    dist[n] = t
-    via[n] = frm
-    if free >= 0:
-        e = free
-        free = e_next[e]
-    else:
-        if used == e_node.size:
-            nn = np.empty(2 * used, np.int32)
-            nx = np.empty(2 * used, np.int64)
-            nn[:used] = e_node[:used]
-            nx[:used] = e_next[:used]
-            e_node, e_next = nn, nx
-        e = used
-        used += 1
-    b = t % ring
-    e_node[e] = n
-    e_next[e] = head[b]
-    head[b] = e
-    return nt, e_node, e_next, used, free
+def _push(buf, cnt, b, n):
+    """Append neuron n to bucket b; returns buf, grown (doubled) when bucket b was full."""
+    cap = buf.shape[1]
+    if cnt[b] == cap:
+        nb = np.empty((buf.shape[0], 2 * cap), np.int32)
+        nb[:, :cap] = buf
+        buf = nb
+    buf[b, cnt[b]] = n
+    cnt[b] += 1
+    return buf
 
 
 @numba.njit(cache=True, nogil=True)
-def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit,
-           base, span, inv_fmax):
+def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit, ring):
     """Arrival times from the goal group backwards through B, until a target's is final.
 
-    Time runs in integer ticks; a synapse of weight F delays activity by
-    ``round(base + span (1 - F inv_fmax))`` ticks (>= base >= 1), so the search is Dial's
-    bucket queue: one bucket per tick in a ring of buckets, O(1) per arrival (a
-    binary heap cost 5x the wavefront on the same touched part). The ring has max-delay + 2 buckets.
+    Time runs in integer ticks; a synapse delays activity by ``delay[q]`` ticks (>= TICKS, see
+    ``delays``), so the search is Dial's bucket queue: one bucket per tick in a ring of ``ring``
+    buckets (ring_size), O(1) per arrival (a binary heap cost 5x the wavefront on the same
+    touched part). A bucket is popped last in, first out (no arrival lands in the bucket being
+    popped: every delay is >= 1 tick).
 
-    indptr, indices, data: CSR of B.T (row j = predecessors i of j, data = F[i, j]). dist (N,)
-    float64, inf on entry: arrival ticks (written). via (N,) int32, -1 on entry: the successor
-    each neuron's activity came from (written). touched (N,) int32: the neurons given a time, in
-    that order (written). seed_idx (k,) int64, seed_tick (k,) int64, sorted by tick: goal neurons
-    and the tick each starts firing. blocked: (N,) bool inhibited neurons, indexed like dist (on
-    the compact map: gathered onto its nodes, Numbering.mask), or (0,). is_target (N,) bool: the
-    start image. limit: the latest arrival tick kept. Returns (status: 0 reached /
-    1 no_path / 2 max_waves (an arrival that would have improved a neuron's time, or a goal
-    neuron's seed, fell beyond limit), the target reached or -1, touched count).
+    indptr, indices: CSR of B.T (row j = predecessors i of j); delay (nnz,) uint8 or int32, aligned
+    with indices. dist (N,) int32, UNREACHED on entry: arrival ticks (written). via (N,) int32, -1
+    on entry: the successor each neuron's activity came from (written). touched (N,) int32: the
+    neurons given a time, in that order (written). seed_idx (k,) int64, seed_tick (k,) int64,
+    sorted by tick: goal neurons and the tick each starts firing. blocked: (N,) bool inhibited
+    neurons, indexed like dist (on the compact map: gathered onto its nodes, Numbering.mask), or
+    (0,). is_target (N,) bool: the start image. limit: the latest arrival tick kept. Returns
+    (status: 0 reached / 1 no_path / 2 max_waves (an arrival that would have improved a neuron's
+    time, or a goal neuron's seed, fell beyond limit), the target reached or -1, touched count).
     """
     no_block = blocked.size == 0
-    ring = int(base + span + 0.5) + 2
-    head = np.full(ring, -1, np.int64)
-    e_node = np.empty(4096, np.int32)  # the bucket entries: pooled, linked per bucket, grown by doubling
-    e_next = np.empty(4096, np.int64)
-    free = -1
-    used = 0
+    buf = np.empty((ring, max(16, 8192 // ring)), np.int32)  # bucket b: buf[b, :cnt[b]]
+    cnt = np.zeros(ring, np.int64)
     pending = 0
     nt = 0
     ns = seed_idx.size
@@ -83,25 +89,26 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
     while pending > 0 or s < ns:
         if pending == 0 and seed_tick[s] > cur:
             cur = seed_tick[s]  # nothing in flight: jump to the next goal neuron's tick
+        b = cur % ring
         while s < ns and seed_tick[s] == cur:  # goal neurons starting now
             g = seed_idx[s]
             s += 1
             if cur > limit:
                 cut = True  # a goal neuron that would start firing after the latest time kept
             elif cur < dist[g] and (no_block or not blocked[g]):
-                nt, e_node, e_next, used, free = _arrive(g, cur, -1, dist, via, touched, nt, head, ring, e_node,
-                                                         e_next, used, free)
+                if dist[g] == UNREACHED:
+                    touched[nt] = g
+                    nt += 1
+                dist[g] = cur
+                via[g] = -1
+                buf = _push(buf, cnt, b, g)
                 pending += 1
-        b = cur % ring
-        e = head[b]
-        head[b] = -1
-        while e >= 0:
-            v = e_node[e]
-            nxt = e_next[e]
-            e_next[e] = free  # the entry back to the free list
-            free = e
-            pending -= 1
-            e = nxt
+        k = cnt[b]
+        cnt[b] = 0
+        pending -= k
+        while k > 0:
+            k -= 1
+            v = buf[b, k]
             if dist[v] != cur:
                 continue  # stale: v arrived earlier by another path
             if is_target[v]:
@@ -110,12 +117,17 @@ def spread(indptr, indices, data, dist, via, touched, seed_idx, seed_tick, block
                 i = indices[q]
                 if not no_block and blocked[i]:
                     continue
-                nd = cur + int(base + span * (1.0 - data[q] * inv_fmax) + 0.5)
-                if nd < dist[i] and nd > limit:
-                    cut = True  # an arrival that would improve, but too late (max_waves, not no_path)
-                elif nd < dist[i]:
-                    nt, e_node, e_next, used, free = _arrive(i, nd, v, dist, via, touched, nt, head, ring, e_node,
-                                                             e_next, used, free)
+                nd = cur + delay[q]
+                if nd < dist[i]:
+                    if nd > limit:
+                        cut = True  # an arrival that would improve, but too late (max_waves, not no_path)
+                        continue
+                    if dist[i] == UNREACHED:
+                        touched[nt] = i
+                        nt += 1
+                    dist[i] = nd
+                    via[i] = v
+                    buf = _push(buf, cnt, nd % ring, i)
                     pending += 1
         cur += 1
     return (2 if cut else 1), -1, nt
@@ -136,8 +148,8 @@ def walk(via, start, path):
 
 @numba.njit(cache=True, nogil=True)
 def clear(dist, via, touched, nt):
-    """Restore dist to inf and via to -1 on the touched neurons."""
+    """Restore dist to UNREACHED and via to -1 on the touched neurons."""
     for k in range(nt):
         i = touched[k]
-        dist[i] = np.inf
+        dist[i] = UNREACHED
         via[i] = -1

@@ -127,3 +127,78 @@ def test_bad_goal_images_are_refused_before_the_kernel():
                 GoalImage(neurons=[1], seed_waves=[0], inhibited=np.zeros(7, bool))):
         with pytest.raises(ValueError):
             plan_weighted(g, StartImage.of(0), bad, CONF)
+
+
+def _both_kernels(P: sp.csr_matrix, seeds: np.ndarray, ticks: np.ndarray, targets: np.ndarray, kappa: float,
+                  limit: int, blocked: np.ndarray, max_weight: float):
+    """(new, reference) weighted spreading on B.T = P: (status, hit, touched count, the touched
+    neurons in order, their arrival ticks, the successor each came from)."""
+    import weighted_reference as ref
+    from reach.shared.planning import weighted_kernels as K
+    n = P.shape[0]
+    inv = 1.0 / max_weight
+    mark = np.zeros(n, bool)
+    mark[targets] = True
+    out = []
+    for new in (True, False):
+        dist = np.full(n, K.UNREACHED, np.int32) if new else np.full(n, np.inf)
+        via, touched = np.full(n, -1, np.int32), np.zeros(n, np.int32)
+        if new:
+            r = K.spread(P.indptr, P.indices, K.delays(P.data, kappa, inv), dist, via, touched, seeds, ticks,
+                         blocked, mark, limit, K.ring_size(kappa))
+        else:
+            r = ref.spread(P.indptr, P.indices, P.data, dist, via, touched, seeds, ticks, blocked, mark, limit,
+                           float(K.TICKS), kappa * K.TICKS, inv)
+        t = touched[:r[2]]
+        out.append((tuple(int(x) for x in r), t.tolist(), dist[t].astype(np.float64).tolist(), via[t].tolist()))
+        (K.clear if new else ref.clear)(dist, via, touched, r[2])
+        assert (via == -1).all() and ((dist == K.UNREACHED).all() if new else np.isinf(dist).all())
+    return out
+
+
+@pytest.mark.parametrize("kappa", [0.0, 1.0, 2.5, 25.0])
+def test_the_kernel_does_what_the_kernel_before_it_did(kappa):
+    """weighted_kernels.spread (precomputed delays, int32 ticks, array buckets) against the kernel
+    it replaced (tests/weighted_reference.py): the same status, the same neurons touched in the
+    same order, the same arrival ticks and the same successor for each, on synthetic bundle maps
+    (graded goal groups, inhibited neurons, a tight time limit now and then) and random maps with
+    many equal weights (ties); kappa 25 needs int32 delays."""
+    from synth_maps import bundle_map, held_out_tasks
+    from reach.shared.planning import weighted_kernels as K
+    m = bundle_map(400, seed=4)
+    S, G = held_out_tasks(m, 30, seed=5)
+    P = PlanGraph(m.B).P
+    assert K.delays(P.data, kappa, 1.0).dtype == (np.int32 if kappa > 20 else np.uint8)
+    rng = np.random.default_rng(int(kappa * 10))
+    fmax = float(m.B.data.max())
+    cases = 0
+    for k, (s, q) in enumerate(zip(S, G)):
+        goal = np.unique(np.concatenate([[q], m.nearest(m.centres[rng.integers(0, m.centres.shape[0], 3)])]))
+        seeds = goal.astype(np.int64)
+        ticks = np.sort(rng.integers(0, 4, seeds.size)).astype(np.int64) * K.TICKS
+        blocked = (rng.random(m.n) < 0.03) if k % 3 == 1 else np.zeros(0, bool)
+        limit = int(400 * (1 + kappa) * K.TICKS) if k % 5 else int(20 * (1 + kappa) * K.TICKS)
+        new, old = _both_kernels(P, seeds, ticks, np.array([s]), kappa, limit, blocked, fmax)
+        assert new == old, k
+        cases += new[0][2] > 100
+    assert cases >= 10
+    for seed in range(10):  # ties: weights from a few levels
+        r = np.random.default_rng(seed)
+        M = sp.random(300, 300, density=0.03, random_state=r, format="csr", dtype=np.float32)
+        M.data = r.choice(np.array([0.25, 0.5, 1.0], np.float32), M.nnz)
+        P = PlanGraph(M).P
+        new, old = _both_kernels(P, np.array([299, 7], np.int64), np.array([0, 12], np.int64), np.array([0, 1]),
+                                 kappa, 10**6, np.zeros(0, bool), 1.0)
+        assert new == old, seed
+
+
+def test_a_graph_keeps_the_delays_of_each_kappa():
+    """PlanGraph.delays: computed once per matrix and kappa (read-only), refused for a matrix of
+    another graph."""
+    g = graph(4, [(0, 1, 1.0), (1, 2, 0.5), (2, 3, 0.25)])
+    d = g.delays(g.cP, 1.0)
+    assert g.delays(g.cP, 1.0) is d and not d.flags.writeable
+    assert sorted(d.tolist()) == [12, 18, 21]  # 12 (1 + (1 - F / F_max)), rounded
+    assert g.delays(g.cP, 0.0).tolist() == [12, 12, 12]
+    with pytest.raises(ValueError, match="this graph"):
+        g.delays(graph(4, [(0, 1, 1.0)]).cP, 1.0)

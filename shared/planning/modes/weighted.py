@@ -65,12 +65,12 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     kappa = float(conf.facility)
     T = k.TICKS
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
-    inv = 1.0 / g.max_weight if g.max_weight > 0 else 0.0
     # on the compact map (PlanGraph.numbering) when every goal neuron has a synapse, as the
     # wavefront: the same arrivals in the same order (each row keeps its synapses' order); a start
     # neuron off it has no synapse and is never reached
     num = g.numbering(goal.neurons)
     sc, P = num.scratch(scratch), num.P
+    delay = g.delays(P, kappa)  # ticks per synapse, once per map and kappa
     blocked = num.mask(goal.inhibited)
     goal_idx, s_loc = num.local(goal.neurons), num.local(starts)
     primary = starts[:max(1, int(conf.start_group))]
@@ -87,12 +87,13 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     def neuron(i: int) -> int:
         return int(i) if i < 0 else int(num.neurons(np.array([i]))[0])
 
-    def arrival(i: np.ndarray) -> np.ndarray:  # dist of start neurons i (their local index), inf off the map
-        return np.where(i >= 0, dist[np.maximum(i, 0)], np.inf)
+    def arrival(i: np.ndarray) -> np.ndarray:  # arrival ticks of start neurons i (their local index), inf: none
+        d = np.where(i >= 0, dist[np.maximum(i, 0)], k.UNREACHED).astype(np.float64)
+        return np.where(d == k.UNREACHED, np.inf, d)
 
     try:
-        code, hit, nt = k.spread(P.indptr, P.indices, P.data, dist, via, sc.queue, seed_idx, seed_tick,
-                                 blocked, mark, limit, float(T), kappa * T, inv)
+        code, hit, nt = k.spread(P.indptr, P.indices, delay, dist, via, sc.queue, seed_idx, seed_tick,
+                                 blocked, mark, limit, k.ring_size(kappa))
         status = k.STATUS[code]
         r0 = neuron(hit)
         if status != "reached":
@@ -111,11 +112,11 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
         trace = []
         if record and nt:
             idx = sc.queue[:nt].astype(I64)
-            trace = [(0, num.neurons(idx), 1.0 - dist[idx] / limit)]
+            trace = [(0, num.neurons(idx), 1.0 - dist[idx].astype(np.float64) / limit)]
         t_r0 = float(arrival(np.array([r_loc]))[0])
         t_start = t_r0 / T if np.isfinite(t_r0) else -1.0
     except BaseException:  # spread may have written dist / via before it failed: clean all of it
-        dist.fill(np.inf)
+        dist.fill(k.UNREACHED)
         via.fill(-1)
         raise
     finally:
