@@ -13,8 +13,9 @@ of at each synapse of each plan, arrival ticks are int32 (``UNREACHED``: none ye
 is an array, not a linked list of pooled entries; the search does the same operations in the same
 order as the kernel before (a neuron's time, the successor it came from, the touched order are
 the same: tests/unit/test_weighted_mode.py compares it with that kernel, kept in
-tests/weighted_reference.py), 2.0-2.3x faster on the eight-start model's plans
-(docs/measurements/planning.md, section "Weighted spreading").
+tests/weighted_reference.py), in 0.36-0.64 of the time on the eight-start model's plans
+(benchmarks/measure_weighted_kernel.py; docs/measurements/planning.md, section "Locality order,
+weighted spreading in ticks").
 """
 
 from __future__ import annotations
