@@ -34,12 +34,16 @@ from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under i
 from reach.shared.config import Config
 from reach.shared.errors import ReachError
 from reach.shared.learning.dataset import Dataset
+from reach.shared.baselines.rrtconnect import plan_rrtconnect
+from reach.shared.body.collision import CollisionChecker
+from reach.shared.body.scene import Scene
 
 log = logging.getLogger("reach.evaluator")
 
 # (plan.mode, method) of the learned planners the evaluator runs on every test goal
 PLANNER_METHODS = (("default", "planner"), ("faithful", "faithful"), ("faithful-group", "faithful-group"),
                    ("weighted", "weighted"))
+RRT_SEED = 7_000_000  # rrtconnect's seed on test goal k: this + k (E8's seeds are scene x 100,000 + pair)
 
 
 @dataclass
@@ -331,6 +335,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
     dt = cfg.task.dt
     babbled = inverse_models.babbled_samples(train)
     corr = backend.corrector(handle, cfg)
+    free = CollisionChecker(cfg.robot, Scene())  # rrtconnect's validity checks: no obstacle here
     lwlr = dict(k=cfg.eval.lwlr_k, bandwidth=cfg.eval.lwlr_bandwidth, chosen_on=None)
     if cfg.eval.lwlr_choose and validation is not None:
         lwlr = inverse_models.choose_lwlr(babbled, validation.goal)
@@ -371,6 +376,20 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         rows.append(scoring.score("replay", exp.name, label, k, target, q0, ex, None, rcmd, lo, hi, dt,
                                   start_hand))
         rows[-1].update(_executed=ex["hand"])
+        # the classical pipeline a roboticist would run (IK + RRTConnect + shortcutting + time law,
+        # shared/baselines/rrtconnect.py): the body's kinematic model, as the oracle, not babbling
+        try:
+            cp = plan_rrtconnect(cfg, q0, target, None, seed=RRT_SEED + k, checker=free)
+        except ReachError as e:  # a start outside the joint limits (a pushed start may be)
+            rows.append(scoring.failed("rrtconnect", exp.name, label, k, target, str(e)))
+        else:
+            if cp.ok:
+                ex = backend.execute(cp.commands, q0)
+                rows.append(scoring.score("rrtconnect", exp.name, label, k, target, q0, ex, cp.commands[:, :5],
+                                          cp.commands, lo, hi, dt, start_hand))
+                rows[-1].update(_executed=ex["hand"], plan_ms=cp.timing_ms["total"])
+            else:
+                rows.append(scoring.failed("rrtconnect", exp.name, label, k, target, cp.reason))
         # learned inverse models on the babbled samples: a joint goal, a minimum-jerk move from q0
         for method, q_goal in inverse_models.joint_goals(babbled, target, lwlr["k"], lwlr["bandwidth"]):
             icmd = inverse_models.commands(q0, q_goal, cfg)

@@ -38,7 +38,8 @@ METHOD_NOTE = {
     "planner-arm": "our planner on a map learned with the elbow and wrist as the camera sees them (ae.vision = arm), "
                    "the arm's links and palm put on them (plan.body = template): a neuron whose predicted arm "
                    "meets an obstacle is inhibited (E8)",
-    "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, E8)",
+    "rrtconnect": "IK + OMPL RRTConnect + shortcutting + ruckig time law (the classical pipeline, on the body's "
+                  "kinematic model like the oracle)",
 }
 
 

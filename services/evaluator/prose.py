@@ -65,16 +65,18 @@ def _versus(e: dict, method: str = "planner") -> list[str]:
     return out
 
 
-# the main table's columns, in this order where present; the oracle uses the body's kinematic model
-# (an upper bound), every other method only the babbled data
-TABLE_METHODS = ("planner", "weighted", "corrected", "faithful", "faithful-group", "replay", "nn", "lwlr", "oracle")
+# the main table's columns, in this order where present; the oracle and rrtconnect use the body's
+# kinematic model (upper bounds, not learned), every other method only the babbled data
+TABLE_METHODS = ("planner", "weighted", "corrected", "faithful", "faithful-group", "replay", "nn", "lwlr", "oracle",
+                 "rrtconnect")
+NOT_LEARNED = ("oracle", "rrtconnect")
 PLANNERS = ("planner", "weighted", "corrected", "faithful", "faithful-group")  # report a reached share
 
 
 def main_table(report: dict) -> list[str]:
     """One markdown row per experiment and condition: each method's median distance (cm), the
     planner modes' reached share, and the learned method with the lowest median (the oracle is
-    not learned: it is left out of that column)."""
+    not learned, nor is rrtconnect: they are left out of that column)."""
     exps = report.get("experiments") or {}
     present = {c["method"] for e in exps.values() for c in e.get("table", [])}
     cols = [m for m in TABLE_METHODS if m in present]
@@ -96,7 +98,7 @@ def main_table(report: dict) -> list[str]:
                 if m in PLANNERS and c.get("reached") is not None and math.isfinite(as_float(c["reached"])):
                     text += f", {100 * as_float(c['reached']):.0f} %"
                 row.append(text)
-                if m != "oracle" and math.isfinite(v) and (best is None or v < best[1]):
+                if m not in NOT_LEARNED and math.isfinite(v) and (best is None or v < best[1]):
                     best = (m, v)
             cell = str(cond).replace("|", "\\|")  # |A'|=3: a bare pipe would split the cell
             L.append(f"| {exp} | {cell} | " + " | ".join(row) + f" | {best[0] if best else '–'} |")

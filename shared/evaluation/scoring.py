@@ -34,7 +34,11 @@ from reach.shared.evaluation import metrics
 #   nn        NN inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
 #   lwlr      LWLR inverse model on the babbled samples, minimum-jerk move (inverse_models.py)
 #   corrected the planner's move, then corrective submovements on the error seen (corrections.py)
-METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected", "weighted")
+#   weighted  spreading that carries the synapse weights (plan.mode = weighted)
+#   rrtconnect IK + OMPL RRTConnect + shortcutting + time law (shared/baselines/rrtconnect.py): the
+#             classical pipeline, on the body's kinematic model as the oracle (an upper bound too)
+METHODS = ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected", "weighted",
+           "rrtconnect")
 
 
 def score(method: str, exp: str, cond: str, test: int, target: np.ndarray, q0: np.ndarray, ex: dict,

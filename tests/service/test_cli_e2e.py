@@ -43,3 +43,6 @@ def test_all_experiments_quick_in_one_process(tmp_path):
     assert "Paper" in md and ("agrees" in md or "disagrees" in md)
     for e in rep["experiments"]:
         assert (out / "figures" / f"{e}_box.png").exists()
+        # every method on every experiment's goals, the classical pipeline included (issue 13)
+        methods = {c["method"] for c in rep["experiments"][e]["table"]}
+        assert {"planner", "weighted", "oracle", "replay", "nn", "lwlr", "rrtconnect"} <= methods, (e, methods)

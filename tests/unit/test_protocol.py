@@ -55,7 +55,7 @@ def test_score_and_failed_records():
     assert f["reached"] is False and f["distance_m"] is None and f["error"] == "no learned hand near"
     assert set(r) | {"error"} == set(f)
     assert scoring.METHODS == ("planner", "faithful", "oracle", "replay", "faithful-group", "nn", "lwlr", "corrected",
-                               "weighted")
+                               "weighted", "rrtconnect")
 
 
 def test_test_sets():
