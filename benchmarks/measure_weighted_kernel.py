@@ -45,6 +45,7 @@ def main() -> None:
         s = rp.start_group(q, None, conf.start_group * conf.start_fallback)
         gl = rp.goal_of_target(t, conf)
         num = g.numbering(gl.neurons)
+        assert num.compact, "a goal group off the compact map: this script times the compact map only"
         P = num.P
         o = np.argsort(gl.seed_waves, kind="stable")
         work.append((num.local(gl.neurons)[o].astype(np.int64), gl.seed_waves[o].astype(np.int64) * T,

@@ -380,8 +380,10 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         # shared/baselines/rrtconnect.py): the body's kinematic model, as the oracle, not babbling
         try:
             cp = plan_rrtconnect(cfg, q0, target, None, seed=RRT_SEED + k, checker=free)
-        except ReachError as e:  # a start outside the joint limits (a pushed start may be)
-            rows.append(scoring.failed("rrtconnect", exp.name, label, k, target, str(e)))
+        except Exception as e:  # a start outside the joint limits (BadRequest), or OMPL / ruckig failing:
+            # a failed reach of the baseline, not the end of the evaluation
+            log.warning("rrtconnect on %s %s test %d: %s: %s", exp.name, label, k, type(e).__name__, e)
+            rows.append(scoring.failed("rrtconnect", exp.name, label, k, target, f"{type(e).__name__}: {e}"))
         else:
             if cp.ok:
                 ex = backend.execute(cp.commands, q0)

@@ -55,7 +55,7 @@ class PlanGraph:
         self.b_ends = B.indptr[1:]
         self.n = int(B.shape[0])
         self.max_weight = float(B.data.max()) if B.nnz else 0.0
-        # The compact map: the neurons with a synapse (nodes, in index order) and B, B.T over them
+        # The compact map: the neurons with a synapse (nodes) and B, B.T over them
         # alone. The spreading and the walk run on it: their random reads (row starts, arrival
         # waves) then fall in arrays a quarter the size on a learned map (a quarter of the neurons
         # are connected), 1.0 -> 0.6 ms per spreading on the eight-start model (docs/measurements/

@@ -66,7 +66,9 @@ def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, bloc
     ``delays``), so the search is Dial's bucket queue: one bucket per tick in a ring of ``ring``
     buckets (ring_size), O(1) per arrival (a binary heap cost 5x the wavefront on the same
     touched part). A bucket is popped last in, first out (no arrival lands in the bucket being
-    popped: every delay is >= 1 tick).
+    popped: every delay is >= 1 tick). Memory: ring x the fullest bucket's length (each growth
+    doubles every bucket): about 14 MB at kappa 1 on the eight-start model, but at kappa 100 with
+    equal weights a wave of 1e5 neurons in one bucket would take 0.6 GB; PlanConf bounds kappa.
 
     indptr, indices: CSR of B.T (row j = predecessors i of j); delay (nnz,) uint8 or int32, aligned
     with indices. dist (N,) int32, UNREACHED on entry: arrival ticks (written). via (N,) int32, -1

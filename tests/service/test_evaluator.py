@@ -11,7 +11,7 @@ from reach.shared.evaluation.scoring import METHODS
 from reach.shared.wire import codec, keys
 
 SIZES = {"train": 48, "test": 4}
-N_METHODS = len(METHODS)  # planner, faithful, oracle, replay, faithful-group, nn, lwlr
+N_METHODS = len(METHODS)  # every method of scoring.METHODS, rrtconnect included
 
 
 def rows(path):

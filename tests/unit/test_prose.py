@@ -91,3 +91,20 @@ def test_the_main_table_escapes_a_pipe_in_a_condition():
             c["condition"] = "|A'|=3"
     row = prose.main_table(rep)[2]
     assert row.startswith("| E3a | \\|A'\\|=3 | ") and row.count(" | ") == len(prose.main_table(rep)[0].split(" | ")) - 1
+
+
+def test_rrtconnect_has_a_column_but_is_never_the_best_learned():
+    """The classical pipeline uses the body's kinematic model, as the oracle: it gets its column
+    in the main table and is left out of "best learned" however near it ends."""
+    rows = synthetic_results()
+    for r in [r for r in rows if r["method"] == "planner"]:
+        b = copy.deepcopy(r)
+        b.update(method="rrtconnect", distance_m=r["distance_m"] * 1e-6)  # better than everything
+        rows.append(b)
+    rep = report_of(rows)
+    table = prose.main_table(rep)
+    header = [h.strip() for h in table[0].strip("|").split("|")]
+    assert "rrtconnect" in header
+    for line in table[2:]:
+        vals = dict(zip(header, [v.strip() for v in line.strip("|").split("|")]))
+        assert vals["best learned"] not in ("rrtconnect", "oracle", "–") and vals["rrtconnect"] != "–"

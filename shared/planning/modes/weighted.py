@@ -65,6 +65,9 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     kappa = float(conf.facility)
     T = k.TICKS
     limit = int(round(conf.max_waves * (1.0 + kappa) * T))
+    if limit + k.ring_size(kappa) >= k.UNREACHED:  # arrival ticks are int32 (PlanConf's bounds keep far below)
+        raise ValueError(f"weighted mode: max_waves {conf.max_waves} x (1 + facility {kappa}) is too long a time "
+                         "for int32 ticks")
     # on the compact map (PlanGraph.numbering) when every goal neuron has a synapse, as the
     # wavefront: the same arrivals in the same order (each row keeps its synapses' order); a start
     # neuron off it has no synapse and is never reached
