@@ -169,7 +169,9 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
         scene = spec.scene(cfg)
         pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, starts, reaches)
         for c in grid:
-            conf = dataclasses.replace(mcfg.plan, hand_clearance=float(c))
+            # entry none: ReachPlanner.plan tries every rung of a ladder without the entry move
+            # first, so these records are what that first pass returns (tuning.ladder_outcome)
+            conf = dataclasses.replace(mcfg.plan, hand_clearance=float(c), entry="none")
             for pair, k in enumerate(pairs):
                 records.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
                                                dict(scene=spec.name, clearance=float(c), pair=pair, test=int(k))))

@@ -9,9 +9,16 @@ it. This module picks that posture from the map alone: among the neurons the goa
 activates (every one of them has a path to the goal along synapses), the one whose decoded joint
 positions are nearest the sensed ones. No oracle, no forward kinematics: the distance is in the
 map's own prediction of the joints.
+
+With obstacles the entry candidates are the neurons the inhibited spreading reaches (so none is
+inhibited), and the direct move itself is checked against the map: the nearest remembered
+posture at each step of it must not be inhibited (``move_is_clear``); the nearest candidate whose
+move passes is taken.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
@@ -19,6 +26,9 @@ from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.images import GoalImage
 from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.wavefront import Wavefront
+
+STEP_RAD = 0.02  # the direct move's check: one posture per this much of the largest joint change
+TRIES = 16  # with obstacles: the nearest entry candidates whose direct move is checked, at most
 
 
 def reachable(g: PlanGraph, goal: GoalImage, max_waves: int, scratch: Scratch) -> np.ndarray:
@@ -31,6 +41,37 @@ def reachable(g: PlanGraph, goal: GoalImage, max_waves: int, scratch: Scratch) -
         return wf.run_all(max_waves)
     finally:
         wf.reset()
+
+
+def ranked(q_start: np.ndarray, q_of: np.ndarray, q_span: np.ndarray, max_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates within reach of a direct move, nearest first: (positions into q_of (m,)
+    int64, each move's largest joint change in rad (m,)). q_start (5,) rad; q_of (n, 5) rad, the
+    candidates' decoded joints; q_span (5,) rad (distances in joints scaled by it, see
+    nearest_entry); max_rad: the largest move allowed (inf: any)."""
+    if len(q_of) == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    dq = np.asarray(q_of, np.float64) - np.asarray(q_start, np.float64)[None]
+    d = np.einsum("ij,ij->i", dq / q_span, dq / q_span)
+    order = np.argsort(d, kind="stable")
+    move = np.abs(dq[order]).max(axis=1)
+    ok = move <= max_rad
+    return order[ok].astype(np.int64), move[ok]
+
+
+def move_is_clear(q_start: np.ndarray, q_end: np.ndarray, posture: Callable[[np.ndarray], np.ndarray],
+                  blocked: np.ndarray, step_rad: float = STEP_RAD) -> bool:
+    """Whether the straight joint move q_start -> q_end (5,) rad keeps clear of the inhibited
+    neurons, as far as the map can tell: at every ``step_rad`` of the largest joint change
+    (the end included, the start left out: the arm is there already), the neuron whose decoded
+    joints are nearest (``posture``: (k, 5) rad -> (k,) neuron indices) must not be inhibited
+    (``blocked`` (N,) bool). The map predicts the body at a posture by the nearest remembered
+    posture; no forward kinematics. What it does not cover: the move is checked to the
+    candidate's decoded joint positions, while the arm is commanded to its decoded commanded
+    ones (a few mrad apart on a babbled neuron), and smoothing may leave the straight line."""
+    q0, q1 = np.asarray(q_start, np.float64), np.asarray(q_end, np.float64)
+    n = max(1, int(np.ceil(np.abs(q1 - q0).max() / step_rad)))
+    t = np.arange(1, n + 1)[:, None] / n
+    return not bool(blocked[posture(q0 + t * (q1 - q0))].any())
 
 
 def nearest_entry(q_start: np.ndarray, candidates: np.ndarray, q_of: np.ndarray,
@@ -47,12 +88,7 @@ def nearest_entry(q_start: np.ndarray, candidates: np.ndarray, q_of: np.ndarray,
     """
     if candidates.size == 0:
         return -1, float("inf")
-    dq = np.asarray(q_of, np.float64) - np.asarray(q_start, np.float64)[None]
-    d = np.einsum("ij,ij->i", dq / q_span, dq / q_span)
-    order = np.argsort(d, kind="stable")
-    move = np.abs(dq[order]).max(axis=1)
-    ok = np.flatnonzero(move <= max_rad)
-    if ok.size == 0:
+    order, move = ranked(q_start, q_of, q_span, max_rad)
+    if order.size == 0:
         return -1, float("inf")
-    j = order[ok[0]]
-    return int(candidates[j]), float(move[ok[0]])
+    return int(candidates[order[0]]), float(move[0])

@@ -47,6 +47,9 @@ class GoalImage:
         state); radius: m, the radius of that image.
     inhibited: (N,) bool over the map, the neurons an obstacle inhibits (shared/planning/
         inhibition.py), for a mode that plans around obstacles; None: no obstacle.
+    entry_inhibited: (N,) bool, the neurons whose posture a direct move into the map must keep
+        clear of (shared/planning/entry.py; the planner puts the mask of the largest clearance it
+        tries there); None: ``inhibited``.
     """
 
     neurons: np.ndarray
@@ -55,6 +58,7 @@ class GoalImage:
     target: np.ndarray | None = None
     radius: float | None = None
     inhibited: np.ndarray | None = None
+    entry_inhibited: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "neurons", as_idx(self.neurons))

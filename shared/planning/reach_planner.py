@@ -25,6 +25,7 @@ Scratch from the planner's pool.
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -101,6 +102,8 @@ class ReachPlanner:
         self.q_span = self._q_scale[1]  # (5,) rad, each joint's range in the model (entry distances)
         q_movers = model.decoded[self.row(self.movers)][:, features.Q].astype(np.float64)
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
+        self._tree_postures: cKDTree | None = None  # every connected neuron's decoded joints (posture_neurons)
+        self._tree_lock = threading.Lock()  # concurrent plans build it once
         self._inhibited: dict[tuple[Scene, float, str], np.ndarray] = {}  # masks of the scenes seen (a few)
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
@@ -195,6 +198,19 @@ class ReachPlanner:
         _, rows = self.tree_movers.query((q - lo) / span, k=min(k, len(self.movers)))
         return self.movers[np.atleast_1d(rows)]
 
+    def posture_neurons(self, q: np.ndarray) -> np.ndarray:
+        """The connected neuron whose decoded joint positions are nearest each posture q (k, 5)
+        rad (scaled as the start image's), (k,) int64: the map's prediction of the body at a
+        posture it may never have been in (the entry move's check, shared/planning/entry.py).
+        Its k-d tree is built on first use (0.1-0.2 s on the eight-start model)."""
+        lo, span = self._q_scale
+        if self._tree_postures is None:
+            with self._tree_lock:
+                if self._tree_postures is None:
+                    self._tree_postures = cKDTree((self.model.decoded[:, features.Q].astype(np.float64) - lo) / span)
+        _, rows = self._tree_postures.query((np.atleast_2d(np.asarray(q, np.float64)) - lo) / span)
+        return self.model.connected[np.asarray(rows, np.int64)]
+
     def goal_of_target(self, target: np.ndarray, conf: PlanConf,
                        inhibited: np.ndarray | None = None) -> GoalImage:
         """The image of completion of a Cartesian target (3,) m in the mode conf.mode; raises
@@ -222,9 +238,14 @@ class ReachPlanner:
         around the obstacles of ``scene`` (None or empty: none).
 
         With a scene and ``conf.clearance_ladder``: the ladder's clearances (largest first), then
-        conf.hand_clearance; the first plan that reaches is returned (a clearance whose images are
-        all inhibited counts as not reaching), else the last one's. timing_ms["total"] counts
-        every try; ReachPlan.clearance says which clearance it is."""
+        conf.hand_clearance, first without the entry move, then (plan.entry = nearest) again with
+        it; the first plan that reaches is returned (a clearance whose images are all inhibited
+        counts as not reaching), else the last one's. So a path along the bundles at any
+        clearance comes before a direct move into the map, and the entry's move at the largest
+        clearance before one at a smaller; the direct move itself, which no bundle vouches for, is
+        checked at the ladder's largest clearance whatever the rung (measured on validation goals:
+        docs/measurements/entry.md). timing_ms["total"] counts every try; ReachPlan.clearance says
+        which clearance it is."""
         self._check_body(conf.body)  # with or without a scene: the same request gets the same answer
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)
@@ -234,24 +255,28 @@ class ReachPlanner:
         t0 = time.perf_counter()
         if target is not None:  # refused whatever the clearance (it grows the map's obstacles, not the scene)
             inhibition.refuse_target(scene, target)
-        for c in ladder:
+        rungs = [*ladder, float(conf.hand_clearance)]
+        tries = [(c, "none") for c in rungs] + ([(c, conf.entry) for c in rungs] if conf.entry != "none" else [])
+        for k, (c, way) in enumerate(tries):
+            last = k == len(tries) - 1
             try:
-                rp = self._plan_once(dataclasses.replace(conf, hand_clearance=c), **kw)
+                rp = self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
+                                     **kw)
             except BadRequest as e:
-                if e.field != "obstacles":
+                if e.field != "obstacles" or last:
                     raise
                 continue  # every start or goal neuron inhibited at this clearance: the next one
-            if rp.reached:
+            if rp.reached or last:
                 rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
                 return rp
-        rp = self._plan_once(conf, **kw)
-        rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
-        return rp
+        raise AssertionError("unreachable: the last try returns or raises")
 
     def _plan_once(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
                    start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
-                   record: bool = False, scene: Scene | None = None) -> ReachPlan:
-        """plan() at one clearance (conf.hand_clearance)."""
+                   record: bool = False, scene: Scene | None = None,
+                   entry_clearance: float | None = None) -> ReachPlan:
+        """plan() at one clearance (conf.hand_clearance); a direct move into the map is checked at
+        ``entry_clearance`` (m; None or smaller: conf.hand_clearance)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
         for a in (start_state, goal_state):
@@ -277,6 +302,8 @@ class ReachPlanner:
                 goal = inhibition.goal_image(goal, mask)
         else:
             raise ValueError("goal: give a target or a state")
+        if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
+            goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body))
         t1 = time.perf_counter()
         with self.scratch.take() as scratch:
             res = mode.plan(self.graph, start, goal, conf, scratch, record)

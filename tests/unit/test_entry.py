@@ -17,9 +17,10 @@ from reach.shared.planning import entry
 from reach.shared.planning.reach_planner import ReachPlanner
 
 # chain A: 0 -> 1 -> 2 -> 3 (3 predicts the hand at the target); chain B: 4 -> 5, a bundle
-# near the start that leads elsewhere (5 is a sink)
-Q0 = np.array([0.9, 0.7, 0.5, 0.3, 1.0, 1.05])  # rad, joint 0 of each neuron's decoded state
-HAND_X = np.array([0.30, 0.32, 0.34, 0.36, 0.60, 0.62])  # m
+# near the start that leads elsewhere (5 is a sink); 6: a remembered posture between the start
+# and chain A, on no bundle (hand at x 0.80 m)
+Q0 = np.array([0.9, 0.7, 0.5, 0.3, 1.0, 1.05, 0.96])  # rad, joint 0 of each neuron's decoded state
+HAND_X = np.array([0.30, 0.32, 0.34, 0.36, 0.60, 0.62, 0.80])  # m
 START = np.array([1.02, 0.0, 0.0, 0.0, 0.0])
 TARGET = np.array([0.36, 0.0, 0.0])
 CONF = PlanConf(start_group=1, start_fallback=1, smooth=False, goal_radius=0.005)
@@ -77,9 +78,31 @@ def test_nearest_entry_scales_joints_by_their_range() -> None:
     assert entry.nearest_entry(np.zeros(2), np.zeros(0, np.int64), q_of[:0], np.ones(2), 1.0) == (-1, float("inf"))
 
 
-def test_no_entry_with_obstacles(planner: ReachPlanner) -> None:
-    """The direct move is checked against nothing: with a scene the plan keeps its no path."""
+def test_with_obstacles_the_entry_move_is_checked_on_the_map(planner: ReachPlanner) -> None:
+    """With a scene the plan still enters the map, unless the direct move passes a posture whose
+    remembered neuron is inhibited: from START (joint 0 at 1.02 rad) to the entry neuron 0 (0.9)
+    the nearest remembered posture is neuron 6's (0.96 rad, hand at x 0.80 m) half way; a box on
+    that hand blocks the move, and every other candidate's move passes it too."""
     from reach.shared.body.scene import Box, Scene
     far = Scene(obstacles=(Box(centre=(0.0, -0.5, 0.5), half_size=(0.01, 0.01, 0.01)),))
     p = planner.plan(CONF, target=TARGET, start_joints=START, scene=far)
+    assert p.reached and p.neurons.tolist() == [0, 1, 2, 3] and p.entry_rad == pytest.approx(0.12, abs=1e-6)
+    on_6 = Scene(obstacles=(Box(centre=(0.80, 0.0, 0.0), half_size=(0.005, 0.005, 0.005)),))
+    mask = planner.inhibited(on_6)
+    assert mask[6] and mask.sum() == 1
+    p = planner.plan(CONF, target=TARGET, start_joints=START, scene=on_6)
     assert not p.reached and p.reason == "no_path" and p.entry_rad is None
+
+
+def test_move_is_clear_looks_at_every_step_but_the_start() -> None:
+    blocked = np.array([False, True])
+    beyond = lambda q: (q[:, 0] > 0.5).astype(np.int64)  # noqa: E731 - neuron 1 remembers the postures past 0.5 rad
+    assert entry.move_is_clear(np.zeros(5), np.full(5, 0.4), beyond, blocked)
+    assert not entry.move_is_clear(np.zeros(5), np.full(5, 0.51), beyond, blocked)  # the end is checked
+    assert not entry.move_is_clear(np.full(5, -0.5), np.full(5, -0.1), lambda q: (q[:, 0] > -0.3).astype(np.int64),
+                                   blocked)  # a step on the way
+    at_start = lambda q: (np.abs(q[:, 0]) < 1e-12).astype(np.int64)  # noqa: E731 - only the start's posture is blocked
+    assert entry.move_is_clear(np.zeros(5), np.full(5, 0.1), at_start, blocked)
+    order, moves = entry.ranked(np.zeros(2), np.array([[0.3, 0.0], [0.0, 0.2], [0.05, 0.0]]), np.array([1.0, 0.1]),
+                                0.25)
+    assert order.tolist() == [2, 1] and moves.tolist() == pytest.approx([0.05, 0.2])

@@ -166,17 +166,16 @@ class DefaultMode(Mode):
         """No path from a target's image of completion: widen it to everything within
         reach_tolerance, graded at the same waves per metre (held-out off-arc goals often have
         no path from the narrow group, see docs/measurements/planning.md). Still none (a start
-        that no bundle leaves), plan.entry = "nearest" and no obstacles: enter the map (``enter``)."""
+        that no bundle leaves) and plan.entry = "nearest": enter the map (``enter``; with obstacles
+        by a direct move the map sees clear of them)."""
         if result.reason == "no_path" and goal.target is not None and conf.goal_radius < conf.reach_tolerance:
             wide = dataclasses.replace(conf, goal_radius=conf.reach_tolerance, goal_seed_waves=int(round(
                 conf.goal_seed_waves * conf.reach_tolerance / conf.goal_radius)))
-            goal = planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited)
+            goal = dataclasses.replace(planner.goal_of_target(goal.target, wide, inhibited=goal.inhibited),
+                                       entry_inhibited=goal.entry_inhibited)
             result = self.plan(planner.graph, start, goal, wide, scratch, record)
             conf = wide
-        # not with obstacles: the direct move is checked against nothing, and the map knows the
-        # scene only at its neurons
-        if (result.reason in ("no_path", "max_waves") and conf.entry == "nearest" and start.q is not None
-                and goal.inhibited is None):
+        if result.reason in ("no_path", "max_waves") and conf.entry == "nearest" and start.q is not None:
             result = self.enter(planner, result, start, goal, conf, scratch, record)
         return result, goal
 
@@ -185,11 +184,19 @@ class DefaultMode(Mode):
         """The plan from the entry neuron (shared/planning/entry.py): the reachable neuron whose
         decoded joints are nearest the sensed ones; the planner's start prefix (the sensed joints
         before the first neuron) is the direct move there. ``result`` when none lies within
-        plan.entry_max_rad."""
+        plan.entry_max_rad. With obstacles (goal.inhibited) the candidates are the ones the
+        inhibited spreading reaches, and the nearest of the first entry.TRIES whose direct move
+        passes entry.move_is_clear on the map (against goal.entry_inhibited when set) is taken."""
         cand = entry.reachable(planner.graph, goal, conf.max_waves, scratch)
         q_of = planner.model.decoded[planner.row(cand)][:, features.Q]
-        n, move = entry.nearest_entry(start.q, cand, q_of, planner.q_span, conf.entry_max_rad)
-        if n < 0:
+        order, moves = entry.ranked(start.q, q_of, planner.q_span, conf.entry_max_rad)
+        if goal.inhibited is not None:
+            blocked = goal.inhibited if goal.entry_inhibited is None else goal.entry_inhibited
+            k = next((k for k, j in enumerate(order[:entry.TRIES])
+                      if entry.move_is_clear(start.q, q_of[j], planner.posture_neurons, blocked)), -1)
+            order, moves = (order[k:k + 1], moves[k:k + 1]) if k >= 0 else (order[:0], moves[:0])
+        if order.size == 0:
             return result
+        n, move = int(cand[order[0]]), float(moves[0])
         res = self.plan(planner.graph, StartImage.of(n, start.q), goal, conf, scratch, record)
         return dataclasses.replace(res, entry_rad=move) if res.reached else result
