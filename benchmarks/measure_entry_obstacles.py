@@ -17,8 +17,8 @@ within 2 cm), plans that entered by a direct move.
     .venv/bin/python benchmarks/measure_entry_obstacles.py --home HOME --hand M --arm M [--pairs 40]
 
 HOME: a REACH_HOME with E8's models (--hand: the paper's layout, --arm: ae.vision = arm; both
-with E8's autoencoder setting) and the validation dataset test-s8-n1200-seed<validation_seed>.
-Validation only; writes section entry_obstacles of docs/benchmarks.md.
+with E8's autoencoder setting) and the dataset test-s8-n1200-seed<validation_seed> (with --test:
+<test_seed>). Writes section entry_obstacles (entry_obstacles_test) of docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -41,6 +41,9 @@ def main() -> None:
     ap.add_argument("--hand", required=True, help="model version of planner (ae.vision = hand)")
     ap.add_argument("--arm", required=True, help="model version of planner-arm (ae.vision = arm)")
     ap.add_argument("--pairs", type=int, default=40, help="pairs per scene (the first ones)")
+    ap.add_argument("--test", action="store_true",
+                    help="the test goals (babble.test_seed) instead, for the report once the choice is made; "
+                         "writes section entry_obstacles_test")
     a = ap.parse_args()
     from reach.services.common import store
     from reach.services.common.store import DatasetStore
@@ -54,7 +57,8 @@ def main() -> None:
     from reach.shared.planning.reach_planner import ReachPlanner
 
     cfg = config.load()
-    val = DatasetStore(a.home, f"test-s8-n1200-seed{cfg.babble.validation_seed}").load()
+    seed = cfg.babble.test_seed if a.test else cfg.babble.validation_seed
+    val = DatasetStore(a.home, f"test-s8-n1200-seed{seed}").load()
     starts = babble.general_starts(cfg, 8)  # 7 held-out starts, midway between the babbled ones
     degs = task.start_degs(cfg, 8)
     mid_degs = (degs[:-1] + degs[1:]) / 2
@@ -112,10 +116,11 @@ def main() -> None:
                          tot["collided"], tot["success"]])
     body = table(["planner", "scene", "entry", "pairs", "refused", "reached", "entered", "collided", "success"], rows)
     print("\n" + body)
-    write_section("entry_obstacles", body, dict(
-        title="entry_obstacles (issue 13: the entry move around obstacles, from held-out starts)",
-        note=(f"`benchmarks/measure_entry_obstacles.py --home HOME --hand {a.hand} --arm {a.arm} --pairs {a.pairs}`: "
-              f"validation goals (seed {cfg.babble.validation_seed}) from E6's held-out starts, the first {a.pairs} "
+    write_section("entry_obstacles_test" if a.test else "entry_obstacles", body, dict(
+        title=f"entry_obstacles{' test' if a.test else ''} (issue 13: the entry move around obstacles, from held-out starts)",
+        note=(f"`benchmarks/measure_entry_obstacles.py --home HOME --hand {a.hand} --arm {a.arm} --pairs {a.pairs}"
+              f"{' --test' if a.test else ''}`: {'test' if a.test else 'validation'} goals (seed {seed}) from E6's "
+              f"held-out starts, the first {a.pairs} "
               "pairs per scene the scene stands in the way of; E8's settings per planner. entry none: no direct "
               "move into the map; checked: the direct move checked on the map (today's planner); unchecked: "
               "every direct move let through. refused: target inside an obstacle or out of the model's reach; "
