@@ -1,4 +1,4 @@
-"""README sentences about stored results, checked against the report they cite."""
+"""README sentences about stored results, checked against the reports they cite."""
 
 from __future__ import annotations
 
@@ -7,48 +7,72 @@ import json
 from conftest import REPO
 
 
+def _words() -> str:
+    return " ".join((REPO / "README.md").read_text().split())  # line breaks folded
+
+
+def _between(text: str, start: str, end: str) -> str:
+    """The part of text from ``start`` to the next ``end`` (each must occur)."""
+    i = text.index(start)
+    return text[i:text.index(end, i)]
+
+
 def _medians(report: dict, exp: str, key: str) -> dict[tuple[str, str], float]:
     return {(c["condition"], c["method"]): c[key]["median"] for c in report["experiments"][exp]["table"]
             if c.get(key) and c[key].get("median") is not None}
 
 
+def _model_row(report: dict, exp: str) -> dict:
+    """The first condition's row of the experiment's model table (the one with a neurons column)."""
+    t = next(t for t in report["experiments"][exp]["tables"] if "neurons" in t["columns"])
+    return dict(zip(t["columns"], t["rows"][0]))
+
+
 def test_the_e6_rrtconnect_paragraph_states_its_report():
     rep = json.loads((REPO / "docs/results/E6/rrtconnect/report.json").read_text())
-    readme = (REPO / "README.md").read_text()
+    then = json.loads((REPO / "docs/results/report.json").read_text())  # the 2026-12-18 run of E1-E6, seed 1
+    text = _between(_words(), "The classical pipeline a roboticist would run", "### Starts anywhere")
     d, j = _medians(rep, "E6", "distance_cm"), _medians(rep, "E6", "norm_jerk")
     conds = rep["experiments"]["E6"]["conditions"]
     assert conds == ["on-arc", "held-out starts", "off-arc goals"]
     rrt = " / ".join(f"{d[(c, 'rrtconnect')]:.4f}" for c in conds)
-    assert f"rrtconnect ends {rrt} cm" in readme
-    assert f"norm jerk of {j[('on-arc', 'rrtconnect')]:.1e}".replace("e-0", "e-") in readme
-    assert f"the oracle {j[('on-arc', 'oracle')]:.1e}".replace("e-0", "e-") in readme
-    assert f"the planner {j[('on-arc', 'planner')]:.1e}".replace("e-0", "e-") in readme
-    words = " ".join(readme.split())  # the README wraps lines: compare words
+    assert f"rrtconnect ends {rrt} cm" in text
+
+    def e(v: float) -> str:
+        return f"{v:.1e}".replace("e-0", "e-")
+
+    assert f"norm jerk of {e(j[('on-arc', 'rrtconnect')])} on the arc (the oracle {e(j[('on-arc', 'oracle')])}, " \
+           f"the planner {e(j[('on-arc', 'planner')])})" in text
     assert f"the planner's are {d[('on-arc', 'planner')]:.3f} / {d[('held-out starts', 'planner')]:.2f} / " \
-           f"{d[('off-arc goals', 'planner')]:.2f} cm" in words
-    assert rep["meta"]["run"]["babble_seeds"] == [1] and f"{rep['meta']['run']['seconds']:.0f} s" in words
-    model = rep["experiments"]["E6"]["tables"][0]
-    row = dict(zip(model["columns"], model["rows"][0]))
-    then = json.loads((REPO / "docs/results/report.json").read_text())["experiments"]["E6"]["tables"][0]
-    was = dict(zip(then["columns"], then["rows"][0]))  # the 2026-12-18 run of E1-E6 (seed 1)
+           f"{d[('off-arc goals', 'planner')]:.2f} cm" in text
+    assert rep["meta"]["run"]["babble_seeds"] == [1] and f"{rep['meta']['run']['seconds']:.0f} s" in text
+    row, was = _model_row(rep, "E6"), _model_row(then, "E6")
     assert f"test RMSE {row['test RMSE']:.4f} against {was['test RMSE']:.4f}, {row['neurons']:,} neurons against " \
-           f"{was['neurons']:,}" in words
+           f"{was['neurons']:,}" in text
+    # "the oracle, replay, NN and LWLR repeat seed 1's medians of 2026-12-18 to the third digit": the
+    # committed E6 report pools three seeds, so compare with the E1-E6 run of that day (seed 1)
+    old = _medians(then, "E6", "distance_cm")
+    for c in conds:
+        for m in ("oracle", "replay", "nn", "lwlr"):
+            assert f"{d[(c, m)]:.3g}" == f"{old[(c, m)]:.3g}", (c, m)
 
 
 def test_the_e9_rerun_sentence_states_its_report():
     rep = json.loads((REPO / "docs/results/E9/rrtconnect/report.json").read_text())
-    words = " ".join((REPO / "README.md").read_text().split())
+    text = _between(_words(), "With this machine's model", "The first measurement, below")
     e = rep["experiments"]["E9"]
     cell = {(c["condition"], c["method"]): c for c in e["table"]}
     conds = e["conditions"]
     assert conds == ["held-out starts", "jittered starts", "pushed starts"]
-
     planner = ", ".join(f"{cell[(c, 'planner')]['distance_cm']['mean']:.2f} / "
                         f"{cell[(c, 'planner')]['distance_cm']['median']:.3g}" for c in conds)
     rrt = ", ".join(f"{cell[(c, 'rrtconnect')]['distance_cm']['mean']:.4f} / "
                     f"{cell[(c, 'rrtconnect')]['distance_cm']['median']:.4f}" for c in conds)
-    assert f"planner {planner}, every plan reaching; rrtconnect {rrt}." in words
+    assert f"planner {planner}, every plan reaching; rrtconnect {rrt}." in text
     assert all(cell[(c, "planner")]["reached"] == 1.0 for c in conds)
-    held, jit = (cell[(c, "planner")]["distance_cm"]["median"] for c in conds[:2])
-    assert held > 1.0 and jit > 1.0  # "misses the never-babbled starts' median goal (<= 1 cm)"
-    assert f"{rep['meta']['run']['seconds']:.0f} s" in words
+    held, jit, pushed = (cell[(c, "planner")]["distance_cm"] for c in conds)
+    assert "misses the never-babbled starts' median goal (<= 1 cm)" in text
+    assert held["median"] > 1.0 and jit["median"] > 1.0
+    assert "still meets the mean (<= 1.5 cm) and the pushed starts' goals" in text
+    assert held["mean"] <= 1.5 and jit["mean"] <= 1.5 and pushed["median"] <= 1.5
+    assert f"{rep['meta']['run']['seconds']:.0f} s" in text
