@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--goals", type=int, default=200, help="validation goals per start set")
     a = ap.parse_args()
     from reach.services.common import store
-    from reach.services.evaluator.experiments import LocalBackend
+    from reach.services.evaluator.backends import LocalBackend
     from reach.shared import config
     from reach.shared.evaluation import test_sets
     from reach.shared.planning.reach_planner import ReachPlanner

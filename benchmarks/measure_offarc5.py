@@ -35,7 +35,7 @@ def run(strategy: str, out: Path, test: int, sets: list[str]) -> float:
     """E6's 5 cm condition for one strategy; its wall time in s."""
     from reach.services.common.supervise import home_dir
     from reach.services.evaluator import runner
-    from reach.services.evaluator.experiments import LocalBackend
+    from reach.services.evaluator.backends import LocalBackend
     from reach.shared import config
     cfg = config.load(None, [f"babble.strategy={strategy}", *sets])
     t0 = time.monotonic()

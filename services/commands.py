@@ -282,7 +282,7 @@ def cmd_experiment(args, cfg) -> int:
     home = home_dir(cfg)
     out = Path(args.out or runner.default_out(names, args.quick)).resolve()
     if args.local:
-        from reach.services.evaluator.experiments import LocalBackend
+        from reach.services.evaluator.backends import LocalBackend
         from tqdm import tqdm
         bar = tqdm(total=0, desc="experiments", unit="cond")
 

@@ -17,7 +17,7 @@ from typing import Any
 from reach.services.common.service import Port, Service
 from reach.services.common.supervise import home_dir
 from reach.services.evaluator import runner
-from reach.services.evaluator.experiments import ServiceBackend
+from reach.services.evaluator.backends import ServiceBackend
 from reach.services.evaluator.report import main_table
 from reach.services.evaluator.requests import MAX_EPISODES, check_run
 from reach.shared import config

@@ -46,7 +46,7 @@ from reach.shared.evaluation import inverse_models, metrics, tuning
 def tune(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 100,
          grid: dict[str, tuple] | None = None, progress: Callable[[str], None] | None = None,
          correct_grid: dict[str, tuple] | None = None) -> dict[str, Any]:
-    """Run the choice (module docstring) through ``backend`` (experiments.LocalBackend or
+    """Run the choice (module docstring) through ``backend`` (backends.LocalBackend or
     ServiceBackend); returns the record written as tune.json."""
     grid = dict(tuning.PLAN_GRID if grid is None else grid)
     t0 = time.monotonic()
@@ -218,7 +218,7 @@ def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool 
     keep_plan: no plan grid (the configured settings), the corrections chosen on them.
     obstacles: tune_obstacles() instead (the obstacle experiment's plan.hand_clearance; with
     ``arm`` planner-arm's, on a model learned with ae.vision = arm)."""
-    from reach.services.evaluator.experiments import LocalBackend
+    from reach.services.evaluator.backends import LocalBackend
     say = lambda m: print("tune:", m, flush=True)  # noqa: E731
     if obstacles:
         # quick: enough validation goals that every scene has a few straddling pairs

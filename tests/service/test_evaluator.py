@@ -6,7 +6,7 @@ import pytest
 
 from reach.services.common.zenoh_io import call, wait_alive
 from reach.services.evaluator import runner
-from reach.services.evaluator.experiments import LocalBackend
+from reach.services.evaluator.backends import LocalBackend
 from reach.shared.evaluation.scoring import METHODS
 from reach.shared.wire import codec, keys
 

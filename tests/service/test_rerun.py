@@ -229,7 +229,7 @@ def test_up_runs_the_proxy_and_down_stops_it(tmp_path):
 
 def test_evaluator_recording_has_test_entities(home, tmp_path):
     from reach.services.evaluator import runner
-    from reach.services.evaluator.experiments import LocalBackend
+    from reach.services.evaluator.backends import LocalBackend
     cfg = config.load(None, TINY)
     out = tmp_path / "eval"
     runner.run(LocalBackend(cfg, home), cfg, ["E5"], out, True, sizes={"train": 60, "test": 2}, conditions=["lnr"])

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from reach.services.evaluator import runner
-from reach.services.evaluator.experiments import LocalBackend, experiments
+from reach.services.evaluator.backends import LocalBackend
+from reach.services.evaluator.experiments import experiments
 from reach.shared import config
 from reach.shared.babbling import babble
 from reach.shared.body.sim import Sim

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reach.services.evaluator.experiments import LocalBackend
+from reach.services.evaluator.backends import LocalBackend
 from reach.services.evaluator.tune import tune
 from reach.shared import config
 
