@@ -55,6 +55,8 @@ def main() -> None:
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning import entry
     from reach.shared.planning.reach_planner import ReachPlanner
+    from reach.services.evaluator import obstacles
+    from reach.services.evaluator.experiments import experiments
 
     cfg = config.load()
     seed = cfg.babble.test_seed if a.test else cfg.babble.validation_seed
@@ -63,19 +65,20 @@ def main() -> None:
     degs = task.start_degs(cfg, 8)
     mid_degs = (degs[:-1] + degs[1:]) / 2
     sid = np.minimum(np.asarray(val.start_id, np.int64), len(starts) - 1)  # each goal: a held-out start
-    planners = {"planner": (a.hand, list(obstacle_scenes.HAND_SETTINGS)),
-                "planner-arm": (a.arm, list(obstacle_scenes.ARM_SETTINGS))}
+    e8 = experiments()["E8"]
+    # each planner prepared once (its graph, trees and masks' cache), with E8's settings for it
+    planners = {m: (ReachPlanner(store.load_model(a.home, version), cfg.task.dt), obstacles.planner_settings(e8, m))
+                for m, version in (("planner", a.hand), ("planner-arm", a.arm))}
     sim = Sim(cfg)
     checked = entry.move_is_clear
     rows, counts = [], {}
     for name, spec in obstacle_scenes.by_name().items():
         scene = spec.scene(cfg)
-        checker = CollisionChecker(cfg.robot, scene, margin=0.0)
+        checker = CollisionChecker(cfg.robot, scene, margin=0.0)  # starts clear of the scene itself
         ok = obstacle_scenes.usable_starts(checker.is_valid, starts)
         idx = [int(k) for k in obstacle_scenes.straddling(cfg, spec, mid_degs, sid, val.goal, scene) if ok[sid[k]]]
         idx = idx[:a.pairs]
-        for method, (version, settings) in planners.items():
-            rp = ReachPlanner(store.load_model(a.home, version), cfg.task.dt)
+        for method, (rp, settings) in planners.items():
             for way in WAYS:
                 conf = config.override(cfg, settings + [f"plan.entry={'none' if way == 'none' else 'nearest'}"]).plan
                 entry.move_is_clear = checked if way != "unchecked" else (lambda *args, **kw: True)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import select
 import signal
 import subprocess
@@ -177,7 +178,7 @@ def main() -> None:
               "loopback (a router; a service replying 3 kB as the router's client, as reach's are; the same as a "
               "peer also listening on its own port; this client, sending 500 B queries one at a time), "
               "zenoh-python; the three routes take turns in rounds; round trip to the first reply. The processes "
-              f"share 2 cores; the hypervisor took {steal:.1f} % of the CPU time (steal, /proc/stat) meanwhile.")))
+              f"share {os.cpu_count()} cores; the hypervisor took {steal:.1f} % of the CPU time (steal, /proc/stat) meanwhile.")))
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from reach.shared import config
-from reach.shared.babbling import babble
 from reach.shared.body import features
 from reach.shared.config import Config
 from reach.shared.errors import ReachError

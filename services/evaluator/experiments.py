@@ -32,6 +32,7 @@ from reach.shared.planning import goals
 from reach.shared.evaluation import inverse_models, obstacle_scenes, replay, scoring, test_sets
 from reach.shared.evaluation.scoring import METHODS  # noqa: F401 - kept under its old name here
 from reach.shared.config import Config
+from reach.shared.errors import ReachError
 from reach.shared.learning.dataset import Dataset
 from reach.shared.baselines.rrtconnect import plan_rrtconnect
 from reach.shared.body.collision import CollisionChecker
@@ -201,8 +202,7 @@ def run_condition(backend, cfg: Config, exp: Experiment, cond: Any, test: Datase
         # shared/baselines/rrtconnect.py): the body's kinematic model, as the oracle, not babbling
         try:
             cp = plan_rrtconnect(cfg, q0, target, None, seed=RRT_SEED + k, checker=free)
-        except Exception as e:  # a start outside the joint limits (BadRequest), or OMPL / ruckig failing:
-            # a failed reach of the baseline, not the end of the evaluation
+        except ReachError as e:  # bad input, e.g. a start outside the joint limits (a failed plan is cp.ok False)
             log.warning("rrtconnect on %s %s test %d: %s: %s", exp.name, label, k, type(e).__name__, e)
             rows.append(scoring.failed("rrtconnect", exp.name, label, k, target, f"{type(e).__name__}: {e}"))
         else:

@@ -44,10 +44,15 @@ def reachable(g: PlanGraph, goal: GoalImage, max_waves: int, scratch: Scratch) -
 
 
 def ranked(q_start: np.ndarray, q_of: np.ndarray, q_span: np.ndarray, max_rad: float) -> tuple[np.ndarray, np.ndarray]:
-    """The candidates within reach of a direct move, nearest first: (positions into q_of (m,)
-    int64, each move's largest joint change in rad (m,)). q_start (5,) rad; q_of (n, 5) rad, the
-    candidates' decoded joints; q_span (5,) rad (distances in joints scaled by it, see
-    nearest_entry); max_rad: the largest move allowed (inf: any)."""
+    """The entry candidates within reach of a direct move, nearest first (the first is the entry
+    neuron without obstacles): (positions into q_of (m,) int64, each move's largest joint change
+    in rad (m,)); empty when none lies within max_rad.
+
+    q_start: (5,) rad, the sensed joints. q_of: (n, 5) rad, the candidates' decoded joint
+    positions. q_span: (5,) rad, the model's range of each joint: distances are measured in joints
+    scaled by it (as the start image's tree is), so that a small joint's range counts as much as
+    the shoulder's. max_rad: the largest entry move allowed, in rad of the largest joint change
+    (inf: any)."""
     if len(q_of) == 0:
         return np.zeros(0, np.int64), np.zeros(0)
     dq = np.asarray(q_of, np.float64) - np.asarray(q_start, np.float64)[None]
@@ -72,23 +77,3 @@ def move_is_clear(q_start: np.ndarray, q_end: np.ndarray, posture: Callable[[np.
     n = max(1, int(np.ceil(np.abs(q1 - q0).max() / step_rad)))
     t = np.arange(1, n + 1)[:, None] / n
     return not bool(blocked[posture(q0 + t * (q1 - q0))].any())
-
-
-def nearest_entry(q_start: np.ndarray, candidates: np.ndarray, q_of: np.ndarray,
-                  q_span: np.ndarray, max_rad: float) -> tuple[int, float]:
-    """The entry neuron: the candidate whose decoded joint positions are nearest q_start.
-
-    q_start: (5,) rad, the sensed joints. candidates: (m,) int64 neuron indices. q_of: (m, 5)
-    rad, their decoded joint positions (the same order). q_span: (5,) rad, the model's range of
-    each joint: distances are measured in joints scaled by it (as the start image's tree is), so
-    that a small joint's range counts as much as the shoulder's. max_rad: the largest entry move
-    allowed, in rad of the largest joint change (inf: any).
-    Returns (neuron, the entry move's largest joint change in rad), or (-1, inf) when no
-    candidate lies within max_rad.
-    """
-    if candidates.size == 0:
-        return -1, float("inf")
-    order, move = ranked(q_start, q_of, q_span, max_rad)
-    if order.size == 0:
-        return -1, float("inf")
-    return int(candidates[order[0]]), float(move[0])

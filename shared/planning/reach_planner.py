@@ -257,19 +257,24 @@ class ReachPlanner:
             inhibition.refuse_target(scene, target)
         rungs = [*ladder, float(conf.hand_clearance)]
         tries = [(c, "none") for c in rungs] + ([(c, conf.entry) for c in rungs] if conf.entry != "none" else [])
-        for k, (c, way) in enumerate(tries):
-            last = k == len(tries) - 1
+
+        def once(c: float, way: str) -> ReachPlan:
+            return self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
+                                   **kw)
+
+        for c, way in tries[:-1]:
             try:
-                rp = self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
-                                     **kw)
+                rp = once(c, way)
             except BadRequest as e:
-                if e.field != "obstacles" or last:
+                if e.field != "obstacles":
                     raise
                 continue  # every start or goal neuron inhibited at this clearance: the next one
-            if rp.reached or last:
-                rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
-                return rp
-        raise AssertionError("unreachable: the last try returns or raises")
+            if rp.reached:
+                break
+        else:  # none reached: the last try's plan (or its BadRequest)
+            rp = once(*tries[-1])
+        rp.timing_ms["total"] = 1e3 * (time.perf_counter() - t0)
+        return rp
 
     def _plan_once(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
                    start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,

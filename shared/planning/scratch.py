@@ -14,6 +14,8 @@ from typing import Iterator
 
 import numpy as np
 
+UNREACHED = np.int32(np.iinfo(np.int32).max)  # weighted mode's dist of a neuron no activity has reached
+
 
 class Scratch:
     """Scratch arrays for one plan at a time on a map of n neurons.
@@ -44,10 +46,10 @@ class Scratch:
 
     @property
     def dist(self) -> np.ndarray:
-        """(n,) int32 arrival ticks of weighted mode, weighted_kernels.UNREACHED = not reached
+        """(n,) int32 arrival ticks of weighted mode, UNREACHED = not reached
         (made on first use: the other modes never pay its 4 bytes per neuron)."""
         if self._dist is None:
-            self._dist = np.full(self.n, np.iinfo(np.int32).max, np.int32)
+            self._dist = np.full(self.n, UNREACHED, np.int32)
         return self._dist
 
     @property
@@ -62,7 +64,7 @@ class Scratch:
         """Whether wave, fired (and dist, via once made) are back to their rest state (O(n): for tests)."""
         rest = bool((self.wave == -1).all() and not self.fired.any())
         if self._dist is not None:
-            rest = rest and bool((self._dist == np.iinfo(np.int32).max).all() and (self.via == -1).all())
+            rest = rest and bool((self._dist == UNREACHED).all() and (self.via == -1).all())
         if self._nodes is not None:
             rest = rest and self._nodes.clean
         return rest

@@ -23,9 +23,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from reach.shared.planning.scratch import UNREACHED  # dist of a neuron no activity has reached
+
 STATUS = ("reached", "no_path", "max_waves")
 TICKS = 12  # ticks per time unit (one unweighted wave): delays in thirds of F_max are exact
-UNREACHED = np.int32(np.iinfo(np.int32).max)  # dist of a neuron no activity has reached
 
 
 def delays(data: np.ndarray, kappa: float, inv_fmax: float) -> np.ndarray:
@@ -37,7 +38,7 @@ def delays(data: np.ndarray, kappa: float, inv_fmax: float) -> np.ndarray:
         raise ValueError(f"plan.facility (kappa) must be >= 0, got {kappa}")
     base, span = float(TICKS), float(kappa) * TICKS
     d = (base + span * (1.0 - np.asarray(data).astype(np.float64) * inv_fmax) + 0.5).astype(np.int64)
-    return d.astype(np.uint8 if base + span + 0.5 < 255 else np.int32)
+    return d.astype(np.uint8 if ring_size(kappa) - 2 < 255 else np.int32)
 
 
 def ring_size(kappa: float) -> int:

@@ -69,13 +69,15 @@ def test_a_start_the_bundles_leave_makes_no_entry(planner: ReachPlanner) -> None
     assert p.reached and p.entry_rad is None and p.neurons.tolist() == [0, 1, 2, 3]
 
 
-def test_nearest_entry_scales_joints_by_their_range() -> None:
+def test_the_nearest_entry_scales_joints_by_their_range() -> None:
     q_of = np.array([[0.3, 0.0], [0.0, 0.2]])
     # joint 1's range is a tenth of joint 0's: 0.2 rad on it weighs 2 of joint 0's ranges
-    n, move = entry.nearest_entry(np.zeros(2), np.array([7, 9]), q_of, np.array([1.0, 0.1]), 10.0)
-    assert (n, move) == (7, pytest.approx(0.3))
-    assert entry.nearest_entry(np.zeros(2), np.array([7, 9]), q_of, np.array([1.0, 0.1]), 0.25) == (9, pytest.approx(0.2))
-    assert entry.nearest_entry(np.zeros(2), np.zeros(0, np.int64), q_of[:0], np.ones(2), 1.0) == (-1, float("inf"))
+    order, moves = entry.ranked(np.zeros(2), q_of, np.array([1.0, 0.1]), 10.0)
+    assert (order[0], moves[0]) == (0, pytest.approx(0.3))
+    order, moves = entry.ranked(np.zeros(2), q_of, np.array([1.0, 0.1]), 0.25)
+    assert (order.tolist(), moves.tolist()) == ([1], [pytest.approx(0.2)])
+    order, moves = entry.ranked(np.zeros(2), q_of[:0], np.ones(2), 1.0)
+    assert order.size == 0 and moves.size == 0
 
 
 def test_with_obstacles_the_entry_move_is_checked_on_the_map(planner: ReachPlanner) -> None:
