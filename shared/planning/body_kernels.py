@@ -1,11 +1,19 @@
-"""Compiled inhibition of the arm's chain (numba): which neurons' predicted arm meets an obstacle.
+"""Compiled inhibition (numba): how far each neuron's predicted body lies from a scene's obstacles.
 
 Why compiled: with ``ae.vision = "arm"`` a neuron's body is about 20 points along shoulder -
 elbow - wrist - hand (shared/planning/inhibition.py ``body_points``); on the eight-start map that is
 tens of millions of points, and the numpy test over them (with its (Nc, K, 3) temporaries) took
 0.4-1.2 s per scene on a 62,000-neuron map. The kernel walks each neuron's chain point by point,
 skips an obstacle whose grown bounding box the point is outside, and stops at the first point
-inside one, so it touches the points once and allocates nothing. It tests the same points as
+inside one, so it touches the points once and allocates nothing.
+
+Why distances and not a mask: a plan around obstacles tries the clearance ladder's rungs
+(shared/planning/reach_planner.py), each a mask of its own. One pass computes every neuron's
+smallest distance below a cap (the ladder's largest margin + clearance; inf above it), and each
+rung's mask is then ``distance < margin + clearance``: the same mask as a pass per rung (the
+kernels compute the same signed distances for the same points and obstacles; an obstacle is
+skipped only where its bounding box grown by the cap does not hold the point, which a point
+below the cap always is inside), for the price of one. It tests the same points as
 ``body_points`` with the same signed distances as ``shared/body/scene.py``
 (tests/unit/test_arm_vision.py compares the masks).
 """
@@ -42,34 +50,76 @@ def pack(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return kinds, params, bounds
 
 
-@numba.njit(cache=True, nogil=True)
-def _signed_distance(kind, p, x, y, z):
-    """Signed distance (m) of the point (x, y, z) to one obstacle (as Box / Sphere / Capsule do)."""
+@numba.njit(cache=True, nogil=True, inline="always")
+def signed_distance(kinds, params, o, x, y, z):
+    """Signed distance (m) of the point (x, y, z) to obstacle o (as Box / Sphere / Capsule do).
+    It reads params[o, j] one by one: a row view (params[o]) per call cost more than the test."""
+    kind = kinds[o]
     if kind == 0:
-        dx, dy, dz = abs(x - p[0]) - p[3], abs(y - p[1]) - p[4], abs(z - p[2]) - p[5]
+        dx = abs(x - params[o, 0]) - params[o, 3]
+        dy = abs(y - params[o, 1]) - params[o, 4]
+        dz = abs(z - params[o, 2]) - params[o, 5]
         ox, oy, oz = max(dx, 0.0), max(dy, 0.0), max(dz, 0.0)
         return np.sqrt(ox * ox + oy * oy + oz * oz) + min(max(dx, max(dy, dz)), 0.0)
     if kind == 1:
-        return np.sqrt((x - p[0]) ** 2 + (y - p[1]) ** 2 + (z - p[2]) ** 2) - p[3]
-    ax, ay, az = p[3] - p[0], p[4] - p[1], p[5] - p[2]
+        return np.sqrt((x - params[o, 0]) ** 2 + (y - params[o, 1]) ** 2 + (z - params[o, 2]) ** 2) - params[o, 3]
+    ax, ay, az = params[o, 3] - params[o, 0], params[o, 4] - params[o, 1], params[o, 5] - params[o, 2]
     L2 = ax * ax + ay * ay + az * az
     s = 0.0
     if L2 > 0.0:
-        s = min(max(((x - p[0]) * ax + (y - p[1]) * ay + (z - p[2]) * az) / L2, 0.0), 1.0)
-    cx, cy, cz = x - (p[0] + s * ax), y - (p[1] + s * ay), z - (p[2] + s * az)
-    return np.sqrt(cx * cx + cy * cy + cz * cz) - p[6]
+        s = min(max(((x - params[o, 0]) * ax + (y - params[o, 1]) * ay + (z - params[o, 2]) * az) / L2, 0.0), 1.0)
+    cx, cy, cz = x - (params[o, 0] + s * ax), y - (params[o, 1] + s * ay), z - (params[o, 2] + s * az)
+    return np.sqrt(cx * cx + cy * cy + cz * cz) - params[o, 6]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def bbox_gap(bounds, o, x, y, z):
+    """Euclidean distance (m) from (x, y, z) to obstacle o's bounding box (0 inside it): a lower
+    bound of the point's distance to the obstacle."""
+    dx = max(bounds[o, 0] - x, 0.0, x - bounds[o, 3])
+    dy = max(bounds[o, 1] - y, 0.0, y - bounds[o, 4])
+    dz = max(bounds[o, 2] - z, 0.0, z - bounds[o, 5])
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _point_distance(x, y, z, kinds, params, bounds, cap, best):
+    """min(best, the signed distance of (x, y, z) to each obstacle whose bounding box grown by
+    ``cap`` holds the point): the others are farther than cap, so they cannot be below it."""
+    for o in range(kinds.shape[0]):
+        if (x < bounds[o, 0] - cap or x > bounds[o, 3] + cap or y < bounds[o, 1] - cap
+                or y > bounds[o, 4] + cap or z < bounds[o, 2] - cap or z > bounds[o, 5] + cap):
+            continue
+        v = signed_distance(kinds, params, o, x, y, z)
+        if v < best:
+            best = v
+    return best
 
 
 @numba.njit(cache=True, nogil=True)
-def chain_inside(chain, shoulder, counts, kinds, params, bounds, grow, out):
-    """out[i] = True when a point of neuron i's chain lies within ``grow`` m of an obstacle.
+def points_distance(pts, kinds, params, bounds, cap, floor, out):
+    """out[i] = the smallest signed distance (m) of neuron i's points to an obstacle when it is
+    below ``cap``, else inf; it stops at the first below ``floor`` (the neuron is then inhibited
+    at every clearance asked of it). pts (Nc, K, 3) float32, chest frame m."""
+    for i in range(pts.shape[0]):
+        best = np.inf
+        for k in range(pts.shape[1]):
+            best = _point_distance(np.float64(pts[i, k, 0]), np.float64(pts[i, k, 1]), np.float64(pts[i, k, 2]),
+                                   kinds, params, bounds, cap, best)
+            if best < floor:
+                break
+        out[i] = best if best < cap else np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def chain_distance(chain, shoulder, counts, kinds, params, bounds, cap, floor, out):
+    """points_distance of each neuron's chain (the points of inhibition.body_points), without them.
 
     chain (Nc, 3, 3) float32: elbow, wrist, hand per neuron (chest frame, m); shoulder (3,);
     counts (3,) int64: points per link (shoulder-elbow, elbow-wrist, wrist-hand), the points
     a + (s / n)(b - a) for s < n, and the hand at the end (as inhibition.body_points)."""
-    nc, n_obs = chain.shape[0], kinds.shape[0]
-    for i in range(nc):
-        hit = False
+    for i in range(chain.shape[0]):
+        best = np.inf
         ax, ay, az = shoulder[0], shoulder[1], shoulder[2]
         for link in range(4):
             if link < 3:
@@ -83,16 +133,10 @@ def chain_inside(chain, shoulder, counts, kinds, params, bounds, grow, out):
                 x = np.float64(np.float32(ax) + t * (np.float32(bx) - np.float32(ax)))
                 y = np.float64(np.float32(ay) + t * (np.float32(by) - np.float32(ay)))
                 z = np.float64(np.float32(az) + t * (np.float32(bz) - np.float32(az)))
-                for o in range(n_obs):
-                    if (x < bounds[o, 0] - grow or x > bounds[o, 3] + grow or y < bounds[o, 1] - grow
-                            or y > bounds[o, 4] + grow or z < bounds[o, 2] - grow or z > bounds[o, 5] + grow):
-                        continue
-                    if _signed_distance(kinds[o], params[o], x, y, z) < grow:
-                        hit = True
-                        break
-                if hit:
+                best = _point_distance(x, y, z, kinds, params, bounds, cap, best)
+                if best < floor:
                     break
-            if hit:
+            if best < floor:
                 break
             ax, ay, az = bx, by, bz
-        out[i] = hit
+        out[i] = best if best < cap else np.inf

@@ -84,23 +84,40 @@ def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _sphere_meets(x, y, z, r, kinds, params, bounds, grow):
-    """Whether the sphere (x, y, z, r) comes within grow m of an obstacle."""
+def _sphere_distance(x, y, z, r, kinds, params, bounds, cap, best):
+    """min(best, signed distance - r of the sphere (x, y, z, r) to each obstacle whose bounding
+    box grown by min(cap, best) + r holds its centre): the others are farther than cap or best."""
     for o in range(kinds.shape[0]):
-        lim = grow + r  # outside an obstacle's bounding box grown by this: farther than grow from it
+        lim = min(cap, best) + r  # best so far: a sphere that cannot beat it need not be measured
         if (x < bounds[o, 0] - lim or x > bounds[o, 3] + lim or y < bounds[o, 1] - lim
                 or y > bounds[o, 4] + lim or z < bounds[o, 2] - lim or z > bounds[o, 5] + lim):
             continue
-        if body_kernels._signed_distance(kinds[o], params[o], x, y, z) - r < grow:
+        v = body_kernels.signed_distance(kinds, params, o, x, y, z) - r
+        if v < best:
+            best = v
+    return best
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _part_near(x, y, z, R, bounds, cap):
+    """Whether a part of the template within R m of (x, y, z) can come within cap m of an obstacle
+    (its distance to some obstacle's bounding box below cap + R). Called with min(cap, best)."""
+    for o in range(bounds.shape[0]):
+        if body_kernels.bbox_gap(bounds, o, x, y, z) - R < cap:
             return True
     return False
 
 
 @numba.njit(cache=True, nogil=True)
-def template_inside(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, grow, out):
-    """out[i] = True when a sphere of neuron i's template (template_spheres, in the same order,
-    float64, the same centres to the last bits) comes within grow m of an obstacle; it stops at
-    the first.
+def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, cap, floor, out):
+    """out[i] = the smallest signed distance - radius (m) of neuron i's template spheres
+    (template_spheres, in the same order, float64, the same centres to the last bits) to an
+    obstacle when it is below ``cap``, else inf; it stops at the first below ``floor``.
+
+    Each part (upper arm, forearm, palm) is skipped whole when a sphere around all of it is
+    farther than cap from every obstacle's bounding box: most of the map is far from a scene, and
+    the spheres one by one cost most of the pass (profiled: 155-220 ms per scene on E8's arm map
+    with the test per sphere alone).
 
     ew (Nc, 6), hand (Nc, 3) float64 chest frame m; shoulder (3,); counts (3,) int64 points per
     link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
@@ -108,49 +125,76 @@ def template_inside(ew, hand, shoulder, counts, radii, palm, kinds, params, boun
     n0, n1 = counts[0], counts[1]
     g = int(palm[4])
     hx, hy, hz = palm[1], palm[2], palm[3]
+    # the palm's spheres lie within this of its centre, whatever the box's roll (the in-line case too)
+    r_palm = np.sqrt((hz - hx) ** 2 + (hy - hx) ** 2) + np.sqrt(hx * hx + hy * hy)
     for i in range(ew.shape[0]):
-        hit = False
+        best = np.inf
         ex, ey, ez, wx, wy, wz = ew[i, 0], ew[i, 1], ew[i, 2], ew[i, 3], ew[i, 4], ew[i, 5]
-        for s in range(n0):
-            t = s / n0
-            if _sphere_meets(shoulder[0] + t * (ex - shoulder[0]), shoulder[1] + t * (ey - shoulder[1]),
-                             shoulder[2] + t * (ez - shoulder[2]), radii[0], kinds, params, bounds, grow):
-                hit = True
-                break
-        if not hit:
+        lx, ly, lz = ex - shoulder[0], ey - shoulder[1], ez - shoulder[2]
+        if _part_near(shoulder[0] + 0.5 * lx, shoulder[1] + 0.5 * ly, shoulder[2] + 0.5 * lz,
+                      0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[0], bounds, min(cap, best)):
+            for s in range(n0):
+                t = s / n0
+                best = _sphere_distance(shoulder[0] + t * (ex - shoulder[0]), shoulder[1] + t * (ey - shoulder[1]),
+                                        shoulder[2] + t * (ez - shoulder[2]), radii[0], kinds, params, bounds,
+                                        cap, best)
+                if best < floor:
+                    break
+        lx, ly, lz = wx - ex, wy - ey, wz - ez
+        if best >= floor and _part_near(ex + 0.5 * lx, ey + 0.5 * ly, ez + 0.5 * lz,
+                                        0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[1], bounds, min(cap, best)):
             for s in range(n1 + 1):
                 t = s / n1
-                if _sphere_meets(ex + t * (wx - ex), ey + t * (wy - ey), ez + t * (wz - ez), radii[1],
-                                 kinds, params, bounds, grow):
-                    hit = True
+                best = _sphere_distance(ex + t * (wx - ex), ey + t * (wy - ey), ez + t * (wz - ez), radii[1],
+                                        kinds, params, bounds, cap, best)
+                if best < floor:
                     break
-        if not hit:
+        if best >= floor:
             ux, uy, uz = hand[i, 0] - wx, hand[i, 1] - wy, hand[i, 2] - wz
             nu = np.sqrt(ux * ux + uy * uy + uz * uz)
             ux, uy, uz = ux / nu, uy / nu, uz / nu
-            ax, ay, az = wx - ex, wy - ey, wz - ez
-            yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
-            ny = np.sqrt(yx * yx + yy * yy + yz * yz)
             cx, cy, cz = wx + palm[0] * ux, wy + palm[0] * uy, wz + palm[0] * uz
-            if ny > 0.0:
-                yx, yy, yz = yx / ny, yy / ny, yz / ny
-            for a in range(g):
-                sa = -(hz - hx) + a * (2.0 * (hz - hx) / (g - 1))
+            if _part_near(cx, cy, cz, r_palm, bounds, min(cap, best)):
+                ax, ay, az = wx - ex, wy - ey, wz - ez
+                yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
+                ny = np.sqrt(yx * yx + yy * yy + yz * yz)
                 if ny > 0.0:
-                    for b in range(g):
-                        tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
-                        if _sphere_meets(cx + sa * ux + tb * yx, cy + sa * uy + tb * yy,
-                                         cz + sa * uz + tb * yz, hx, kinds, params, bounds, grow):
-                            hit = True
-                            break
-                # forearm and hand in line: the palm's width has no direction; a sphere on each axis
-                # point as large as the box's half diagonal across it covers every roll of the box
-                elif _sphere_meets(cx + sa * ux, cy + sa * uy, cz + sa * uz, np.sqrt(hx * hx + hy * hy),
-                                   kinds, params, bounds, grow):
-                    hit = True
-                if hit:
-                    break
-        out[i] = hit
+                    yx, yy, yz = yx / ny, yy / ny, yz / ny
+                for a in range(g):
+                    sa = -(hz - hx) + a * (2.0 * (hz - hx) / (g - 1))
+                    if ny > 0.0:
+                        for b in range(g):
+                            tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
+                            best = _sphere_distance(cx + sa * ux + tb * yx, cy + sa * uy + tb * yy,
+                                                    cz + sa * uz + tb * yz, hx, kinds, params, bounds, cap, best)
+                            if best < floor:
+                                break
+                    # forearm and hand in line: the palm's width has no direction; a sphere on each axis
+                    # point as large as the box's half diagonal across it covers every roll of the box
+                    else:
+                        best = _sphere_distance(cx + sa * ux, cy + sa * uy, cz + sa * uz, np.sqrt(hx * hx + hy * hy),
+                                                kinds, params, bounds, cap, best)
+                    if best < floor:
+                        break
+        out[i] = best if best < cap else np.inf
+
+
+def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, cap: float, floor: float | None = None,
+                       spacing: float = SPACING_M) -> np.ndarray:
+    """(Nc,) float64 m: per connected neuron the smallest distance of its template (template_spheres)
+    to an obstacle of ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap)
+    may be any below it (the pass stops there). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
+    out = np.full(len(hand), np.inf)
+    if not scene or len(hand) == 0:
+        return out
+    kinds, params, bounds = body_kernels.pack(scene)
+    hx, hy, hz = robot.PALM_HALF_M
+    template_distance(np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64),
+                      np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing),
+                      np.asarray(robot.LINK_RADII_M, np.float64),
+                      np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64), kinds, params, bounds,
+                      float(cap), float(cap if floor is None else floor), out)
+    return out
 
 
 def template_mask(hand: np.ndarray, elbow_wrist: np.ndarray, connected: np.ndarray, n: int,
@@ -159,15 +203,7 @@ def template_mask(hand: np.ndarray, elbow_wrist: np.ndarray, connected: np.ndarr
     clearance m of an obstacle of ``scene``. hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m;
     connected (Nc,) the neuron of each row; a neuron with no row stays free (no plan reaches it)."""
     mask = np.zeros(int(n), bool)
-    if not scene or len(hand) == 0:
-        return mask
-    kinds, params, bounds = body_kernels.pack(scene)
-    inside = np.zeros(len(hand), bool)
-    hx, hy, hz = robot.PALM_HALF_M
-    template_inside(np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64),
-                    np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing),
-                    np.asarray(robot.LINK_RADII_M, np.float64),
-                    np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64), kinds, params, bounds,
-                    float(scene.margin + float(clearance)), inside)
-    mask[np.asarray(connected, np.int64)[inside]] = True
+    grow = float(scene.margin + float(clearance)) if scene else 0.0
+    d = template_distances(hand, elbow_wrist, scene, grow, spacing=spacing)
+    mask[np.asarray(connected, np.int64)[d < grow]] = True
     return mask

@@ -59,31 +59,58 @@ def link_counts(spacing: float = SPACING_M) -> np.ndarray:
     return np.array([max(1, int(np.ceil(length / spacing))) for length in _LINKS_M], np.int64)
 
 
+def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, cap: float,
+              floor: float | None = None, spacing: float = SPACING_M) -> np.ndarray:
+    """(Nc,) float64 m: per connected neuron the smallest signed distance of its predicted body
+    (``body_points(hand, elbow_wrist)``: the hand alone without elbow_wrist) to an obstacle of
+    ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap) may be any below
+    it (the pass stops there). The neurons within margin + clearance of an obstacle are
+    ``distances(...) < scene.margin + clearance`` for any clearance with margin + clearance <= cap
+    (shared/planning/body_kernels.py, compiled; no (Nc, K, 3) points). hand (Nc, 3), elbow_wrist
+    (Nc, 6), chest frame, m."""
+    from reach.shared.planning import body_kernels
+    out = np.full(len(hand), np.inf)
+    if not scene or len(hand) == 0:
+        return out
+    kinds, params, bounds = body_kernels.pack(scene)
+    cap = float(cap)
+    floor = cap if floor is None else float(floor)
+    if elbow_wrist is None:
+        body_kernels.points_distance(np.ascontiguousarray(hand, np.float32)[:, None, :], kinds, params, bounds,
+                                     cap, floor, out)
+        return out
+    chain = np.concatenate([np.asarray(elbow_wrist, np.float32).reshape(-1, 2, 3),
+                            np.asarray(hand, np.float32)[:, None, :]], axis=1)
+    shoulder = np.asarray(arm.ORIGINS[0], np.float32).astype(np.float64)
+    body_kernels.chain_distance(chain, shoulder, link_counts(spacing), kinds, params, bounds, cap, floor, out)
+    return out
+
+
+def mask_of(d: np.ndarray, connected: np.ndarray, n: int, grow: float) -> np.ndarray:
+    """(n,) bool: the neurons whose distance ``d`` (Nc,) m (``distances``) is below grow m (margin +
+    clearance); connected (Nc,) the neuron of each row, n the map's neuron count."""
+    mask = np.zeros(int(n), bool)
+    mask[np.asarray(connected, np.int64)[d < grow]] = True
+    return mask
+
+
 def chain_mask(hand: np.ndarray, elbow_wrist: np.ndarray, connected: np.ndarray, n: int, scene: Scene,
                clearance: float = 0.0, spacing: float = SPACING_M) -> np.ndarray:
     """(n,) bool: the neurons whose predicted arm chain (``body_points(hand, elbow_wrist)``) has a
     point inside an obstacle of ``scene`` plus its margin and ``clearance`` m: the same mask as
-    ``inhibited_mask(body_points(...))``, computed by a compiled kernel without the (Nc, K, 3)
-    points (shared/planning/body_kernels.py). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
-    from reach.shared.planning import body_kernels
-    mask = np.zeros(int(n), bool)
-    if not scene or len(hand) == 0:
-        return mask
-    chain = np.concatenate([np.asarray(elbow_wrist, np.float32).reshape(-1, 2, 3),
-                            np.asarray(hand, np.float32)[:, None, :]], axis=1)
-    kinds, params, bounds = body_kernels.pack(scene)
-    inside = np.zeros(len(chain), bool)
-    shoulder = np.asarray(arm.ORIGINS[0], np.float32).astype(np.float64)
-    body_kernels.chain_inside(chain, shoulder, link_counts(spacing), kinds, params, bounds,
-                              float(scene.margin + float(clearance)), inside)
-    mask[np.asarray(connected, np.int64)[inside]] = True
-    return mask
+    ``inhibited_mask(body_points(...))``, computed by a compiled kernel (``distances``). hand (Nc, 3),
+    elbow_wrist (Nc, 6), chest frame, m."""
+    if not scene:
+        return np.zeros(int(n), bool)
+    grow = float(scene.margin + float(clearance))
+    return mask_of(distances(hand, elbow_wrist, scene, grow, spacing=spacing), connected, n, grow)
 
 
 def inhibited_mask(body: np.ndarray, connected: np.ndarray, n: int, scene: Scene,
                    clearance: float = 0.0) -> np.ndarray:
     """(n,) bool: the neurons whose predicted body lies inside an obstacle of ``scene`` (plus its
-    margin and ``clearance`` m, the body's extent around the predicted point).
+    margin and ``clearance`` m, the body's extent around the predicted point), in numpy on any
+    points: the reference the compiled ``distances`` is tested against.
 
     body: (Nc, 3) or (Nc, K, 3) m, chest frame: K predicted body points per connected neuron (the
     hand: K = 1); a neuron is inhibited when any of its points is inside. connected: (Nc,) int64,

@@ -105,6 +105,7 @@ class ReachPlanner:
         self._tree_postures: cKDTree | None = None  # every connected neuron's decoded joints (posture_neurons)
         self._tree_lock = threading.Lock()  # concurrent plans build it once
         self._inhibited: dict[tuple[Scene, float, str], np.ndarray] = {}  # masks of the scenes seen (a few)
+        self._distances: dict[tuple[Scene, str], tuple[float, np.ndarray]] = {}  # their bodies' distances, with the cap
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
@@ -124,27 +125,48 @@ class ReachPlanner:
         u, _ = time_law(smooth_path(q, PlanConf().smooth_sigma), self.dt, self.min_duration)
         along_path(u, q[:, :3])
 
-    def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points") -> np.ndarray:
+    def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
+                  upto: float | None = None) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their predicted body within the margin and
         ``clearance`` m of an obstacle; body: plan.body, "points" the decoded points, "template"
-        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body."""
+        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body.
+        upto: the largest clearance (m) the plan will ask of this scene (the ladder's first rung):
+        the body's distances to the scene are measured up to it once, and each rung's mask is a
+        comparison of them (``scene_distances``)."""
         key = (scene, float(clearance), body)
         mask = self._inhibited.get(key)
         if mask is None:
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
-            m = self.model
-            if body == "template":
-                self._check_body(body)
-                mask = body_template.template_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene,
-                                                   clearance)
-            elif self.vision == "arm":
-                mask = inhibition.chain_mask(m.hand, self.elbow_wrist(), m.connected, self.graph.n, scene, clearance)
-            else:
-                mask = inhibition.inhibited_mask(m.hand, m.connected, self.graph.n, scene, clearance)
+            grow = float(scene.margin + float(clearance))
+            reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
+            mask = inhibition.mask_of(self.scene_distances(scene, body, reach), self.model.connected, self.graph.n,
+                                      grow)
             mask.flags.writeable = False  # shared by every plan of the scene (and their gathered copy)
             self._inhibited[key] = mask
         return mask
+
+    def scene_distances(self, scene: Scene, body: str, cap: float) -> np.ndarray:
+        """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
+        predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below ``cap`` m,
+        else inf; below the scene's margin, any value below it (a neuron there is inhibited at
+        every clearance, and plan.hand_clearance >= 0). Kept per scene and body; a larger cap
+        measures again."""
+        key = (scene, body)
+        got = self._distances.get(key)
+        if got is not None and got[0] >= cap:
+            return got[1]
+        if len(self._distances) >= 8:  # 8 bytes per connected neuron each
+            self._distances.clear()
+        m, floor = self.model, min(float(scene.margin), float(cap))
+        if body == "template":
+            self._check_body(body)
+            d = body_template.template_distances(m.hand, self.elbow_wrist(), scene, cap, floor)
+        else:
+            d = inhibition.distances(m.hand, self.elbow_wrist() if self.vision == "arm" else None, scene, cap, floor)
+        d.flags.writeable = False
+        self._distances[key] = (float(cap), d)
+        return d
 
     def _check_body(self, body: str) -> None:
         """BadRequest (field plan.body) for the template on a map that does not know the forearm."""
@@ -295,7 +317,7 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
-            mask = self.inhibited(scene, conf.hand_clearance, conf.body)
+            mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance)
         start = mode.start_image(self, conf, start_joints, start_state)
         if mask is not None:
             start = inhibition.start_image(start, mask)

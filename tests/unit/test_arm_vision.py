@@ -151,3 +151,22 @@ def test_the_compiled_chain_mask_is_the_points_mask():
         got = inhibition.chain_mask(hand, ew, connected, nc + 7, scene, clearance)
         assert 0 < want.sum() < nc
         np.testing.assert_array_equal(got, want)
+
+
+def test_one_pass_of_distances_gives_each_clearances_points_mask():
+    """inhibition.distances up to a cap, for the hand alone and for the chain: each clearance's
+    mask from the one pass is inhibited_mask's at that clearance."""
+    rng = np.random.default_rng(11)
+    nc = 3000
+    hand = rng.uniform([0.2, 0.0, -0.1], [0.6, 0.5, 0.3], size=(nc, 3)).astype(np.float32)
+    ew = np.concatenate([rng.uniform([0.0, 0.1, -0.2], [0.2, 0.4, 0.1], size=(nc, 3)),
+                         rng.uniform([0.1, 0.1, -0.1], [0.4, 0.5, 0.3], size=(nc, 3))], axis=1).astype(np.float32)
+    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.05], "half_size": [0.03, 0.1, 0.02]}},
+                                  {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}}], margin=0.01)
+    connected = np.arange(nc) * 3
+    for body, e in ((inhibition.body_points(hand), None), (inhibition.body_points(hand, ew), ew)):
+        d = inhibition.distances(hand, e, scene, scene.margin + 0.06, scene.margin)
+        for clearance in (0.0, 0.03, 0.06):
+            want = inhibition.inhibited_mask(body, connected, 3 * nc, scene, clearance)
+            assert 0 < want.sum() < nc
+            np.testing.assert_array_equal(inhibition.mask_of(d, connected, 3 * nc, scene.margin + clearance), want)

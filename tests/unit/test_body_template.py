@@ -66,6 +66,29 @@ def test_the_compiled_mask_is_the_spheres_mask():
         assert not got[::2].any()
 
 
+def test_the_distances_below_the_cap_are_the_spheres_distances():
+    """template_distances with a cap: the template's smallest distance (of the numpy spheres) where
+    it lies between floor and cap, inf above the cap, below the floor where the reference is; so
+    one pass gives every clearance's mask up to the cap."""
+    q = RNG.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(3000, 5))
+    ew, hand = _points(q)
+    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.0], "half_size": [0.03, 0.1, 0.02]}},
+                                  {"capsule": {"from": [0.4, 0.0, 0.1], "to": [0.4, 0.4, 0.1], "radius": 0.02}}],
+                                 margin=0.01)
+    spheres, radii = body_template.template_spheres(ew, hand)
+    gap = (scene.signed_distance(spheres.reshape(-1, 3)).reshape(spheres.shape[:2]) - radii).min(axis=1)
+    cap, floor = scene.margin + 0.05, scene.margin
+    d = body_template.template_distances(hand, ew, scene, cap, floor)
+    mid = (gap >= floor) & (gap < cap)
+    assert 100 < mid.sum() and 100 < (gap < floor).sum() and 100 < (gap >= cap).sum()
+    np.testing.assert_allclose(d[mid], gap[mid], rtol=0, atol=1e-12)
+    assert np.all(d[gap < floor] < floor) and np.all(np.isinf(d[gap >= cap]))
+    connected = np.arange(len(q))
+    for clearance in (0.0, 0.02, 0.05):
+        np.testing.assert_array_equal(inhibition.mask_of(d, connected, len(q), scene.margin + clearance),
+                                      body_template.template_mask(hand, ew, connected, len(q), scene, clearance))
+
+
 def test_a_sphere_at_the_palms_side_is_seen_only_by_the_template():
     """An obstacle 3 cm beside the palm's centre across its width (inside the 4.5 cm half width,
     5 cm from the chain): the points rule at the same clearance lets the neuron pass, the template

@@ -165,3 +165,25 @@ def test_the_clearance_ladder_takes_the_largest_clearance_that_reaches(diamond):
         diamond.plan(dataclasses.replace(conf, clearance_ladder=(0.035,)), target=[0.35, 0.0, 0.015],
                      start_joints=q0, scene=scene)
     assert "inside" in str(e.value)
+
+
+def test_one_pass_of_distances_gives_every_rung_its_mask(diamond):
+    """A plan's ladder measures the scene's distances once, up to its largest rung: each rung's
+    mask is then the one a pass of its own gives, and the distances are not measured again."""
+    scene = scene_from_obstacles(BOX, margin=0.01)
+    rungs = (0.035, 0.02, 0.0)
+    got = [diamond.inhibited(scene, c, upto=rungs[0]) for c in rungs]
+    d = diamond.scene_distances(scene, "points", scene.margin + rungs[0])
+    assert diamond.scene_distances(scene, "points", scene.margin) is d  # a smaller cap reuses it
+    for c, mask in zip(rungs, got):
+        alone = ReachPlanner(diamond_model(), 0.05).inhibited(scene, c)
+        np.testing.assert_array_equal(mask, alone)
+        np.testing.assert_array_equal(mask, inhibition.inhibited_mask(HANDS, np.arange(5), 5, scene, c))
+    assert [int(m.sum()) for m in got] == [5, 1, 1]
+    # below the cap the distance is the hand's own signed distance (neuron 1 within the margin: any below it)
+    want = scene.signed_distance(HANDS.astype(np.float32).astype(np.float64))  # the model's hands are float32
+    far = want >= scene.margin
+    np.testing.assert_allclose(d[far], want[far], rtol=0, atol=1e-12)
+    assert d[1] < scene.margin
+    # a larger cap than the one measured measures again
+    assert diamond.scene_distances(scene, "points", 0.2) is not d

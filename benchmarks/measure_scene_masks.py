@@ -1,0 +1,109 @@
+"""What a new scene costs the learned planners before their first plan around it: the inhibited
+neurons of every clearance the ladder tries (issue 13: a client may place an obstacle at every
+call), on E8's two models.
+
+    .venv/bin/python benchmarks/measure_scene_masks.py --home HOME [--reps 5] [--label L]
+
+HOME is a REACH_HOME where E8 ran (as benchmarks/bench_obstacles.py). Per planner (planner: the
+hand; planner-arm: the arm template, plan.body = template) and scene, with the planner's caches
+emptied before each measurement, in turns:
+- one pass: ReachPlanner.inhibited for each rung of E8's ladder with upto = the largest rung, as a
+  plan with the ladder asks (the body's distances measured once, each rung's mask a comparison);
+- a pass per rung: ReachPlanner.inhibited for each rung alone (no upto, the caches emptied
+  before each rung), the baseline.
+The masks of the two ways are compared neuron by neuron. Median over --reps of the time for all
+rungs, ms. On a checkout before the distances (ReachPlanner.inhibited without upto) only the pass
+per rung runs: run the script there too, in the same hour, to compare. Writes the section
+scene_masks (scene_masks_LABEL with --label) of docs/benchmarks.md. Not collected by pytest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_obstacles import _model_for  # noqa: E402
+from results import table, write_section  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
+    ap.add_argument("--reps", type=int, default=5, help="measurements per scene and way")
+    ap.add_argument("--label", default="", help="section suffix (e.g. before)")
+    a = ap.parse_args()
+    import torch
+    torch.set_num_threads(1)
+    from reach.services.common import store
+    from reach.services.evaluator import obstacles
+    from reach.services.evaluator.experiments import experiments
+    from reach.shared import config
+    from reach.shared.evaluation import obstacle_scenes
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+    one_pass = "upto" in inspect.signature(ReachPlanner.inhibited).parameters
+    cfg = config.load(None)
+    exp = experiments()["E8"]
+    rows = []
+    for method in obstacles.PLANNERS:
+        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
+        version = _model_for(a.home, mcfg, store)
+        rp = ReachPlanner(store.load_model(a.home, version), cfg.task.dt)
+        conf = mcfg.plan
+        rungs = sorted({*map(float, conf.clearance_ladder), float(conf.hand_clearance)}, reverse=True)
+
+        def fresh() -> None:
+            rp._inhibited.clear()
+            getattr(rp, "_distances", {}).clear()
+
+        def masks(upto: float | None) -> tuple[float, list[np.ndarray]]:
+            fresh()
+            out, ms = [], 0.0
+            for c in rungs:
+                if upto is None:
+                    fresh()  # each rung its own pass
+                t0 = time.perf_counter()
+                out.append(rp.inhibited(scene, c, conf.body) if upto is None
+                           else rp.inhibited(scene, c, conf.body, upto=upto))
+                ms += time.perf_counter() - t0
+            return 1e3 * ms, out
+
+        for spec in obstacle_scenes.SCENES:
+            scene = spec.scene(cfg)
+            t_one, t_each, same = [], [], True
+            for _ in range(a.reps):
+                ms, each = masks(None)
+                t_each.append(ms)
+                if one_pass:
+                    ms, one = masks(rungs[0])
+                    t_one.append(ms)
+                    same &= all(np.array_equal(x, y) for x, y in zip(one, each))
+            e = float(np.median(t_each))
+            o = float(np.median(t_one)) if one_pass else float("nan")
+            rows.append([method, spec.name, " / ".join(f"{c:g}" for c in rungs),
+                         " / ".join(str(int(m.sum())) for m in each), f"{e:.1f}",
+                         f"{o:.1f}" if one_pass else "-", f"{o / e:.2f}" if one_pass else "-",
+                         ("yes" if same else "NO") if one_pass else "-"])
+            print(rows[-1], flush=True)
+    body = table(["planner", "scene", "rungs (m)", "inhibited neurons per rung", "a pass per rung, ms",
+                  "one pass, ms", "one / per rung", "same masks"], rows)
+    print("\n" + body)
+    write_section("scene_masks" + (f"_{a.label}" if a.label else ""), body, dict(
+        title="scene_masks (issue 13: what a new scene costs before the first plan around it)" +
+              (f", {a.label}" if a.label else ""),
+        note=(f"ms for every rung's mask of E8's ladder on a new scene, median of {a.reps} with the planner's caches "
+              "emptied, the two ways in turns: a pass per rung (ReachPlanner.inhibited per clearance, the caches emptied "
+              "before each) and one pass "
+              "(the body's distances up to the largest rung once, every rung's mask a comparison: what a plan with "
+              "the ladder does). planner: the hand; planner-arm: the arm template on the decoded elbow, wrist and "
+              "hand. same masks: the two ways' masks equal neuron by neuron.")))
+
+
+if __name__ == "__main__":
+    main()
