@@ -280,9 +280,11 @@ class ReachPlanner:
         rungs = [*ladder, float(conf.hand_clearance)]
         tries = [(c, "none") for c in rungs] + ([(c, conf.entry) for c in rungs] if conf.entry != "none" else [])
 
+        memo: dict = {}  # the tries' images before the mask (the same for every clearance and entry)
+
         def once(c: float, way: str) -> ReachPlan:
             return self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
-                                   **kw)
+                                   memo=memo, **kw)
 
         for c, way in tries[:-1]:
             try:
@@ -301,9 +303,10 @@ class ReachPlanner:
     def _plan_once(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
                    start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
                    record: bool = False, scene: Scene | None = None,
-                   entry_clearance: float | None = None) -> ReachPlan:
+                   entry_clearance: float | None = None, memo: dict | None = None) -> ReachPlan:
         """plan() at one clearance (conf.hand_clearance); a direct move into the map is checked at
-        ``entry_clearance`` (m; None or smaller: conf.hand_clearance)."""
+        ``entry_clearance`` (m; None or smaller: conf.hand_clearance). memo: the start and goal
+        images before the mask, kept across the tries of one plan (filled here when empty)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
         for a in (start_state, goal_state):
@@ -318,17 +321,19 @@ class ReachPlanner:
             if target is not None:
                 inhibition.refuse_target(scene, target)
             mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance)
-        start = mode.start_image(self, conf, start_joints, start_state)
-        if mask is not None:
-            start = inhibition.start_image(start, mask)
-        if target is not None:
-            goal = self.goal_of_target(np.asarray(target, np.float64), conf, inhibited=mask)
-        elif goal_state is not None:
-            goal = mode.goal_at(self.neuron_of_state(goal_state))
-            if mask is not None:
-                goal = inhibition.goal_image(goal, mask)
-        else:
-            raise ValueError("goal: give a target or a state")
+        # the images before the mask depend on neither the clearance nor the entry: a ladder's tries share them
+        memo = {} if memo is None else memo
+        if "start" not in memo:
+            memo["start"] = mode.start_image(self, conf, start_joints, start_state)
+        start = memo["start"] if mask is None else inhibition.start_image(memo["start"], mask)
+        if "goal" not in memo:
+            if target is not None:
+                memo["goal"] = self.goal_of_target(np.asarray(target, np.float64), conf)
+            elif goal_state is not None:
+                memo["goal"] = mode.goal_at(self.neuron_of_state(goal_state))
+            else:
+                raise ValueError("goal: give a target or a state")
+        goal = memo["goal"] if mask is None else inhibition.goal_image(memo["goal"], mask)
         if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
             goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body))
         t1 = time.perf_counter()

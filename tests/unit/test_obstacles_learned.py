@@ -175,3 +175,42 @@ def test_plans_of_one_scene_share_one_gathered_mask(learned):  # noqa: F811
     plans = [rp.plan(conf, target=g, start_joints=learned.qs[s], scene=scene) for s, g in ((s0, g1), (s1, g2))]
     assert plans[0].inhibited is plans[1].inhibited and plans[0].inhibited.any()
     assert [v[0] for v in rp.graph._gathered.values()] == [plans[0].inhibited]  # one mask, gathered once
+
+
+def test_the_ladder_s_tries_sharing_their_images_plan_as_each_alone(learned):  # noqa: F811
+    """plan() with a clearance ladder computes the start and goal images once for all its tries;
+    each try planned alone (its own images, a fresh planner, no shared distances) gives the same
+    answer: the first that reaches is the ladder's plan, neuron for neuron."""
+    cfg = learned.cfg
+    rungs = (0.06, 0.03, 0.0)
+    conf = dataclasses.replace(cfg.plan, hand_clearance=rungs[-1], clearance_ladder=rungs[:-1], entry="nearest")
+    alone = ReachPlanner(learned.rp.model, cfg.task.dt)
+    checked = lower = 0
+    for s0, g1, _, _ in learned.pairs[:8]:
+        q0 = learned.qs[s0]
+        free = learned.rp.plan(cfg.plan, target=g1, start_joints=q0)
+        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
+        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
+        if scene.inside(np.asarray(g1)[None], scene.margin)[0]:
+            continue
+        got = learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
+        want = None
+        for c, way in [(c, "none") for c in rungs] + [(c, "nearest") for c in rungs]:
+            alone._inhibited.clear()
+            alone._distances.clear()
+            try:
+                want = alone._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), target=g1,
+                                        start_joints=q0, scene=scene, entry_clearance=rungs[0])
+            except BadRequest:
+                continue
+            if want.reached:
+                break
+        assert want is not None
+        print(f"pair start {s0}: clearance {got.clearance}, reached {got.reached}")
+        assert got.clearance == want.clearance and got.reached == want.reached
+        np.testing.assert_array_equal(got.neurons, want.neurons)
+        np.testing.assert_array_equal(got.commands, want.commands)
+        checked += 1
+        lower += got.clearance < rungs[0]
+    assert checked >= 4
+    assert lower >= 1  # some plan took more than one try (when written: 8 pairs, 2 below the first rung, one of them through every try)
