@@ -102,7 +102,9 @@ def main() -> None:
               "before each) and one pass "
               "(the body's distances up to the largest rung once, every rung's mask a comparison: what a plan with "
               "the ladder does). planner: the hand; planner-arm: the arm template on the decoded elbow, wrist and "
-              "hand. same masks: the two ways' masks equal neuron by neuron.")))
+              "hand. same masks: the two ways' masks equal neuron by neuron." +
+              ("" if one_pass else " This checkout has no one pass (ReachPlanner.inhibited without upto): "
+               "its columns are -."))))
 
 
 if __name__ == "__main__":

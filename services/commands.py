@@ -181,8 +181,12 @@ def plan_scene(args):
     import dataclasses
     from pathlib import Path
     from reach.shared.body.scene_file import scene_from_toml
+    from reach.shared.body.scene import scene_from_obstacles
     scene = scene_from_toml(Path(args.scene).read_text())
-    return scene if args.margin is None else dataclasses.replace(scene, margin=float(args.margin))
+    if args.margin is None:
+        return scene
+    # through scene_from_obstacles: a --margin is checked as a request's margin is ([0, MAX_MARGIN_M])
+    return dataclasses.replace(scene, margin=scene_from_obstacles([], args.margin).margin)
 
 
 def cmd_plan_rrtconnect(args, cfg, scene) -> int:

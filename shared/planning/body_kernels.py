@@ -5,7 +5,7 @@ elbow - wrist - hand (shared/planning/inhibition.py ``body_points``); on the eig
 tens of millions of points, and the numpy test over them (with its (Nc, K, 3) temporaries) took
 0.4-1.2 s per scene on a 62,000-neuron map. The kernel walks each neuron's chain point by point,
 skips an obstacle whose grown bounding box the point is outside, and stops at the first point
-inside one, so it touches the points once and allocates nothing.
+closer than a floor, so it touches the points once and allocates nothing.
 
 Why distances and not a mask: a plan around obstacles tries the clearance ladder's rungs
 (shared/planning/reach_planner.py), each a mask of its own. One pass computes every neuron's

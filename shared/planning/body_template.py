@@ -101,7 +101,9 @@ def _sphere_distance(x, y, z, r, kinds, params, bounds, cap, best):
 @numba.njit(cache=True, nogil=True, inline="always")
 def _part_near(x, y, z, R, bounds, cap):
     """Whether a part of the template within R m of (x, y, z) can come within cap m of an obstacle
-    (its distance to some obstacle's bounding box below cap + R). Called with min(cap, best)."""
+    (its distance to some obstacle's bounding box below cap + R). Called with max(min(cap, best), 0):
+    the distance to a bounding box bounds the distance to the obstacle from below only outside the
+    box, which every sphere of a part this skips is (cap < 0 comes of a negative margin)."""
     for o in range(bounds.shape[0]):
         if body_kernels.bbox_gap(bounds, o, x, y, z) - R < cap:
             return True
@@ -132,7 +134,7 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
         ex, ey, ez, wx, wy, wz = ew[i, 0], ew[i, 1], ew[i, 2], ew[i, 3], ew[i, 4], ew[i, 5]
         lx, ly, lz = ex - shoulder[0], ey - shoulder[1], ez - shoulder[2]
         if _part_near(shoulder[0] + 0.5 * lx, shoulder[1] + 0.5 * ly, shoulder[2] + 0.5 * lz,
-                      0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[0], bounds, min(cap, best)):
+                      0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[0], bounds, max(min(cap, best), 0.0)):
             for s in range(n0):
                 t = s / n0
                 best = _sphere_distance(shoulder[0] + t * (ex - shoulder[0]), shoulder[1] + t * (ey - shoulder[1]),
@@ -142,7 +144,7 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
                     break
         lx, ly, lz = wx - ex, wy - ey, wz - ez
         if best >= floor and _part_near(ex + 0.5 * lx, ey + 0.5 * ly, ez + 0.5 * lz,
-                                        0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[1], bounds, min(cap, best)):
+                                        0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[1], bounds, max(min(cap, best), 0.0)):
             for s in range(n1 + 1):
                 t = s / n1
                 best = _sphere_distance(ex + t * (wx - ex), ey + t * (wy - ey), ez + t * (wz - ez), radii[1],
@@ -154,7 +156,7 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
             nu = np.sqrt(ux * ux + uy * uy + uz * uz)
             ux, uy, uz = ux / nu, uy / nu, uz / nu
             cx, cy, cz = wx + palm[0] * ux, wy + palm[0] * uy, wz + palm[0] * uz
-            if _part_near(cx, cy, cz, r_palm, bounds, min(cap, best)):
+            if _part_near(cx, cy, cz, r_palm, bounds, max(min(cap, best), 0.0)):
                 ax, ay, az = wx - ex, wy - ey, wz - ez
                 yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
                 ny = np.sqrt(yx * yx + yy * yy + yz * yz)
@@ -183,7 +185,9 @@ def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, 
                        spacing: float = SPACING_M) -> np.ndarray:
     """(Nc,) float64 m: per connected neuron the smallest distance of its template (template_spheres)
     to an obstacle of ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap)
-    may be any below it (the pass stops there). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
+    may be any below it (the pass stops there). So the neurons within grow m of an obstacle are
+    ``template_distances(...) < grow`` for any grow in [floor, cap]. hand (Nc, 3), elbow_wrist
+    (Nc, 6), chest frame, m."""
     out = np.full(len(hand), np.inf)
     if not scene or len(hand) == 0:
         return out

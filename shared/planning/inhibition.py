@@ -64,10 +64,9 @@ def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, ca
     """(Nc,) float64 m: per connected neuron the smallest signed distance of its predicted body
     (``body_points(hand, elbow_wrist)``: the hand alone without elbow_wrist) to an obstacle of
     ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap) may be any below
-    it (the pass stops there). The neurons within margin + clearance of an obstacle are
-    ``distances(...) < scene.margin + clearance`` for any clearance with margin + clearance <= cap
-    (shared/planning/body_kernels.py, compiled; no (Nc, K, 3) points). hand (Nc, 3), elbow_wrist
-    (Nc, 6), chest frame, m."""
+    it (the pass stops there). The neurons within grow m (margin + clearance) of an obstacle are
+    ``distances(...) < grow`` for any grow in [floor, cap] (shared/planning/body_kernels.py,
+    compiled; no (Nc, K, 3) points). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
     from reach.shared.planning import body_kernels
     out = np.full(len(hand), np.inf)
     if not scene or len(hand) == 0:

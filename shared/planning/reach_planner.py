@@ -133,6 +133,8 @@ class ReachPlanner:
         upto: the largest clearance (m) the plan will ask of this scene (the ladder's first rung):
         the body's distances to the scene are measured up to it once, and each rung's mask is a
         comparison of them (``scene_distances``)."""
+        if float(clearance) < 0.0:  # the distances stop below the margin: a smaller grow would miss neurons
+            raise ValueError(f"clearance: must be >= 0 m, got {clearance}")
         key = (scene, float(clearance), body)
         mask = self._inhibited.get(key)
         if mask is None:
@@ -148,10 +150,11 @@ class ReachPlanner:
 
     def scene_distances(self, scene: Scene, body: str, cap: float) -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
-        predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below ``cap`` m,
-        else inf; below the scene's margin, any value below it (a neuron there is inhibited at
-        every clearance, and plan.hand_clearance >= 0). Kept per scene and body; a larger cap
-        measures again."""
+        predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below the cap it was
+        measured with (``cap`` or, kept from an earlier call, a larger one), else inf; below the
+        scene's margin, any value below it (a neuron there is inhibited at every clearance >= 0).
+        So ``d < margin + clearance`` is the mask of any clearance in [0, cap - margin]. Kept per
+        scene and body; a larger cap measures again."""
         key = (scene, body)
         got = self._distances.get(key)
         if got is not None and got[0] >= cap:
@@ -165,7 +168,9 @@ class ReachPlanner:
         else:
             d = inhibition.distances(m.hand, self.elbow_wrist() if self.vision == "arm" else None, scene, cap, floor)
         d.flags.writeable = False
-        self._distances[key] = (float(cap), d)
+        kept = self._distances.get(key)
+        if kept is None or kept[0] < cap:  # a concurrent plan's larger cap stays
+            self._distances[key] = (float(cap), d)
         return d
 
     def _check_body(self, body: str) -> None:

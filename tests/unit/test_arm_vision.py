@@ -162,7 +162,9 @@ def test_one_pass_of_distances_gives_each_clearances_points_mask():
     ew = np.concatenate([rng.uniform([0.0, 0.1, -0.2], [0.2, 0.4, 0.1], size=(nc, 3)),
                          rng.uniform([0.1, 0.1, -0.1], [0.4, 0.5, 0.3], size=(nc, 3))], axis=1).astype(np.float32)
     scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.05], "half_size": [0.03, 0.1, 0.02]}},
-                                  {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}}], margin=0.01)
+                                  {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}},
+                                  {"capsule": {"from": [0.4, 0.0, 0.2], "to": [0.4, 0.4, 0.2], "radius": 0.02}}],
+                                 margin=0.01)
     connected = np.arange(nc) * 3
     for body, e in ((inhibition.body_points(hand), None), (inhibition.body_points(hand, ew), ew)):
         d = inhibition.distances(hand, e, scene, scene.margin + 0.06, scene.margin)

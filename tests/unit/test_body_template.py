@@ -86,7 +86,24 @@ def test_the_distances_below_the_cap_are_the_spheres_distances():
     connected = np.arange(len(q))
     for clearance in (0.0, 0.02, 0.05):
         np.testing.assert_array_equal(inhibition.mask_of(d, connected, len(q), scene.margin + clearance),
-                                      body_template.template_mask(hand, ew, connected, len(q), scene, clearance))
+                                      gap < scene.margin + clearance)
+
+
+def test_a_palm_in_line_with_the_forearm_is_seen_by_its_fallback_spheres():
+    """Forearm and hand exactly in line (the palm's width has no direction): spheres of the palm
+    box's half diagonal across it on its axis stand in, and the part skip keeps them: an obstacle
+    4 cm beside the palm's centre is met, one 8 cm beside it is not."""
+    elbow, wrist = np.array([0.1, 0.2, 0.0]), np.array([0.3, 0.2, 0.0])
+    ew, hand = np.r_[elbow, wrist][None], (wrist + [0.1, 0.0, 0.0])[None]
+    centre = wrist + robot.PALM_CENTRE_M * np.array([1.0, 0.0, 0.0])
+    hx, hy, _ = robot.PALM_HALF_M
+    for offset, want in ((0.04, True), (0.08, False)):
+        scene = scene_from_obstacles([{"sphere": {"centre": (centre + [0.0, 0.0, offset]).tolist(), "radius": 0.005}}],
+                                     margin=0.01)
+        d = body_template.template_distances(hand, ew, scene, 0.05, -1.0)  # floor -1: no early stop, the least
+        assert body_template.template_mask(hand, ew, np.array([0]), 1, scene)[0] == want
+        # the nearest sphere is the fallback one at the palm's centre, of radius sqrt(hx^2 + hy^2)
+        assert abs(d[0] - (offset - 0.005 - np.hypot(hx, hy))) < 1e-12
 
 
 def test_a_sphere_at_the_palms_side_is_seen_only_by_the_template():

@@ -56,3 +56,11 @@ def test_tune_obstacles_flag_reaches_the_obstacle_choice(capsys, monkeypatch, tm
     assert "plan.hand_clearance=0.02 m" in out and "--set plan.hand_clearance=0.02" in out and "seed 1001" in out
     rc, out, _ = run(capsys, "tune", "--obstacles", "--arm", "--out", str(tmp_path / "t"))
     assert rc == 0 and seen == dict(quick=False, keep_plan=False, obstacles=True, arm=True)
+
+
+def test_a_margin_out_of_bounds_is_refused_naming_margin(capsys, tmp_path):
+    """``reach plan --scene F --margin M`` checks M as a request's margin is, before any planning."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text('[[obstacles]]\nbox = { centre = [0.4, 0.2, 0.1], half_size = [0.02, 0.02, 0.02] }\n')
+    rc, _, err = run(capsys, "plan", "--target", "0.4", "0.3", "0.1", "--scene", str(scene), "--margin", "-0.05")
+    assert rc == 2 and "reach: --scene: margin: must be in [0, 0.2] m, got -0.05" in err

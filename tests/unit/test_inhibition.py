@@ -172,8 +172,11 @@ def test_one_pass_of_distances_gives_every_rung_its_mask(diamond):
     mask is then the one a pass of its own gives, and the distances are not measured again."""
     scene = scene_from_obstacles(BOX, margin=0.01)
     rungs = (0.035, 0.02, 0.0)
-    got = [diamond.inhibited(scene, c, upto=rungs[0]) for c in rungs]
-    d = diamond.scene_distances(scene, "points", scene.margin + rungs[0])
+    first = diamond.inhibited(scene, rungs[-1], upto=rungs[0])  # the smallest first: upto sets the cap
+    cap, d = diamond._distances[(scene, "points")]
+    assert cap == scene.margin + rungs[0]
+    got = [diamond.inhibited(scene, c, upto=rungs[0]) for c in rungs[:-1]] + [first]
+    assert diamond._distances[(scene, "points")][1] is d  # not measured again
     assert diamond.scene_distances(scene, "points", scene.margin) is d  # a smaller cap reuses it
     for c, mask in zip(rungs, got):
         alone = ReachPlanner(diamond_model(), 0.05).inhibited(scene, c)
@@ -187,3 +190,5 @@ def test_one_pass_of_distances_gives_every_rung_its_mask(diamond):
     assert d[1] < scene.margin
     # a larger cap than the one measured measures again
     assert diamond.scene_distances(scene, "points", 0.2) is not d
+    with pytest.raises(ValueError, match="clearance"):  # below the margin the distances stop: refused
+        diamond.inhibited(scene, -0.005)
