@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 from reach.shared import errors
 from reach.shared.learning.model import Model
+from reach.shared.planning.hand_grid import HandGrid
 
 
 class Unreachable(errors.Unreachable):
@@ -69,15 +70,20 @@ def _group(model: Model, target: np.ndarray, radius: float, tree_hand: cKDTree) 
         raise ValueError(f"target must be 3 finite coordinates, got {target}")
     if radius <= 0:
         raise ValueError("goal radius must be > 0")
-    rows = np.asarray(tree_hand.query_ball_point(target, radius), np.int64)
+    if isinstance(tree_hand, HandGrid):  # compiled: rows ascending (so are their neurons), distances
+        rows, d = tree_hand.ball(target, radius)
+    else:
+        rows = np.asarray(tree_hand.query_ball_point(target, radius), np.int64)
+        # index first: casting the whole hand array to float64 cost ~1 ms per goal on a 360k-neuron map
+        d = np.linalg.norm(np.asarray(model.hand[rows], np.float64) - target, axis=1)
     if rows.size == 0:
-        d, _ = tree_hand.query(target)
-        raise Unreachable(target, radius, float(d))
-    # index first: casting the whole hand array to float64 cost ~1 ms per goal on a 360k-neuron map
-    d = np.linalg.norm(np.asarray(model.hand[rows], np.float64) - target, axis=1)
+        dn, _ = tree_hand.query(target)
+        raise Unreachable(target, radius, float(dn))
     idx = np.asarray(model.connected, np.int64)[rows]
-    order = np.argsort(idx)
-    return idx[order], d[order]
+    if idx.size > 1 and not np.all(idx[1:] > idx[:-1]):  # the k-d tree's list is in no order
+        order = np.argsort(idx)
+        idx, d = idx[order], d[order]
+    return idx, d
 
 
 def target_goal(model: Model, target: np.ndarray, radius: float, seed_waves: int,

@@ -40,6 +40,7 @@ from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
 from reach.shared.planning import body_template, goals, inhibition
 from reach.shared.planning.graph import PlanGraph
+from reach.shared.planning.hand_grid import HandGrid
 from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
@@ -91,7 +92,8 @@ class ReachPlanner:
         self.graph = PlanGraph(model.B)
         self.scratch = ScratchPool(self.graph.n)
         self.encoder = Encoder(model)
-        self.tree_connected, self.tree_hand = goals.build_trees(model)
+        self.tree_connected, tree_hand = goals.build_trees(model)
+        self.tree_hand = HandGrid.of(model.hand, tree_hand)  # the k-d tree's answers, the ball query compiled
         self.dt, self.min_duration = dt, min_duration
         # neurons that can start a movement: connected ones with at least one successor
         out_deg = np.diff(self.graph.B.indptr)

@@ -1,14 +1,19 @@
-"""What sharing the start and goal images across a ladder's tries saves (issues 13, 14): E8's two
-learned planners on E8's pairs, each plan with the images computed once (ReachPlanner.plan as it
-is) and with each try computing its own (the memo withheld from ReachPlanner._plan_once, what
-plan() did before), in turns per pair.
+"""What this session's changes to a plan around obstacles save, each on its own (issues 13, 14):
+E8's two learned planners on E8's pairs, each pair planned in turns the ways below, in one run.
 
-    .venv/bin/python benchmarks/measure_ladder_images.py --home HOME [--pairs 60] [--set validation]
+    .venv/bin/python benchmarks/measure_obstacle_plans.py --home HOME [--pairs 60] [--set validation]
 
-HOME is a REACH_HOME where E8 ran (as benchmarks/bench_obstacles.py). Masks are built by the
-first plan of a scene (a warm-up round, not counted); then --rounds rounds, the order of the two
-ways alternating per round. Prints and writes (section ladder_images of docs/benchmarks.md) the
-medians and the median per-pair ratio shared / own. Not collected by pytest.
+Ways:
+- now: ReachPlanner.plan as it is;
+- own images: each try of the clearance ladder computes its own start and goal images (the memo
+  withheld from ReachPlanner._plan_once, as plan() did before);
+- k-d tree ball: the goal images' ball query on scipy's cKDTree (its Python list converted and
+  sorted) instead of the compiled HandGrid;
+- both before: the two together.
+HOME is a REACH_HOME where E8 ran (as benchmarks/bench_obstacles.py). Masks are built by a
+scene's first round (a warm-up round, not counted); then --rounds rounds, the ways' order
+rotating per round. Prints and writes (section obstacle_plans of docs/benchmarks.md) the medians
+and each way's median per-pair ratio now / way. Not collected by pytest.
 """
 
 from __future__ import annotations
@@ -55,20 +60,23 @@ def main() -> None:
     for method in obstacles.PLANNERS:
         mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
         rp = ReachPlanner(store.load_model(a.home, _model_for(a.home, mcfg, store)), cfg.task.dt)
-        conf, shared = mcfg.plan, rp._plan_once
+        conf, shared, grid = mcfg.plan, rp._plan_once, rp.tree_hand
 
         def own(c, memo=None, **kw):  # each try its own images: the memo withheld
             return shared(c, **kw)
 
+        ways = {"now": (shared, grid), "own images": (own, grid), "k-d tree ball": (shared, grid.tree),
+                "both before": (own, grid.tree)}
         for spec in obstacle_scenes.SCENES:
             scene = spec.scene(cfg)
             pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), goal_set, q_starts,
                                           exp.starts, a.pairs)
-            t: dict[str, list[float]] = {"shared": [], "own": []}
+            t: dict[str, list[float]] = {w: [] for w in ways}
+            names = list(ways)
             for rnd in range(a.rounds + 1):  # round 0 builds the masks
                 for k in pairs:
-                    for way in (("shared", "own") if rnd % 2 == 0 else ("own", "shared")):
-                        rp._plan_once = shared if way == "shared" else own
+                    for way in names[rnd % len(names):] + names[:rnd % len(names)]:
+                        rp._plan_once, rp.tree_hand = ways[way]
                         t0 = time.perf_counter()
                         try:
                             rp.plan(conf, target=goal_set.goal[k], start_joints=q_starts[goal_set.start_id[k]],
@@ -77,19 +85,21 @@ def main() -> None:
                             pass  # refused: its time still counts
                         if rnd:
                             t[way].append(1e3 * (time.perf_counter() - t0))
-            rp._plan_once = shared
-            s, o = np.array(t["shared"]), np.array(t["own"])
-            rows.append([method, spec.name, str(len(pairs)), f"{np.median(s):.2f}", f"{np.median(o):.2f}",
-                         f"{np.median(s / o):.3f}"])
+            rp._plan_once, rp.tree_hand = shared, grid
+            v = {w: np.array(x) for w, x in t.items()}
+            rows.append([method, spec.name, str(len(pairs))] + [f"{np.median(v[w]):.2f}" for w in ways]
+                        + [f"{np.median(v['now'] / v[w]):.3f}" for w in names[1:]])
             print(rows[-1], flush=True)
-    body = table(["planner", "scene", "pairs", "images shared, ms", "each try its own, ms",
-                  "shared / own (median per pair)"], rows)
+    body = table(["planner", "scene", "pairs", "now, ms", "own images, ms", "k-d tree ball, ms", "both before, ms",
+                  "now / own images", "now / k-d tree ball", "now / both before"], rows)
     print("\n" + body)
-    write_section("ladder_images", body, dict(
-        title="ladder_images (issues 13, 14: a ladder's tries sharing their start and goal images)",
+    write_section("obstacle_plans", body, dict(
+        title="obstacle_plans (issues 13, 14: a plan around obstacles, each change of 2026-12-21 withheld in turn)",
         note=(f"ms per whole plan (ReachPlanner.plan with E8's settings, the ladder's tries included), medians over "
-              f"{a.rounds} rounds of E8's first {a.pairs} pairs per scene of the {a.set} goals (seed {seed}), the two "
-              "ways in turns per pair; the masks built in a round not counted.")))
+              f"{a.rounds} rounds of E8's first {a.pairs} pairs per scene of the {a.set} goals (seed {seed}), the ways in "
+              "turns per pair; the masks built in a round not counted. now / way: the median over pairs of the "
+              "ratio (< 1: now is faster). own images: each ladder try its own start and goal images; k-d tree ball: "
+              "the goal image's ball query on cKDTree instead of HandGrid; both before: the two together.")))
 
 
 if __name__ == "__main__":
