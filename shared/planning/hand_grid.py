@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 CELL_M = 0.01  # cell edge (m): a 3 cm ball scans 7 x 7 columns of 7 cells
+MAX_CELLS = 4_000_000  # a map whose hands spread wider gets larger cells (32 MB of starts at most)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -76,13 +77,21 @@ class HandGrid:
 
     @classmethod
     def of(cls, hands: np.ndarray, tree: cKDTree | None = None, cell: float = CELL_M) -> "HandGrid":
-        """The grid of hands (N, 3) m (float64 as the tree holds them)."""
+        """The grid of hands (N, 3) m (float64 as the tree holds them: with ``tree``, its own copy
+        of them is used, not a second one). The cell grows past ``cell`` when the hands' bounding box
+        would need more than MAX_CELLS."""
         pts = np.ascontiguousarray(hands, np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"hands: expected (N, 3), got {pts.shape}")
+        if tree is not None and tree.data.shape == pts.shape and np.array_equal(tree.data, pts):
+            pts = np.ascontiguousarray(tree.data)
         lo = pts.min(axis=0) if len(pts) else np.zeros(3)
         hi = pts.max(axis=0) if len(pts) else np.zeros(3)
+        cell = max(float(cell), float(np.cbrt(np.prod(hi - lo + cell) / MAX_CELLS)))
         dims = (np.floor((hi - lo) / cell).astype(np.int64) + 1)
+        while int(np.prod(dims)) > MAX_CELLS:  # the cube root's estimate, rounded up per axis, can be over
+            cell *= 1.05
+            dims = (np.floor((hi - lo) / cell).astype(np.int64) + 1)
         ijk = np.floor((pts - lo) / cell).astype(np.int64)
         key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
         order = np.argsort(key, kind="stable").astype(np.int64)

@@ -65,3 +65,17 @@ def test_the_goal_group_is_the_same_with_the_grid_as_with_the_tree():
             assert d_g.tobytes() == d_t.tobytes()
     with pytest.raises(goals.Unreachable):
         goals._group(model, np.array([3.0, 3.0, 3.0]), 0.01, grid)
+
+
+def test_hands_spread_wide_get_larger_cells():
+    """A map whose decoded hands spread over metres (an untrained model's) keeps its grid within
+    MAX_CELLS and still answers as the k-d tree."""
+    from reach.shared.planning import hand_grid
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-8.0, 8.0, size=(5000, 3))
+    tree = cKDTree(pts)
+    grid = HandGrid.of(pts, tree)
+    assert grid.starts.size <= hand_grid.MAX_CELLS + 1 and grid.cell > hand_grid.CELL_M
+    assert np.shares_memory(grid.pts, tree.data)  # the tree's points, not a copy of them
+    for x in pts[:20]:
+        np.testing.assert_array_equal(grid.query_ball_point(x, 1.5), np.sort(tree.query_ball_point(x, 1.5)))
