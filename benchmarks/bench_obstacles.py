@@ -39,11 +39,8 @@ def main() -> None:
     import torch
     torch.set_num_threads(1)
     from reach.services.common import store
-    from reach.services.common.store import DatasetStore
     from reach.services.evaluator import obstacles
-    from reach.services.evaluator.experiments import experiments
     from reach.shared import config
-    from reach.shared.babbling import babble
     from reach.shared.baselines.rrtconnect import plan_rrtconnect
     from reach.shared.body.collision import CollisionChecker
     from reach.shared.errors import ReachError
@@ -51,11 +48,7 @@ def main() -> None:
     from reach.shared.planning import goals
     from reach.shared.planning.reach_planner import ReachPlanner
 
-    cfg = config.load(None)
-    exp = experiments()["E8"]
-    seed = cfg.babble.test_seed if a.set == "test" else cfg.babble.validation_seed
-    goals_set = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{seed}").load()
-    q_starts = babble.start_poses(cfg, exp.starts)
+    cfg, exp, seed, goals_set, q_starts = e8_goals(a.home, a.set)
     planners: dict[str, tuple[ReachPlanner, config.PlanConf]] = {}
     for method in obstacles.PLANNERS:
         mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
@@ -110,6 +103,19 @@ def main() -> None:
               "settings (clearance ladder retries included), the scene's first plan apart (it builds the masks); "
               "pipeline = IK + RRTConnect solve + shortcutting + ruckig time law (shared/baselines/rrtconnect.py). "
               "Last columns: the pipeline's solve and its total over each planner's median (> 1: the planner is faster).")))
+
+
+def e8_goals(home: Path, which: str):
+    """(config, E8's experiment, the seed, its on-arc goal set in ``home``, E8's start poses) for
+    ``which`` goals: "test" (babble.test_seed, what E8 reports) or "validation" (babble.validation_seed)."""
+    from reach.services.common.store import DatasetStore
+    from reach.services.evaluator.experiments import experiments
+    from reach.shared import config
+    from reach.shared.babbling import babble
+    cfg = config.load(None)
+    exp = experiments()["E8"]
+    seed = cfg.babble.test_seed if which == "test" else cfg.babble.validation_seed
+    return cfg, exp, seed, DatasetStore(home, f"test-s8-n{exp.test}-seed{seed}").load(), babble.start_poses(cfg, exp.starts)
 
 
 def _model_for(home: Path, mcfg, store) -> str:

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_obstacles import _model_for  # noqa: E402
+from bench_obstacles import _model_for, e8_goals  # noqa: E402
 from results import table, write_section  # noqa: E402
 
 
@@ -40,22 +40,15 @@ def main() -> None:
     import torch
     torch.set_num_threads(1)
     from reach.services.common import store
-    from reach.services.common.store import DatasetStore
     from reach.services.evaluator import obstacles
-    from reach.services.evaluator.experiments import experiments
     from reach.shared import config
-    from reach.shared.babbling import babble
     from reach.shared.body.collision import CollisionChecker
     from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning import goals
     from reach.shared.planning.reach_planner import ReachPlanner
 
-    cfg = config.load(None)
-    exp = experiments()["E8"]
-    seed = cfg.babble.test_seed if a.set == "test" else cfg.babble.validation_seed
-    goal_set = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{seed}").load()
-    q_starts = babble.start_poses(cfg, exp.starts)
+    cfg, exp, seed, goal_set, q_starts = e8_goals(a.home, a.set)
     rows = []
     for method in obstacles.PLANNERS:
         mcfg = config.override(cfg, obstacles.planner_settings(exp, method))

@@ -134,10 +134,10 @@ def test_the_prefilter_changes_no_mask():
         np.testing.assert_array_equal(mask[connected], exact)
 
 
-def test_the_compiled_chain_mask_is_the_points_mask():
-    """chain_mask (the kernel, no (Nc, K, 3) points) gives inhibited_mask(body_points(...))."""
-    rng = np.random.default_rng(9)
-    nc = 3000
+def _random_chains(seed: int, nc: int = 3000):
+    """hand (nc, 3), elbow_wrist (nc, 6) float32 of random arms, and a scene of a box, a sphere and
+    a capsule among them (margin 1 cm)."""
+    rng = np.random.default_rng(seed)
     hand = rng.uniform([0.2, 0.0, -0.1], [0.6, 0.5, 0.3], size=(nc, 3)).astype(np.float32)
     ew = np.concatenate([rng.uniform([0.0, 0.1, -0.2], [0.2, 0.4, 0.1], size=(nc, 3)),
                          rng.uniform([0.1, 0.1, -0.1], [0.4, 0.5, 0.3], size=(nc, 3))], axis=1).astype(np.float32)
@@ -145,6 +145,13 @@ def test_the_compiled_chain_mask_is_the_points_mask():
                                   {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}},
                                   {"capsule": {"from": [0.4, 0.0, 0.2], "to": [0.4, 0.4, 0.2], "radius": 0.02}}],
                                  margin=0.01)
+    return hand, ew, scene
+
+
+def test_the_compiled_chain_mask_is_the_points_mask():
+    """chain_mask (the kernel, no (Nc, K, 3) points) gives inhibited_mask(body_points(...))."""
+    nc = 3000
+    hand, ew, scene = _random_chains(9, nc)
     connected = np.arange(nc) + 7
     for clearance in (0.0, 0.04):
         want = inhibition.inhibited_mask(inhibition.body_points(hand, ew), connected, nc + 7, scene, clearance)
@@ -156,15 +163,8 @@ def test_the_compiled_chain_mask_is_the_points_mask():
 def test_one_pass_of_distances_gives_each_clearances_points_mask():
     """inhibition.distances up to a cap, for the hand alone and for the chain: each clearance's
     mask from the one pass is inhibited_mask's at that clearance."""
-    rng = np.random.default_rng(11)
     nc = 3000
-    hand = rng.uniform([0.2, 0.0, -0.1], [0.6, 0.5, 0.3], size=(nc, 3)).astype(np.float32)
-    ew = np.concatenate([rng.uniform([0.0, 0.1, -0.2], [0.2, 0.4, 0.1], size=(nc, 3)),
-                         rng.uniform([0.1, 0.1, -0.1], [0.4, 0.5, 0.3], size=(nc, 3))], axis=1).astype(np.float32)
-    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.05], "half_size": [0.03, 0.1, 0.02]}},
-                                  {"sphere": {"centre": [0.15, 0.3, -0.05], "radius": 0.05}},
-                                  {"capsule": {"from": [0.4, 0.0, 0.2], "to": [0.4, 0.4, 0.2], "radius": 0.02}}],
-                                 margin=0.01)
+    hand, ew, scene = _random_chains(11, nc)
     connected = np.arange(nc) * 3
     for body, e in ((inhibition.body_points(hand), None), (inhibition.body_points(hand, ew), ew)):
         d = inhibition.distances(hand, e, scene, scene.margin + 0.06, scene.margin)
