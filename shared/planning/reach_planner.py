@@ -33,7 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from reach.shared.body import arm, features, kinematics
-from reach.shared.body.scene import Scene
+from reach.shared.body.scene import Scene, Sphere
 from reach.shared.config import PlanConf
 from reach.shared.errors import BadRequest
 from reach.shared.learning.encoder import Encoder
@@ -114,9 +114,9 @@ class ReachPlanner:
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """One trivial plan (a mover to itself) and one time law, so that the compiled kernels are
-        loaded (or, on a fresh checkout, compiled: seconds) for this graph's array types now and
-        not in the first request."""
+        """One trivial plan (a mover to itself), one time law, one ball query and one scene's
+        distances, so that the compiled kernels are loaded (or, on a fresh checkout, compiled:
+        seconds) for this graph's array types now and not in the first request."""
         if self.movers.size:
             m0 = int(self.movers[0])
             with self.scratch.take() as s:
@@ -126,6 +126,17 @@ class ReachPlanner:
         q[-1] += 0.1
         u, _ = time_law(smooth_path(q, PlanConf().smooth_sigma), self.dt, self.min_duration)
         along_path(u, q[:, :3])
+        # the goal image's ball query and a scene's distances for this map's bodies (on one neuron:
+        # loading a cached kernel took 100-170 ms at a service's first request with obstacles)
+        m = self.model
+        if len(m.hand):
+            self.tree_hand.ball(np.asarray(m.hand[0], np.float64), 0.01)
+            probe = Scene(obstacles=(Sphere(centre=tuple(map(float, m.hand[0])), radius=0.01),))
+            ew = self.elbow_wrist()
+            inhibition.distances(m.hand[:1], None, probe, 0.05)
+            if ew is not None:
+                inhibition.distances(m.hand[:1], ew[:1], probe, 0.05)
+                body_template.template_distances(m.hand[:1], ew[:1], probe, 0.05)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
                   upto: float | None = None) -> np.ndarray:
