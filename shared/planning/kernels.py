@@ -109,13 +109,16 @@ def _choose(indptr, indices, data, wave, fired, r, lam, mw1):
 
 
 @numba.njit(cache=True, nogil=True)
-def walk(indptr, indices, data, wave, fired, goals, start, lam, mw1, max_steps, path):
+def walk(indptr, indices, data, wave, fired, goals, ids, start, lam, mw1, max_steps, path):
     """Default mode's walk (modes/default.py's docstring): Alg. 2's competition from ``start`` on
     the latency code until a goal neuron with no successor of higher beta.
 
     indptr, indices, data: CSR of B (row r = successors n, F[r, n]). wave (N,) int32: arrival
     waves. fired (N,) bool, all False on entry and on return (used as the walk's visited set).
-    goals: the goal neurons, sorted (repeats allowed). lam: lambda; mw1: max_waves + 1.0.
+    goals: the goal neurons, sorted (repeats allowed), as neurons of the map: ids (nc,) int64 the
+    neuron at each position of the numbering the other arrays are in (PlanGraph.nodes), or (0,)
+    when positions are neurons (the goal test looks up ids[r]: no sort of the goals in the
+    numbering, 0.45 ms for 10,000). lam: lambda; mw1: max_waves + 1.0.
     path: (>= max_steps + 2,) int64 output. Returns (path length, reason code). The greedy step uses chi - lambda =
     F[r, n] - (lam / mw1) wave_n, the numpy code's exact arithmetic; a winner that fired already
     (only possible when F can outvote beta) is replaced by _choose with the refractory set.
@@ -140,7 +143,7 @@ def walk(indptr, indices, data, wave, fired, goals, start, lam, mw1, max_steps, 
                 n = indices[k]
         if n >= 0 and fired[n]:  # cannot happen on a static latency code; kept for safety
             n = _choose(indptr, indices, data, wave, fired, r, lam, mw1)
-        if _is_goal(goals, r) and (n < 0 or wave[n] >= wave[r]):  # no successor of higher beta
+        if _is_goal(goals, r if ids.size == 0 else ids[r]) and (n < 0 or wave[n] >= wave[r]):  # no successor of higher beta
             reason = 0
             break
         if n < 0:
@@ -163,3 +166,19 @@ def clear(wave, queue, tail):
     about a tenth of a plan on the eight-start model, which concurrent plans can overlap)."""
     for i in range(tail):
         wave[queue[i]] = -1
+
+
+@numba.njit(cache=True, nogil=True)
+def stable_order(keys, top, out):
+    """out = np.argsort(keys, kind="stable") for keys (k,) int64 in 0..top: a counting sort, O(k +
+    top). Why: a goal image's seed waves are small integers, and numpy's stable argsort of 10,000
+    of them took 0.40 ms, a tenth of a plan with a wide goal image (docs/measurements/planning.md)."""
+    count = np.zeros(top + 2, np.int64)
+    for i in range(keys.size):
+        count[keys[i] + 1] += 1
+    for v in range(1, top + 2):
+        count[v] += count[v - 1]
+    for i in range(keys.size):
+        v = keys[i]
+        out[count[v]] = i
+        count[v] += 1

@@ -24,6 +24,18 @@ def compiled_kernels():
     return kernels
 
 
+def seed_order(seeds: np.ndarray) -> np.ndarray:
+    """np.argsort(seeds, kind="stable") (k,) int64 for seed waves (k,) int64 >= 0: by a counting
+    sort (kernels.stable_order) when their range is small against k, as a goal image's is."""
+    seeds = np.asarray(seeds, np.int64)
+    top = int(seeds.max()) if seeds.size else 0
+    if seeds.size < 64 or top > 4 * seeds.size + 1024 or int(seeds.min()) < 0:
+        return np.argsort(seeds, kind="stable")
+    out = np.empty(seeds.size, np.int64)
+    compiled_kernels().stable_order(seeds, top, out)
+    return out
+
+
 def check_goal(n: int, idx: np.ndarray, seeds: np.ndarray, blocked: np.ndarray | None) -> None:
     """ValueError naming what is wrong with a goal group on a map of n neurons: neurons idx (k,),
     their seed waves (k,) and the inhibited neurons blocked ((n,) bool or None). The compiled
@@ -67,7 +79,7 @@ class Wavefront:
                  compact: bool = True) -> None:
         idx, seeds = as_idx(idx), as_idx(seeds)
         check_goal(g.n, idx, seeds, blocked)
-        order = np.argsort(seeds, kind="stable")
+        order = seed_order(seeds)
         self.num = g.numbering(idx, compact)
         self.compact, self.ids, self._P = self.num.compact, self.num.ids, self.num.P
         sc = self.num.scratch(scratch)

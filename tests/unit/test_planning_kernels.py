@@ -321,3 +321,12 @@ def test_a_mask_is_gathered_onto_the_compact_map_once_per_mask():
     assert num.mask(None).size == 0
     whole = PlanGraph(B, compact=False).numbering(np.array([7]))
     np.testing.assert_array_equal(whole.mask(blocked), blocked)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_counting_sort_of_seed_waves_is_numpys_stable_argsort(seed):
+    from reach.shared.planning.wavefront import seed_order
+    rng = np.random.default_rng(seed)
+    for k, top in ((10, 3), (5000, 48), (20000, 400), (300, 10 ** 7)):  # the last: numpy's own sort
+        seeds = rng.integers(0, top + 1, size=k).astype(np.int64)
+        np.testing.assert_array_equal(seed_order(seeds), np.argsort(seeds, kind="stable"))

@@ -29,6 +29,14 @@ from reach.shared.planning.sparse import I64
 from reach.shared.planning.wavefront import Wavefront, compiled_kernels
 
 
+_NO_IDS = np.zeros(0, np.int64)
+
+
+def is_sorted(a: np.ndarray) -> bool:
+    """Whether a (k,) is in ascending order (repeats allowed)."""
+    return a.size < 2 or bool(np.all(a[1:] >= a[:-1]))
+
+
 def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam: float,
           max_steps: int) -> tuple[np.ndarray, Reason]:
     """Alg. 2's competition from start on the wavefront's latency code, until a local source
@@ -46,10 +54,11 @@ def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam
     k = compiled_kernels()
     # on the wavefront's map (the compact one: each row keeps its synapses' order, so the
     # successors come in the same order and ties break the same way); the kernel looks goal
-    # neurons up by bisection, so they are sorted in that numbering
+    # neurons up by bisection among the map's neurons (ids: each position's neuron)
     B = wf.num.B
     buf = np.empty(max_steps + 2, I64)
-    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, np.sort(wf.local(goals_sorted)),
+    ids = wf.num.ids if wf.num.ids is not None else _NO_IDS
+    n, code = k.walk(B.indptr, B.indices, B.data, wf.wave, wf.scratch.fired, goals_sorted, ids,
                      int(wf.local(start)[0]), float(lam), wf.max_waves + 1.0, int(max_steps), buf)
     return wf.num.neurons(buf[:n]), k.REASON[code]
 
@@ -96,7 +105,9 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
     if goal.seed_waves is None:
         raise ValueError("default mode needs the goal's seed waves")
     idx, seeds = goal.neurons, goal.seed_waves
-    goals_sorted = np.sort(idx)  # the walk's goal test: a binary search (np.unique took 0.5 ms)
+    # the walk's goal test: a binary search (np.unique took 0.5 ms); a target's image comes sorted
+    # (np.sort of a sorted 10,000 took 0.33 ms)
+    goals_sorted = idx if is_sorted(idx) else np.sort(idx)
     starts = start.neurons
     if starts.size == 0 or (starts < 0).any() or (starts >= g.n).any():
         raise ValueError(f"start neuron(s) {starts.tolist()} out of range 0..{g.n - 1}")

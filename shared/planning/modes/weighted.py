@@ -31,7 +31,7 @@ from reach.shared.planning.modes.default import DefaultMode
 from reach.shared.planning.result import PlanResult
 from reach.shared.planning.scratch import Scratch
 from reach.shared.planning.sparse import I64
-from reach.shared.planning.wavefront import check_goal
+from reach.shared.planning.wavefront import check_goal, seed_order
 
 
 
@@ -80,7 +80,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
     p_loc = s_loc[:primary.size]
     p_loc = p_loc[p_loc >= 0]
     dist, via, mark = sc.dist, sc.via, sc.fired  # fired: the start image's mark here
-    order = np.argsort(goal.seed_waves, kind="stable")
+    order = seed_order(goal.seed_waves)
     seed_idx = goal_idx[order].astype(I64)
     seed_tick = goal.seed_waves[order].astype(I64) * T
     t1 = time.perf_counter()
