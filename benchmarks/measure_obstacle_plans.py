@@ -91,7 +91,9 @@ def main() -> None:
         def own(c, memo=None, **kw):  # each try its own images: the memo withheld
             return shared(c, **kw)
 
-        def use(way: str) -> None:  # the changes this way withholds, the others as they are
+        # the changes this way withholds, the others as they are (default mode's globals: weighted
+        # mode imports seed_order by name and keeps the counting sort, but E8's planners run default)
+        def use(way: str) -> None:
             before = BEFORE[way]
             rp._plan_once = own if "images" in before else shared
             rp.tree_hand = grid.tree if "ball" in before else grid

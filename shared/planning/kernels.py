@@ -1,4 +1,5 @@
-"""Compiled kernels of default mode (numba): the wavefront's waves and the walk, neuron by neuron.
+"""Compiled kernels of default mode (numba): the wavefront's waves and the walk, neuron by neuron,
+and the counting sort of a goal image's seed waves (``stable_order``).
 
 Why compiled: the numpy wavefront paid tens of microseconds of interpreter and temporary arrays
 per wave however few neurons it touched, and a plan takes tens to hundreds of waves; a loop over

@@ -46,6 +46,7 @@ from reach.shared.planning.modes import MODES, mode_of
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import along_path, smooth_path, time_law
+from reach.shared.planning.wavefront import seed_order
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -131,12 +132,14 @@ class ReachPlanner:
         m = self.model
         if len(m.hand):
             self.tree_hand.ball(np.asarray(m.hand[0], np.float64), 0.01)
+            seed_order(np.zeros(64, np.int64))  # a wide goal image's counting sort (64 seeds and more)
             probe = Scene(obstacles=(Sphere(centre=tuple(map(float, m.hand[0])), radius=0.01),))
-            ew = self.elbow_wrist()
-            inhibition.distances(m.hand[:1], None, probe, 0.05)
-            if ew is not None:
-                inhibition.distances(m.hand[:1], ew[:1], probe, 0.05)
-                body_template.template_distances(m.hand[:1], ew[:1], probe, 0.05)
+            if self.vision == "arm":  # its bodies: the chain and the template (the whole ew is built on first use)
+                ew = self._elbow_wrist_of(m.decoded[:1])
+                inhibition.distances(m.hand[:1], ew, probe, 0.05)
+                body_template.template_distances(m.hand[:1], ew, probe, 0.05)
+            else:
+                inhibition.distances(m.hand[:1], None, probe, 0.05)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
                   upto: float | None = None) -> np.ndarray:
@@ -204,11 +207,15 @@ class ReachPlanner:
         """The elbow and wrist each connected neuron predicts, (Nc, 6) float32 m, chest frame
         (decoded from the head frame, as model.hand is); None for the paper's layout. Built once."""
         if self._ew is None and self.vision == "arm":
-            d = self.model.decoded
-            self._ew = np.concatenate([arm.head_to_chest(d[:, features.ELBOW].astype(np.float64)),
-                                       arm.head_to_chest(d[:, features.WRIST].astype(np.float64))],
-                                      axis=1).astype(np.float32)
+            self._ew = self._elbow_wrist_of(self.model.decoded)
         return self._ew
+
+    @staticmethod
+    def _elbow_wrist_of(decoded: np.ndarray) -> np.ndarray:
+        """(k, 6) float32 m, chest frame: the elbow and wrist of decoded states (k, D) of the arm layout."""
+        return np.concatenate([arm.head_to_chest(decoded[:, features.ELBOW].astype(np.float64)),
+                               arm.head_to_chest(decoded[:, features.WRIST].astype(np.float64))],
+                              axis=1).astype(np.float32)
 
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:
