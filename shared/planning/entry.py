@@ -43,7 +43,8 @@ def reachable(g: PlanGraph, goal: GoalImage, max_waves: int, scratch: Scratch) -
         wf.reset()
 
 
-def ranked(q_start: np.ndarray, q_of: np.ndarray, q_span: np.ndarray, max_rad: float) -> tuple[np.ndarray, np.ndarray]:
+def ranked(q_start: np.ndarray, q_of: np.ndarray, q_span: np.ndarray, max_rad: float,
+           first: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The entry candidates within reach of a direct move, nearest first (the first is the entry
     neuron without obstacles): (positions into q_of (m,) int64, each move's largest joint change
     in rad (m,)); empty when none lies within max_rad.
@@ -52,15 +53,21 @@ def ranked(q_start: np.ndarray, q_of: np.ndarray, q_span: np.ndarray, max_rad: f
     positions. q_span: (5,) rad, the model's range of each joint: distances are measured in joints
     scaled by it (as the start image's tree is), so that a small joint's range counts as much as
     the shoulder's. max_rad: the largest entry move allowed, in rad of the largest joint change
-    (inf: any)."""
+    (inf: any). Equal distances keep the candidates' order (a stable sort's). first: only the
+    first this many (None: all); the others are not sorted (a plan's reachable set runs to 10^5
+    neurons, whose whole argsort took a third of an entry)."""
     if len(q_of) == 0:
         return np.zeros(0, np.int64), np.zeros(0)
     dq = np.asarray(q_of, np.float64) - np.asarray(q_start, np.float64)[None]
     d = np.einsum("ij,ij->i", dq / q_span, dq / q_span)
-    order = np.argsort(d, kind="stable")
-    move = np.abs(dq[order]).max(axis=1)
-    ok = move <= max_rad
-    return order[ok].astype(np.int64), move[ok]
+    move = np.abs(dq).max(axis=1)
+    ok = np.flatnonzero(move <= max_rad)
+    dd = d[ok]
+    sel = np.arange(ok.size)
+    if first is not None and first < ok.size:  # the nearest `first`, ties at the last one included
+        sel = np.flatnonzero(dd <= np.partition(dd, first - 1)[first - 1])
+    pos = ok[sel[np.argsort(dd[sel], kind="stable")][:first]]
+    return pos.astype(np.int64), move[pos]
 
 
 def move_is_clear(q_start: np.ndarray, q_end: np.ndarray, posture: Callable[[np.ndarray], np.ndarray],

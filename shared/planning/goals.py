@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 from reach.shared import errors
 from reach.shared.learning.model import Model
 from reach.shared.planning.hand_grid import HandGrid
+from reach.shared.planning.sparse import is_sorted
 
 
 class Unreachable(errors.Unreachable):
@@ -80,7 +81,7 @@ def _group(model: Model, target: np.ndarray, radius: float, tree_hand: cKDTree) 
         dn, _ = tree_hand.query(target)
         raise Unreachable(target, radius, float(dn))
     idx = np.asarray(model.connected, np.int64)[rows]
-    if idx.size > 1 and not np.all(idx[1:] > idx[:-1]):  # the k-d tree's list is in no order
+    if not is_sorted(idx):  # the k-d tree's list is in no order (rows, so neurons, are unique)
         order = np.argsort(idx)
         idx, d = idx[order], d[order]
     return idx, d

@@ -34,6 +34,9 @@ class PlanResult:
     timing: seconds, {"setup", "spread", "walk", "total"}.
     entry_rad: the plan entered the map by a direct move from the sensed joints to its first
         neuron (shared/planning/entry.py): that move's largest joint change, rad; None: it did not.
+    reachable: default mode with plan.entry = nearest, when the wavefront died out or ran out of
+        waves before reaching the start: the neurons it reached (m,) int64, in arrival order, which
+        is the set entry.reachable spreads again for (the entry's candidates); None otherwise.
     """
 
     reached: bool
@@ -48,3 +51,4 @@ class PlanResult:
     beta_trace: list[tuple[int, np.ndarray, np.ndarray]] = field(default_factory=list)
     timing: dict[str, float] = field(default_factory=dict)
     entry_rad: float | None = None
+    reachable: np.ndarray | None = None

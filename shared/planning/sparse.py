@@ -12,6 +12,11 @@ I64 = np.int64
 EMPTY = np.zeros(0, I64)
 
 
+def is_sorted(a: np.ndarray) -> bool:
+    """Whether a (k,) is in ascending order (repeats allowed)."""
+    return a.size < 2 or bool(np.all(a[1:] >= a[:-1]))
+
+
 def as_idx(x: int | Sequence[int] | np.ndarray) -> np.ndarray:
     """Neuron indices as a flat (k,) int64 array."""
     return np.atleast_1d(np.asarray(x, dtype=I64)).ravel()

@@ -108,3 +108,51 @@ def test_move_is_clear_looks_at_every_step_but_the_start() -> None:
     order, moves = entry.ranked(np.zeros(2), np.array([[0.3, 0.0], [0.0, 0.2], [0.05, 0.0]]), np.array([1.0, 0.1]),
                                 0.25)
     assert order.tolist() == [2, 1] and moves.tolist() == pytest.approx([0.05, 0.2])
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_a_failed_plan_keeps_the_set_entry_reachable_spreads_for(seed) -> None:
+    """A default-mode plan whose wavefront dies out (or runs out of waves) before the start keeps
+    what it reached (PlanResult.reachable, plan.entry = nearest): the set entry.reachable gets by
+    spreading again, so the entry move picks from the same candidates without that spreading; with
+    obstacles too, and none with plan.entry = none or when the plan reaches."""
+    from reach.shared.planning import GoalImage, PlanGraph, Scratch, StartImage, plan_default
+    rng = np.random.default_rng(seed)
+    n = 400
+    pre, post = rng.integers(0, n, size=(2, 700))
+    keep = pre != post
+    g = PlanGraph(sp.csr_matrix((rng.uniform(0.1, 1.0, keep.sum()).astype(np.float32), (pre[keep], post[keep])),
+                                shape=(n, n)))
+    blocked = rng.random(n) < 0.1 if seed % 2 else None
+    conf = PlanConf(start_group=1, max_waves=6 if seed % 3 == 0 else 400)  # some run out of waves
+    failed = 0
+    for _ in range(20):
+        goal_n = rng.choice(n, 3, replace=False)
+        if blocked is not None:
+            blocked[goal_n] = False
+        goal = GoalImage(neurons=np.sort(goal_n), seed_waves=np.array([0, 1, 2]), inhibited=blocked)
+        res = plan_default(g, StartImage.of(int(rng.integers(n))), goal, conf, Scratch(n))
+        if res.reason in ("no_path", "max_waves"):
+            failed += 1
+            np.testing.assert_array_equal(np.sort(res.reachable), entry.reachable(g, goal, conf.max_waves, Scratch(n)))
+            none = plan_default(g, StartImage.of(int(res.neurons[0])), goal, dataclasses.replace(conf, entry="none"))
+            assert none.reachable is None
+        else:
+            assert res.reachable is None
+    assert failed > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_first_ranked_are_the_whole_rankings_first(seed) -> None:
+    """ranked(first=k) gives the first k of the whole ranking, ties in distance in the candidates'
+    order (many equal distances here), moves included."""
+    rng = np.random.default_rng(seed)
+    q_of = np.round(rng.uniform(-0.5, 0.5, size=(2000, 5)), 1)  # coarse: many ties
+    span = np.array([1.0, 1.0, 0.5, 2.0, 1.0])
+    d = np.einsum("ij,ij->i", q_of / span, q_of / span)
+    ok = np.abs(q_of).max(axis=1) <= 0.4
+    want = np.argsort(np.where(ok, d, np.inf), kind="stable")[:ok.sum()]  # the stable ranking of the whole set
+    for first in (1, 16, 500, None):
+        pos, mv = entry.ranked(np.zeros(5), q_of, span, 0.4, first=first)
+        np.testing.assert_array_equal(pos, want[:first])
+        np.testing.assert_array_equal(mv, np.abs(q_of[want[:first]]).max(axis=1))

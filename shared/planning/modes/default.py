@@ -25,16 +25,11 @@ from reach.shared.planning.images import GoalImage, StartImage
 from reach.shared.planning.modes.base import Mode
 from reach.shared.planning.result import PlanResult, Reason
 from reach.shared.planning.scratch import Scratch
-from reach.shared.planning.sparse import I64
+from reach.shared.planning.sparse import I64, is_sorted
 from reach.shared.planning.wavefront import Wavefront, compiled_kernels
 
 
 _NO_IDS = np.zeros(0, np.int64)
-
-
-def is_sorted(a: np.ndarray) -> bool:
-    """Whether a (k,) is in ascending order (repeats allowed)."""
-    return a.size < 2 or bool(np.all(a[1:] >= a[:-1]))
 
 
 def _walk(g: PlanGraph, start: int, wf: Wavefront, goals_sorted: np.ndarray, lam: float,
@@ -137,6 +132,9 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
             cap = max(int(conf.max_step), wf.wave_of(r0) + 1)  # binds only if F can outvote beta
             path, reason = _walk(g, r0, wf, goals_sorted, conf.lam, cap)
         waves, touched, trace = wf.w + 1, wf.n_touched, wf.trace
+        # died out or out of waves: what it reached is every neuron with a path into the goal group
+        # within max_waves, the entry move's candidates (entry.reachable's set, without its spreading)
+        reachable = wf.active if status in ("no_path", "max_waves") and conf.entry == "nearest" else None
     finally:
         wf.reset()
     t3 = time.perf_counter()
@@ -145,7 +143,7 @@ def plan_default(B: PlanGraph | sp.spmatrix, start: StartImage, goal: GoalImage,
                       first_move_step=0 if len(path) > 1 else -1,
                       first_move_update=waves if len(path) > 1 else -1,
                       reason=reason, mode="default", waves=waves, touched=touched, beta_trace=trace,
-                      timing=dict(setup=t1 - t0, spread=t2 - t1, walk=t3 - t2, total=t3 - t0))
+                      timing=dict(setup=t1 - t0, spread=t2 - t1, walk=t3 - t2, total=t3 - t0), reachable=reachable)
 
 
 class DefaultMode(Mode):
@@ -198,9 +196,14 @@ class DefaultMode(Mode):
         plan.entry_max_rad. With obstacles (goal.inhibited) the candidates are the ones the
         inhibited spreading reaches, and the nearest of the first entry.TRIES whose direct move
         passes entry.move_is_clear on the map (against goal.entry_inhibited when set) is taken."""
-        cand = entry.reachable(planner.graph, goal, conf.max_waves, scratch)
-        q_of = planner.model.decoded[planner.row(cand)][:, features.Q]
-        order, moves = entry.ranked(start.q, q_of, planner.q_span, conf.entry_max_rad)
+        # the failed plan's reached set when it kept it (default mode), else spread for it (weighted);
+        # sorted: their rows are then looked up and gathered in order (unsorted, the look-up took
+        # longer than the sort), and ties in joint distance go to the lower neuron index
+        cand = (np.sort(result.reachable) if result.reachable is not None
+                else entry.reachable(planner.graph, goal, conf.max_waves, scratch))
+        q_of = planner.model.decoded[planner.row(cand), features.Q]
+        order, moves = entry.ranked(start.q, q_of, planner.q_span, conf.entry_max_rad,
+                                    first=entry.TRIES if goal.inhibited is not None else 1)
         if goal.inhibited is not None:
             blocked = goal.inhibited if goal.entry_inhibited is None else goal.entry_inhibited
             k = next((k for k, j in enumerate(order[:entry.TRIES])
