@@ -1,0 +1,130 @@
+"""Where the learned planners' collisions around obstacles come from (issue 13), on the validation
+goals only (babble.validation_seed 1001): never on the test goals.
+
+    .venv/bin/python benchmarks/measure_collision_causes.py --home HOME [--pairs 60]
+
+HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene, each
+learned planner plans with E8's settings and the plan is executed in the sim with the scene.
+Every reach that touched is put in the first class that holds, checked with forward kinematics
+and MuJoCo's collision model of the scene (a diagnostic outside the planner, which knows no FK):
+  neurons    the decoded joints of a neuron on the path touch (the map's prediction error: the
+             neuron's decoded body, what the inhibition saw, was clear);
+  between    the joint path through the neurons, straight between them (planned_q, every
+             0.01 rad), touches: the path cuts between two clear neurons;
+  smoothing  the commanded path (smoothed, then timed) touches where the straight one does not;
+  tracking   only the executed motion touches (the arm lags or overshoots the commands).
+Also the clearance of the ladder each plan was made at, and how deep and how long the contacts
+were. Prints and writes section collision_causes of docs/benchmarks.md. Not collected by pytest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import table, write_section  # noqa: E402
+
+CLASSES = ("neurons", "between", "smoothing", "tracking")
+
+
+def straight(q: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """The joint path q (L, 5) sampled straight between its points, at most ``step`` rad apart on
+    any joint, (M, 5)."""
+    out = [q[:1]]
+    for a, b in zip(q[:-1], q[1:]):
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.concatenate(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
+    ap.add_argument("--pairs", type=int, default=60)
+    a = ap.parse_args()
+    import torch
+    torch.set_num_threads(1)
+    from bench_obstacles import _model_for, e8_goals
+    from reach.services.common import store
+    from reach.services.evaluator import obstacles
+    from reach.shared import config
+    from reach.shared.body import features
+    from reach.shared.body.collision import CollisionChecker
+    from reach.shared.body.sim import Sim
+    from reach.shared.errors import ReachError
+    from reach.shared.evaluation import obstacle_scenes
+    from reach.shared.planning import goals
+    from reach.shared.planning.reach_planner import ReachPlanner
+
+    cfg, exp, seed, val, q_starts = e8_goals(a.home, "validation")
+    sim = Sim(cfg)
+    rows = []
+    for method in obstacles.PLANNERS:
+        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
+        model = store.load_model(a.home, _model_for(a.home, mcfg, store))
+        rp = ReachPlanner(model, cfg.task.dt)
+        tot = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
+        for spec in obstacle_scenes.SCENES:
+            scene = spec.scene(cfg)
+            touch = CollisionChecker(cfg.robot, scene, margin=0.0)
+            pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts,
+                                          a.pairs)
+            n = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
+            rungs: dict[float, list[int]] = {}
+            steps, depth = [], []
+            for k in pairs:
+                try:
+                    p = rp.plan(mcfg.plan, target=val.goal[k], start_joints=q_starts[val.start_id[k]], scene=scene)
+                except (ReachError, goals.Unreachable):
+                    continue
+                sim.set_scene(scene)
+                try:
+                    ex = sim.execute(p.commands, start=p.commands[0, :5])
+                finally:
+                    sim.set_scene(None)
+                n["plans"] += 1
+                hit = ex.contacts > 0
+                r = rungs.setdefault(float(p.clearance), [0, 0])
+                r[0] += 1
+                r[1] += hit
+                if not hit:
+                    continue
+                n["collided"] += 1
+                steps.append(ex.contacts)
+                depth.append(ex.max_penetration_m)
+                q_neurons = model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
+                if not touch.valid_batch(q_neurons).all():
+                    n["neurons"] += 1
+                elif not touch.valid_batch(straight(np.asarray(p.planned_q, np.float64))).all():
+                    n["between"] += 1
+                elif not touch.valid_batch(p.commands[:, :5].astype(np.float64)).all():
+                    n["smoothing"] += 1
+                else:
+                    n["tracking"] += 1
+            for c in tot:
+                tot[c] += n[c]
+            rung_text = ", ".join(f"{c:g} m: {r[1]} / {r[0]}" for c, r in sorted(rungs.items(), reverse=True))
+            rows.append([method, spec.name, n["plans"], n["collided"], *[n[c] for c in CLASSES], rung_text,
+                         f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-"])
+            print(rows[-1], flush=True)
+        rows.append([method, "all five", tot["plans"], tot["collided"], *[tot[c] for c in CLASSES], "", "", ""])
+    header = ["planner", "scene", "plans", "collided", "a path neuron's joints touch", "straight between clear neurons",
+              "only the smoothed commands", "only the executed motion", "collided / plans at each clearance",
+              "contact steps, median", "deepest penetration, median (mm)"]
+    body = table(header, rows)
+    print("\n" + body)
+    write_section("collision_causes", body, dict(
+        title="collision_causes (issue 13: what makes the learned planners touch an obstacle)",
+        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, each learned "
+              "planner with E8's settings, every plan executed in the sim with the scene. A reach that touched is "
+              "counted in the first class that holds, checked with forward kinematics against the scene (margin 0): "
+              "a neuron's decoded joints; the joint path straight between the neurons; the smoothed commands; else "
+              "the executed motion alone (benchmarks/measure_collision_causes.py).")))
+
+
+if __name__ == "__main__":
+    main()
