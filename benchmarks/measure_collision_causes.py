@@ -9,9 +9,11 @@ Every reach that touched is put in the first class that holds, checked with forw
 and MuJoCo's collision model of the scene (a diagnostic outside the planner, which knows no FK):
   neurons    the decoded joints of a neuron on the path touch (the map's prediction error: the
              neuron's decoded body, what the inhibition saw, was clear);
-  between    the joint path through the neurons, straight between them (planned_q, every
-             0.01 rad), touches: the path cuts between two clear neurons;
-  smoothing  the commanded path (smoothed, then timed) touches where the straight one does not;
+  between    the joint path through the neurons before smoothing (the start, then each path
+             neuron's decoded commanded joints), straight between them every 0.01 rad, touches:
+             the path cuts between two clear neurons (how clear: the smallest distance of the
+             arm to the scene at those two points, and the segment's largest joint step);
+  smoothing  the commanded path (smoothed, then timed) touches where the unsmoothed one does not;
   tracking   only the executed motion touches (the arm lags or overshoots the commands).
 Also the clearance of the ladder each plan was made at, and how deep and how long the contacts
 were. Prints and writes section collision_causes of docs/benchmarks.md. Not collected by pytest.
@@ -75,7 +77,7 @@ def main() -> None:
                                           a.pairs)
             n = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
             rungs: dict[float, list[int]] = {}
-            steps, depth = [], []
+            steps, depth, cut = [], [], []
             for k in pairs:
                 try:
                     p = rp.plan(mcfg.plan, target=val.goal[k], start_joints=q_starts[val.start_id[k]], scene=scene)
@@ -97,10 +99,14 @@ def main() -> None:
                 steps.append(ex.contacts)
                 depth.append(ex.max_penetration_m)
                 q_neurons = model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
+                q_path = np.vstack([q_starts[val.start_id[k]][None], q_neurons])  # as ReachPlanner builds it
                 if not touch.valid_batch(q_neurons).all():
                     n["neurons"] += 1
-                elif not touch.valid_batch(straight(np.asarray(p.planned_q, np.float64))).all():
+                elif not touch.valid_batch(straight(q_path)).all():
                     n["between"] += 1
+                    i = next(i for i in range(len(q_path) - 1) if not touch.valid_batch(straight(q_path[i:i + 2])).all())
+                    cut.append((min(touch.clearance(q_path[i]), touch.clearance(q_path[i + 1])),
+                                float(np.abs(q_path[i + 1] - q_path[i]).max())))
                 elif not touch.valid_batch(p.commands[:, :5].astype(np.float64)).all():
                     n["smoothing"] += 1
                 else:
@@ -109,12 +115,14 @@ def main() -> None:
                 tot[c] += n[c]
             rung_text = ", ".join(f"{c:g} m: {r[1]} / {r[0]}" for c, r in sorted(rungs.items(), reverse=True))
             rows.append([method, spec.name, n["plans"], n["collided"], *[n[c] for c in CLASSES], rung_text,
-                         f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-"])
+                         f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-",
+                         "; ".join(f"{1e3 * c:.1f} mm, {st:.3f} rad" for c, st in cut) or "-"])
             print(rows[-1], flush=True)
-        rows.append([method, "all five", tot["plans"], tot["collided"], *[tot[c] for c in CLASSES], "", "", ""])
+        rows.append([method, "all five", tot["plans"], tot["collided"], *[tot[c] for c in CLASSES], "", "", "", ""])
     header = ["planner", "scene", "plans", "collided", "a path neuron's joints touch", "straight between clear neurons",
               "only the smoothed commands", "only the executed motion", "collided / plans at each clearance",
-              "contact steps, median", "deepest penetration, median (mm)"]
+              "contact steps, median", "deepest penetration, median (mm)",
+              "between: the two neurons' smaller clearance by FK, the segment's largest joint step"]
     body = table(header, rows)
     print("\n" + body)
     write_section("collision_causes", body, dict(
