@@ -83,11 +83,7 @@ def main() -> None:
                     p = rp.plan(mcfg.plan, target=val.goal[k], start_joints=q_starts[val.start_id[k]], scene=scene)
                 except (ReachError, goals.Unreachable):
                     continue
-                sim.set_scene(scene)
-                try:
-                    ex = sim.execute(p.commands, start=p.commands[0, :5])
-                finally:
-                    sim.set_scene(None)
+                ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
                 n["plans"] += 1
                 hit = ex.contacts > 0
                 r = rungs.setdefault(float(p.clearance), [0, 0])

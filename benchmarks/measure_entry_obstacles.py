@@ -91,11 +91,7 @@ def main() -> None:
                         except ReachError:  # the target unreachable for the model, or inside an obstacle
                             c["refused"] += 1
                             continue
-                        sim.set_scene(scene)
-                        try:
-                            ex = sim.execute(p.commands, start=p.commands[0, :5])
-                        finally:
-                            sim.set_scene(None)
+                        ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
                         hit = bool(ex.contact_report()["contacts"])
                         d = float(np.linalg.norm(ex.final_hand - target))
                         c["reached"] += bool(p.reached)

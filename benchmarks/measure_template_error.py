@@ -99,11 +99,7 @@ def main() -> None:
                     continue
                 n[1] += 1
                 n[2] += bool(p.reached)
-                sim.set_scene(scene)
-                try:
-                    ex = sim.execute(p.commands, start=p.commands[0, :5])
-                finally:
-                    sim.set_scene(None)
+                ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
                 n[3] += ex.contacts > 0
                 n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
             cell[name] = n

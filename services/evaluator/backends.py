@@ -82,11 +82,7 @@ class LocalBackend:
         if scene is None:
             ex = self.sim.execute(cmd, start=start)
             return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q], final_q=ex.final_q)
-        self.sim.set_scene(scene)  # that execution only, as the sim service does
-        try:
-            ex = self.sim.execute(cmd, start=start)
-        finally:
-            self.sim.set_scene(None)
+        ex = self.sim.execute_in(scene, cmd, start=start)  # that execution only, as the sim service does
         return dict(hand=ex.hand, final_hand=ex.final_hand, q=ex.samples[:, features.Q], final_q=ex.final_q,
                     **ex.contact_report())
 

@@ -171,12 +171,7 @@ class SimService(Service):
         scene = obstacles.scene_of(req)
         if scene is None:
             return self.sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample).as_dict()
-        own = self.sim.scene
-        self.sim.set_scene(scene)
-        try:
-            ex = self.sim.execute(req["cmd"], start=req.get("start"), on_sample=on_sample)
-        finally:
-            self.sim.set_scene(own)  # the scene is the request's, for that execution only
+        ex = self.sim.execute_in(scene, req["cmd"], start=req.get("start"), on_sample=on_sample)  # that execution only
         return {**ex.as_dict(), **ex.contact_report()}
 
     def fk(self, req: dict[str, Any]) -> dict[str, Any]:

@@ -334,6 +334,17 @@ class Sim:
 
     # -- execution
 
+    def execute_in(self, scene: Scene | None, cmd: np.ndarray, start: np.ndarray | None = None,
+                   on_sample: Callable[[int, np.ndarray], None] | None = None) -> Execution:
+        """``execute`` in ``scene`` for that execution only: the sim's own scene is back afterwards,
+        whatever happens (a request's obstacles, as the sim service and the evaluator run them)."""
+        own = self.scene
+        self.set_scene(scene)
+        try:
+            return self.execute(cmd, start=start, on_sample=on_sample)
+        finally:
+            self.set_scene(own)
+
     def execute(self, cmd: np.ndarray, start: np.ndarray | None = None,
                 on_sample: Callable[[int, np.ndarray], None] | None = None, settle: bool = True) -> Execution:
         """Run cmd (T, 10) sampled every cfg.task.dt; return the sampled trajectory.

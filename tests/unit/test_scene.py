@@ -12,7 +12,7 @@ from reach.shared.body.collision import CollisionChecker
 from reach.shared.body.scene import (MAX_OBSTACLES, Box, Capsule, Scene, Sphere, scene_from_dict,
                                      scene_from_obstacles)
 from reach.shared.body.scene_file import scene_from_toml
-from reach.shared.body.sim import Sim
+from reach.shared.body.sim import CommandError, Sim
 from reach.shared.config import Config, RobotConf
 from reach.shared.errors import BadRequest
 
@@ -183,6 +183,18 @@ def test_free_space_no_contacts_same_samples(cfg: Config, sweep_box: Scene) -> N
     again = sim.execute(cmd, start=Q_A)
     np.testing.assert_array_equal(again.samples, bare.samples)
     np.testing.assert_array_equal(again.final_q, bare.final_q)
+
+
+def test_execute_in_is_for_that_execution_only(cfg: Config, sweep_box: Scene) -> None:
+    cmd = reach_cmd(cfg.task.dt)
+    sim = Sim(cfg, FAR)
+    ex = sim.execute_in(sweep_box, cmd, start=Q_A)
+    assert ex.contacts > 10 and sim.scene == FAR  # the box was there for the execution, FAR is back
+    with pytest.raises(CommandError):  # bad input: the sim's own scene is back all the same
+        sim.execute_in(sweep_box, cmd[:, :3], start=Q_A)
+    assert sim.scene == FAR
+    bare = Sim(cfg).execute_in(None, cmd, start=Q_A)
+    np.testing.assert_array_equal(bare.samples, Sim(cfg).execute(cmd, start=Q_A).samples)
 
 
 def test_set_scene_keeps_the_state(cfg: Config) -> None:
