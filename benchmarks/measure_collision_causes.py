@@ -13,7 +13,8 @@ and MuJoCo's collision model of the scene (a diagnostic outside the planner, whi
              neuron's decoded commanded joints), straight between them every 0.01 rad, touches:
              the path cuts between two clear neurons (how clear: the smallest distance of the
              arm to the scene at those two points, and the segment's largest joint step);
-  smoothing  the commanded path (smoothed, then timed) touches where the unsmoothed one does not;
+  smoothing  the commanded path (smoothed, then timed; straight between its samples every
+             0.01 rad) touches where the unsmoothed one does not;
   tracking   only the executed motion touches (the arm lags or overshoots the commands).
 Also the clearance of the ladder each plan was made at, and how deep and how long the contacts
 were. Prints and writes section collision_causes of docs/benchmarks.md. Not collected by pytest.
@@ -103,7 +104,7 @@ def main() -> None:
                     i = next(i for i in range(len(q_path) - 1) if not touch.valid_batch(straight(q_path[i:i + 2])).all())
                     cut.append((min(touch.clearance(q_path[i]), touch.clearance(q_path[i + 1])),
                                 float(np.abs(q_path[i + 1] - q_path[i]).max())))
-                elif not touch.valid_batch(p.commands[:, :5].astype(np.float64)).all():
+                elif not touch.valid_batch(straight(p.commands[:, :5].astype(np.float64))).all():
                     n["smoothing"] += 1
                 else:
                     n["tracking"] += 1

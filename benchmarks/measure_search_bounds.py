@@ -50,10 +50,11 @@ def landmarks(cB: sp.csr_matrix, cP: sp.csr_matrix, k: int, pick_from: str) -> t
     """(to (k, nc), back (k, nc)): hops from each of k landmarks along B and along B.T (to it),
     inf where none, on the map without obstacles. Landmarks, by ``pick_from``:
       far      farthest-first from node 0: each next one the node farthest (in hops, either way)
-               from the landmarks so far;
-      upstream a seeded random node first, then each next one the node reached by some landmark's
-               spreading (to it) whose nearest landmark along B (from it) is farthest, a node
-               unreachable from every landmark farthest of all: upstream of the landmarks."""
+               from its nearest landmark so far, a node no landmark reaches or is reached by
+               farthest of all;
+      upstream a seeded random node first, then, among the nodes some landmark reaches or is
+               reached by, the one farthest along B from every landmark (a node no landmark
+               reaches farthest of all: upstream of them); ties to the lowest index."""
     to, back = [], []
     if pick_from == "upstream":
         pick = int(np.random.default_rng(0).integers(cB.shape[0]))
@@ -67,17 +68,22 @@ def landmarks(cB: sp.csr_matrix, cP: sp.csr_matrix, k: int, pick_from: str) -> t
             seen_ = np.any([np.isfinite(t) | np.isfinite(b) for t, b in zip(to, back)], axis=0)
             pick = int(np.argmax(np.where(seen_, far, -1.0)))
             continue
-        near = np.min([np.where(np.isfinite(t) | np.isfinite(b), np.fmin(t, b), -1.0) for t, b in zip(to, back)], axis=0)
+        near = np.min([np.where(np.isfinite(t) | np.isfinite(b), np.fmin(t, b), 1e9) for t, b in zip(to, back)], axis=0)
         pick = int(np.argmax(near))
     return np.array(to), np.array(back)
 
 
 def alt_bound(to: np.ndarray, back: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """A lower bound (nc,) of the hops from the nearest of ``starts`` to each node, >= 0."""
+    """A lower bound (nc,) of the hops from the nearest of ``starts`` to each node, >= 0: the
+    smallest over starts s of the largest over landmarks L of d(L, v) - d(L, s) (d(L, v) <= d(L, s)
+    + d(s, v)) and d(s, L) - d(v, L) (d(s, L) <= d(s, v) + d(v, L)); inf where no start reaches v."""
+    h = np.full(to.shape[1], INF)
     with np.errstate(invalid="ignore"):
-        a = to - to[:, starts].max(axis=1)[:, None]       # d(L, v) <= d(L, s) + d(s, v)
-        b = back[:, starts].min(axis=1)[:, None] - back   # d(s, L) <= d(s, v) + d(v, L)
-    h = np.concatenate([np.where(np.isnan(a), -INF, a), np.where(np.isnan(b), -INF, b)]).max(axis=0)
+        for s in starts:
+            a = to - to[:, s][:, None]
+            b = back[:, s][:, None] - back
+            hs = np.concatenate([np.where(np.isnan(a), -INF, a), np.where(np.isnan(b), -INF, b)]).max(axis=0)
+            h = np.minimum(h, hs)
     return np.maximum(h, 0.0)
 
 
