@@ -76,3 +76,33 @@ def test_the_e9_rerun_sentence_states_its_report():
     assert "still meets the mean (<= 1.5 cm) and the pushed starts' goals" in text
     assert held["mean"] <= 1.5 and jit["mean"] <= 1.5 and pushed["median"] <= 1.5
     assert f"{rep['meta']['run']['seconds']:.0f} s" in text
+
+
+def test_the_one_start_rrtconnect_paragraph_states_its_report():
+    rep = json.loads((REPO / "docs/results/E1-E3a/rrtconnect/report.json").read_text())
+    then = json.loads((REPO / "docs/results/report.json").read_text())  # the 2026-12-18 run of E1-E6, seed 1
+    text = _between(_words(), "The one-start experiments (E1, E2, E3a) with it too", "### Starts anywhere")
+    exps = ("E1", "E2", "E3a")
+    assert list(rep["experiments"]) == list(exps) and rep["meta"]["run"]["babble_seeds"] == [1]
+    assert f"{rep['meta']['run']['seconds']:.0f} s" in text
+    new = {e: _medians(rep, e, "distance_cm") for e in exps}
+    old = {e: _medians(then, e, "distance_cm") for e in exps}
+    conds = [(e, c) for e in exps for c in rep["experiments"][e]["conditions"]]
+    assert f"each of the {len(conds)} conditions" in text
+
+    def span(method: str, table: dict = new) -> tuple[float, float]:
+        v = [table[e][(c, method)] for e, c in conds]
+        return min(v), max(v)
+
+    lo, hi = span("rrtconnect")
+    assert f"{lo:.4f}" == f"{hi:.4f}" and f"rrtconnect ends {lo:.4f} cm from the goal" in text
+    assert all(c["failures"]["total"] == 0 for e in exps for c in rep["experiments"][e]["table"]
+               if c["method"] == "rrtconnect") and "with no failed plan" in text
+    for method, words, fmt in (("lwlr", "LWLR, ends", "{:.4f}-{:.4f}"), ("corrected", "corrected planner", "{:.3f}-{:.3f}"),
+                               ("planner", "single move", "{:.2f}-{:.2f}")):
+        assert f"{words} {fmt.format(*span(method))} cm" in text, method
+    for e, c in conds:  # the same babbling: the baselines repeat 2026-12-18's medians
+        for m in ("oracle", "replay", "nn", "lwlr"):
+            assert f"{new[e][(c, m)]:.4f}" == f"{old[e][(c, m)]:.4f}", (e, c, m)
+    diff = [new[e][(c, "planner")] - old[e][(c, "planner")] for e, c in conds]
+    assert f"by {min(diff):.2f} to +{max(diff):.2f} cm from then" in text
