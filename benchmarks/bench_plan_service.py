@@ -13,8 +13,11 @@ Prints, median / p99 ms: the in-process plan, the plan as timed inside the servi
 (timing_ms.total), the round trip, the added cost (round trip - in-process, and per request
 round trip - the service's own plan time: Zenoh, msgpack codec and schema check, the worker
 queue), the codec alone (request encode + schema decode, reply encode + decode, measured here)
-and a planner/status round trip (the transport floor for a tiny message). The aim is <= 1 ms
-added. The processes are killed by PID whatever happens; their logs are printed on failure.
+and a planner/status round trip (the transport floor for a tiny message), then the added time's
+parts: the client's request encode and reply decode (the remote plan runs zenoh_io.call's steps,
+each timed), the service's wait for a worker and its request decode (the reply's timing_ms.queued
+and request_decode), and the rest (Zenoh both ways, the reply's encode, the handler outside the
+plan's own timing). The aim is <= 1 ms added. The processes are killed by PID whatever happens; their logs are printed on failure.
 """
 
 from __future__ import annotations
@@ -96,6 +99,8 @@ def main() -> None:
                 raise SystemExit(f"the service loaded {st['model']}, this process {m.version}: CURRENT changed?")
 
             t_in, t_rt, t_srv, differ = [], [], [], 0
+            parts: list[tuple[float, float]] = []  # (client encode, client decode) s per remote plan
+            srv_parts = []  # (queued, request decode) s per remote plan (the reply's timing_ms)
             for i, (k, req) in enumerate(reqs):
                 warm = i < a.warmup
 
@@ -105,9 +110,16 @@ def main() -> None:
                     return p, time.perf_counter() - t
 
                 def remote():
+                    # zenoh_io.call's steps, each timed: encode, the query to its first reply, decode
                     t = time.perf_counter()
-                    out = call(s, keys.PLANNER_PLAN, req, timeout=30.0)
-                    return out, time.perf_counter() - t
+                    payload = codec.encode(req)
+                    t_enc = time.perf_counter()
+                    raw = next(r for r in s.get(keys.PLANNER_PLAN, payload=payload, timeout=30.0)).ok.payload.to_bytes()
+                    t_got = time.perf_counter()
+                    out = codec.check_reply(codec.decode_raw(raw))
+                    t_end = time.perf_counter()
+                    parts.append((t_enc - t, t_end - t_got))
+                    return out, t_end - t
 
                 if i % 2:
                     (p, dl), (out, dr) = local(), remote()
@@ -118,8 +130,12 @@ def main() -> None:
                 t_in.append(dl)
                 t_rt.append(dr)
                 t_srv.append(out["timing_ms"]["total"] / 1e3)
+                srv_parts.append((out["timing_ms"]["queued"] / 1e3, out["timing_ms"]["request_decode"] / 1e3))
                 differ += not np.array_equal(np.asarray(out["neurons"]), p.neurons)
             t_in, t_rt, t_srv = np.array(t_in), np.array(t_rt), np.array(t_srv)
+            c_enc, c_dec = np.array(parts[a.warmup:]).T
+            s_queue, s_dec = np.array(srv_parts).T
+            rest = t_rt - c_enc - c_dec - s_queue - s_dec - t_srv  # transport both ways, reply encode, handler glue
 
             # The codec alone on the last request and its reply.
             payload = codec.encode(req)
@@ -143,6 +159,11 @@ def main() -> None:
         print(f"  added per request = round trip - service {med_p99(t_rt - t_srv)} ms (Zenoh + codec + schema + queue)")
         print(f"  codec alone (req encode+schema decode, reply encode+decode, here) {ms(t_codec)} ms")
         print(f"  planner/status round trip (tiny message) {med_p99(np.array(t_status))} ms")
+        print("  the added time per request, its parts (medians of each):")
+        for label, x in (("client: request encode", c_enc), ("service: waiting for a worker (timing_ms.queued)", s_queue),
+                         ("service: request decode + schema (timing_ms.request_decode)", s_dec),
+                         ("client: reply decode", c_dec), ("the rest: Zenoh both ways, reply encode, handler outside the plan", rest)):
+            print(f"    {label:68s} {med_p99(x)} ms")
         mp = lambda x: [ms(np.median(x)).strip(), ms(np.percentile(x, 99)).strip()]  # noqa: E731
         write_section("plan_service", table(["what", "median (ms)", "p99 (ms)"], [
             ["in process (`ReachPlanner.plan`, baseline)", *mp(t_in)],
@@ -150,7 +171,12 @@ def main() -> None:
             ["round trip over Zenoh", *mp(t_rt)],
             ["added per request (round trip - service): Zenoh, codec, schema, queue", *mp(t_rt - t_srv)],
             ["codec alone (request encode + decode, reply encode + decode)", ms(t_codec).strip(), ""],
-            ["planner/status round trip (tiny message)", *mp(np.array(t_status))]]),
+            ["planner/status round trip (tiny message)", *mp(np.array(t_status))],
+            ["of the added: client request encode", *mp(c_enc)],
+            ["of the added: waiting for a worker (timing_ms.queued)", *mp(s_queue)],
+            ["of the added: request decode + schema check in the service (timing_ms.request_decode)", *mp(s_dec)],
+            ["of the added: client reply decode", *mp(c_dec)],
+            ["of the added: the rest (Zenoh both ways, reply encode, the handler outside the plan)", *mp(rest)]]),
             dict(note=f"model {m.version} ({m.n_neurons:,} neurons), {n} plan requests, default mode, "
                       f"paths identical in {n - differ}/{n}."))
         failed = False

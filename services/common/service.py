@@ -12,6 +12,8 @@ into a reply: a ReachError becomes an error reply with its code and field, anyth
 from __future__ import annotations
 
 import logging
+import threading
+import time
 import traceback
 from typing import Any, Callable, ClassVar, Protocol
 
@@ -20,6 +22,17 @@ from reach.shared.errors import ReachError
 from reach.shared.wire import codec
 
 Handler = Callable[[dict[str, Any]], dict[str, Any]]
+
+_request = threading.local()  # the request a worker thread is answering (request_timing)
+
+
+def request_timing() -> dict[str, float]:
+    """What the request being answered on this thread has cost before its handler ran, ms:
+    ``queued`` (from the Zenoh callback to a worker taking it; absent when called directly) and
+    ``request_decode`` (msgpack and the schema check). {} outside :func:`answer`. A handler adds
+    it to its reply's timing so that a client can tell the service's share of a round trip from
+    the transport's (benchmarks/bench_plan_service.py)."""
+    return dict(getattr(_request, "timing", {}))
 
 
 class Port(Protocol):
@@ -95,15 +108,20 @@ class Service:
 
 
 def answer(log: logging.Logger, key: str, schema: codec.Schema, fn: Handler,
-           payload: bytes | None) -> tuple[bool, bytes]:
+           payload: bytes | None, queued_s: float | None = None) -> tuple[bool, bytes]:
     """(ok, encoded reply) for one request ``payload`` (None: an empty request) on ``key``.
 
     ok is False for an error reply ``{"error": {code, message, field}}``: the ReachError's code and
     field (bad_request, no_model, unreachable, no_sim, ...), or ``internal`` for any other
     exception, which is logged with its traceback: a bug, not the caller's fault.
+    queued_s: how long the request waited for a worker (s), for :func:`request_timing`.
     """
+    t0 = time.perf_counter()
     try:
         req = codec.decode(payload if payload is not None else codec.encode({}), schema)
+        _request.timing = dict(request_decode=1e3 * (time.perf_counter() - t0))
+        if queued_s is not None:
+            _request.timing["queued"] = 1e3 * queued_s
         return True, codec.encode(fn(req))
     except ReachError as e:
         log.warning("rejected request on %s: [%s] %s", key, e.code, e)
@@ -111,3 +129,5 @@ def answer(log: logging.Logger, key: str, schema: codec.Schema, fn: Handler,
     except Exception as e:  # keep serving whatever happens
         log.error("internal error on %s: %s\n%s", key, e, traceback.format_exc())
         return False, codec.encode_error("internal", f"{type(e).__name__}: {e}")
+    finally:
+        _request.timing = {}

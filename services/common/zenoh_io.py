@@ -184,7 +184,7 @@ class _Loop:
             return
         with self.cond:
             if len(self.queries) < self.queue_max:
-                self.queries.append((query, h))
+                self.queries.append((query, h, time.perf_counter()))
                 self.cond.notify()
                 return
             self.busy += 1
@@ -212,11 +212,13 @@ class _Loop:
 
     # -- workers -------------------------------------------------------------------------------
 
-    def serve_query(self, query: zenoh.Query, h: tuple) -> None:
+    def serve_query(self, query: zenoh.Query, h: tuple, arrived: float | None = None) -> None:
+        """Answer one query (``arrived``: perf_counter when the Zenoh callback queued it)."""
         key, schema, fn = h
+        queued = None if arrived is None else time.perf_counter() - arrived
         with query:
             ok, reply = answer(self.svc.log, key, schema, fn,
-                               query.payload.to_bytes() if query.payload is not None else None)
+                               query.payload.to_bytes() if query.payload is not None else None, queued)
             if ok:
                 query.reply(query.key_expr, reply)
             else:
@@ -259,7 +261,7 @@ class _Loop:
                 pass
         with self.cond:  # queries still waiting get an answer, not a timeout
             left, self.queries = list(self.queries), deque()
-        for query, _ in left:
+        for query, *_ in left:
             try:
                 self._refuse(query, codec.encode_error("unavailable", f"{self.svc.name} is stopping"))
             except Exception:

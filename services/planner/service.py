@@ -9,7 +9,8 @@
                            corrections?: int (with execute: a submovement budget, default 0),
                            model?: a stored version to plan with (default: the current one)}
                           -> {reached, reason, steps, neurons (L,), commands (T, 10), predicted_hand (T, 3),
-                              model, timing_ms, start_neuron, n_goal_neurons, mode,
+                              model, timing_ms (ms: the plan's goal, plan, decode, total; served, also
+                              queued and request_decode: services/common/service.py), start_neuron, n_goal_neurons, mode,
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]
                               [, submovements, main_distance_m: with corrections]
@@ -43,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from reach.services.common import store, viz
-from reach.services.common.service import Port, Service
+from reach.services.common.service import Port, Service, request_timing
 from reach.services.common.supervise import home_dir
 from reach.services.common.zenoh_io import NoReply
 from reach.shared import config
@@ -208,7 +209,8 @@ class PlannerService(Service):
             raise PlanError("unreachable", str(e), "goal.target") from None
         out = dict(reached=bool(rp.reached), reason=rp.reason, steps=int(rp.steps), neurons=rp.neurons.astype(np.int64),
                    commands=rp.commands, predicted_hand=rp.predicted_hand, model=p.model.version,
-                   timing_ms=rp.timing_ms, start_neuron=int(rp.start_neuron), n_goal_neurons=int(len(rp.goal_neurons)),
+                   timing_ms={**rp.timing_ms, **request_timing()}, start_neuron=int(rp.start_neuron),
+                   n_goal_neurons=int(len(rp.goal_neurons)),
                    mode=rp.mode, path_q=rp.planned_q, path_latent=rp.path_latent)
         if rp.entry_rad is not None:  # entered the map by a direct move (plan.entry)
             out["entry_rad"] = float(rp.entry_rad)

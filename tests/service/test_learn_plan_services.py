@@ -55,6 +55,8 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert p["model"] == out["version"] and p["commands"].shape[1] == 10 and p["predicted_hand"].shape[1] == 3
     assert p["neurons"].dtype == np.int64 and len(p["neurons"]) >= 1
     assert p["reached"] and p["distance_m"] < 0.05
+    t = p["timing_ms"]  # the service's share of the round trip: the plan's stages, the queue, the request's decode
+    assert {"goal", "plan", "decode", "total", "queued", "request_decode"} <= set(t) and min(t.values()) >= 0.0
     # the same plan with corrective submovements, scored on the hand the sim reports
     pc = call(session, keys.PLANNER_PLAN, {"goal": {"target": target.tolist()}, "start": {"joints": q0.tolist()},
                                            "execute": True, "corrections": 3}, timeout=60)

@@ -325,3 +325,18 @@ def test_reach_errors_keep_their_code_anything_else_is_internal(planner):
 
     ok, out = answer(planner.log, "k", codec.Schema(), not_found, None)
     assert not ok and codec.decode_raw(out)["error"] == {"code": "not_here", "message": "no such thing", "field": "x"}
+
+
+def test_a_handler_sees_what_its_request_cost_before_it(planner):
+    from reach.services.common.service import request_timing
+    seen = []
+
+    def handler(req):
+        seen.append(request_timing())
+        return {}
+
+    assert answer(planner.log, "k", codec.Schema(), handler, None, queued_s=0.002)[0]
+    assert seen[-1]["queued"] == pytest.approx(2.0) and seen[-1]["request_decode"] >= 0.0
+    assert answer(planner.log, "k", codec.Schema(), handler, None)[0]
+    assert "queued" not in seen[-1] and seen[-1]["request_decode"] >= 0.0  # called directly: no queue
+    assert request_timing() == {}  # outside a request
