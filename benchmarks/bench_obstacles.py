@@ -118,6 +118,51 @@ def e8_goals(home: Path, which: str):
     return cfg, exp, seed, DatasetStore(home, f"test-s8-n{exp.test}-seed{seed}").load(), babble.start_poses(cfg, exp.starts)
 
 
+def e8_planner(home: Path, cfg, exp, method: str, sets: list[str] | tuple = ()):
+    """E8's learned planner ``method`` ("planner" or "planner-arm") in ``home``: (the config with
+    its settings and ``sets`` after them, the ReachPlanner of the model learned with them)."""
+    from reach.services.common import store
+    from reach.services.evaluator import obstacles
+    from reach.shared import config
+    from reach.shared.planning.reach_planner import ReachPlanner
+    mcfg = config.override(cfg, obstacles.planner_settings(exp, method) + list(sets))
+    return mcfg, ReachPlanner(store.load_model(home, _model_for(home, mcfg, store)), cfg.task.dt)
+
+
+def e8_scene_pairs(cfg, exp, spec, goal_set, q_starts: np.ndarray, limit: int | None):
+    """(the scene of ``spec``, E8's first ``limit`` pairs of ``goal_set`` that the scene stands in
+    the way of, from starts clear of it: obstacles.reach_pairs)."""
+    from reach.services.evaluator import obstacles
+    from reach.shared.body.collision import CollisionChecker
+    scene = spec.scene(cfg)
+    return scene, obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), goal_set, q_starts,
+                                        exp.starts, limit)
+
+
+def e8_validation_plans(home: Path, pairs: int):
+    """E8's learned planners on the validation goals, scene by scene: yields (cfg, method, the
+    ReachPlanner, the scene's spec, the scene, [(target (3,), start joints (5,), ReachPlan)] of
+    E8's first ``pairs`` pairs), each planned once with E8's settings; a refused plan (the target
+    inside an obstacle, or unreachable for the model) is left out."""
+    from reach.services.evaluator import obstacles
+    from reach.shared.errors import ReachError
+    from reach.shared.evaluation import obstacle_scenes
+    from reach.shared.planning import goals
+    cfg, exp, _, val, q_starts = e8_goals(home, "validation")
+    for method in obstacles.PLANNERS:
+        mcfg, rp = e8_planner(home, cfg, exp, method)
+        for spec in obstacle_scenes.SCENES:
+            scene, idx = e8_scene_pairs(cfg, exp, spec, val, q_starts, pairs)
+            plans = []
+            for k in idx:
+                target, q0 = val.goal[k], q_starts[val.start_id[k]]
+                try:
+                    plans.append((target, q0, rp.plan(mcfg.plan, target=target, start_joints=q0, scene=scene)))
+                except (ReachError, goals.Unreachable):
+                    continue
+            yield cfg, method, rp, spec, scene, plans
+
+
 def _model_for(home: Path, mcfg, store) -> str:
     """The newest model of ``home`` learned with mcfg's learning sections (ae, map, bundle)."""
     from reach.shared import config

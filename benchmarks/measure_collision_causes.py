@@ -44,6 +44,11 @@ def straight(q: np.ndarray, step: float = 0.01) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _total(method: str, t: dict) -> list:
+    """The all-five-scenes row of ``method``'s counts ``t``."""
+    return [method, "all five", t["plans"], t["collided"], *[t[c] for c in CLASSES], "", "", "", ""]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
@@ -51,71 +56,54 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import _model_for, e8_goals
-    from reach.services.common import store
-    from reach.services.evaluator import obstacles
-    from reach.shared import config
+    from bench_obstacles import e8_validation_plans
     from reach.shared.body import features
     from reach.shared.body.collision import CollisionChecker
     from reach.shared.body.sim import Sim
-    from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
-    from reach.shared.planning import goals
-    from reach.shared.planning.reach_planner import ReachPlanner
 
-    cfg, exp, seed, val, q_starts = e8_goals(a.home, "validation")
-    sim = Sim(cfg)
-    rows = []
-    for method in obstacles.PLANNERS:
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
-        model = store.load_model(a.home, _model_for(a.home, mcfg, store))
-        rp = ReachPlanner(model, cfg.task.dt)
-        tot = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
-        for spec in obstacle_scenes.SCENES:
-            scene = spec.scene(cfg)
-            touch = CollisionChecker(cfg.robot, scene, margin=0.0)
-            pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts,
-                                          a.pairs)
-            n = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
-            rungs: dict[float, list[int]] = {}
-            steps, depth, cut = [], [], []
-            for k in pairs:
-                try:
-                    p = rp.plan(mcfg.plan, target=val.goal[k], start_joints=q_starts[val.start_id[k]], scene=scene)
-                except (ReachError, goals.Unreachable):
-                    continue
-                ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
-                n["plans"] += 1
-                hit = ex.contacts > 0
-                r = rungs.setdefault(float(p.clearance), [0, 0])
-                r[0] += 1
-                r[1] += hit
-                if not hit:
-                    continue
-                n["collided"] += 1
-                steps.append(ex.contacts)
-                depth.append(ex.max_penetration_m)
-                q_neurons = model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
-                q_path = np.vstack([q_starts[val.start_id[k]][None], q_neurons])  # as ReachPlanner builds it
-                if not touch.valid_batch(q_neurons).all():
-                    n["neurons"] += 1
-                elif not touch.valid_batch(straight(q_path)).all():
-                    n["between"] += 1
-                    i = next(i for i in range(len(q_path) - 1) if not touch.valid_batch(straight(q_path[i:i + 2])).all())
-                    cut.append((min(touch.clearance(q_path[i]), touch.clearance(q_path[i + 1])),
-                                float(np.abs(q_path[i + 1] - q_path[i]).max())))
-                elif not touch.valid_batch(straight(p.commands[:, :5].astype(np.float64))).all():
-                    n["smoothing"] += 1
-                else:
-                    n["tracking"] += 1
-            for c in tot:
-                tot[c] += n[c]
-            rung_text = ", ".join(f"{c:g} m: {r[1]} / {r[0]}" for c, r in sorted(rungs.items(), reverse=True))
-            rows.append([method, spec.name, n["plans"], n["collided"], *[n[c] for c in CLASSES], rung_text,
-                         f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-",
-                         "; ".join(f"{1e3 * c:.1f} mm, {st:.3f} rad" for c, st in cut) or "-"])
-            print(rows[-1], flush=True)
-        rows.append([method, "all five", tot["plans"], tot["collided"], *[tot[c] for c in CLASSES], "", "", "", ""])
+    sim, rows, tot, cfg = None, [], {}, None
+    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs):
+        sim = sim or Sim(cfg)
+        tot.setdefault(method, dict(plans=0, collided=0, **{c: 0 for c in CLASSES}))
+        touch = CollisionChecker(cfg.robot, scene, margin=0.0)
+        n = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
+        rungs: dict[float, list[int]] = {}
+        steps, depth, cut = [], [], []
+        for target, q0, p in plans:
+            ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
+            n["plans"] += 1
+            hit = ex.contacts > 0
+            r = rungs.setdefault(float(p.clearance), [0, 0])
+            r[0] += 1
+            r[1] += hit
+            if not hit:
+                continue
+            n["collided"] += 1
+            steps.append(ex.contacts)
+            depth.append(ex.max_penetration_m)
+            q_neurons = rp.model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
+            q_path = np.vstack([q0[None], q_neurons])  # as ReachPlanner builds it
+            if not touch.valid_batch(q_neurons).all():
+                n["neurons"] += 1
+            elif not touch.valid_batch(straight(q_path)).all():
+                n["between"] += 1
+                i = next(i for i in range(len(q_path) - 1) if not touch.valid_batch(straight(q_path[i:i + 2])).all())
+                cut.append((min(touch.clearance(q_path[i]), touch.clearance(q_path[i + 1])),
+                            float(np.abs(q_path[i + 1] - q_path[i]).max())))
+            elif not touch.valid_batch(straight(p.commands[:, :5].astype(np.float64))).all():
+                n["smoothing"] += 1
+            else:
+                n["tracking"] += 1
+        for c in n:
+            tot[method][c] += n[c]
+        rung_text = ", ".join(f"{c:g} m: {r[1]} / {r[0]}" for c, r in sorted(rungs.items(), reverse=True))
+        rows.append([method, spec.name, n["plans"], n["collided"], *[n[c] for c in CLASSES], rung_text,
+                     f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-",
+                     "; ".join(f"{1e3 * c:.1f} mm, {st:.3f} rad" for c, st in cut) or "-"])
+        print(rows[-1], flush=True)
+        if spec is obstacle_scenes.SCENES[-1]:  # the planner's last scene: its row over all five
+            rows.append(_total(method, tot[method]))
     header = ["planner", "scene", "plans", "collided", "a path neuron's joints touch", "straight between clear neurons",
               "only the smoothed commands", "only the executed motion", "collided / plans at each clearance",
               "contact steps, median", "deepest penetration, median (mm)",

@@ -40,64 +40,47 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import _model_for, e8_goals
-    from reach.services.common import store
-    from reach.services.evaluator import obstacles
-    from reach.shared import config
+    from bench_obstacles import e8_validation_plans
     from reach.shared.body import arm, features
-    from reach.shared.body.collision import CollisionChecker
     from reach.shared.body.sim import Sim
-    from reach.shared.errors import ReachError
     from reach.shared.evaluation import metrics, obstacle_scenes
-    from reach.shared.planning import entry, goals
-    from reach.shared.planning.reach_planner import ReachPlanner
+    from reach.shared.planning import entry
     from reach.shared.planning.time_law import time_law
 
-    cfg, exp, seed, val, q_starts = e8_goals(a.home, "validation")
-    sim = Sim(cfg)
-    rows = []
-    for method in obstacles.PLANNERS:
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
-        model = store.load_model(a.home, _model_for(a.home, mcfg, store))
-        rp = ReachPlanner(model, cfg.task.dt)
-        lo, hi = model.norm_lo[features.CMD_Q], model.norm_hi[features.CMD_Q]
-        total = {w: np.zeros(3, int) for w in WAYS}  # plans, collided, successes
-        jerk_all = {w: [] for w in WAYS}
-        flagged_all = 0
-        for spec in obstacle_scenes.SCENES:
-            scene = spec.scene(cfg)
-            pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts,
-                                          a.pairs)
-            n = {w: np.zeros(3, int) for w in WAYS}
-            flagged_n = 0
-            for k in pairs:
-                q0, target = q_starts[val.start_id[k]], val.goal[k]
-                try:
-                    p = rp.plan(mcfg.plan, target=target, start_joints=q0, scene=scene)
-                except (ReachError, goals.Unreachable):
-                    continue
-                q_neurons = model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
-                q_raw = np.clip(np.vstack([q0[None], q_neurons]), arm.LIMITS[:5, 0], arm.LIMITS[:5, 1])
-                _, raw = time_law(q_raw, rp.dt, rp.min_duration)
-                q_s = np.asarray(p.planned_q, np.float64)
-                flagged = any(not entry.move_is_clear(x, y, rp.posture_neurons, p.inhibited)
-                              for x, y in zip(q_s[:-1], q_s[1:]))
-                flagged_n += flagged
-                for w, cmd in (("smoothed", p.commands), ("unsmoothed", raw), ("checked", raw if flagged else p.commands)):
-                    ex = sim.execute_in(scene, cmd, start=cmd[0, :5])
-                    hit = ex.contacts > 0
-                    n[w] += [1, hit, bool(p.reached) and not hit and np.linalg.norm(ex.final_hand - target) < 0.02]
-                    jerk_all[w].append(metrics.norm_jerk(cmd[:, :5], lo, hi))
-            for w in WAYS:
-                total[w] += n[w]
-            flagged_all += flagged_n
-            rows.append([method, spec.name, n["smoothed"][0], flagged_n,
-                         *[f"{n[w][1]} / {n[w][2]}" for w in WAYS], ""])
-            print(rows[-1], flush=True)
-        rows.append([method, "all five", total["smoothed"][0], flagged_all,
-                     *[f"{total[w][1]} ({100 * total[w][1] / total[w][0]:.1f} %) / {total[w][2]} "
-                       f"({100 * total[w][2] / total[w][0]:.1f} %)" for w in WAYS],
-                     " / ".join(f"{np.median(jerk_all[w]):.3g}" for w in WAYS)])
+    sim, rows, cfg = None, [], None
+    total: dict[str, dict] = {}  # per planner: way -> (plans, collided, successes), jerks, flagged
+    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs):
+        sim = sim or Sim(cfg)
+        if method not in total:
+            total[method] = dict(n={w: np.zeros(3, int) for w in WAYS}, jerk={w: [] for w in WAYS}, flagged=0)
+        t = total[method]
+        lo, hi = rp.model.norm_lo[features.CMD_Q], rp.model.norm_hi[features.CMD_Q]
+        n = {w: np.zeros(3, int) for w in WAYS}
+        flagged_n = 0
+        for target, q0, p in plans:
+            q_neurons = rp.model.decoded[rp.row(p.neurons), features.CMD_Q].astype(np.float64)
+            q_raw = np.clip(np.vstack([q0[None], q_neurons]), arm.LIMITS[:5, 0], arm.LIMITS[:5, 1])
+            _, raw = time_law(q_raw, rp.dt, rp.min_duration)
+            q_s = np.asarray(p.planned_q, np.float64)
+            flagged = any(not entry.move_is_clear(x, y, rp.posture_neurons, p.inhibited)
+                          for x, y in zip(q_s[:-1], q_s[1:]))
+            flagged_n += flagged
+            for w, cmd in (("smoothed", p.commands), ("unsmoothed", raw), ("checked", raw if flagged else p.commands)):
+                ex = sim.execute_in(scene, cmd, start=cmd[0, :5])
+                hit = ex.contacts > 0
+                n[w] += [1, hit, bool(p.reached) and not hit and np.linalg.norm(ex.final_hand - target) < 0.02]
+                t["jerk"][w].append(metrics.norm_jerk(cmd[:, :5], lo, hi))
+        for w in WAYS:
+            t["n"][w] += n[w]
+        t["flagged"] += flagged_n
+        rows.append([method, spec.name, n["smoothed"][0], flagged_n, *[f"{n[w][1]} / {n[w][2]}" for w in WAYS], ""])
+        print(rows[-1], flush=True)
+        if spec is obstacle_scenes.SCENES[-1]:  # the planner's last scene: its row over all five
+            tn = t["n"]
+            rows.append([method, "all five", tn["smoothed"][0], t["flagged"],
+                         *[f"{tn[w][1]} ({100 * tn[w][1] / tn[w][0]:.1f} %) / {tn[w][2]} "
+                           f"({100 * tn[w][2] / tn[w][0]:.1f} %)" for w in WAYS],
+                         " / ".join(f"{np.median(t['jerk'][w]):.3g}" for w in WAYS)])
     header = ["planner", "scene", "plans", "smoothed path flagged by the map",
               *[f"{w}: collided / successes" for w in WAYS], "norm jerk median: smoothed / unsmoothed / checked"]
     body = table(header, rows)

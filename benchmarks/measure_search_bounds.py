@@ -149,7 +149,7 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import _model_for, e8_goals
+    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs
     from bench_plan import load_tests
     from reach.services.common import store
     from reach.shared import config
@@ -202,16 +202,12 @@ def main() -> None:
 
     rows.append(measure(f"{rp.model.version[-6:]}, held-out goals", rp, held_out))
     if a.e8 is not None:
-        from reach.services.evaluator import obstacles
-        from reach.shared.body.collision import CollisionChecker
         from reach.shared.evaluation import obstacle_scenes
         cfg, exp, seed, gs, qs = e8_goals(a.e8, "validation")
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, "planner"))
-        rp8 = ReachPlanner(store.load_model(a.e8, _model_for(a.e8, mcfg, store)), cfg.task.dt)
+        mcfg, rp8 = e8_planner(a.e8, cfg, exp, "planner")
         for name in ("free", "pillar", "gap"):
-            spec = obstacle_scenes.by_name()["box" if name == "free" else name]
-            scene = spec.scene(cfg)
-            pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), gs, qs, exp.starts, a.pairs)
+            scene, pairs = e8_scene_pairs(cfg, exp, obstacle_scenes.by_name()["box" if name == "free" else name], gs, qs,
+                                          a.pairs)
 
             def e8(scene=None if name == "free" else scene, pairs=pairs):
                 for k in pairs:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_obstacles import _model_for  # noqa: E402
+from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs  # noqa: E402
 from bench_plan import load_tests  # noqa: E402
 
 
@@ -72,23 +72,14 @@ def main() -> None:
         print(f"... and {a.heldout}'s starts: {h.hexdigest()[:16]}", flush=True)
     if a.e8 is None:
         return
-    from reach.services.common.store import DatasetStore
     from reach.services.evaluator import obstacles
-    from reach.services.evaluator.experiments import experiments
-    from reach.shared.babbling import babble
-    from reach.shared.body.collision import CollisionChecker
     from reach.shared.evaluation import obstacle_scenes
-    cfg = config.load(None)
-    exp = experiments()["E8"]
-    gs = DatasetStore(a.e8, f"test-s8-n{exp.test}-seed{cfg.babble.validation_seed}").load()
-    qs = babble.start_poses(cfg, exp.starts)
+    cfg, exp, _, gs, qs = e8_goals(a.e8, "validation")
     for method in obstacles.PLANNERS:
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
-        rp = ReachPlanner(store.load_model(a.e8, _model_for(a.e8, mcfg, store)), cfg.task.dt)
+        mcfg, rp = e8_planner(a.e8, cfg, exp, method)
         for spec in obstacle_scenes.SCENES:
-            scene = spec.scene(cfg)
-            for k in obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), gs, qs, exp.starts,
-                                           a.pairs):
+            scene, pairs = e8_scene_pairs(cfg, exp, spec, gs, qs, a.pairs)
+            for k in pairs:
                 plan(rp, mcfg.plan, target=gs.goal[k], start_joints=qs[gs.start_id[k]], scene=scene)
         print(f"... and E8's scenes, {method}: {h.hexdigest()[:16]}", flush=True)
 
