@@ -78,31 +78,45 @@ def test_the_e9_rerun_sentence_states_its_report():
     assert f"{rep['meta']['run']['seconds']:.0f} s" in text
 
 
-def test_the_one_start_rrtconnect_paragraph_states_its_report():
-    rep = json.loads((REPO / "docs/results/E1-E3a/rrtconnect/report.json").read_text())
+RUNS = ("E1-E3a", "E3b")  # docs/results/<run>/rrtconnect/: the runs of 2026-12-21 with rrtconnect
+ONE_START = ("E1", "E2", "E3a")
+
+
+def test_the_rrtconnect_paragraph_of_the_papers_experiments_states_its_reports():
+    reps = {run: json.loads((REPO / f"docs/results/{run}/rrtconnect/report.json").read_text()) for run in RUNS}
     then = json.loads((REPO / "docs/results/report.json").read_text())  # the 2026-12-18 run of E1-E6, seed 1
-    text = _between(_words(), "The one-start experiments (E1, E2, E3a) with it too", "### Starts anywhere")
-    exps = ("E1", "E2", "E3a")
-    assert list(rep["experiments"]) == list(exps) and rep["meta"]["run"]["babble_seeds"] == [1]
-    assert f"{rep['meta']['run']['seconds']:.0f} s" in text
-    new = {e: _medians(rep, e, "distance_cm") for e in exps}
-    old = {e: _medians(then, e, "distance_cm") for e in exps}
-    conds = [(e, c) for e in exps for c in rep["experiments"][e]["conditions"]]
-    assert f"each of the {len(conds)} conditions" in text
+    text = _between(_words(), "The paper's other experiments with it too", "### Starts anywhere")
+    exps = [e for r in reps.values() for e in r["experiments"]]
+    assert f"({', '.join(exps)})" in text
+    for run, r in reps.items():
+        assert r["meta"]["run"]["babble_seeds"] == [1]
+        assert f"{run}, {r['meta']['run']['seconds']:.0f} s" in text, run
+    cells = {}  # (experiment, condition) -> method -> median cm, today and then
+    for r in reps.values():
+        for e, x in r["experiments"].items():
+            new, old = _medians(r, e, "distance_cm"), _medians(then, e, "distance_cm")
+            for c in x["conditions"]:
+                cells[(e, c)] = ({m: v for (cc, m), v in new.items() if cc == c}, {m: v for (cc, m), v in old.items() if cc == c})
+            assert all(c["failures"]["total"] == 0 for c in x["table"] if c["method"] == "rrtconnect"), e
+    assert "with no failed plan" in text
+    one = [k for k in cells if k[0] in ONE_START]
+    eight = [k for k in cells if k[0] not in ONE_START]
 
-    def span(method: str, table: dict = new) -> tuple[float, float]:
-        v = [table[e][(c, method)] for e, c in conds]
-        return min(v), max(v)
+    def span(keys, method: str, digits: int) -> str:
+        """The range of ``method``'s medians over the conditions ``keys``, as the text gives it."""
+        lo, hi = (f"{f(cells[k][0][method] for k in keys):.{digits}f}" for f in (min, max))
+        return lo if lo == hi else f"{lo}-{hi}"
 
-    lo, hi = span("rrtconnect")
-    assert f"{lo:.4f}" == f"{hi:.4f}" and f"rrtconnect ends {lo:.4f} cm from the goal" in text
-    assert all(c["failures"]["total"] == 0 for e in exps for c in rep["experiments"][e]["table"]
-               if c["method"] == "rrtconnect") and "with no failed plan" in text
-    for method, words, fmt in (("lwlr", "LWLR, ends", "{:.4f}-{:.4f}"), ("corrected", "corrected planner", "{:.3f}-{:.3f}"),
-                               ("planner", "single move", "{:.2f}-{:.2f}")):
-        assert f"{words} {fmt.format(*span(method))} cm" in text, method
-    for e, c in conds:  # the same babbling: the baselines repeat 2026-12-18's medians
+    assert f"ends {span(one, 'rrtconnect', 4)} cm from the goal (median) in each of the {len(one)} one-start " \
+           f"conditions and {span(eight, 'rrtconnect', 4)} cm in each of the {len(eight)} eight-start" in text
+    assert f"(LWLR, {span(one, 'lwlr', 4)} cm with one start; NN, {span(eight, 'nn', 4)} cm with eight)" in text
+    both = one + eight
+    best = [min(cells[k][0][m] for m in ("nn", "lwlr")) / cells[k][0]["rrtconnect"] for k in both]
+    assert f"ends {min(best):.0f}-{max(best):.0f} times farther from the goal" in text
+    assert f"the corrected planner {span(both, 'corrected', 3)} cm" in text
+    assert f"the planner's single move {span(both, 'planner', 2)} cm" in text
+    for k in both:  # the same babbling: the baselines repeat 2026-12-18's medians
         for m in ("oracle", "replay", "nn", "lwlr"):
-            assert f"{new[e][(c, m)]:.4f}" == f"{old[e][(c, m)]:.4f}", (e, c, m)
-    diff = [new[e][(c, "planner")] - old[e][(c, "planner")] for e, c in conds]
+            assert f"{cells[k][0][m]:.4f}" == f"{cells[k][1][m]:.4f}", (k, m)
+    diff = [cells[k][0]["planner"] - cells[k][1]["planner"] for k in both]
     assert f"by {min(diff):.2f} to +{max(diff):.2f} cm from then" in text
