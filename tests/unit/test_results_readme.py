@@ -78,7 +78,7 @@ def test_the_e9_rerun_sentence_states_its_report():
     assert f"{rep['meta']['run']['seconds']:.0f} s" in text
 
 
-RUNS = ("E1-E3a", "E3b")  # docs/results/<run>/rrtconnect/: the runs of 2026-12-21 with rrtconnect
+RUNS = ("E1-E3a", "E3b", "E4-E5b")  # docs/results/<run>/rrtconnect/: the runs of 2026-12-21 with rrtconnect
 ONE_START = ("E1", "E2", "E3a")
 
 
