@@ -38,7 +38,6 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from reach.services.common import store
     from reach.services.evaluator import obstacles
     from reach.shared import config
     from reach.shared.baselines.rrtconnect import plan_rrtconnect
@@ -51,16 +50,12 @@ def main() -> None:
     cfg, exp, seed, goals_set, q_starts = e8_goals(a.home, a.set)
     planners: dict[str, tuple[ReachPlanner, config.PlanConf]] = {}
     for method in obstacles.PLANNERS:
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
-        version = _model_for(a.home, mcfg, store)
-        planners[method] = (ReachPlanner(store.load_model(a.home, version), cfg.task.dt), mcfg.plan)
-        print(f"{method}: model {version}")
+        mcfg, rp = e8_planner(a.home, cfg, exp, method)
+        planners[method] = (rp, mcfg.plan)
+        print(f"{method}: model {rp.model.version}")
     rows, specs = [], obstacle_scenes.by_name()
     for si, name in enumerate(["free"] + [s.name for s in obstacle_scenes.SCENES]):
-        spec = specs["box" if name == "free" else name]
-        scene = spec.scene(cfg)
-        pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), goals_set, q_starts,
-                                      exp.starts, a.pairs)
+        scene, pairs = e8_scene_pairs(cfg, exp, specs["box" if name == "free" else name], goals_set, q_starts, a.pairs)
         if name == "free":
             scene = None
         checker = CollisionChecker(cfg.robot, scene)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_obstacles import _model_for, e8_goals  # noqa: E402
+from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs  # noqa: E402
 from results import table, write_section  # noqa: E402
 
 
@@ -68,24 +68,19 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from reach.services.common import store
     from reach.services.evaluator import obstacles
-    from reach.shared import config
-    from reach.shared.body.collision import CollisionChecker
     from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning import goals
     from reach.shared.planning import wavefront
     from reach.shared.planning.modes import default
-    from reach.shared.planning.reach_planner import ReachPlanner
 
     now_sorts = (default._walk, wavefront.seed_order, default.is_sorted)
 
     cfg, exp, seed, goal_set, q_starts = e8_goals(a.home, a.set)
     rows = []
     for method in obstacles.PLANNERS:
-        mcfg = config.override(cfg, obstacles.planner_settings(exp, method))
-        rp = ReachPlanner(store.load_model(a.home, _model_for(a.home, mcfg, store)), cfg.task.dt)
+        mcfg, rp = e8_planner(a.home, cfg, exp, method)
         conf, shared, grid = mcfg.plan, rp._plan_once, rp.tree_hand
 
         def own(c, memo=None, **kw):  # each try its own images: the memo withheld
@@ -102,10 +97,8 @@ def main() -> None:
 
         ways = list(BEFORE)
         for name in ["free"] + [sc.name for sc in obstacle_scenes.SCENES]:
-            spec = obstacle_scenes.by_name()["box" if name == "free" else name]
-            scene = spec.scene(cfg)
-            pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), goal_set, q_starts,
-                                          exp.starts, a.pairs)
+            scene, pairs = e8_scene_pairs(cfg, exp, obstacle_scenes.by_name()["box" if name == "free" else name], goal_set,
+                                          q_starts, a.pairs)
             if name == "free":
                 scene = None
             t: dict[str, list[float]] = {w: [] for w in ways}

@@ -87,6 +87,13 @@ def alt_bound(to: np.ndarray, back: np.ndarray, starts: np.ndarray) -> np.ndarra
     return np.maximum(h, 0.0)
 
 
+def ball_sizes(hops: np.ndarray, top: int) -> np.ndarray:
+    """(top + 1,) the number of nodes within 0, 1, ..., top hops, for hops (nc,) (inf: none): one
+    count of each hop value and their running sum, not a pass over the nodes per radius."""
+    h = hops[hops <= top].astype(np.int64)
+    return np.cumsum(np.bincount(h, minlength=top + 1)[:top + 1])
+
+
 def masked(M: sp.csr_matrix, keep: np.ndarray) -> sp.csr_matrix:
     """M with every synapse into or out of a dropped node removed (unit weights)."""
     c = M.tocoo()
@@ -125,8 +132,7 @@ def counts(g, q: np.ndarray, lmax: float, alts: dict[int, tuple[np.ndarray, np.n
     hj = np.ceil(np.min(np.linalg.norm(q[:, None, :] - q[prim][None], axis=2), axis=1) / lmax - 1e-9)
     out["joints"] = (gw + hj <= D).sum() / act
     Di = int(D)
-    fs = np.array([(d <= a).sum() for a in range(Di + 1)])
-    bs = np.array([(gw <= b).sum() for b in range(Di + 1)])
+    fs, bs = ball_sizes(d, Di), ball_sizes(gw, Di)
     out["bidir_best"] = min(fs[a] + bs[Di - a] for a in range(Di + 1)) / act
     a = b = 0
     while a + b < Di:  # expand the side whose last level is smaller

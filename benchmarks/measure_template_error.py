@@ -18,7 +18,6 @@ markdown table; not collected by pytest, writes nothing.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -37,29 +36,18 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import _model_for
-    from reach.services.common import store
-    from reach.services.common.store import DatasetStore
-    from reach.services.evaluator import obstacles
-    from reach.services.evaluator.experiments import experiments
-    from reach.shared import config
-    from reach.shared.babbling import babble
+    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs
     from reach.shared.body import features, kinematics
-    from reach.shared.body.collision import CollisionChecker
     from reach.shared.body.sim import Sim
     from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning import body_template
     from reach.shared.planning.reach_planner import ReachPlanner
 
-    cfg = config.load(None)
-    exp = experiments()["E8"]
-    mcfg = config.override(cfg, obstacles.planner_settings(exp, "planner-arm") + a.sets)
-    model = store.load_model(a.home, _model_for(a.home, mcfg, store))
-    val = DatasetStore(a.home, f"test-s8-n{exp.test}-seed{cfg.babble.validation_seed}").load()
-    q_starts = babble.start_poses(cfg, exp.starts)
+    cfg, exp, _, val, q_starts = e8_goals(a.home, "validation")
+    mcfg, learned = e8_planner(a.home, cfg, exp, "planner-arm", a.sets)
+    model = learned.model
     sim = Sim(cfg)
-    learned = ReachPlanner(model, cfg.task.dt)
     exact = ReachPlanner(model, cfg.task.dt)
     fk = kinematics.joint_positions(model.decoded[:, features.CMD_Q].astype(np.float64))  # shoulder, j2, elbow, wrist, palm, hand
     ew_fk, hand_fk = np.concatenate([fk[:, 2], fk[:, 3]], axis=1), fk[:, 5]
@@ -76,7 +64,9 @@ def main() -> None:
     print(errors)
     masks: dict = {}
 
-    def exact_mask(scene, clearance=0.0, body="points"):
+    def exact_mask(scene, clearance=0.0, body="points", upto=None):
+        # ReachPlanner.inhibited's signature; upto (one pass of distances per scene) only saves
+        # time, and these masks are a pass per clearance, kept per clearance
         key = (scene, float(clearance))
         if key not in masks:
             masks[key] = body_template.template_mask(hand_fk, ew_fk, model.connected, exact.graph.n, scene, clearance)
@@ -85,8 +75,7 @@ def main() -> None:
     exact.inhibited = exact_mask  # the diagnostic: the same planner, the template on FK points
     rows, tot = [], {k: np.zeros(5, int) for k in ("learned", "exact")}
     for spec in obstacle_scenes.SCENES:
-        scene = spec.scene(cfg)
-        pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, exp.starts, a.pairs)
+        scene, pairs = e8_scene_pairs(cfg, exp, spec, val, q_starts, a.pairs)
         cell = {}
         for name, rp in (("learned", learned), ("exact", exact)):
             n = np.zeros(5, int)  # pairs, planned (not refused), reached, collided, successes (E8's tune rule)
