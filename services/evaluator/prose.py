@@ -6,6 +6,10 @@ baselines; a markdown block between the markers the README includes it with.
 
     python -m reach.services.evaluator.prose runs/X/report.json             # print the block
     python -m reach.services.evaluator.prose runs/X/report.json --into README.md   # replace it there
+    python -m reach.services.evaluator.prose A/report.json B/report.json ...      # several runs, one block
+
+Several runs (each of its own experiments) make one block (``merge``): each experiment's table and
+verdicts come from the one run that has it, and the header names each run.
 
 Text only; every number comes from report.json (services/evaluator/report.py).
 """
@@ -105,13 +109,50 @@ def main_table(report: dict) -> list[str]:
     return L
 
 
+RUN_KEYS = ("started", "seconds", "backend", "quick", "babble_seeds")
+
+
+def merge(reports: list[dict]) -> dict:
+    """One report of several runs' report.json contents (each a dict with meta.run and experiments),
+    the experiments in the given order, each from the one run that has it; meta.runs lists each
+    run (its RUN_KEYS and its experiments). ValueError when two runs have one experiment, or when
+    the runs' seeds (their roles) or babbling seeds differ: a table must not mix them."""
+    if not reports:
+        raise ValueError("no report to merge")
+    exps: dict[str, Any] = {}
+    runs = []
+    for r in reports:
+        run = (r.get("meta") or {}).get("run") or {}
+        for name, e in (r.get("experiments") or {}).items():
+            if name in exps:
+                raise ValueError(f"experiment {name} is in two of the reports")
+            exps[name] = e
+        runs.append({**{k: run.get(k) for k in RUN_KEYS}, "experiments": list(r.get("experiments") or {})})
+        for key in ("seeds", "babble_seeds"):
+            first = ((reports[0].get("meta") or {}).get("run") or {}).get(key)
+            if run.get(key) != first:
+                raise ValueError(f"the reports' {key} differ: {first} against {run.get(key)}")
+    seeds = ((reports[0].get("meta") or {}).get("run") or {}).get("seeds")
+    return {"meta": {"run": {"seeds": seeds}, "runs": runs}, "experiments": exps}
+
+
+def _run_text(run: dict) -> str:
+    return (f"run started {run.get('started', '?')}, {run.get('seconds', '?')} s, backend {run.get('backend', '?')}"
+            f"{', quick sizes' if run.get('quick') else ''}")
+
+
 def render(report: dict) -> str:
-    """The markdown block (markers included) for the report.json content ``report``."""
-    run = (report.get("meta") or {}).get("run") or {}
+    """The markdown block (markers included) for the report.json content ``report`` (or a merge()
+    of several)."""
+    meta = report.get("meta") or {}
+    run = meta.get("run") or {}
+    if meta.get("runs"):
+        source = (f"the report.json of {len(meta['runs'])} runs by `python -m reach.services.evaluator.prose` ("
+                  + "; ".join(f"{', '.join(r['experiments'])}: {_run_text(r)}" for r in meta["runs"]) + ")")
+    else:
+        source = f"report.json by `python -m reach.services.evaluator.prose` ({_run_text(run)})"
     L = [BEGIN, "",
-         f"*Generated from report.json by `python -m reach.services.evaluator.prose` (run started "
-         f"{run.get('started', '?')}, {run.get('seconds', '?')} s, backend {run.get('backend', '?')}"
-         f"{', quick sizes' if run.get('quick') else ''}); do not edit by hand. Medians with 95 % bootstrap "
+         f"*Generated from {source}; do not edit by hand. Medians with 95 % bootstrap "
          f"intervals; verdicts by the report's fixed trend rule.*", ""]
     for s in run.get("seeds") or []:
         L.append(f"- seed {s['seed']}: {s['role']}")
@@ -155,10 +196,14 @@ def splice(text: str, block: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m reach.services.evaluator.prose", description=__doc__.split("\n\n")[0])
-    p.add_argument("report", help="report.json of a run")
+    p.add_argument("report", nargs="+", help="report.json of a run (several: one block of their experiments)")
     p.add_argument("--into", help="a markdown file whose results block to replace (else: print the block)")
     args = p.parse_args(argv)
-    block = render(json.loads(Path(args.report).read_text()))
+    reports = [json.loads(Path(f).read_text()) for f in args.report]
+    try:
+        block = render(reports[0] if len(reports) == 1 else merge(reports))
+    except ValueError as e:
+        p.error(str(e))
     if args.into:
         f = Path(args.into)
         f.write_text(splice(f.read_text(), block))

@@ -108,3 +108,21 @@ def test_rrtconnect_has_a_column_but_is_never_the_best_learned():
     for line in table[2:]:
         vals = dict(zip(header, [v.strip() for v in line.strip("|").split("|")]))
         assert vals["best learned"] not in ("rrtconnect", "oracle", "–") and vals["rrtconnect"] != "–"
+
+
+def test_several_runs_make_one_block_each_experiment_from_its_run():
+    a, b = report_of(synthetic_results()), report_of(synthetic_results())
+    b["experiments"] = {"E9x": b["experiments"].pop("E3a")}
+    b["meta"]["run"] = {**a["meta"]["run"], "started": "2026-12-21 03:16:03", "seconds": 470.3}
+    m = prose.merge([a, b])
+    assert list(m["experiments"]) == ["E3a", "E9x"] and m["experiments"]["E9x"] is b["experiments"]["E9x"]
+    text = prose.render(m)
+    assert "*Generated from the report.json of 2 runs" in text
+    assert "E3a: run started" in text and "E9x: run started 2026-12-21 03:16:03, 470.3 s" in text
+    assert "| E3a |" in text and "| E9x |" in text
+    with pytest.raises(ValueError, match="E3a is in two"):
+        prose.merge([a, a])
+    c = copy.deepcopy(b)
+    c["meta"]["run"]["seeds"] = [{"seed": 7, "role": "test goals"}]
+    with pytest.raises(ValueError, match="seeds differ"):
+        prose.merge([a, c])

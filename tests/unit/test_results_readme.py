@@ -120,3 +120,71 @@ def test_the_rrtconnect_paragraph_of_the_papers_experiments_states_its_reports()
             assert f"{cells[k][0][m]:.4f}" == f"{cells[k][1][m]:.4f}", (k, m)
     diff = [cells[k][0]["planner"] - cells[k][1]["planner"] for k in both]
     assert f"by {min(diff):.2f} to +{max(diff):.2f} cm from then" in text
+
+
+MAIN_TABLE = ("E1-E3a", "E3b", "E4-E5b", "E6")  # docs/results/<run>/rrtconnect/: the runs of the main table
+
+
+def _main_runs() -> dict:
+    from reach.services.evaluator import prose
+    return prose.merge([json.loads((REPO / f"docs/results/{run}/rrtconnect/report.json").read_text())
+                        for run in MAIN_TABLE])
+
+
+def test_the_readme_results_block_is_the_one_generated_from_the_main_tables_runs():
+    from reach.services.evaluator import prose
+    text = (REPO / "README.md").read_text()
+    i, j = text.index(prose.BEGIN), text.index(prose.END) + len(prose.END)
+    assert text[i:j] == prose.render(_main_runs())
+
+
+def test_where_the_planner_stands_states_the_main_tables_numbers():
+    m = _main_runs()
+    text = _between(_words(), "Where the planner stands, from the same numbers", "<!-- results:begin -->")
+    cells: dict = {}
+    for e, x in m["experiments"].items():
+        for c in x["table"]:
+            cells.setdefault((e, c["condition"]), {})[c["method"]] = c
+    keys = list(cells)
+    assert len(keys) == 27 and f"over the {len(keys)} conditions" in text
+
+    def med(k, method: str) -> float:
+        return cells[k][method]["distance_cm"]["median"]
+
+    def span(values, fmt: str) -> str:
+        lo, hi = (format(f(values), fmt) for f in (min, max))
+        return lo if lo == hi else f"{lo}-{hi}"
+
+    nn = [med(k, "planner") / med(k, "nn") for k in keys]
+    lw = [med(k, "planner") / med(k, "lwlr") for k in keys]
+    assert min(nn + lw) > 1 and "loses to both learned inverse models in every one" in text
+    assert f"(NN by {min(nn):.1f}-{max(nn):.0f}x, LWLR by {min(lw):.1f}-{max(lw):.0f}x at the median)" in text
+    learned = ("planner", "weighted", "corrected", "faithful", "faithful-group", "replay", "nn", "lwlr")
+    best = {k: min(learned, key=lambda x: med(k, x)) for k in keys}
+    assert f"the most accurate learned method in {sum(b in ('nn', 'lwlr') for b in best.values())} of 27" in text
+    beats = [sum(med(k, "corrected") < med(k, b) for k in keys) for b in ("nn", "lwlr")]
+    assert f"it beats NN in {beats[0]} and LWLR in {beats[1]} of the 27" in text
+    one = [k for k in keys if k[0] in ONE_START]
+    arc8 = [k for k in keys if k[0] not in ONE_START and k[1] != "off-arc goals"]
+    off = [k for k in keys if k[1] == "off-arc goals"]
+    assert all(best[k] == "lwlr" for k in one) and all(best[k] == "nn" for k in arc8)
+    assert all(best[k] == "corrected" for k in off) and len(off) == 1
+    assert f"medians {span([med(k, 'lwlr') for k in one], '.4f')} cm against corrected's " \
+           f"{span([med(k, 'corrected') for k in one], '.3f')} cm" in text
+    assert f"NN every eight-start condition on the arc ({span([med(k, 'nn') for k in arc8], '.4f')} cm against " \
+           f"corrected's {span([med(k, 'corrected') for k in arc8], '.3f')} cm)" in text
+    k = off[0]
+    assert f"corrected wins off the arc ({med(k, 'corrected'):.3f} cm against NN {med(k, 'nn'):.3f}, LWLR " \
+           f"{med(k, 'lwlr'):.3f})" in text
+    rr = [med(k, "rrtconnect") for k in keys]
+    near = [med(k, best[k]) / med(k, "rrtconnect") for k in keys]
+    assert f"ends {span(rr, '.4f')} cm from the goal in every condition, {min(near):.1f}-{max(near):.0f} times " \
+           f"nearer than the best learned method" in text
+    short = [(k, cells[k]["planner"]) for k in keys if cells[k]["planner"]["reached"] < 1]
+    assert len(short) == 1 and short[0][0] == ("E2", "train=100")
+    n = short[0][1]["n"]
+    assert f"in every condition but one: {round(short[0][1]['reached'] * n)} of {n} with 100 training" in text
+    limits = _between(_words(), "The planner's single move loses to the NN and LWLR inverse models", "- The plan defaults")
+    assert f"({min(nn):.1f}-{max(nn):.0f}x and {min(lw):.1f}-{max(lw):.0f}x at the median)" in limits
+    assert f"beats NN in {beats[0]} and LWLR in {beats[1]} of the 27" in limits
+    assert f"ends {min(near):.1f}-{max(near):.0f} times nearer than the best learned method" in limits
