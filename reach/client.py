@@ -140,9 +140,10 @@ def learn_request(cfg: Config, dataset: str | None = None, *, latent_dim: int | 
 
 
 def experiment_request(names: Sequence[str], quick: bool = False, out: str | None = None,
-                       seeds: Sequence[int] | None = None) -> dict[str, Any]:
+                       seeds: Sequence[int] | None = None, sizes: dict[str, int] | None = None) -> dict[str, Any]:
     """The evaluator's request: experiments E1..E6, E3 (= E3a + E3b), E5b or all; ``out`` its run
-    folder; ``seeds``: babbling seeds to repeat the experiments with (the report gives the spread)."""
+    folder; ``seeds``: babbling seeds to repeat the experiments with (the report gives the spread);
+    ``sizes``: {train?, test?} trajectories, in place of every named experiment's own."""
     if isinstance(names, str) or not names or not all(isinstance(n, str) for n in names):
         raise BadRequest("experiments: expected a non-empty list of names (E1..E6, E3, all)", field="experiments")
     req: dict[str, Any] = dict(experiments=list(names), quick=bool(quick))
@@ -152,6 +153,12 @@ def experiment_request(names: Sequence[str], quick: bool = False, out: str | Non
         if not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds):
             raise BadRequest("seeds: expected a list of integers", field="seeds")
         req["seeds"] = list(seeds)
+    if sizes:
+        bad = [k for k, v in sizes.items() if k not in ("train", "test") or isinstance(v, bool)
+               or not isinstance(v, int) or v < 1]
+        if bad:
+            raise BadRequest(f"sizes: expected {{train, test}} positive integers, got {sizes}", field="sizes")
+        req["sizes"] = dict(sizes)
     return req
 
 
@@ -241,9 +248,10 @@ class Client:
         return self.call(keys.LEARNER_TRAIN, req, TIMEOUTS["learn"], keys.LEARNER_PROGRESS, progress)
 
     def experiment(self, names: Sequence[str], quick: bool = False, out: str | None = None,
-                   progress: Progress | None = None, seeds: Sequence[int] | None = None) -> dict[str, Any]:
+                   progress: Progress | None = None, seeds: Sequence[int] | None = None,
+                   sizes: dict[str, int] | None = None) -> dict[str, Any]:
         """Run experiments on the evaluator (see :func:`experiment_request`); {out, seconds, table}."""
-        return self.call(keys.EVALUATOR_RUN, experiment_request(names, quick, out, seeds), TIMEOUTS["experiment"],
+        return self.call(keys.EVALUATOR_RUN, experiment_request(names, quick, out, seeds, sizes), TIMEOUTS["experiment"],
                          keys.EVALUATOR_PROGRESS, progress)
 
     def fk(self, q: Sequence[float], sim: int = 0) -> dict[str, Any]:

@@ -189,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--keep-up", dest="keep_up", action="store_true", help="leave services it started running")
     c.add_argument("--seeds", help="babbling seeds to run each experiment with, e.g. 1,2,3 (the report gives "
                                    "the spread between them; default: babble.seed)")
+    c.add_argument("--train", type=int, metavar="N", help="training trajectories, in place of each named "
+                   "experiment's own (2400 with eight starts, 700 with one; E2 varies it itself)")
+    c.add_argument("--test", type=int, metavar="N", help="test goals, in place of each named experiment's own")
     c.set_defaults(fn=commands.cmd_experiment)
 
     c = _sub(sub, "tune", "choose the default mode's, the corrections', LWLR's (or E8's hand clearance) parameters "

@@ -268,6 +268,15 @@ def plan(cfg, target, start=None, mode=None, execute=False, as_json=False, scene
     return 0
 
 
+def sizes_of(args) -> dict[str, int] | None:
+    """--train N / --test N as the runner's sizes (None when neither is given); ValueError below 1."""
+    sizes = {k: getattr(args, k) for k in ("train", "test") if getattr(args, k, None) is not None}
+    for k, v in sizes.items():
+        if v < 1:
+            raise ValueError(f"--{k} must be at least 1, got {v}")
+    return sizes or None
+
+
 def seeds_of(args) -> list[int] | None:
     """--seeds 1,2,3 as a list (None when not given)."""
     return [int(x) for x in args.seeds.split(",") if x.strip()] if getattr(args, "seeds", None) else None
@@ -280,6 +289,7 @@ def cmd_experiment(args, cfg) -> int:
     names = args.names
     try:
         runner.resolve(names, args.quick)
+        sizes = sizes_of(args)
     except ValueError as e:
         print(f"reach: {e}", file=sys.stderr)
         return 2
@@ -296,12 +306,12 @@ def cmd_experiment(args, cfg) -> int:
             bar.refresh()
 
         summary = runner.run(LocalBackend(cfg, home), cfg, names, out, args.quick, progress=progress,
-                             seeds=seeds_of(args))
+                             seeds=seeds_of(args), sizes=sizes)
         bar.close()
         from reach.services.evaluator.report import main_table
         table = main_table(summary)
     else:
-        table = via_services(cfg, names, out, args.quick, keep_up=args.keep_up, seeds=seeds_of(args))
+        table = via_services(cfg, names, out, args.quick, keep_up=args.keep_up, seeds=seeds_of(args), sizes=sizes)
         if table is None:
             return 1
     print(table)
@@ -337,7 +347,7 @@ def cmd_tune(args, cfg) -> int:
     return 0
 
 
-def via_services(cfg, names, out, quick, keep_up=False, seeds=None):
+def via_services(cfg, names, out, quick, keep_up=False, seeds=None, sizes=None):
     """Run experiments through the evaluator service, bringing the services up if needed."""
     from reach.client import NoService, connect
     from reach.services.common import supervise
@@ -352,7 +362,7 @@ def via_services(cfg, names, out, quick, keep_up=False, seeds=None):
         with connect(cfg) as c:
             bar, progress = progress_bar("experiments")
             try:
-                return c.experiment(names, quick, str(out), progress=progress, seeds=seeds)["table"]
+                return c.experiment(names, quick, str(out), progress=progress, seeds=seeds, sizes=sizes)["table"]
             except NoService as e:
                 print(f"reach: {e}", file=sys.stderr)
                 return None

@@ -103,3 +103,21 @@ def test_no_service_answering_is_a_clear_error():
             c.call("reach/learner/train", {}, timeout=0.3, progress_key="reach/learner/progress",
                    progress=lambda done, total, stage: None)
     assert c.session is None
+
+
+def test_experiment_request_takes_sizes_and_names_a_bad_one():
+    req = client.experiment_request(["E8"], out="/x", sizes={"train": 4800})
+    assert req["sizes"] == {"train": 4800}
+    for bad in ({"train": 0}, {"train": 2.5}, {"trian": 10}, {"test": True}):
+        with pytest.raises(BadRequest, match="sizes") as e:
+            client.experiment_request(["E8"], sizes=bad)
+        assert e.value.field == "sizes"
+
+
+def test_the_experiment_commands_sizes():
+    import argparse
+    from reach.services import commands
+    assert commands.sizes_of(argparse.Namespace(train=None, test=None)) is None
+    assert commands.sizes_of(argparse.Namespace(train=4800, test=None)) == {"train": 4800}
+    with pytest.raises(ValueError, match="--test must be at least 1"):
+        commands.sizes_of(argparse.Namespace(train=None, test=0))
