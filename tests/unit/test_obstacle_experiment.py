@@ -90,3 +90,38 @@ def test_the_readme_e8_prose_cites_the_committed_report():
     assert f"{min(blind):g}-{max(blind):g} % of the reaches" in readme
     replay = [col(s, "replay", "collided %") for s in ("box", "wall", "pillar", "shelf", "gap")]
     assert f"replay in {min(replay):g}-{max(replay):g} %" in readme
+
+
+def test_the_readme_e8_paragraph_on_twice_the_babbling_cites_its_report():
+    """The 4800-trajectory run (docs/results/E8/train-4800) against the committed 2400 one: every
+    per-scene figure of the README's paragraph, from the pairs rrtconnect solved."""
+    import json
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    text = readme[readme.index("Twice the babbling"):readme.index("The paper's 2400 stays E8's default")]
+    new, old = (json.loads((root / f"docs/results/E8/{d}report.json").read_text()) for d in ("train-4800/", ""))
+    assert "4800 training trajectories" in new["meta"]["experiments"]["E8"]["notes"]
+    assert f"2026-12-21, {new['meta']['run']['seconds']:.0f} s" in text
+
+    def there(rep: dict, method: str, col: str) -> list[float]:
+        t = rep["experiments"]["E8"]["tables"][1]
+        return [float(r[t["columns"].index(col)]) for r in t["rows"] if r[1] == method]
+
+    def slashes(values, digits: list[int]) -> str:
+        return " / ".join(f"{v:.{d}f}" if v else "0" for v, d in zip(values, digits))
+
+    c, r, e = "planner collided % there", "planner reached % there", "planner end dist median there (cm)"
+    assert f"planner-arm collides in {slashes(there(new, 'planner-arm', c), [2, 2, 1, 2, 2])} % (with 2400: " \
+           f"{slashes(there(old, 'planner-arm', c), [2, 2, 1, 2, 2])} %)" in text
+    assert f"reaches {slashes(there(new, 'planner-arm', r), [1, 1, 1, 0, 1])} %" in text
+    assert f"ends {slashes(there(new, 'planner-arm', e), [2] * 5)} cm" in text
+    assert f"planner (the hand map) collides in {slashes(there(new, 'planner', c), [1] * 5)} % (with 2400: " \
+           f"{slashes(there(old, 'planner', c), [1] * 5)} %)" in text
+    ok = [a <= 2 and b >= 90 and d <= 1.5 for a, b, d in zip(*(there(new, "planner-arm", k) for k in (c, r, e)))]
+    assert ok == [True, True, False, True, False]  # box, wall, shelf met; pillar, gap not
+    main = new["experiments"]["E8"]["tables"][0]
+    ms = [float(row[main["columns"].index("plan median (ms)")]) for row in main["rows"] if row[1] == "planner-arm"]
+    assert f"planner-arm {min(ms):.1f}-{max(ms):.1f} ms at the median" in text
+    ratio = there(new, "planner-arm", "plan time rrtconnect / planner (median)")
+    assert f"pipeline / planner-arm {min(ratio):.2f}-{max(ratio):.2f} in that run" in text
