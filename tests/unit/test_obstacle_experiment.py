@@ -92,17 +92,19 @@ def test_the_readme_e8_prose_cites_the_committed_report():
     assert f"replay in {min(replay):g}-{max(replay):g} %" in readme
 
 
-def test_the_readme_e8_paragraph_on_twice_the_babbling_cites_its_report():
-    """The 4800-trajectory run (docs/results/E8/train-4800) against the committed 2400 one: every
-    per-scene figure of the README's paragraph, from the pairs rrtconnect solved."""
+def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
+    """The 4800- and 9600-trajectory runs (docs/results/E8/train-*) against the committed 2400 one:
+    every per-scene figure of the README's paragraph, from the pairs rrtconnect solved."""
     import json
     from pathlib import Path
     root = Path(__file__).resolve().parents[2]
     readme = " ".join((root / "README.md").read_text().split())
-    text = readme[readme.index("Twice the babbling"):readme.index("The paper's 2400 stays E8's default")]
-    new, old = (json.loads((root / f"docs/results/E8/{d}report.json").read_text()) for d in ("train-4800/", ""))
-    assert "4800 training trajectories" in new["meta"]["experiments"]["E8"]["notes"]
-    assert f"2026-12-21, {new['meta']['run']['seconds']:.0f} s" in text
+    text = readme[readme.index("Twice and four times the babbling"):readme.index("The paper's 2400 stays E8's default")]
+    old, b48, b96 = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())
+                     for d in ("", "train-4800/", "train-9600/"))
+    for rep, n in ((b48, 4800), (b96, 9600)):
+        assert f"{n} training trajectories" in rep["meta"]["experiments"]["E8"]["notes"]
+    assert f"2026-12-21, {b48['meta']['run']['seconds']:.0f} s and {b96['meta']['run']['seconds']:.0f} s" in text
 
     def there(rep: dict, method: str, col: str) -> list[float]:
         t = rep["experiments"]["E8"]["tables"][1]
@@ -112,16 +114,33 @@ def test_the_readme_e8_paragraph_on_twice_the_babbling_cites_its_report():
         return " / ".join(f"{v:.{d}f}" if v else "0" for v, d in zip(values, digits))
 
     c, r, e = "planner collided % there", "planner reached % there", "planner end dist median there (cm)"
-    assert f"planner-arm collides in {slashes(there(new, 'planner-arm', c), [2, 2, 1, 2, 2])} % (with 2400: " \
-           f"{slashes(there(old, 'planner-arm', c), [2, 2, 1, 2, 2])} %)" in text
-    assert f"reaches {slashes(there(new, 'planner-arm', r), [1, 1, 1, 0, 1])} %" in text
-    assert f"ends {slashes(there(new, 'planner-arm', e), [2] * 5)} cm" in text
-    assert f"planner (the hand map) collides in {slashes(there(new, 'planner', c), [1] * 5)} % (with 2400: " \
-           f"{slashes(there(old, 'planner', c), [1] * 5)} %)" in text
-    ok = [a <= 2 and b >= 90 and d <= 1.5 for a, b, d in zip(*(there(new, "planner-arm", k) for k in (c, r, e)))]
+    arm = [2, 2, 1, 2, 2]
+    assert f"planner-arm collides in {slashes(there(b48, 'planner-arm', c), arm)} % with 4800 and " \
+           f"{slashes(there(b96, 'planner-arm', c), arm)} % with 9600 (with 2400: " \
+           f"{slashes(there(old, 'planner-arm', c), arm)} %)" in text
+    assert f"With 4800 it reaches {slashes(there(b48, 'planner-arm', r), [1, 1, 1, 0, 1])} %" in text
+    assert f"ends {slashes(there(b48, 'planner-arm', e), [2] * 5)} cm" in text
+    hand = [1] * 5
+    assert f"planner (the hand map) collides in {slashes(there(b48, 'planner', c), hand)} % with 4800 and " \
+           f"{' / '.join(f'{v:.1f}' for v in there(b96, 'planner', c))} % with 9600 (with 2400: " \
+           f"{slashes(there(old, 'planner', c), hand)} %)" in text
+    ok = [a <= 2 and b >= 90 and d <= 1.5 for a, b, d in zip(*(there(b48, "planner-arm", k) for k in (c, r, e)))]
     assert ok == [True, True, False, True, False]  # box, wall, shelf met; pillar, gap not
-    main = new["experiments"]["E8"]["tables"][0]
-    ms = [float(row[main["columns"].index("plan median (ms)")]) for row in main["rows"] if row[1] == "planner-arm"]
-    assert f"planner-arm {min(ms):.1f}-{max(ms):.1f} ms at the median" in text
-    ratio = there(new, "planner-arm", "plan time rrtconnect / planner (median)")
-    assert f"pipeline / planner-arm {min(ratio):.2f}-{max(ratio):.2f} in that run" in text
+    spans = []
+    for rep in (b48, b96):
+        main = rep["experiments"]["E8"]["tables"][0]
+        ms = [float(row[main["columns"].index("plan median (ms)")]) for row in main["rows"] if row[1] == "planner-arm"]
+        spans.append(f"{min(ms):.1f}-{max(ms):.1f}")
+    assert f"planner-arm {spans[0]} ms at the median with 4800 and {spans[1]} ms with 9600" in text
+    ratios = [there(rep, "planner-arm", "plan time rrtconnect / planner (median)") for rep in (b48, b96)]
+    assert f"pipeline / planner-arm {min(ratios[0]):.2f}-{max(ratios[0]):.2f} and " \
+           f"{min(ratios[1]):.2f}-{max(ratios[1]):.2f} in those runs" in text
+    gap = [there(rep, "planner", c)[-1] for rep in (b48, b96)]
+    assert f"The hand map improved only through the gap ({gap[0]:.1f} -> {gap[1]:.1f} %)" in text
+    solved = there(b48, "planner-arm", "rrtconnect solved")
+    assert solved == there(b96, "planner-arm", "rrtconnect solved")  # the same pairs
+    # reaches that touched, about (the share is of the pairs planned there)
+    more = [round((a - b) * n / 100) for a, b, n in zip(there(b96, "planner-arm", c), there(b48, "planner-arm", c), solved)]
+    assert [(m > 0) - (m < 0) for m in more] == [1, 1, 1, -1, 0] and max(more) <= 6 and more[3] == -1  # box wall pillar shelf gap
+    assert "it collided more around the box, over the wall and around the pillar, by a few reaches each, as " \
+           "often through the gap and one reach less on the shelf" in text
