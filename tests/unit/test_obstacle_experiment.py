@@ -133,10 +133,17 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
         spans.append(f"{min(ms):.1f}-{max(ms):.1f}")
     assert f"planner-arm {spans[0]} ms at the median with 4800 and {spans[1]} ms with 9600" in text
     ratios = [there(rep, "planner-arm", "plan time rrtconnect / planner (median)") for rep in (b48, b96)]
-    assert f"pipeline / planner-arm {min(ratios[0]):.2f}-{max(ratios[0]):.2f} and " \
+    assert f"pipeline / planner-arm was {min(ratios[0]):.2f}-{max(ratios[0]):.2f} and " \
            f"{min(ratios[1]):.2f}-{max(ratios[1]):.2f} in those runs" in text
+    assert f"planned {1 / max(ratios[1]):.1f}-{1 / min(ratios[1]):.0f} times faster than planner-arm" in text
+    for scene, i in (("pillar", 2), ("wall", 1)):
+        a, b = there(old, "planner-arm", c)[i], there(b48, "planner-arm", c)[i]
+        assert f"{a:.{1 if i == 2 else 2}f} -> {b:.{1 if i == 2 else 2}f} %" in text, scene
+    met96 = [x <= 2 for x in there(b96, "planner-arm", c)]
+    assert met96 == [False, False, False, True, False] and "with 9600 it meets the collision goal on the shelf only" in text
+    assert f"reached only {there(b96, 'planner', r)[3]:.0f} % on the shelf" in text
     gap = [there(rep, "planner", c)[-1] for rep in (b48, b96)]
-    assert f"The hand map improved only through the gap ({gap[0]:.1f} -> {gap[1]:.1f} %)" in text
+    assert f"hand map improved through the gap ({gap[0]:.1f} -> {gap[1]:.1f} %)" in text
     solved = there(b48, "planner-arm", "rrtconnect solved")
     assert solved == there(b96, "planner-arm", "rrtconnect solved")  # the same pairs
     # reaches that touched, about (the share is of the pairs planned there)
@@ -144,3 +151,13 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
     assert [(m > 0) - (m < 0) for m in more] == [1, 1, 1, -1, 0] and max(more) <= 6 and more[3] == -1  # box wall pillar shelf gap
     assert "it collided more around the box, over the wall and around the pillar, by a few reaches each, as " \
            "often through the gap and one reach less on the shelf" in text
+    limits = readme[readme.index("With twice the babbling (4800 trajectories, the same settings)"):]
+    limits = limits[:limits.index("around the pillar).")]
+
+    def arm_ms(rep: dict) -> list[float]:
+        m = rep["experiments"]["E8"]["tables"][0]
+        return [float(row[m["columns"].index("plan median (ms)")]) for row in m["rows"] if row[1] == "planner-arm"]
+
+    longer = [b / a for a, b in zip(arm_ms(old), arm_ms(b48))]
+    assert f"plans take {min(longer):.1f}-{max(longer):.1f} times as long" in limits
+    assert f"misses them through the gap ({there(b48, 'planner-arm', c)[4]:.2f} % collided)" in limits

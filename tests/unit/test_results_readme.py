@@ -178,13 +178,15 @@ def test_where_the_planner_stands_states_the_main_tables_numbers():
            f"{med(k, 'lwlr'):.3f})" in text
     rr = [med(k, "rrtconnect") for k in keys]
     near = [med(k, best[k]) / med(k, "rrtconnect") for k in keys]
-    assert f"ends {span(rr, '.4f')} cm from the goal in every condition, {min(near):.1f}-{max(near):.0f} times " \
+    assert f"ends {span(rr, '.4f')} cm from the goal in every condition, {min(near):.0f}-{max(near):.0f} times " \
            f"nearer than the best learned method" in text
     short = [(k, cells[k]["planner"]) for k in keys if cells[k]["planner"]["reached"] < 1]
     assert len(short) == 1 and short[0][0] == ("E2", "train=100")
-    n = short[0][1]["n"]
-    assert f"in every condition but one: {round(short[0][1]['reached'] * n)} of {n} with 100 training" in text
+    f, n = short[0][1]["failures"], short[0][1]["n"]
+    assert f["total"] == f["unreachable"] and f["not_reached"] == 0  # no plan, not a plan that missed
+    assert f"every plan of the default mode reached its goal group; in one condition, E2 with 100 training " \
+           f"trajectories, {f['total']} of the {n} goals got no plan" in text
     limits = _between(_words(), "The planner's single move loses to the NN and LWLR inverse models", "- The plan defaults")
     assert f"({min(nn):.1f}-{max(nn):.0f}x and {min(lw):.1f}-{max(lw):.0f}x at the median)" in limits
     assert f"beats NN in {beats[0]} and LWLR in {beats[1]} of the 27" in limits
-    assert f"ends {min(near):.1f}-{max(near):.0f} times nearer than the best learned method" in limits
+    assert f"ends {min(near):.0f}-{max(near):.0f} times nearer than the best learned method" in limits
