@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from reach.services import commands, live_commands, registry
+from reach.services import commands, experiment_commands, live_commands, registry
 from reach.services.common.cli_args import LazyChoices, add_config_args, add_flags, load_config
 from reach.shared import config
 from reach.shared.errors import ReachError
@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
              "Distances in cm, norm jerk unitless.",
              "  reach experiment E6 --quick --local\n  reach experiment E1 E2 --out runs/e1e2\n"
              "  reach experiment all")
-    c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(commands.experiment_names, commands.is_experiment),
+    c.add_argument("names", nargs="+", metavar="NAME", choices=LazyChoices(experiment_commands.experiment_names, experiment_commands.is_experiment),
                    help="E1, E2, E3a, E3b, E3, E4, E5, E5b, E6, E7, E8, E9, E10 or all")
     c.add_argument("--quick", action="store_true", help="small sizes (CI)")
     c.add_argument("--local", action="store_true", help="in this process through the functional core (fast)")
@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--train", type=int, metavar="N", help="training trajectories, in place of each named "
                    "experiment's own (2400 with eight starts, 700 with one; E2 varies it itself)")
     c.add_argument("--test", type=int, metavar="N", help="test goals, in place of each named experiment's own")
-    c.set_defaults(fn=commands.cmd_experiment)
+    c.set_defaults(fn=experiment_commands.cmd_experiment)
 
     c = _sub(sub, "tune", "choose the default mode's, the corrections', LWLR's (or E8's hand clearance) parameters "
                           "on the validation goals",
@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's five scenes)")
     c.add_argument("--arm", action="store_true",
                    help="with --obstacles: the clearance of planner-arm (its model learned with ae.vision = arm)")
-    c.set_defaults(fn=commands.cmd_tune)
+    c.set_defaults(fn=experiment_commands.cmd_tune)
 
     c = _sub(sub, "view", "open a run's recording in the rerun viewer, or the live stream",
              "Open a run's recording (RUN/recording.rrd, an .rrd, or every .rrd in a folder) in the rerun "

@@ -4,7 +4,7 @@ refused before anything runs, naming section.key."""
 import pytest
 
 from conftest import run_cli
-from reach.services import cli, commands
+from reach.services import cli, experiment_commands
 from reach.services.common.cli_args import LazyChoices
 
 
@@ -36,7 +36,7 @@ def test_out_of_bounds_flags_name_section_key(capsys, argv, words):
 
 
 def test_experiment_names_accept_aliases(capsys):
-    names = LazyChoices(commands.experiment_names, commands.is_experiment)
+    names = LazyChoices(experiment_commands.experiment_names, experiment_commands.is_experiment)
     assert all(n in names for n in ("E1", "e1", "E3", "E6", "all")) and "E99" not in names and "E9" in names
     assert list(names)[-3:] == ["E3", "E7", "all"]
 

@@ -116,7 +116,7 @@ def test_experiment_request_takes_sizes_and_names_a_bad_one():
 
 def test_the_experiment_commands_sizes():
     import argparse
-    from reach.services import commands
+    from reach.services import experiment_commands as commands
     assert commands.sizes_of(argparse.Namespace(train=None, test=None)) is None
     assert commands.sizes_of(argparse.Namespace(train=4800, test=None)) == {"train": 4800}
     with pytest.raises(ValueError, match="--test must be at least 1"):
