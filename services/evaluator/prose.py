@@ -121,19 +121,18 @@ def merge(reports: list[dict]) -> dict:
         raise ValueError("no report to merge")
     exps: dict[str, Any] = {}
     runs = []
+    first = (reports[0].get("meta") or {}).get("run") or {}
     for r in reports:
         run = (r.get("meta") or {}).get("run") or {}
+        for key in ("seeds", "babble_seeds"):
+            if run.get(key) != first.get(key):
+                raise ValueError(f"the reports' {key} differ: {first.get(key)} against {run.get(key)}")
         for name, e in (r.get("experiments") or {}).items():
             if name in exps:
                 raise ValueError(f"experiment {name} is in two of the reports")
             exps[name] = e
         runs.append({**{k: run.get(k) for k in RUN_KEYS}, "experiments": list(r.get("experiments") or {})})
-        for key in ("seeds", "babble_seeds"):
-            first = ((reports[0].get("meta") or {}).get("run") or {}).get(key)
-            if run.get(key) != first:
-                raise ValueError(f"the reports' {key} differ: {first} against {run.get(key)}")
-    seeds = ((reports[0].get("meta") or {}).get("run") or {}).get("seeds")
-    return {"meta": {"run": {"seeds": seeds}, "runs": runs}, "experiments": exps}
+    return {"meta": {"run": {"seeds": first.get("seeds")}, "runs": runs}, "experiments": exps}
 
 
 def _run_text(run: dict) -> str:
@@ -205,8 +204,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         p.error(str(e))
     if args.into:
+        from reach.services.common.store import atomic_write
         f = Path(args.into)
-        f.write_text(splice(f.read_text(), block))
+        mode = f.stat().st_mode & 0o777
+        atomic_write(f, splice(f.read_text(), block).encode())  # a README is never left half written
+        f.chmod(mode)  # the temporary file's 0600 would otherwise replace the file's own mode
     else:
         print(block)
     return 0

@@ -146,7 +146,7 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
     assert f"hand map improved through the gap ({gap[0]:.1f} -> {gap[1]:.1f} %)" in text
     solved = there(b48, "planner-arm", "rrtconnect solved")
     assert solved == there(b96, "planner-arm", "rrtconnect solved")  # the same pairs
-    # reaches that touched, about (the share is of the pairs planned there)
+    # reaches that touched, rounded: the share is of the reaches executed there, n counts the pairs
     more = [round((a - b) * n / 100) for a, b, n in zip(there(b96, "planner-arm", c), there(b48, "planner-arm", c), solved)]
     assert [(m > 0) - (m < 0) for m in more] == [1, 1, 1, -1, 0] and max(more) <= 6 and more[3] == -1  # box wall pillar shelf gap
     assert "it collided more around the box, over the wall and around the pillar, by a few reaches each, as " \
