@@ -1,15 +1,14 @@
 """Every parameter of reach in one place: dataclasses with defaults, TOML loading, CLI overrides.
 
 Sections follow the services and the paper:
-- ``robot``:  the MuJoCo arm (physics step, actuator gains).
-- ``task``:   the babbling geometry (paper Fig. 6b): the arc, the start poses, timing.
+- ``robot``:  the MuJoCo arm (physics step, actuator gains); ``task``: the babbling geometry (paper
+  Fig. 6b): the arc, the start poses, timing.
 - ``babble``: the babbling curriculum and the oracle's random variation.
 - ``ae``:     pass 1, the autoencoder (paper IV-A, Table I).
 - ``map``:    pass 2, the neural map (eq. 4, eq. 5, medRes).
 - ``bundle``: pass 3, trajectory bundles (eq. 1, Alg. 1): phi, lnr/fix/par, eta_D, tau_D.
 - ``plan``:   planning (eq. 3, Alg. 2): eta_B, tau_B, lambda, max_step, mode.
-- ``eval``:   the evaluator (section VI).
-- ``zenoh``, ``paths``: deployment.
+- ``eval``:   the evaluator (section VI); ``zenoh``, ``paths``: deployment.
 Units: metres, radians, seconds unless a name says otherwise (``*_deg``).
 
 Every field carries its own schema, and everything else is derived from it: an enumeration is a
@@ -248,10 +247,11 @@ class PlanConf:
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
-    # Obstacles (shared/planning/inhibition.py): a neuron whose predicted body (body: its points, or the arm's shape on them,
-    # body_template.py) within margin + clearance of one is inhibited; clearance_ladder's larger ones first, down on no reach.
+    # Obstacles (inhibition.py): a neuron whose body (points or template) is within margin + clearance of one is inhibited;
+    # clearance_ladder's larger first, down on no reach; each ladder grown by error_ladder x the body error first, 0 last.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
     clearance_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 0.2, unit="m"))
+    error_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 10.0))
     body: Literal["points", "template"] = field(default="points", metadata=meta(label="body"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 

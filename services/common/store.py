@@ -255,6 +255,8 @@ def model_arrays(m: Model) -> dict[str, np.ndarray]:
     out = dict(norm_lo=m.norm_lo, norm_hi=m.norm_hi, W=m.W, res=m.res, scale=np.array(m.scale),
                B_data=B.data, B_indices=B.indices, B_indptr=B.indptr, B_shape=np.array(B.shape),
                clock=np.array(m.clock), connected=m.connected, decoded=m.decoded, hand=m.hand)
+    if m.body_error is not None:
+        out["body_error"] = m.body_error
     for k, v in m.ae_state.items():
         out[f"ae/{k}"] = v
     return out
@@ -340,4 +342,5 @@ def load_model(home: Path, version: str | None = None) -> Model:
     return Model(version=man["version"], config=man["config"], dataset_checksum=man["dataset_checksum"],
                  norm_lo=a["norm_lo"], norm_hi=a["norm_hi"], ae_arch=man["ae_arch"], ae_state=ae_state,
                  W=a["W"], res=a["res"], scale=float(a["scale"]), B=B, clock=float(a["clock"]),
-                 connected=a["connected"], decoded=a["decoded"], hand=a["hand"], metrics=man["metrics"])
+                 connected=a["connected"], decoded=a["decoded"], hand=a["hand"], metrics=man["metrics"],
+                 body_error=a.get("body_error"))

@@ -133,10 +133,11 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
 
 def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 1200,
                    reaches: int = 60, grid: tuple[float, ...] | None = None,
-                   progress: Callable[[str], None] | None = None, method: str = "planner") -> dict[str, Any]:
-    """Choose the obstacle experiment's plan.hand_clearance (m) on the validation goals (issue 13),
-    for its learned planner ``method`` (obstacles.PLANNERS: planner, or planner-arm on a model
-    learned with ae.vision = arm).
+                   progress: Callable[[str], None] | None = None, method: str = "planner",
+                   error_grid: tuple[tuple[float, ...], ...] | None = None) -> dict[str, Any]:
+    """Choose the obstacle experiment's plan.hand_clearance (m), its clearance ladder and its
+    plan.error_ladder on the validation goals (issue 13), for its learned planner ``method``
+    (obstacles.PLANNERS: planner, or planner-arm on a model learned with ae.vision = arm).
 
     The model is E8's (the method's settings except the clearance) learned from the training
     babbling (babble.seed); the reaches are E8's own pairs (obstacles.reach_pairs: start and
@@ -149,8 +150,12 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     the goal; the choice is the highest share of successes over all scenes pooled, ties to the
     smaller clearance (tuning.clearance_choice); then the clearance ladder (plan.clearance_ladder,
     tried largest first, falling back on a plan that does not reach) with the most successes, from
-    the same reaches (tuning.ladder_choice), which is what ``set`` applies. No test goal is looked
-    at. Returns the record (choices, per-clearance and per-scene trials, every reach, seeds)."""
+    the same reaches (tuning.ladder_choice). Last, with that ladder, each error ladder of
+    ``error_grid`` (default tuning.ERROR_GRID; () skips it) plans every reach again as E8 does
+    (the entry move included) and executes it: the choice is the one that collides least among
+    those within tuning.SUCCESS_SLACK of the most successes (tuning.error_choice). ``set`` applies
+    the ladder and the error ladder. No test goal is looked at. Returns the record (choices,
+    per-clearance and per-scene trials, every reach, seeds)."""
     from reach.services.evaluator import obstacles
     from reach.services.evaluator.experiments import experiments
     from reach.shared.body.collision import CollisionChecker
@@ -158,16 +163,18 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     grid = tuple(tuning.CLEARANCE_GRID if grid is None else grid)
     t0 = time.monotonic()
     fixed = [f for f in obstacles.planner_settings(experiments()["E8"], method)
-             if not f.startswith(("plan.hand_clearance=", "plan.clearance_ladder="))]
+             if not f.startswith(("plan.hand_clearance=", "plan.clearance_ladder=", "plan.error_ladder="))]
     mcfg = config.override(cfg, fixed)
     name, _ = backend.dataset("train", train, starts, cfg.babble.seed)
     val_name, val = backend.dataset(test_sets.ON_ARC.kind, validation, starts, cfg.babble.validation_seed)
     handle = backend.learn(mcfg, name)
     q_starts = babble.start_poses(cfg, starts)
     records: list[dict] = []
+    scene_pairs = []
     for spec in obstacle_scenes.SCENES:
         scene = spec.scene(cfg)
         pairs = obstacles.reach_pairs(cfg, spec, CollisionChecker(cfg.robot, scene), val, q_starts, starts, reaches)
+        scene_pairs.append((spec, scene, pairs))
         for c in grid:
             # entry none: ReachPlanner.plan tries every rung of a ladder without the entry move
             # first, so these records are what that first pass returns (tuning.ladder_outcome)
@@ -185,6 +192,11 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     per_scene = [dict(scene=s.name, **t) for s in obstacle_scenes.SCENES
                  for t in tuning.clearance_choice([r for r in records if r["scene"] == s.name])["trials"]
                  if any(r["scene"] == s.name for r in records)]
+    errors = error_ladders(backend, handle, mcfg.plan, ladder["choice"], scene_pairs, val, q_starts,
+                           tuning.ERROR_GRID if error_grid is None else error_grid, progress)
+    settings = tuning.ladder_settings(ladder["choice"])
+    if errors is not None:
+        settings.append(f"plan.error_ladder=[{','.join(repr(k) for k in errors['choice'])}]")
     version = handle.model.version if hasattr(handle, "model") else handle["version"]
     return dict(setup=dict(method=method, starts=starts, train=train, dataset=name, validation_set=val_name,
                            validation_goals=val.n_episodes, reaches_per_scene=reaches, model=version, fixed=fixed,
@@ -194,8 +206,35 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                                score_unit="share of validation reaches that succeed (0..1)"),
                 ladder=dict(ladder, trials=sorted(ladder["trials"], key=lambda t: -t["success"])[:20],
                             score_unit="share of validation reaches that succeed (0..1)"),
-                reaches=records, set=tuning.ladder_settings(ladder["choice"]),
-                seconds=round(time.monotonic() - t0, 1))
+                **({} if errors is None else {"error_ladder": errors}),
+                reaches=records, set=settings, seconds=round(time.monotonic() - t0, 1))
+
+
+def error_ladders(backend, handle: Any, plan: config.PlanConf, ladder: list[float], scene_pairs: list, val: Any,
+                  q_starts: np.ndarray, grid: tuple[tuple[float, ...], ...],
+                  progress: Callable[[str], None] | None = None) -> dict[str, Any] | None:
+    """tune_obstacles' last stage: every error ladder of ``grid`` with the chosen clearance
+    ``ladder`` (descending, m) on every (spec, scene, pairs) of ``scene_pairs``, planned as E8
+    plans (plan.entry as configured) and executed; tuning.error_choice of them, with its reaches
+    (None for an empty grid)."""
+    if not grid:
+        return None
+    recs: list[dict] = []
+    for cand in grid:
+        conf = dataclasses.replace(plan, hand_clearance=float(ladder[-1]),
+                                   clearance_ladder=tuple(float(c) for c in ladder[:-1]),
+                                   error_ladder=tuple(float(k) for k in cand))
+        for spec, scene, pairs in scene_pairs:
+            for pair, k in enumerate(pairs):
+                recs.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
+                                            dict(scene=spec.name, error_ladder=list(cand), pair=pair, test=int(k))))
+        if progress:
+            t = tuning.error_choice([r for r in recs if r["error_ladder"] == list(cand)])["trials"][0]
+            progress(f"obstacles error ladder {list(cand)}: {t['n']} reaches, {t['success']:.1%} success, "
+                     f"{t['collided'] or 0:.1%} of the executed collided")
+    out = tuning.error_choice(recs)
+    return dict(out, ladder=list(ladder), reaches=recs,
+                score_unit="share of validation reaches that succeed (0..1)")
 
 
 def _obstacle_reach(backend, handle: Any, conf: config.PlanConf, scene: Any, target: np.ndarray, q0: np.ndarray,
@@ -246,6 +285,11 @@ def summary(rec: dict[str, Any], cfg: config.Config, out: Path) -> str:
             lad = rec["ladder"]
             head += (f"; the clearance ladder {' -> '.join(f'{x:g}' for x in lad['choice'])} m: success "
                      f"{lad['score']:.1%}")
+        if "error_ladder" in rec:
+            e = rec["error_ladder"]
+            t = next(t for t in e["trials"] if t["error_ladder"] == e["choice"])
+            head += (f"; the error ladder {e['choice']} (x the body error): success {t['success']:.1%}, "
+                     f"{t['collided'] or 0:.1%} of the executed collided")
     else:
         head = (f"chosen on {rec['setup']['validation_goals']} validation goals (seed {cfg.babble.validation_seed}): "
                 f"{rec['plan']['choice']} (median {rec['plan']['score']:.3f} cm; configured {rec['plan']['configured']}); "

@@ -14,7 +14,7 @@
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]
                               [, submovements, main_distance_m: with corrections]
-                              [, n_inhibited, clearance_m with obstacles; contacts, contact_links when also executed]
+                              [, n_inhibited, clearance_m, error_kappa with obstacles; contacts, contact_links when also executed]
                               [, entry_rad: the plan entered the map by a direct move this large (plan.entry)]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
 With ``corrections`` > 0 and ``execute``, the executed move is followed by up to that many corrective
@@ -218,6 +218,8 @@ class PlannerService(Service):
             out["n_inhibited"] = 0 if rp.inhibited is None else int(rp.inhibited.sum())
             if rp.clearance is not None:  # the clearance (m) of the plan returned (plan.clearance_ladder)
                 out["clearance_m"] = float(rp.clearance)
+            if rp.error_kappa is not None:  # the multiple of each neuron's body error it was grown by (plan.error_ladder)
+                out["error_kappa"] = float(rp.error_kappa)
         if req.get("execute"):
             q0 = rp.commands[0, :5]
             ex_req = {"cmd": rp.commands, "start": q0}

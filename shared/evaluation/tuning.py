@@ -181,3 +181,38 @@ def ladder_settings(ladder: Sequence[float]) -> list[str]:
     clearance, plan.clearance_ladder the others."""
     lad = [float(c) for c in ladder]
     return [f"plan.hand_clearance={lad[-1]}", f"plan.clearance_ladder=[{','.join(repr(c) for c in lad[:-1])}]"]
+
+
+# plan.error_ladder candidates (multiples of each neuron's body error, tried largest first before 0;
+# shared/learning/body_error.py), shortest first: () is the planner without it. 0.35 and 0.75 joined
+# after a first look at the validation pairs (docs/measurements/hand_clearance.md, "body error")
+ERROR_GRID: tuple[tuple[float, ...], ...] = ((), (0.25,), (0.35,), (0.5,), (0.75,), (1.0,), (0.5, 0.25), (1.0, 0.5))
+SUCCESS_SLACK = 0.01  # error_choice: a ladder within this share of the best success counts as as good
+
+
+def error_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCESS_END_M,
+                 slack: float = SUCCESS_SLACK) -> dict[str, Any]:
+    """The choice of plan.error_ladder from validation reaches ``records`` (each with
+    ``error_ladder`` (list), ``scene`` and obstacle_success's fields), every scene pooled: among
+    the ladders whose share of successes is within ``slack`` of the best one's, the one whose
+    executed reaches collided least; ties to the one listed first (the candidates come shortest
+    first). Why not the successes alone: the ladder exists to cut the collisions the map's
+    prediction error causes (the obstacle issue's first goal), and success moves by a reach or
+    two between ladders on 300 reaches. Returns ``{"choice", "score" (its success share),
+    "trials": [{"error_ladder", "n", "success", "collided", "reached"}], "procedure"}``."""
+    by: dict[tuple[float, ...], list] = {}
+    for r in records:
+        by.setdefault(tuple(float(k) for k in r["error_ladder"]), []).append(r)
+    if not by:
+        raise ValueError("error_choice: no records")
+    trials = [dict(error_ladder=list(k), n=len(v), **_shares(v, end_m)) for k, v in by.items()]
+    top = max(round(t["success"], 9) for t in trials)
+    near = [t for t in trials if round(t["success"], 9) >= round(top - slack, 9)]
+    best = near[0]
+    for t in near[1:]:
+        if t["collided"] is not None and (best["collided"] is None or round(t["collided"], 9) < round(best["collided"], 9)):
+            best = t
+    return dict(choice=best["error_ladder"], score=best["success"], trials=trials,
+                procedure=f"fewest collided among the error ladders within {slack:.0%} of the highest share of "
+                          f"successes (reached, no contact, end within {100 * end_m:g} cm), ties to the one listed "
+                          "first (shorter)")

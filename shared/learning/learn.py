@@ -32,6 +32,7 @@ import torch
 from reach.shared.body import arm, features
 from reach.shared.learning.autoencoder import (Autoencoder, MinMax, ae_from_numpy, decode, encode, epochs_for, fit_minmax, state_to_numpy,
     train_autoencoder, warm_up)
+from reach.shared.learning.body_error import body_error, predicted_points
 from reach.shared.learning.bundles import accumulate, bundle_events, connected_neurons, sample_times
 from reach.shared.config import Config, to_dict
 from reach.shared.learning.dataset import Dataset
@@ -60,7 +61,8 @@ def _decode_connected(ae: Autoencoder, mm: MinMax, W: np.ndarray, connected: np.
 
 
 def _bundle_pass(nmap: NeuralMap, X: np.ndarray, episode_of_row: np.ndarray, t: np.ndarray,
-                 t_end: float, cfg: Config, B0=None, t0: float = 0.0) -> tuple[Any, dict[str, Any]]:
+                 t_end: float, cfg: Config, B0=None, t0: float = 0.0) -> tuple[Any, dict[str, Any], np.ndarray]:
+    """(B, stats, the neurons each sample fired (K, phi) int64)."""
     stats: dict[str, Any] = {}
     tic = time.perf_counter()
     idx, _ = nmap.firing(X, cfg.bundle.phi)
@@ -69,7 +71,7 @@ def _bundle_pass(nmap: NeuralMap, X: np.ndarray, episode_of_row: np.ndarray, t: 
     ev = bundle_events(idx, episode_of_row, t, cfg.bundle.phi, cfg.bundle.variant)
     B = accumulate(ev, nmap.n, cfg.bundle.eta_D, cfg.bundle.tau_D, t_end, B0=B0, t0=t0, stats=stats)
     stats["seconds_bundles"] = time.perf_counter() - tic
-    return B, stats
+    return B, stats, idx
 
 
 def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: str = "") -> Model:
@@ -106,13 +108,14 @@ def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: 
 
     # Pass 3: bundles (Alg. 1, eq. 1) over babbling time.
     t, clock = sample_times(len(ds.samples), ds.dt)
-    B, stats = _bundle_pass(nmap, X, ep, t, clock, cfg)
+    B, stats, fired = _bundle_pass(nmap, X, ep, t, clock, cfg)
     metrics.update(stats)
     prog("bundles", 1.0)
 
     tic = time.perf_counter()
     connected = connected_neurons(B)
     decoded, hand = _decode_connected(ae, mm, nmap.W, connected, scale)
+    err = body_error(A, fired, connected, predicted_points(decoded, hand, cfg.ae.vision), cfg.ae.vision)
     metrics["seconds_decode"] = time.perf_counter() - tic
     prog("decode", 1.0)
 
@@ -129,7 +132,8 @@ def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: 
         version=_version(checksum, cfg_dict, f"{B.nnz}"), config=cfg_dict, dataset_checksum=checksum,
         norm_lo=mm.lo.astype(np.float64), norm_hi=mm.hi.astype(np.float64), ae_arch=ae.arch,
         ae_state=state_to_numpy(ae), W=nmap.W, res=np.asarray(res, np.float64), scale=float(scale),
-        B=B, clock=float(clock), connected=connected, decoded=decoded, hand=hand, metrics=metrics)
+        B=B, clock=float(clock), connected=connected, decoded=decoded, hand=hand, metrics=metrics,
+        body_error=err)
     _remember(model, ae, mm, nmap)
     return model
 
@@ -142,12 +146,21 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
     t_all = time.perf_counter()
     torch.set_num_threads(max(1, cfg.ae.threads))
     ae, mm, nmap = _cached(model)
-    X = encode_states(model, ds_new.states(features.vision_of(len(model.norm_lo))))
+    vision = features.vision_of(len(model.norm_lo))
+    A = ds_new.states(vision)
+    X = encode_states(model, A)
     t, clock = sample_times(len(ds_new.samples), ds_new.dt, model.clock)
-    B, stats = _bundle_pass(nmap, X, ds_new.episode_index(), t, clock, cfg, B0=model.B, t0=model.clock)
+    B, stats, fired = _bundle_pass(nmap, X, ds_new.episode_index(), t, clock, cfg, B0=model.B, t0=model.clock)
     tic = time.perf_counter()
     connected = connected_neurons(B)
     decoded, hand = _decode_connected(ae, mm, nmap.W, connected, model.scale)
+    err = None
+    if model.body_error is not None:  # the old samples' error, on the new rows; then the new samples'
+        prior = np.zeros(len(connected))
+        rows = np.minimum(np.searchsorted(connected, model.connected), len(connected) - 1)
+        kept = connected[rows] == model.connected  # eq. 1 only adds: every old neuron stays connected
+        prior[rows[kept]] = model.body_error[kept]
+        err = body_error(A, fired, connected, predicted_points(decoded, hand, vision), vision, prior)
     cfg_dict = dict(model.config)
     cfg_dict["bundle"] = to_dict(cfg)["bundle"]
     metrics = dict(model.metrics)
@@ -161,7 +174,7 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
     ck = f"{model.dataset_checksum}+{checksum}" if checksum else model.dataset_checksum
     new = dataclasses.replace(model, version=_version(ck, cfg_dict, f"{model.version}|{B.nnz}"), config=cfg_dict,
                               dataset_checksum=ck, B=B, clock=float(clock), connected=connected,
-                              decoded=decoded, hand=hand, metrics=metrics)
+                              decoded=decoded, hand=hand, metrics=metrics, body_error=err)
     _remember(new, ae, mm, nmap)
     return new
 

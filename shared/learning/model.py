@@ -40,6 +40,9 @@ class Model:
     decoded: np.ndarray  # (Nc, 23) float32, decoder(W[connected]) in physical units of A
     hand: np.ndarray  # (Nc, 3) float32, decoded vision features mapped to the chest frame (m)
     metrics: dict[str, Any] = field(default_factory=dict)  # Table I, counts, timings
+    # (Nc,) float32 m, each connected neuron's body error (shared/learning/body_error.py); None: a
+    # model learned before it was kept
+    body_error: np.ndarray | None = None
 
     @property
     def n_neurons(self) -> int:

@@ -71,6 +71,7 @@ class ReachPlan:
     inhibited: np.ndarray | None = None  # (N,) bool the neurons the scene inhibited (None: no scene)
     entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
     clearance: float | None = None  # with a scene: the clearance (m) of the plan returned (plan.clearance_ladder)
+    error_kappa: float | None = None  # with a scene: the body error's multiple it was grown by (plan.error_ladder)
 
 
 def rest_state(q: np.ndarray, vision: str = "hand") -> np.ndarray:
@@ -142,27 +143,43 @@ class ReachPlanner:
                 inhibition.distances(m.hand[:1], None, probe, 0.05)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
-                  upto: float | None = None) -> np.ndarray:
+                  upto: float | None = None, kappa: float = 0.0) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their predicted body within the margin and
         ``clearance`` m of an obstacle; body: plan.body, "points" the decoded points, "template"
-        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body.
+        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body
+        and kappa. kappa > 0: each neuron's clearance grows by kappa times its body error
+        (Model.body_error, shared/learning/body_error.py; plan.error_ladder), BadRequest naming
+        plan.error_ladder for a model without one.
         upto: the largest clearance (m) the plan will ask of this scene (the ladder's first rung):
         the body's distances to the scene are measured up to it once, and each rung's mask is a
         comparison of them (``scene_distances``)."""
         if float(clearance) < 0.0:  # the distances stop below the margin: a smaller grow would miss neurons
             raise ValueError(f"clearance: must be >= 0 m, got {clearance}")
-        key = (scene, float(clearance), body)
+        key = (scene, float(clearance), body, float(kappa))
         mask = self._inhibited.get(key)
         if mask is None:
+            err = self._body_error() if kappa > 0 else None
             if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
+            if err is not None:  # each neuron's own grow: the distances must be measured that far
+                grow = grow + float(kappa) * err
+                reach += float(kappa) * float(err.max(initial=0.0))
             mask = inhibition.mask_of(self.scene_distances(scene, body, reach), self.model.connected, self.graph.n,
                                       grow)
             mask.flags.writeable = False  # shared by every plan of the scene (and their gathered copy)
             self._inhibited[key] = mask
         return mask
+
+    def _body_error(self) -> np.ndarray:
+        """(Nc,) float64 m, the model's body error; BadRequest when it has none."""
+        err = self.model.body_error
+        if err is None:
+            raise BadRequest(f"plan.error_ladder: model {self.model.version} keeps no body error (learned before "
+                             "it was kept): learn it again, or plan with plan.error_ladder = []",
+                             field="plan.error_ladder")
+        return np.asarray(err, np.float64)
 
     def scene_distances(self, scene: Scene, body: str, cap: float) -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
@@ -297,23 +314,27 @@ class ReachPlanner:
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)
         ladder = sorted({float(c) for c in conf.clearance_ladder} - {float(conf.hand_clearance)}, reverse=True)
-        if not scene or not ladder:
+        kappas = [*sorted({float(k) for k in conf.error_ladder} - {0.0}, reverse=True), 0.0]
+        if not scene or (not ladder and len(kappas) == 1):
             return self._plan_once(conf, **kw)
         t0 = time.perf_counter()
         if target is not None:  # refused whatever the clearance (it grows the map's obstacles, not the scene)
             inhibition.refuse_target(scene, target)
+        if len(kappas) > 1:
+            self._body_error()  # a model without one: the error before any try
         rungs = [*ladder, float(conf.hand_clearance)]
         tries = [(c, "none") for c in rungs] + ([(c, conf.entry) for c in rungs] if conf.entry != "none" else [])
+        tries = [(k, c, way) for k in kappas for c, way in tries]
 
         memo: dict = {}  # the tries' images before the mask (the same for every clearance and entry)
 
-        def once(c: float, way: str) -> ReachPlan:
+        def once(k: float, c: float, way: str) -> ReachPlan:
             return self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
-                                   memo=memo, **kw)
+                                   memo=memo, kappa=k, **kw)
 
-        for c, way in tries[:-1]:
+        for k, c, way in tries[:-1]:
             try:
-                rp = once(c, way)
+                rp = once(k, c, way)
             except BadRequest as e:
                 if e.field != "obstacles":
                     raise
@@ -328,10 +349,11 @@ class ReachPlanner:
     def _plan_once(self, conf: PlanConf, target: np.ndarray | None = None, goal_state: np.ndarray | None = None,
                    start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
                    record: bool = False, scene: Scene | None = None,
-                   entry_clearance: float | None = None, memo: dict | None = None) -> ReachPlan:
-        """plan() at one clearance (conf.hand_clearance); a direct move into the map is checked at
-        ``entry_clearance`` (m; None or smaller: conf.hand_clearance). memo: the start and goal
-        images before the mask, kept across the tries of one plan (filled here when empty)."""
+                   entry_clearance: float | None = None, memo: dict | None = None, kappa: float = 0.0) -> ReachPlan:
+        """plan() at one clearance (conf.hand_clearance), each neuron's grown by kappa times its body
+        error; a direct move into the map is checked at ``entry_clearance`` (m; None or smaller:
+        conf.hand_clearance). memo: the start and goal images before the mask, kept across the
+        tries of one plan (filled here when empty)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
         for a in (start_state, goal_state):
@@ -345,7 +367,7 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
-            mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance)
+            mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance, kappa=kappa)
         # the images before the mask depend on neither the clearance nor the entry: a ladder's tries share them
         memo = {} if memo is None else memo
         if "start" not in memo:
@@ -360,7 +382,7 @@ class ReachPlanner:
                 raise ValueError("goal: give a target or a state")
         goal = memo["goal"] if mask is None else inhibition.goal_image(memo["goal"], mask)
         if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
-            goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body))
+            goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body, kappa=kappa))
         t1 = time.perf_counter()
         with self.scratch.take() as scratch:
             res = mode.plan(self.graph, start, goal, conf, scratch, record)
@@ -390,4 +412,5 @@ class ReachPlanner:
                          timing_ms=dict(goal=1e3 * (t1 - t0), plan=1e3 * (t2 - t1), decode=1e3 * (t3 - t2),
                                         total=1e3 * (t3 - t0)), result=res,
                          inhibited=mask, entry_rad=res.entry_rad,
-                         clearance=float(conf.hand_clearance) if mask is not None else None)
+                         clearance=float(conf.hand_clearance) if mask is not None else None,
+                         error_kappa=float(kappa) if mask is not None else None)

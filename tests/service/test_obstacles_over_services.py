@@ -74,6 +74,12 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
         assert np.array_equal(p["neurons"], mine.neurons), "the service planned otherwise than the core"
         assert p["n_inhibited"] == int(mine.inhibited.sum()) > 0 and p["clearance_m"] == CLEARANCE
         assert isinstance(p["contacts"], int) and isinstance(p["contact_links"], list)
+        # with an error ladder (each neuron's clearance grown by half its body error first): as the core
+        grown = call(session, keys.PLANNER_PLAN, {**obstacle_req, "execute": False,
+                                                  "params": {"hand_clearance": CLEARANCE, "error_ladder": [0.5]}})
+        mine_grown = core.plan(config.override(cfg, [f"plan.hand_clearance={CLEARANCE}", "plan.error_ladder=[0.5]"]).plan,
+                               target=g1, start_joints=q0, scene=scene)
+        assert np.array_equal(grown["neurons"], mine_grown.neurons) and grown["error_kappa"] == mine_grown.error_kappa
         ok = p["reached"] and p["contacts"] == 0 and p["distance_m"] < 0.03
         around += ok
         print(f"pair start {s0}: blind {blind['contacts']} contact steps; around: reached {p['reached']}, "

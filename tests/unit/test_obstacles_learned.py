@@ -214,3 +214,69 @@ def test_the_ladder_s_tries_sharing_their_images_plan_as_each_alone(learned):  #
         lower += got.clearance < rungs[0]
     assert checked >= 4
     assert lower >= 1  # some plan took more than one try (when written: 8 pairs, 2 below the first rung, one of them through every try)
+
+
+def test_the_error_ladder_grows_each_neuron_s_clearance_by_its_own_body_error(learned_arm):  # noqa: F811
+    """kappa > 0: a neuron is inhibited when its template comes within margin + clearance + kappa x
+    its body error (Model.body_error) of an obstacle: exactly that set, more than at kappa = 0."""
+    rp = learned_arm
+    hands = rp.model.hand.astype(np.float64)
+    scene = scene_from_obstacles([{"sphere": {"centre": np.median(hands, axis=0).tolist(), "radius": 0.03}}], margin=0.01)
+    d = rp.scene_distances(scene, "template", 1.0)
+    err = rp.model.body_error.astype(np.float64)
+    masks = {}
+    for kappa in (0.0, 0.5):
+        want = np.zeros(rp.graph.n, bool)
+        want[rp.model.connected[d < scene.margin + 0.01 + kappa * err]] = True
+        masks[kappa] = rp.inhibited(scene, 0.01, "template", kappa=kappa)
+        np.testing.assert_array_equal(masks[kappa], want)
+    assert masks[0.0].any() and masks[0.5].sum() > masks[0.0].sum() and not (masks[0.0] & ~masks[0.5]).any()
+
+
+def test_an_error_ladder_tries_the_grown_clearances_first_then_plans_as_without(learned):  # noqa: F811
+    """plan.error_ladder = (0.5,): every try of the clearance ladder with each neuron's clearance
+    grown by half its body error, then every try again without; the first that reaches is the
+    plan (ReachPlan.error_kappa says which), as each try planned alone gives it."""
+    cfg = learned.cfg
+    rungs = (0.03, 0.0)
+    conf = dataclasses.replace(cfg.plan, hand_clearance=rungs[-1], clearance_ladder=rungs[:-1], entry="nearest",
+                               error_ladder=(0.5,))
+    alone = ReachPlanner(learned.rp.model, cfg.task.dt)
+    kappas = []
+    for s0, g1, _, _ in learned.pairs[:8]:
+        q0 = learned.qs[s0]
+        free = learned.rp.plan(cfg.plan, target=g1, start_joints=q0)
+        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
+        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
+        if scene.inside(np.asarray(g1)[None], scene.margin)[0]:
+            continue
+        got = learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
+        want = None
+        for kappa in (0.5, 0.0):
+            for c, way in [(c, "none") for c in rungs] + [(c, "nearest") for c in rungs]:
+                try:
+                    want = alone._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), target=g1,
+                                            start_joints=q0, scene=scene, entry_clearance=rungs[0], kappa=kappa)
+                except BadRequest:
+                    continue
+                if want.reached:
+                    break
+            if want is not None and want.reached:
+                break
+        assert (got.error_kappa, got.clearance, got.reached) == (want.error_kappa, want.clearance, want.reached)
+        np.testing.assert_array_equal(got.neurons, want.neurons)
+        kappas.append(got.error_kappa)
+    assert len(kappas) >= 4 and 0.5 in kappas  # most plans reach with the grown clearances
+
+
+def test_an_error_ladder_needs_a_model_that_keeps_its_body_error(learned):  # noqa: F811
+    cfg = learned.cfg
+    old = ReachPlanner(dataclasses.replace(learned.rp.model, body_error=None), cfg.task.dt)
+    s0, g1, _, _ = learned.pairs[0]
+    conf = dataclasses.replace(cfg.plan, error_ladder=(0.5,))
+    far = (np.asarray(g1) + np.array([0.0, 0.0, 0.3])).tolist()  # an obstacle well away from the target
+    scene = scene_from_obstacles([{"sphere": {"centre": far, "radius": 0.02}}], margin=0.01)
+    with pytest.raises(BadRequest, match="body error") as e:
+        old.plan(conf, target=g1, start_joints=learned.qs[s0], scene=scene)
+    assert e.value.field == "plan.error_ladder"
+    assert old.plan(conf, target=g1, start_joints=learned.qs[s0]).neurons.size  # no scene: nothing to grow

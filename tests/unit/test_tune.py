@@ -35,7 +35,7 @@ def test_tune_obstacles_scores_the_clearances_on_validation_pairs_of_every_scene
     from reach.shared.evaluation import obstacle_scenes, tuning
     cfg = config.load(None, ["ae.max_updates=300"])
     rec = tune_obstacles(LocalBackend(cfg, tmp_path / "home"), cfg, train=120, validation=120, reaches=2,
-                         grid=(0.0, 0.05))
+                         grid=(0.0, 0.05), error_grid=((), (0.5,)))
     assert rec["setup"]["validation_set"].endswith(f"seed{cfg.babble.validation_seed}")
     assert rec["setup"]["fixed"] and not any("hand_clearance" in f for f in rec["setup"]["fixed"])
     scenes = [s.name for s in obstacle_scenes.SCENES]
@@ -46,5 +46,11 @@ def test_tune_obstacles_scores_the_clearances_on_validation_pairs_of_every_scene
     assert c == {**c, **tuning.clearance_choice(rec["reaches"])}  # the record's choice is the rule's
     lad = rec["ladder"]  # the ladder from the same reaches, which is what `set` applies
     assert lad["choice"] == tuning.ladder_choice(rec["reaches"], (0.0, 0.05))["choice"]
-    assert rec["set"] == tuning.ladder_settings(lad["choice"])
-    assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path) and "ladder" in summary(rec, cfg, tmp_path)
+    # then the error ladders with that ladder, every reach planned again as E8 plans it
+    e = rec["error_ladder"]
+    assert e["ladder"] == lad["choice"] and len(e["reaches"]) == 2 * 2 * len(scenes)  # candidates x reaches x scenes
+    assert [t["error_ladder"] for t in e["trials"]] == [[], [0.5]]
+    assert e["choice"] == tuning.error_choice(e["reaches"])["choice"]
+    assert rec["set"] == tuning.ladder_settings(lad["choice"]) + [f"plan.error_ladder=[{','.join(map(repr, e['choice']))}]"]
+    config.override(cfg, rec["set"])  # what `set` says applies
+    assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path) and "error ladder" in summary(rec, cfg, tmp_path)
