@@ -1,4 +1,4 @@
-"""docs/measurements/hand_clearance.md, generated from the five tune records beside it
+"""docs/measurements/hand_clearance.md, generated from the seven tune records beside it
 (``reach tune --obstacles [--arm]``, trimmed of their list of every reach): every number on the
 page comes from them. ``python -m reach.services.evaluator.clearance_page`` rewrites the page;
 tests/unit/test_tuning.py checks that the page in the repo is what this writes."""
@@ -116,10 +116,11 @@ def body_findings(A: dict[str, Any], P: dict[str, Any]) -> list[str]:
             "first goal: " + ("the template's." if al['collided'] < pl['collided'] else "the points'.")]
 
 
-def page(H: dict[str, Any], A: dict[str, Any], P: dict[str, Any], H0: dict[str, Any], A0: dict[str, Any]) -> str:
+def page(H: dict[str, Any], A: dict[str, Any], P: dict[str, Any], H0: dict[str, Any], A0: dict[str, Any],
+         HE: dict[str, Any], AE: dict[str, Any]) -> str:
     """The page from the tune records: H planner's and A planner-arm's (plan.body = template), with
     E8's autoencoder; H0, A0 the same with the default 3000 updates; P planner-arm with the points
-    body and 3000 updates (the earlier planner-arm)."""
+    body and 3000 updates (the earlier planner-arm); HE, AE the later tunes with the error ladder."""
     scenes = H["setup"]["scenes"]
     out = []
     out.append(f"""# The obstacle experiment's clearances: how they were chosen
@@ -209,12 +210,70 @@ Single clearance: **{r['clearance']['choice']:g} m**, {100*s['success']:.1f} % s
 {' '.join(f'`--set {x}`' for x in ladder_settings(r['ladder']['choice']))}.
 """)
     out.append("## What the tables say\n\n" + "\n".join(findings(H, A) + body_findings(A0, P) + ae_findings(H, A, H0, A0)) + "\n")
+    out.append(error_section(H, A, HE, AE))
     return "\n".join(out)
 
 
+def error_section(H: dict[str, Any], A: dict[str, Any], HE: dict[str, Any], AE: dict[str, Any]) -> str:
+    """The section on plan.error_ladder, from the two later tune records HE (planner) and AE
+    (planner-arm), whose first stages repeat H's and A's (checked here: the same ladder)."""
+    for r, r0 in ((HE, H), (AE, A)):
+        if r['ladder']['choice'] != r0['ladder']['choice'] or r['ladder']['score'] != r0['ladder']['score']:
+            raise ValueError(f"the error tune of {r['setup']['method']} chose another clearance ladder than the records above")
+    rows = ["| error ladder (x the body error) | planner: collided % / reached % / success % | planner-arm |", "|---|---|---|"]
+    he, ae = ({tuple(t['error_ladder']): t for t in r['error_ladder']['trials']} for r in (HE, AE))
+    for k in he:
+        cell = [f"{pct1(t['collided'])} / {pct1(t['reached'])} / {pct1(t['success'])}" for t in (he[k], ae[k])]
+        cell = [f"**{c}**" if tuple(r['error_ladder']['choice']) == k else c for c, r in zip(cell, (HE, AE))]
+        rows.append(f"| {' -> '.join(f'{x:g}' for x in k) + ' -> 0' if k else 'none (0 only)'} | " + " | ".join(cell) + " |")
+    bullets = []
+    for name, r in (("planner", HE), ("planner-arm", AE)):
+        e = r['error_ladder']
+        t0 = next(t for t in e['trials'] if not t['error_ladder'])
+        t = next(t for t in e['trials'] if t['error_ladder'] == e['choice'])
+        bullets.append(f"- {name} (model {r['setup']['model']}, body error median {e['body_error_cm']['median']:.2f} cm, "
+                       f"p90 {e['body_error_cm']['p90']:.2f}, p99 {e['body_error_cm']['p99']:.2f}): "
+                       f"**{' -> '.join(f'{x:g}' for x in e['choice'])} -> 0**; successes {pct1(t0['success'])} -> "
+                       f"{pct1(t['success'])} %, collided {pct1(t0['collided'])} -> {pct1(t['collided'])} % of the "
+                       f"executed reaches, reached {pct1(t0['reached'])} -> {pct1(t['reached'])} % ({r['seconds']:.0f} s).")
+    return f"""## The body error: each neuron's clearance grown by its own miss (`plan.error_ladder`)
+
+Why: on these validation pairs the learned planners' collisions are grazes (the deepest
+penetration 0.1-1.0 mm at the median, per scene), and many (30 of planner's 34, 5 of planner-arm's
+10) are at a path neuron whose own decoded joints touch the obstacle although the body it predicts
+was clear of it: there the map's prediction is off by more than the clearance (section
+collision_causes of docs/benchmarks.md, `benchmarks/measure_collision_causes.py`, forward
+kinematics as a diagnostic outside the planner). A uniform clearance that large leaves the
+pillar's pairs without a path (the tables above: from 0.02 m planner-arm reaches 62 % there).
+
+So the learner keeps, per connected neuron, its **body error**: the largest distance, over the
+babbled samples that fired it (Alg. 1's top phi) and over its body's points (the hand; for the
+arm map also elbow and wrist), between where the camera saw the point and where the neuron
+predicts it (`shared/learning/body_error.py`, `Model.body_error`). No forward kinematics: it is
+what babbling showed. `plan.error_ladder = [k, ...]` runs the whole clearance ladder first with
+each neuron's clearance grown by k times its own error (largest k first), then as before
+(`ReachPlanner.plan`; the reply's `error_kappa` says which).
+
+Procedure: the last stage of the same `reach tune --obstacles [--arm]`. With the ladder chosen
+above (the tune's first stages gave the same choices and shares as the records above), every
+error ladder of `tuning.ERROR_GRID` plans all 300 validation reaches as E8 plans them (the entry
+move included, so the row "none" differs a little from the ladder's share above) and executes
+them with the scene. The rule (`tuning.error_choice`): the fewest collided among the error ladders
+within 1 % of the most successes, ties to the first listed. It was set after a first look at
+these reaches, which is also when 0.35 and 0.75 joined the grid; every figure here is on
+validation goals, none on the test goals. Records: [tune-hand-error.json](tune-hand-error.json),
+[tune-arm-error.json](tune-arm-error.json).
+
+{chr(10).join(rows)}
+
+{chr(10).join(bullets)}
+"""
+
+
 def load() -> tuple[dict[str, Any], ...]:
-    return tuple(json.loads((DOCS / f"tune-{name}-clearance.json").read_text())
-                 for name in ("hand", "arm", "arm-points", "hand-3000", "arm-3000"))
+    return tuple(json.loads((DOCS / f"tune-{name}.json").read_text())
+                 for name in ("hand-clearance", "arm-clearance", "arm-points-clearance", "hand-3000-clearance",
+                              "arm-3000-clearance", "hand-error", "arm-error"))
 
 
 if __name__ == "__main__":

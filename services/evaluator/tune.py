@@ -233,7 +233,10 @@ def error_ladders(backend, handle: Any, plan: config.PlanConf, ladder: list[floa
             progress(f"obstacles error ladder {list(cand)}: {t['n']} reaches, {t['success']:.1%} success, "
                      f"{t['collided'] or 0:.1%} of the executed collided")
     out = tuning.error_choice(recs)
-    return dict(out, ladder=list(ladder), reaches=recs,
+    err = getattr(getattr(handle, "model", None), "body_error", None)  # in process: the model's own errors
+    spread = {} if err is None else dict(body_error_cm={q: round(100 * float(np.percentile(err, p)), 3)
+                                                         for q, p in (("median", 50), ("p90", 90), ("p99", 99))})
+    return dict(out, ladder=list(ladder), reaches=recs, **spread,
                 score_unit="share of validation reaches that succeed (0..1)")
 
 
