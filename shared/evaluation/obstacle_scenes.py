@@ -52,6 +52,14 @@ from reach.shared.config import Config
 # goal is the collisions.
 HAND_CLEARANCE_M, HAND_LADDER_M = 0.03, (0.08, 0.05)
 ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
+# Then each ladder runs first with every neuron's clearance grown by 0.35 x its body error (the
+# largest miss between the body seen while it fired in babbling and the body it predicts,
+# shared/learning/body_error.py), then as above (plan.error_ladder). Chosen by the same tune on the
+# same validation reaches, with the ladders above, among tuning.ERROR_GRID: the fewest collided
+# within 1 % of the most successes (tuning.error_choice). planner-arm: successes 76.3 -> 77.0 %,
+# collided 3.8 -> 1.1 % of the executed reaches; planner: 62.3 -> 63.3 %, 12.8 -> 7.1 %
+# (docs/measurements/hand_clearance.md, section "body error").
+HAND_ERROR_LADDER = ARM_ERROR_LADDER = (0.35,)
 # Both planners' autoencoders train 4x longer than the default (3000 updates): on the validation
 # goals, with each body's own ladder, planner-arm's successes rose from 65.0 to 76.3 % and its
 # collisions fell from 4.6 to 3.1 %, planner's 61.0 -> 62.3 % and 23.1 -> 12.8 % (the same tune);
@@ -63,13 +71,14 @@ ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
 AE_SETTING = "ae.max_updates=12000"
 
 
-def _settings(clearance: float, ladder: tuple[float, ...]) -> tuple[str, str]:
-    return f"plan.hand_clearance={clearance}", f"plan.clearance_ladder=[{','.join(map(str, ladder))}]"
+def _settings(clearance: float, ladder: tuple[float, ...], error: tuple[float, ...]) -> tuple[str, str, str]:
+    return (f"plan.hand_clearance={clearance}", f"plan.clearance_ladder=[{','.join(map(str, ladder))}]",
+            f"plan.error_ladder=[{','.join(map(str, error))}]")
 
 
-HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M)  # among E8's fixed settings
+HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M, HAND_ERROR_LADDER)  # among E8's fixed settings
 # planner-arm (services/evaluator/obstacles.py): its model learned with ae.vision = arm, after E8's
-ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M))
+ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M, ARM_ERROR_LADDER))
 
 
 @dataclass(frozen=True, kw_only=True)

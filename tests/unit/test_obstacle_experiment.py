@@ -93,7 +93,7 @@ def test_the_readme_e8_prose_cites_the_committed_report():
 
 
 def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
-    """The 4800- and 9600-trajectory runs (docs/results/E8/train-*) against the committed 2400 one:
+    """The 4800- and 9600-trajectory runs (docs/results/E8/train-*) against the 2400 one before the error ladder:
     every per-scene figure of the README's paragraph, from the pairs rrtconnect solved."""
     import json
     from pathlib import Path
@@ -101,7 +101,7 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
     readme = " ".join((root / "README.md").read_text().split())
     text = readme[readme.index("Twice and four times the babbling"):readme.index("The paper's 2400 stays E8's default")]
     old, b48, b96 = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())
-                     for d in ("", "train-4800/", "train-9600/"))
+                     for d in ("no-error-ladder/", "train-4800/", "train-9600/"))  # all three without the error ladder
     for rep, n in ((b48, 4800), (b96, 9600)):
         assert f"{n} training trajectories" in rep["meta"]["experiments"]["E8"]["notes"]
     assert f"2026-12-21, {b48['meta']['run']['seconds']:.0f} s and {b96['meta']['run']['seconds']:.0f} s" in text
@@ -151,13 +151,56 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
     assert [(m > 0) - (m < 0) for m in more] == [1, 1, 1, -1, 0] and max(more) <= 6 and more[3] == -1  # box wall pillar shelf gap
     assert "it collided more around the box, over the wall and around the pillar, by a few reaches each, as " \
            "often through the gap and one reach less on the shelf" in text
-    limits = readme[readme.index("With twice the babbling (4800 trajectories, the same settings)"):]
-    limits = limits[:limits.index("around the pillar).")]
+    limits = readme[readme.index("More babbling was measured before the error ladder only"):]
+    limits = limits[:limits.index("with four times it did no better.")]
 
     def arm_ms(rep: dict) -> list[float]:
         m = rep["experiments"]["E8"]["tables"][0]
         return [float(row[m["columns"].index("plan median (ms)")]) for row in m["rows"] if row[1] == "planner-arm"]
 
     longer = [b / a for a, b in zip(arm_ms(old), arm_ms(b48))]
-    assert f"plans take {min(longer):.1f}-{max(longer):.1f} times as long" in limits
-    assert f"misses them through the gap ({there(b48, 'planner-arm', c)[4]:.2f} % collided)" in limits
+    assert f"plans took {min(longer):.1f}-{max(longer):.1f} times as long" in limits
+    assert f"collided half as often around the pillar ({there(b48, 'planner-arm', c)[2]:.1f} %)" in limits
+
+
+def test_the_readme_e8_error_ladder_figures_cite_the_run_and_the_run_before():
+    """The README's comparison of E8 with the error ladder (docs/results/E8/) against the run before
+    it (no-error-ladder/), and its bullet on the issue's goals, figure by figure."""
+    import json
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    new, old = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())["experiments"]["E8"]["tables"]
+                for d in ("", "no-error-ladder/"))
+
+    def main(tables, scene, method, col):
+        t = tables[0]
+        return next(r for r in t["rows"] if r[:2] == [scene, method])[t["columns"].index(col)]
+
+    def there(tables, scene, method, col):
+        t = tables[1]
+        return float(next(r for r in t["rows"] if r[:2] == [scene, method])[t["columns"].index(col)])
+
+    scenes = ("box", "wall", "pillar", "shelf", "gap")
+    g3 = lambda v: "0" if v == 0 else "100" if v == 100 else f"{v:#.3g}"  # noqa: E731 - as the README writes them
+    for m in ("planner", "planner-arm"):  # the error ladder changes no plan's reaching its goal group
+        assert [main(new, s, m, "reached %") for s in scenes] == [main(old, s, m, "reached %") for s in scenes]
+    for m, ss in (("planner-arm", ("wall", "pillar")), ("planner", ("box", "wall", "pillar", "gap"))):
+        for s in ss:
+            a, b = main(old, s, m, "collided %"), main(new, s, m, "collided %")
+            assert b < a and f"{s} {a:.3g} -> {b:.3g} %" in readme.replace("around the ", "").replace(
+                "over the ", "").replace("through the ", ""), (m, s)
+    c, r, e = "planner collided % there", "planner reached % there", "planner end dist median there (cm)"
+
+    def met(tables, m):
+        return [s for s in scenes if there(tables, s, m, c) <= 2 and there(tables, s, m, r) >= 90
+                and there(tables, s, m, e) <= 1.5]
+
+    assert met(new, "planner-arm") == ["box", "wall", "shelf", "gap"] and met(new, "planner") == ["box", "pillar", "shelf"]
+    assert met(old, "planner-arm") == ["box", "shelf", "gap"] and met(old, "planner") == ["shelf"]
+    for m, s in (("planner-arm", "box"), ("planner-arm", "wall"), ("planner-arm", "shelf"), ("planner-arm", "gap"),
+                 ("planner", "box"), ("planner", "pillar"), ("planner", "shelf")):
+        want = "{} %, {} %, {} cm".format(*(g3(there(new, s, m, k)) for k in (c, r, e)))
+        assert want in readme, (m, s, want)
+    assert f"around the pillar it collides in {there(new, 'pillar', 'planner-arm', c):.3g} %" in readme
+    assert all(f"({there(new, s, 'planner', c):.3g} %)" in readme for s in ("wall", "gap"))

@@ -100,3 +100,45 @@ def test_a_ladder_uses_the_first_clearance_that_reaches_and_the_best_ladder_wins
 def test_the_clearance_page_is_generated_from_its_records():
     from reach.services.evaluator import clearance_page
     assert (clearance_page.DOCS / "hand_clearance.md").read_text() == clearance_page.page(*clearance_page.load())
+
+
+def test_the_error_ladder_that_collides_least_within_the_slack_of_the_most_successes_wins():
+    def recs(k, outcomes):
+        # outcomes: (reached, collided, distance m) per reach, 100 reaches
+        return [dict(error_ladder=list(k), scene="box", reached=r, collided=c, distance_m=d) for r, c, d in outcomes]
+
+    good, touch, fail = (True, False, 0.01), (True, True, 0.01), (False, None, None)
+    rows = (recs((), [good] * 80 + [touch] * 10 + [fail] * 10)            # 80 % success, 10 of 90 executed collided
+            + recs((0.5,), [good] * 79 + [touch] * 2 + [fail] * 19)       # 79 %: within 1 %, 2 of 81 collided
+            + recs((1.0,), [good] * 75 + [fail] * 25)                     # no collision, but 5 % fewer successes
+            + recs((0.5, 0.25), [good] * 79 + [touch] * 2 + [fail] * 19))  # as (0.5,): the one listed first stays
+    out = tuning.error_choice(rows)
+    assert out["choice"] == [0.5] and out["score"] == 0.79
+    t = {tuple(x["error_ladder"]): x for x in out["trials"]}
+    assert t[()]["collided"] == pytest.approx(10 / 90) and t[(1.0,)]["collided"] == 0.0
+    assert tuning.error_choice(rows, slack=0.0)["choice"] == []  # no slack: the most successes alone
+    assert tuning.error_choice(rows, slack=0.05)["choice"] == [1.0]
+    assert () in tuning.ERROR_GRID and all(list(k) == sorted(k, reverse=True) for k in tuning.ERROR_GRID)
+    with pytest.raises(ValueError):
+        tuning.error_choice([])
+
+
+def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_shares():
+    from pathlib import Path
+    from reach.services.evaluator import clearance_page
+    from reach.shared.evaluation import obstacle_scenes as o
+    H, A = (clearance_page.load()[i] for i in (5, 6))
+    readme = " ".join((Path(__file__).resolve().parents[2] / "README.md").read_text().split())
+    for r, ladder, error in ((H, [*o.HAND_LADDER_M, o.HAND_CLEARANCE_M], o.HAND_ERROR_LADDER),
+                             (A, [*o.ARM_LADDER_M, o.ARM_CLEARANCE_M], o.ARM_ERROR_LADDER)):
+        e = r["error_ladder"]
+        assert e["ladder"] == ladder and e["choice"] == list(error)
+        # the recorded trials give the recorded choice by the rule: fewest collided within the slack
+        top = max(t["success"] for t in e["trials"])
+        near = [t for t in e["trials"] if t["success"] >= top - tuning.SUCCESS_SLACK - 1e-9]
+        assert min(near, key=lambda t: t["collided"])["error_ladder"] == e["choice"]
+        t0, t = (next(x for x in e["trials"] if x["error_ladder"] == k) for k in ([], e["choice"]))
+        shares = (f"{100 * t0['success']:.1f}", f"{100 * t['success']:.1f}", f"{100 * t0['collided']:.1f}",
+                  f"{100 * t['collided']:.1f}")
+        assert ("successes rose from {} to {} % and its collisions fell from {} to {} %".format(*shares) in readme
+                or "{} -> {} % and {} -> {} %".format(*shares) in readme), shares
