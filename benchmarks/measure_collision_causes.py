@@ -1,7 +1,7 @@
 """Where the learned planners' collisions around obstacles come from (issue 13), on the validation
 goals only (babble.validation_seed 1001): never on the test goals.
 
-    .venv/bin/python benchmarks/measure_collision_causes.py --home HOME [--pairs 60]
+    .venv/bin/python benchmarks/measure_collision_causes.py --home HOME [--pairs 60] [--label NAME]
 
 HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene, each
 learned planner plans with E8's settings and the plan is executed in the sim with the scene.
@@ -53,6 +53,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
     ap.add_argument("--pairs", type=int, default=60)
+    ap.add_argument("--label", default="", help="the results section's suffix (lower-case letters, digits, _)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -68,13 +69,13 @@ def main() -> None:
         tot.setdefault(method, dict(plans=0, collided=0, **{c: 0 for c in CLASSES}))
         touch = CollisionChecker(cfg.robot, scene, margin=0.0)
         n = dict(plans=0, collided=0, **{c: 0 for c in CLASSES})
-        rungs: dict[float, list[int]] = {}
+        rungs: dict[tuple[float, float], list[int]] = {}  # (body error's multiple, clearance m) -> plans, collided
         steps, depth, cut = [], [], []
         for target, q0, p in plans:
             ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
             n["plans"] += 1
             hit = ex.contacts > 0
-            r = rungs.setdefault(float(p.clearance), [0, 0])
+            r = rungs.setdefault((float(p.error_kappa or 0.0), float(p.clearance)), [0, 0])
             r[0] += 1
             r[1] += hit
             if not hit:
@@ -97,7 +98,8 @@ def main() -> None:
                 n["tracking"] += 1
         for c in n:
             tot[method][c] += n[c]
-        rung_text = ", ".join(f"{c:g} m: {r[1]} / {r[0]}" for c, r in sorted(rungs.items(), reverse=True))
+        rung_text = ", ".join(f"{c:g} m{f' + {k:g} x error' if k else ''}: {r[1]} / {r[0]}"
+                              for (k, c), r in sorted(rungs.items(), reverse=True))
         rows.append([method, spec.name, n["plans"], n["collided"], *[n[c] for c in CLASSES], rung_text,
                      f"{np.median(steps):.0f}" if steps else "-", f"{1e3 * np.median(depth):.1f}" if depth else "-",
                      "; ".join(f"{1e3 * c:.1f} mm, {st:.3f} rad" for c, st in cut) or "-"])
@@ -110,8 +112,8 @@ def main() -> None:
               "between: the two neurons' smaller clearance by FK, the segment's largest joint step"]
     body = table(header, rows)
     print("\n" + body)
-    write_section("collision_causes", body, dict(
-        title="collision_causes (issue 13: what makes the learned planners touch an obstacle)",
+    write_section("collision_causes" + (f"_{a.label}" if a.label else ""), body, dict(
+        title=f"collision_causes{' ' + a.label if a.label else ''} (issue 13: what makes the learned planners touch an obstacle)",
         note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, each learned "
               "planner with E8's settings, every plan executed in the sim with the scene. A reach that touched is "
               "counted in the first class that holds, checked with forward kinematics against the scene (margin 0): "

@@ -308,8 +308,11 @@ class ReachPlanner:
         clearance comes before a direct move into the map, and the entry's move at the largest
         clearance before one at a smaller; the direct move itself, which no bundle vouches for, is
         checked at the ladder's largest clearance whatever the rung (measured on validation goals:
-        docs/measurements/entry.md). timing_ms["total"] counts every try; ReachPlan.clearance says
-        which clearance it is."""
+        docs/measurements/entry.md). With ``conf.error_ladder`` that whole sequence runs first with
+        every neuron's clearance grown by each multiple of its body error (largest first), then
+        without (Model.body_error: where the map's prediction was off in babbling, it keeps
+        further away; docs/measurements/hand_clearance.md). timing_ms["total"] counts every try;
+        ReachPlan.clearance and .error_kappa say which try it is."""
         self._check_body(conf.body)  # with or without a scene: the same request gets the same answer
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)

@@ -204,3 +204,43 @@ def test_the_readme_e8_error_ladder_figures_cite_the_run_and_the_run_before():
         assert want in readme, (m, s, want)
     assert f"around the pillar it collides in {there(new, 'pillar', 'planner-arm', c):.3g} %" in readme
     assert all(f"({there(new, s, 'planner', c):.3g} %)" in readme for s in ("wall", "gap"))
+
+
+def test_the_readme_performance_paragraph_cites_the_stored_obstacles_benchmark():
+    """The ratios the README's performance section gives for the run with the error ladder are the
+    stored section obstacles of docs/benchmarks.md (min-max over the five scenes, free space apart)."""
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    text = (root / "docs/benchmarks.md").read_text()
+    sec = text[text.index("<!-- bench:obstacles:begin -->"):text.index("<!-- bench:obstacles:end -->")]
+    assert "2026-12-21 08:09 UTC" in sec and "2026-12-21 08:09 UTC" in readme
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in sec.splitlines() if line.startswith("| ")]
+    head, body = rows[0], rows[1:]
+    ratio = {r[0]: [tuple(float(x) for x in r[head.index(c)].split(" / ")) for c in head[-2:]] for r in body}
+    scenes = [s for s in ratio if s not in ("free", "scene")]
+    span = lambda i, j: f"{min(ratio[s][i][j] for s in scenes):.2f}-{max(ratio[s][i][j] for s in scenes):.2f}"  # noqa: E731
+    assert (f"pipeline / planner {span(0, 1)} and pipeline / planner-arm {span(1, 1)} (free space "
+            f"{ratio['free'][0][1]:.2f} and {ratio['free'][1][1]:.2f}), solve / planner {span(0, 0)}, solve / "
+            f"planner-arm {span(1, 0)}") in readme
+    ms = {r[0]: r for r in body}
+    assert f"through the gap ({float(ms['gap'][head.index('planner ms')]):.2f} ms" in readme
+    assert f"free-space pairs took {float(ms['free'][head.index('pipeline ms')]):.2f} ms" in readme
+    assert (f"free-space plans, which no ladder touches, {float(ms['free'][head.index('planner ms')]):.2f} and "
+            f"{float(ms['free'][head.index('planner-arm ms')]):.2f} ms") in readme
+
+
+def test_the_readme_cites_the_collision_causes_with_the_error_ladder():
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    text = (root / "docs/benchmarks.md").read_text()
+    sec = text[text.index("<!-- bench:collision_causes_error_ladder:begin -->"):
+               text.index("<!-- bench:collision_causes_error_ladder:end -->")]
+    rows = {tuple(r[:2]): r for r in ([c.strip() for c in line.strip("|").split("|")]
+                                      for line in sec.splitlines() if line.startswith("| planner"))}
+    arm, hand = rows[("planner-arm", "all five")], rows[("planner", "all five")]
+    # plans, collided, neurons, between, smoothing, tracking
+    assert f"planner-arm {arm[3]} of {arm[2]} plans" in readme and arm[6] == arm[3] == rows[("planner-arm", "gap")][3]
+    assert f"planner {hand[3]} of {hand[2]}, {hand[4]} of them at a path neuron" in readme
+    assert rows[("planner-arm", "pillar")][3] == rows[("planner", "pillar")][3] == "0"
