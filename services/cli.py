@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--keep-plan", dest="keep_plan", action="store_true",
                    help="no plan grid: choose the corrections on the configured plan settings")
     c.add_argument("--obstacles", action="store_true",
-                   help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's five scenes)")
+                   help="choose the obstacle experiment's clearance, clearance ladder and error ladder instead (E8's five scenes)")
     c.add_argument("--arm", action="store_true",
                    help="with --obstacles: the clearance of planner-arm (its model learned with ae.vision = arm)")
     c.set_defaults(fn=experiment_commands.cmd_tune)

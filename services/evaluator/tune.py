@@ -314,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--keep-plan", dest="keep_plan", action="store_true",
                    help="no plan grid: choose the corrections on the configured plan settings")
     p.add_argument("--obstacles", action="store_true",
-                   help="choose the obstacle experiment's plan.hand_clearance (m) instead (E8's scenes)")
+                   help="choose the obstacle experiment's clearance, clearance ladder and error ladder instead (E8's scenes)")
     p.add_argument("--arm", action="store_true",
                    help="with --obstacles: planner-arm's clearance (a model learned with ae.vision = arm)")
     args = p.parse_args(argv)
