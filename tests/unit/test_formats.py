@@ -52,6 +52,7 @@ MODEL = {  # models/<version>/arrays.npz
     "connected": (("Nc",), "int64"),
     "decoded": (("Nc", 23), "float32"),
     "hand": (("Nc", 3), "float32"),
+    "body_error": (("Nc",), "float32"),
     "ae/encoder.0.shift": ((23,), "float32"),
     "ae/encoder.0.scale": ((23,), "float32"),
     "ae/encoder.1.weight": (("h1", 23), "float32"),
