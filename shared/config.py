@@ -251,7 +251,7 @@ class PlanConf:
     # clearance_ladder's larger first, down on no reach; each ladder grown by error_ladder x the body error first, 0 last.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))
     clearance_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 0.2, unit="m"))
-    error_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 10.0))
+    error_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 10.0))  # multiples of Model.body_error (m)
     body: Literal["points", "template"] = field(default="points", metadata=meta(label="body"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 

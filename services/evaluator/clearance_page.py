@@ -231,8 +231,10 @@ def error_section(H: dict[str, Any], A: dict[str, Any], HE: dict[str, Any], AE: 
         e = r['error_ladder']
         t0 = next(t for t in e['trials'] if not t['error_ladder'])
         t = next(t for t in e['trials'] if t['error_ladder'] == e['choice'])
-        bullets.append(f"- {name} (model {r['setup']['model']}, body error median {e['body_error_cm']['median']:.2f} cm, "
-                       f"p90 {e['body_error_cm']['p90']:.2f}, p99 {e['body_error_cm']['p99']:.2f}): "
+        spread = e.get("body_error_cm")  # kept when the tune ran in process (its model at hand)
+        spread = (f", body error median {spread['median']:.2f} cm, p90 {spread['p90']:.2f}, p99 {spread['p99']:.2f}"
+                  if spread else "")
+        bullets.append(f"- {name} (model {r['setup']['model']}{spread}): "
                        f"**{' -> '.join(f'{x:g}' for x in e['choice'])} -> 0**; successes {pct1(t0['success'])} -> "
                        f"{pct1(t['success'])} %, collided {pct1(t0['collided'])} -> {pct1(t['collided'])} % of the "
                        f"executed reaches, reached {pct1(t0['reached'])} -> {pct1(t['reached'])} % ({r['seconds']:.0f} s).")
@@ -261,8 +263,13 @@ move included, so the row "none" differs a little from the ladder's share above)
 them with the scene. The rule (`tuning.error_choice`): the fewest collided among the error ladders
 within 1 % of the most successes, ties to the first listed. It was set after a first look at
 these reaches, which is also when 0.35 and 0.75 joined the grid; every figure here is on
-validation goals, none on the test goals. Records: [tune-hand-error.json](tune-hand-error.json),
-[tune-arm-error.json](tune-arm-error.json).
+validation goals, none on the test goals. The choice was made by the tune's first run (2026-12-21
+07:50-07:56 UTC, records written 07:52:30 and 07:55:51), before E8 ran on the test goals (started
+07:56:11); the records here are its second run (08:02-08:08), made to keep the body error's
+spread, and its trials are the first run's, share for share (plans and executions are
+deterministic). A difference of two or three successes
+in 300 is within noise: the ladder was chosen for the collisions. Records:
+[tune-hand-error.json](tune-hand-error.json), [tune-arm-error.json](tune-arm-error.json).
 
 {chr(10).join(rows)}
 

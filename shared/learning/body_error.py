@@ -11,8 +11,9 @@ the latent space, not for one sample).
 Why: planning around an obstacle inhibits the neurons whose predicted body lies within a
 clearance of it (shared/planning/inhibition.py). Where the map is wrong by more than that
 clearance, a plan passes neurons whose real body touches the obstacle: on E8's validation pairs
-the pillar's collisions were palm grazes at a few neurons whose decoded hand was 2-2.5 cm off
-(docs/measurements/hand_clearance.md, section "body error"). ``plan.error_ladder`` grows each
+most collisions were grazes at a path neuron whose own decoded joints touch the obstacle though
+its predicted body was clear (docs/benchmarks.md, section collision_causes;
+docs/measurements/hand_clearance.md, section "The body error"). ``plan.error_ladder`` grows each
 neuron's clearance by a multiple of its own body error (ReachPlanner.plan).
 """
 

@@ -155,10 +155,13 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
     connected = connected_neurons(B)
     decoded, hand = _decode_connected(ae, mm, nmap.W, connected, model.scale)
     err = None
-    if model.body_error is not None:  # the old samples' error, on the new rows; then the new samples'
+    if model.body_error is not None and len(connected):  # the old samples' error on the new rows, then the new samples'
+        # a neuron whose synapses all decayed below float32 (accumulate) leaves the connected set and
+        # its old error with it; one that joins it fired in these samples (it has a synapse from them),
+        # and what older samples it fired for is not kept
         prior = np.zeros(len(connected))
         rows = np.minimum(np.searchsorted(connected, model.connected), len(connected) - 1)
-        kept = connected[rows] == model.connected  # eq. 1 only adds: every old neuron stays connected
+        kept = connected[rows] == model.connected
         prior[rows[kept]] = model.body_error[kept]
         err = body_error(A, fired, connected, predicted_points(decoded, hand, vision), vision, prior)
     cfg_dict = dict(model.config)

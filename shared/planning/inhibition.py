@@ -85,9 +85,10 @@ def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, ca
     return out
 
 
-def mask_of(d: np.ndarray, connected: np.ndarray, n: int, grow: float) -> np.ndarray:
+def mask_of(d: np.ndarray, connected: np.ndarray, n: int, grow: float | np.ndarray) -> np.ndarray:
     """(n,) bool: the neurons whose distance ``d`` (Nc,) m (``distances``) is below grow m (margin +
-    clearance); connected (Nc,) the neuron of each row, n the map's neuron count."""
+    clearance; a float, or (Nc,) per row: plan.error_ladder); connected (Nc,) the neuron of each
+    row, n the map's neuron count."""
     mask = np.zeros(int(n), bool)
     mask[np.asarray(connected, np.int64)[d < grow]] = True
     return mask

@@ -108,7 +108,8 @@ class ReachPlanner:
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._tree_postures: cKDTree | None = None  # every connected neuron's decoded joints (posture_neurons)
         self._tree_lock = threading.Lock()  # concurrent plans build it once
-        self._inhibited: dict[tuple[Scene, float, str], np.ndarray] = {}  # masks of the scenes seen (a few)
+        # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple)
+        self._inhibited: dict[tuple[Scene, float, str, float], np.ndarray] = {}
         self._distances: dict[tuple[Scene, str], tuple[float, np.ndarray]] = {}  # their bodies' distances, with the cap
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
@@ -159,7 +160,7 @@ class ReachPlanner:
         mask = self._inhibited.get(key)
         if mask is None:
             err = self._body_error() if kappa > 0 else None
-            if len(self._inhibited) >= 16:  # a client placing obstacles anew every call
+            if len(self._inhibited) >= 32:  # a client placing obstacles anew every call (E8: 6-8 masks a scene)
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))

@@ -44,7 +44,7 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
     wait_alive(session, [("sim", "0"), ("planner", "0")], timeout=90)
     core = ReachPlanner(store.load_model(home), cfg.task.dt)  # the same model, in this process
     qs = babble.start_poses(cfg, 8)
-    tried = around = blind_hits = 0
+    tried = around = blind_hits = grown_first = 0
     for s0, g1, _, _ in draw_pairs(cfg, core, N_PAIRS, seed=123):
         q0 = qs[s0]
         req = {"goal": {"target": g1.tolist()}, "start": {"joints": q0.tolist()}}
@@ -80,6 +80,7 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
         mine_grown = core.plan(config.override(cfg, [f"plan.hand_clearance={CLEARANCE}", "plan.error_ladder=[0.5]"]).plan,
                                target=g1, start_joints=q0, scene=scene)
         assert np.array_equal(grown["neurons"], mine_grown.neurons) and grown["error_kappa"] == mine_grown.error_kappa
+        grown_first += grown["error_kappa"] == 0.5
         ok = p["reached"] and p["contacts"] == 0 and p["distance_m"] < 0.03
         around += ok
         print(f"pair start {s0}: blind {blind['contacts']} contact steps; around: reached {p['reached']}, "
@@ -89,3 +90,4 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
     assert tried >= 6
     assert blind_hits == tried  # the box is on the free path: the scene bites
     assert around >= tried // 2
+    assert grown_first >= 1  # some plan came from the grown clearances (when written: most)

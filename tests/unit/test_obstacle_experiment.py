@@ -225,7 +225,8 @@ def test_the_readme_performance_paragraph_cites_the_stored_obstacles_benchmark()
             f"planner-arm {span(1, 0)}") in readme
     ms = {r[0]: r for r in body}
     assert f"through the gap ({float(ms['gap'][head.index('planner ms')]):.2f} ms" in readme
-    assert f"free-space pairs took {float(ms['free'][head.index('pipeline ms')]):.2f} ms" in readme
+    first = [float(ms[sc][head.index("planner-arm first plan (masks) ms")]) for sc in scenes]
+    assert f"a new scene costs the arm map {min(first):.0f}-{max(first):.0f} ms before its first plan" in readme
     assert (f"free-space plans, which no ladder touches, {float(ms['free'][head.index('planner ms')]):.2f} and "
             f"{float(ms['free'][head.index('planner-arm ms')]):.2f} ms") in readme
 

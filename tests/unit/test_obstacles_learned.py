@@ -219,13 +219,17 @@ def test_the_ladder_s_tries_sharing_their_images_plan_as_each_alone(learned):  #
 def test_the_error_ladder_grows_each_neuron_s_clearance_by_its_own_body_error(learned_arm):  # noqa: F811
     """kappa > 0: a neuron is inhibited when its template comes within margin + clearance + kappa x
     its body error (Model.body_error) of an obstacle: exactly that set, more than at kappa = 0."""
+    from reach.shared.planning import body_template
     rp = learned_arm
     hands = rp.model.hand.astype(np.float64)
     scene = scene_from_obstacles([{"sphere": {"centre": np.median(hands, axis=0).tolist(), "radius": 0.03}}], margin=0.01)
-    d = rp.scene_distances(scene, "template", 1.0)
+    # the reference: every distance exactly, up to 1 m (not the planner's cached ones)
+    d = body_template.template_distances(hands, rp.elbow_wrist(), scene, 1.0, 0.0)
     err = rp.model.body_error.astype(np.float64)
+    rp._inhibited.clear()
+    rp._distances.clear()
     masks = {}
-    for kappa in (0.0, 0.5):
+    for kappa in (0.0, 0.5):  # kappa 0 measures only up to margin + clearance: 0.5 must measure further
         want = np.zeros(rp.graph.n, bool)
         want[rp.model.connected[d < scene.margin + 0.01 + kappa * err]] = True
         masks[kappa] = rp.inhibited(scene, 0.01, "template", kappa=kappa)

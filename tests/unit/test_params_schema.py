@@ -24,6 +24,7 @@ ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "facility": codec.Scalar(float, lo=0.0, hi=100.0),
          "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0),
          "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2)),
+         "error_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=10.0)),
          "body": codec.Scalar(str, ("points", "template"))}
 
 

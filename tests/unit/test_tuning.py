@@ -127,7 +127,7 @@ def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_sha
     from pathlib import Path
     from reach.services.evaluator import clearance_page
     from reach.shared.evaluation import obstacle_scenes as o
-    H, A = (clearance_page.load()[i] for i in (5, 6))
+    *_, H, A = clearance_page.load()  # the last two: the error tunes (planner, planner-arm)
     readme = " ".join((Path(__file__).resolve().parents[2] / "README.md").read_text().split())
     for r, ladder, error in ((H, [*o.HAND_LADDER_M, o.HAND_CLEARANCE_M], o.HAND_ERROR_LADDER),
                              (A, [*o.ARM_LADDER_M, o.ARM_CLEARANCE_M], o.ARM_ERROR_LADDER)):
