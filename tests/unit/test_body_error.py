@@ -13,7 +13,7 @@ from reach.shared.body import arm, features
 from reach.shared.learning.body_error import body_error, predicted_points, seen_points
 from reach.shared.learning.learn import encode_states, learn, neural_map, online_update
 
-from test_learner import _small_cfg, synthetic_dataset
+from test_learner import _small_cfg, learned_then_updated, synthetic_dataset
 
 
 def _state(hand_chest, elbow_chest=None, wrist_chest=None) -> np.ndarray:
@@ -78,11 +78,7 @@ def test_the_learner_keeps_each_neuron_s_body_error_and_the_store_keeps_it(tmp_p
 
 
 def test_an_online_update_keeps_the_larger_error_of_old_and_new_samples():
-    ds = synthetic_dataset(30, seed=4)
-    ds1, ds2 = ds.subset(np.arange(20)), ds.subset(np.arange(20, 30))
-    cfg = _small_cfg()
-    m1 = learn(ds1, cfg)
-    m2 = online_update(m1, ds2, cfg)
+    ds, cfg, m1, m2 = learned_then_updated(4)
     # the same neurons, autoencoder and decoder: the error over all 30 episodes at once
     np.testing.assert_allclose(m2.body_error, _recomputed(m2, ds.states("hand")), rtol=1e-6)
-    assert online_update(dataclasses.replace(m1, body_error=None), ds2, cfg).body_error is None
+    assert online_update(dataclasses.replace(m1, body_error=None), ds.subset(np.arange(20, 30)), cfg).body_error is None

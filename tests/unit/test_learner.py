@@ -357,12 +357,17 @@ def test_learn_end_to_end_consistent_model():
     assert np.isin(near, m.connected).all()
 
 
-def test_online_update_equals_learning_all_at_once():
-    ds = synthetic_dataset(30, seed=2)
-    ds1, ds2 = ds.subset(np.arange(20)), ds.subset(np.arange(20, 30))
+def learned_then_updated(seed: int):
+    """(30 synthetic episodes, the small config, the model learned from the first 20, that model
+    updated online with the last 10)."""
+    ds = synthetic_dataset(30, seed=seed)
     cfg = _small_cfg()
-    m1 = learn(ds1, cfg)
-    m2 = online_update(m1, ds2, cfg)
+    m1 = learn(ds.subset(np.arange(20)), cfg)
+    return ds, cfg, m1, online_update(m1, ds.subset(np.arange(20, 30)), cfg)
+
+
+def test_online_update_equals_learning_all_at_once():
+    ds, cfg, m1, m2 = learned_then_updated(2)
     assert m2.version != m1.version and m2.clock == pytest.approx(len(ds.samples) * ds.dt)
     # reference: all 30 episodes fired on m1's neurons and integrated in one batch from t = 0
     phi, b = cfg.bundle.phi, cfg.bundle

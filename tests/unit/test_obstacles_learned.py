@@ -177,6 +177,37 @@ def test_plans_of_one_scene_share_one_gathered_mask(learned):  # noqa: F811
     assert [v[0] for v in rp.graph._gathered.values()] == [plans[0].inhibited]  # one mask, gathered once
 
 
+def _boxed_pairs(learned, n: int = 8):  # noqa: F811
+    """(s0, q0, g1, scene) for the first n pairs, each with a box half way along its free reach's
+    executed hand path (pairs whose target the box holds left out)."""
+    for s0, g1, _, _ in learned.pairs[:n]:
+        q0 = learned.qs[s0]
+        free = learned.rp.plan(learned.cfg.plan, target=g1, start_joints=q0)
+        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
+        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
+        if not scene.inside(np.asarray(g1)[None], scene.margin)[0]:
+            yield s0, q0, g1, scene
+
+
+def _tries_alone(alone: ReachPlanner, conf, target, q0, scene, rungs, kappas=(0.0,)):
+    """What ReachPlanner.plan should return, try by try: for each kappa, each rung without the
+    entry then with it, each planned alone (the planner's masks and distances cleared first); the
+    first that reaches, else the last one planned (None if every try was refused)."""
+    want = None
+    for kappa in kappas:
+        for c, way in [(c, "none") for c in rungs] + [(c, "nearest") for c in rungs]:
+            alone._inhibited.clear()
+            alone._distances.clear()
+            try:
+                want = alone._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), target=target,
+                                        start_joints=q0, scene=scene, entry_clearance=rungs[0], kappa=kappa)
+            except BadRequest:
+                continue
+            if want.reached:
+                return want
+    return want
+
+
 def test_the_ladder_s_tries_sharing_their_images_plan_as_each_alone(learned):  # noqa: F811
     """plan() with a clearance ladder computes the start and goal images once for all its tries;
     each try planned alone (its own images, a fresh planner, no shared distances) gives the same
@@ -186,25 +217,9 @@ def test_the_ladder_s_tries_sharing_their_images_plan_as_each_alone(learned):  #
     conf = dataclasses.replace(cfg.plan, hand_clearance=rungs[-1], clearance_ladder=rungs[:-1], entry="nearest")
     alone = ReachPlanner(learned.rp.model, cfg.task.dt)
     checked = lower = 0
-    for s0, g1, _, _ in learned.pairs[:8]:
-        q0 = learned.qs[s0]
-        free = learned.rp.plan(cfg.plan, target=g1, start_joints=q0)
-        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
-        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
-        if scene.inside(np.asarray(g1)[None], scene.margin)[0]:
-            continue
+    for s0, q0, g1, scene in _boxed_pairs(learned):
         got = learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
-        want = None
-        for c, way in [(c, "none") for c in rungs] + [(c, "nearest") for c in rungs]:
-            alone._inhibited.clear()
-            alone._distances.clear()
-            try:
-                want = alone._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), target=g1,
-                                        start_joints=q0, scene=scene, entry_clearance=rungs[0])
-            except BadRequest:
-                continue
-            if want.reached:
-                break
+        want = _tries_alone(alone, conf, g1, q0, scene, rungs)
         assert want is not None
         print(f"pair start {s0}: clearance {got.clearance}, reached {got.reached}")
         assert got.clearance == want.clearance and got.reached == want.reached
@@ -247,26 +262,9 @@ def test_an_error_ladder_tries_the_grown_clearances_first_then_plans_as_without(
                                error_ladder=(0.5,))
     alone = ReachPlanner(learned.rp.model, cfg.task.dt)
     kappas = []
-    for s0, g1, _, _ in learned.pairs[:8]:
-        q0 = learned.qs[s0]
-        free = learned.rp.plan(cfg.plan, target=g1, start_joints=q0)
-        centre = box_on_path(learned.sim.execute(free.commands, start=free.commands[0, :5]).hand)
-        scene = scene_from_obstacles([{"box": {"centre": centre.tolist(), "half_size": [HALF] * 3}}], margin=0.01)
-        if scene.inside(np.asarray(g1)[None], scene.margin)[0]:
-            continue
+    for s0, q0, g1, scene in _boxed_pairs(learned):
         got = learned.rp.plan(conf, target=g1, start_joints=q0, scene=scene)
-        want = None
-        for kappa in (0.5, 0.0):
-            for c, way in [(c, "none") for c in rungs] + [(c, "nearest") for c in rungs]:
-                try:
-                    want = alone._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), target=g1,
-                                            start_joints=q0, scene=scene, entry_clearance=rungs[0], kappa=kappa)
-                except BadRequest:
-                    continue
-                if want.reached:
-                    break
-            if want is not None and want.reached:
-                break
+        want = _tries_alone(alone, conf, g1, q0, scene, rungs, kappas=(0.5, 0.0))
         assert (got.error_kappa, got.clearance, got.reached) == (want.error_kappa, want.clearance, want.reached)
         np.testing.assert_array_equal(got.neurons, want.neurons)
         kappas.append(got.error_kappa)
