@@ -245,3 +245,45 @@ def test_the_readme_cites_the_collision_causes_with_the_error_ladder():
     assert f"planner-arm {arm[3]} of {arm[2]} plans" in readme and arm[6] == arm[3] == rows[("planner-arm", "gap")][3]
     assert f"planner {hand[3]} of {hand[2]}, {hand[4]} of them at a path neuron" in readme
     assert rows[("planner-arm", "pillar")][3] == rows[("planner", "pillar")][3] == "0"
+
+
+def test_the_readme_cites_the_4800_run_with_the_error_ladder():
+    import json
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    text = readme[readme.index("Twice the babbling with the error ladder"):]
+    text = text[:text.index("with 2400).")]
+    new, old, cur = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())
+                     for d in ("train-4800-error-ladder/", "train-4800/", ""))
+    assert "4800 training trajectories" in new["meta"]["experiments"]["E8"]["notes"]
+    assert "plan.error_ladder=[0.35]" in new["meta"]["experiments"]["E8"]["notes"]
+    assert f"{new['meta']['run']['seconds']:.0f} s" in text
+
+    def there(rep, method, col):
+        t = rep["experiments"]["E8"]["tables"][1]
+        return [float(r[t["columns"].index(col)]) for r in t["rows"] if r[1] == method]
+
+    c, r, e = "planner collided % there", "planner reached % there", "planner end dist median there (cm)"
+    def slashes(values, digits: list[int]) -> str:
+        return " / ".join(f"{v:.{d}f}" if v else "0" for v, d in zip(values, digits))
+
+    assert f"planner-arm collides in {slashes(there(new, 'planner-arm', c), [2] * 5)} %" in text
+    assert f"(without the error ladder {slashes(there(old, 'planner-arm', c), [2, 2, 1, 2, 2])} %)" in text
+    assert f"reaches {slashes(there(new, 'planner-arm', r), [1, 1, 1, 0, 1])} %" in text
+    assert f"ends {slashes(there(new, 'planner-arm', e), [2] * 5)} cm" in text
+    assert f"planner collides in {slashes(there(new, 'planner', c), [1] * 5)} %" in text
+    assert f"(without: {slashes(there(old, 'planner', c), [1] * 5)} %)" in text
+    ok = lambda rep, m: [a <= 2 and b >= 90 and d <= 1.5 for a, b, d in zip(*(there(rep, m, k) for k in (c, r, e)))]  # noqa: E731
+    assert ok(new, "planner-arm") == ok(cur, "planner-arm") == [True, True, False, True, True]
+    assert f"({there(new, 'planner-arm', c)[2]:.2f} against {there(cur, 'planner-arm', c)[2]:.2f} %)" in text
+    assert f"as with 2400 ({there(cur, 'planner', c)[2]:.2f} %)" in text
+    main = new["experiments"]["E8"]["tables"][0]
+    ms = [float(x[main["columns"].index("plan median (ms)")]) for x in main["rows"] if x[1] == "planner-arm"]
+    assert f"planner-arm plans take {min(ms):.1f}-{max(ms):.1f} ms" in text
+    m0 = cur["experiments"]["E8"]["tables"][0]
+    ms0 = [float(x[m0["columns"].index("plan median (ms)")]) for x in m0["rows"] if x[1] == "planner-arm"]
+    assert text.endswith(f"({min(ms0):.1f}-{max(ms0):.1f} ")
+    moved = [round((b - a) * n / 100) for a, b, n in zip(there(cur, "planner-arm", c), there(new, "planner-arm", c),
+                                                       there(new, "planner-arm", "rrtconnect solved"))]
+    assert moved[0] == 1 and moved[1] < 0 and moved[4] < 0 and max(map(abs, moved)) <= 2  # box, wall, gap
