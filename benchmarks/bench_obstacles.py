@@ -134,11 +134,11 @@ def e8_scene_pairs(cfg, exp, spec, goal_set, q_starts: np.ndarray, limit: int | 
                                         exp.starts, limit)
 
 
-def e8_validation_plans(home: Path, pairs: int):
+def e8_validation_plans(home: Path, pairs: int, skip: int = 0):
     """E8's learned planners on the validation goals, scene by scene: yields (cfg, method, the
     ReachPlanner, the scene's spec, the scene, [(target (3,), start joints (5,), ReachPlan)] of
-    E8's first ``pairs`` pairs), each planned once with E8's settings; a refused plan (the target
-    inside an obstacle, or unreachable for the model) is left out."""
+    E8's pairs ``skip`` .. ``pairs`` - 1), each planned once with E8's settings; a refused plan (the
+    target inside an obstacle, or unreachable for the model) is left out."""
     from reach.services.evaluator import obstacles
     from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
@@ -148,6 +148,7 @@ def e8_validation_plans(home: Path, pairs: int):
         mcfg, rp = e8_planner(home, cfg, exp, method)
         for spec in obstacle_scenes.SCENES:
             scene, idx = e8_scene_pairs(cfg, exp, spec, val, q_starts, pairs)
+            idx = idx[skip:]
             plans = []
             for k in idx:
                 target, q0 = val.goal[k], q_starts[val.start_id[k]]

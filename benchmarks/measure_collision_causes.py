@@ -1,9 +1,10 @@
 """Where the learned planners' collisions around obstacles come from (issue 13), on the validation
 goals only (babble.validation_seed 1001): never on the test goals.
 
-    .venv/bin/python benchmarks/measure_collision_causes.py --home HOME [--pairs 60] [--label NAME]
+    .venv/bin/python benchmarks/measure_collision_causes.py --home HOME [--pairs 60] [--skip 0] [--label NAME]
 
-HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene, each
+HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene (from pair
+``--skip`` on: the pairs after those a choice was made on), each
 learned planner plans with E8's settings and the plan is executed in the sim with the scene.
 Every reach that touched is put in the first class that holds, checked with forward kinematics
 and MuJoCo's collision model of the scene (a diagnostic outside the planner, which knows no FK):
@@ -53,6 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
     ap.add_argument("--pairs", type=int, default=60)
+    ap.add_argument("--skip", type=int, default=0, help="leave out each scene's first SKIP pairs")
     ap.add_argument("--label", default="", help="the results section's suffix (lower-case letters, digits, _)")
     a = ap.parse_args()
     import torch
@@ -64,7 +66,7 @@ def main() -> None:
     from reach.shared.evaluation import obstacle_scenes
 
     sim, rows, tot, cfg = None, [], {}, None
-    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs):
+    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs, a.skip):
         sim = sim or Sim(cfg)
         tot.setdefault(method, dict(plans=0, collided=0, **{c: 0 for c in CLASSES}))
         touch = CollisionChecker(cfg.robot, scene, margin=0.0)
@@ -114,7 +116,8 @@ def main() -> None:
     print("\n" + body)
     write_section("collision_causes" + (f"_{a.label}" if a.label else ""), body, dict(
         title=f"collision_causes{' ' + a.label if a.label else ''} (issue 13: what makes the learned planners touch an obstacle)",
-        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, each learned "
+        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's "
+              f"{f'pairs {a.skip + 1}-{a.pairs}' if a.skip else f'first {a.pairs} pairs'} per scene (as many as there are), each learned "
               "planner with E8's settings, every plan executed in the sim with the scene. A reach that touched is "
               "counted in the first class that holds, checked with forward kinematics against the scene (margin 0): "
               "a neuron's decoded joints; the joint path straight between the neurons; the smoothed commands; else "

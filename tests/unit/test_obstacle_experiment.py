@@ -287,3 +287,37 @@ def test_the_readme_cites_the_4800_run_with_the_error_ladder():
     moved = [round((b - a) * n / 100) for a, b, n in zip(there(cur, "planner-arm", c), there(new, "planner-arm", c),
                                                        there(new, "planner-arm", "rrtconnect solved"))]
     assert moved[0] == 1 and moved[1] < 0 and moved[4] < 0 and max(map(abs, moved)) <= 2  # box, wall, gap
+
+
+def test_the_readme_cites_the_collisions_on_the_validation_pairs_no_choice_was_made_on():
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())
+    text = (root / "docs/benchmarks.md").read_text()
+    sec = text[text.index("<!-- bench:collision_causes_error_ladder_more:begin -->"):
+               text.index("<!-- bench:collision_causes_error_ladder_more:end -->")]
+    assert "--pairs 400 --skip 60 --label error_ladder_more" in sec
+    rows = {tuple(r[:2]): r for r in ([c.strip() for c in line.strip("|").split("|")]
+                                      for line in sec.splitlines() if line.startswith("| planner"))}
+
+    def plain(method, scenes):
+        """(collided, plans) at the plain ladder's rungs (no 'x error') over these scenes."""
+        hit = n = 0
+        for s in scenes:
+            for rung, a, b in re.findall(r"([0-9.]+ m(?: \+ [0-9.]+ x error)?): (\d+) / (\d+)", rows[(method, s)][8]):
+                if "error" not in rung:
+                    hit, n = hit + int(a), n + int(b)
+        return hit, n
+
+    scenes = ("box", "wall", "pillar", "shelf", "gap")
+    arm, hand = rows[("planner-arm", "all five")], rows[("planner", "all five")]
+    assert f"planner-arm touches in {arm[3]} of {arm[2]} plans, {rows[('planner-arm', 'pillar')][3]} of " \
+           f"{rows[('planner-arm', 'pillar')][2]} around the pillar" in readme
+    hit, n = plain("planner-arm", scenes)
+    assert f"{hit} of its {arm[3]} come from the plain ladder" in readme and f"({hit} of its {n} such plans)" in readme
+    gap = rows[("planner", "gap")]
+    last = re.findall(r"([0-9.]+) m: (\d+) / (\d+)", gap[8])[-1]  # the plain ladder's last rung
+    assert float(last[0]) == 0.03 and last[1] == last[2] == gap[3]
+    assert f"planner in {hand[3]} of {hand[2]}, through the gap {gap[3]} of {gap[2]}" in readme
+    assert f"a plain plan at its last rung ({last[1]} of {last[2]})" in readme
