@@ -203,6 +203,15 @@ def test_the_readme_e8_error_ladder_figures_cite_the_run_and_the_run_before():
         want = "{} %, {} %, {} cm".format(*(g3(there(new, s, m, k)) for k in (c, r, e)))
         assert want in readme, (m, s, want)
     assert f"around the pillar it collides in {there(new, 'pillar', 'planner-arm', c):.3g} %" in readme
+    q = "plan time rrtconnect / planner (median)"
+    gap = [there(t, "gap", "planner", q) for t in (old, new)]
+    assert f"fell from {gap[0]:.3f} to {gap[1]:.3f} there" in readme and gap[1] < gap[0]
+    moves = {(s, m): there(new, s, m, q) - there(old, s, m, q) for s in scenes for m in ("planner", "planner-arm")
+             if s != "gap"}
+    up, down = max(moves, key=moves.get), min(moves, key=moves.get)
+    assert up == ("box", "planner") and down == ("shelf", "planner") and max(map(abs, moves.values())) <= 0.2 + 5e-4
+    assert (f"around the box {there(old, 'box', 'planner', q):.2f} -> {there(new, 'box', 'planner', q):.2f}, on the "
+            f"shelf {there(old, 'shelf', 'planner', q):.2f} -> {there(new, 'shelf', 'planner', q):.2f})") in readme
     assert all(f"({there(new, s, 'planner', c):.3g} %)" in readme for s in ("wall", "gap"))
 
 
