@@ -257,15 +257,29 @@ def plan(cfg, target, start=None, mode=None, execute=False, as_json=False, scene
     if as_json:
         print(json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items() if k != "v"}))
         return 0
-    print(f"model {out['model']} ({out['mode']}): reached={out['reached']} ({out['reason']}) in {out['steps']} steps, "
-          f"{len(out['commands'])} commands, planned in {out['timing_ms']['total']:.1f} ms")
-    print(f"predicted final hand {np.round(out['predicted_hand'][-1], 4).tolist()} m")
-    if "distance_m" in out:
-        print(f"executed: final hand {np.round(out['final_hand'], 4).tolist()} m, {out['distance_m'] * 100:.2f} cm from the target")
-    if "contacts" in out:
-        print(f"obstacles: {out.get('n_inhibited', 0)} neurons inhibited; executed with {out['contacts']} contact steps"
-              + (f" ({', '.join(out['contact_links'])})" if out["contact_links"] else ""))
+    print("\n".join(plan_lines(out)))
     return 0
+
+
+def plan_lines(out: dict) -> list[str]:
+    """What ``reach plan`` prints of a planner reply ``out`` (services/planner/service.py)."""
+    import numpy as np
+    lines = [f"model {out['model']} ({out['mode']}): reached={out['reached']} ({out['reason']}) in {out['steps']} steps, "
+             f"{len(out['commands'])} commands, planned in {out['timing_ms']['total']:.1f} ms",
+             f"predicted final hand {np.round(out['predicted_hand'][-1], 4).tolist()} m"]
+    if "distance_m" in out:
+        lines.append(f"executed: final hand {np.round(out['final_hand'], 4).tolist()} m, "
+                     f"{out['distance_m'] * 100:.2f} cm from the target")
+    if "n_inhibited" in out:  # planned with obstacles
+        grown = (f", each neuron's grown by {out['error_kappa']:g} x its body error (plan.error_ladder)"
+                 if out.get("error_kappa") else "")
+        line = (f"obstacles: {out['n_inhibited']} neurons inhibited at clearance {out.get('clearance_m', 0.0):g} m"
+                f"{grown}")
+        if "contacts" in out:
+            line += f"; executed with {out['contacts']} contact steps" + (
+                f" ({', '.join(out['contact_links'])})" if out["contact_links"] else "")
+        lines.append(line)
+    return lines
 
 
 def sigterm_exits() -> None:

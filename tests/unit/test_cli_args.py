@@ -64,3 +64,17 @@ def test_a_margin_out_of_bounds_is_refused_naming_margin(capsys, tmp_path):
     scene.write_text('[[obstacles]]\nbox = { centre = [0.4, 0.2, 0.1], half_size = [0.02, 0.02, 0.02] }\n')
     rc, _, err = run(capsys, "plan", "--target", "0.4", "0.3", "0.1", "--scene", str(scene), "--margin", "-0.05")
     assert rc == 2 and "reach: --scene: margin: must be in [0, 0.2] m, got -0.05" in err
+
+
+def test_reach_plan_prints_the_clearance_and_the_error_ladder_s_multiple_of_a_plan_with_obstacles():
+    import numpy as np
+    from reach.services.commands import plan_lines
+    out = dict(model="m-1", mode="default", reached=True, reason="goal", steps=12, commands=np.zeros((40, 10)),
+               timing_ms={"total": 5.0}, predicted_hand=np.zeros((40, 3)))
+    assert len(plan_lines(out)) == 2  # no obstacles: nothing about them
+    grown = dict(out, n_inhibited=1234, clearance_m=0.01, error_kappa=0.35)
+    assert plan_lines(grown)[-1] == ("obstacles: 1234 neurons inhibited at clearance 0.01 m, each neuron's grown by "
+                                     "0.35 x its body error (plan.error_ladder)")
+    done = dict(grown, error_kappa=0.0, distance_m=0.012, final_hand=np.zeros(3), contacts=3, contact_links=["palm"])
+    assert plan_lines(done)[-1] == "obstacles: 1234 neurons inhibited at clearance 0.01 m; executed with 3 contact steps (palm)"
+    assert "1.20 cm from the target" in plan_lines(done)[2]
