@@ -9,6 +9,7 @@ viewer loads a demo's recording in seconds); ``<exp>``, ``<cond>`` as in the rep
     world/tests/<exp>/<cond>/<method>/planned           its planned hand path (planners)  (test)
     world/tests/<exp>/<cond>/planner/arm                the arm's links at every sample of the
                                                         planner's executed reach  (test, sample)
+    world/map/body_error                                those neurons coloured by their body error
     world/map/neurons, world/map/beta, world/map/front, world/map/path, world/map/start,
     world/goal/region, world/target, world/hand/planned, world/hand/executed
                                                         one plan per condition with its map
@@ -37,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from reach.services.common.viz import Recorder
+from reach.services.common.viz import Recorder, colormap
 from reach.services.evaluator import histogram
 from reach.shared.body import kinematics
 
@@ -60,6 +61,7 @@ NO_PATHS = ("weighted",)
 RECORDED_PLANS = 1  # plans per condition logged with their map activity (about 0.4 MB each)
 PLAN_FRAMES, PLAN_POINTS = 20, 1000  # beta frames per recorded plan, neurons per frame
 MAP_NEURONS = 3000  # the map's neurons drawn (a fixed subsample), in hand space
+BODY_ERROR_RED_M = 0.05  # world/map/body_error: a neuron this far off the body (m) or more is drawn red
 BABBLE_STRIDE = 2  # every second sample of a babbled hand path
 # every second sample of a test's hand paths (10 Hz of smooth reaches; the last sample, where the
 # distance is measured, always kept): paths are most of a demo's recording (6 per test goal)
@@ -253,11 +255,19 @@ class EvalRecording:
             tmp.unlink(missing_ok=True)
 
     def map_neurons(self, model: Any) -> None:
-        """A fixed subsample of the map's connected neurons at their decoded hands (m), grey."""
+        """A fixed subsample of the map's connected neurons at their decoded hands (m), grey; and,
+        for a model that keeps it, the same neurons coloured by their body error (blue 0 to red
+        BODY_ERROR_RED_M and beyond, shared/learning/body_error.py): where the map is unsure of
+        the body, and an obstacle's grown clearance reaches further."""
         hand = np.asarray(model.hand, np.float32)
         idx = np.linspace(0, len(hand) - 1, min(MAP_NEURONS, len(hand))).astype(int)
         self.rec.rec.log("world/map/neurons", self.rr.Points3D(hand[idx], colors=[(160, 160, 160, 60)],
                                                                radii=0.0015))
+        err = getattr(model, "body_error", None)
+        if err is not None and len(hand):
+            e = np.asarray(err, np.float64)[idx]
+            self.rec.rec.log("world/map/body_error", self.rr.Points3D(
+                hand[idx], colors=colormap(e / BODY_ERROR_RED_M), radii=0.0015), self.rr.AnyValues(body_error_m=e))
 
     def metric(self, exp: str, metric: str, cond: str, method: str, value: float, drawn: bool = True) -> None:
         """One test goal's value in its distribution, and when ``drawn`` as a point of the series

@@ -44,7 +44,8 @@ def column(ent: dict, suffix: str):
 def fake_plan(rng, n_conn=500, waves=12):
     """A planner and a recorded default-mode ReachPlan shaped like the real ones (hand in m)."""
     connected = np.sort(rng.choice(5000, n_conn, replace=False))
-    model = SimpleNamespace(connected=connected, hand=rng.uniform(0.2, 0.5, (n_conn, 3)).astype(np.float32))
+    model = SimpleNamespace(connected=connected, hand=rng.uniform(0.2, 0.5, (n_conn, 3)).astype(np.float32),
+                            body_error=rng.uniform(0.0, 0.08, n_conn).astype(np.float32))
     trace = [(w, connected[w * 30:(w + 1) * 30], np.full(30, 1 - w / 20)) for w in range(waves)]
     rp = SimpleNamespace(result=SimpleNamespace(beta_trace=trace), mode="default", goal_neurons=connected[:5],
                          start_neuron=int(connected[-1]), neurons=connected[::50], steps=waves,
@@ -99,7 +100,7 @@ def test_recording_reads_back_with_its_entities_timelines_and_blueprint(tmp_path
     assert not [e for e in ents if e.rsplit("/", 1)[-1].isdigit()]
     for e in ("/world/scene/arc", "/world/scene/starts", "/world/scene/start_arms", "/world/scene/torso"):
         assert ents[e]["static"], e
-    for e in ("/world/map/beta", "/world/map/front", "/world/map/path", "/world/map/neurons"):
+    for e in ("/world/map/beta", "/world/map/front", "/world/map/path", "/world/map/neurons", "/world/map/body_error"):
         assert e in ents, e
     assert {"plan", "plan_step"} <= ents["/world/map/beta"]["timelines"]
     assert {"plan", "plan_step"} <= ents["/world/map/front"]["timelines"]
