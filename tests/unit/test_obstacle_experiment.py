@@ -240,15 +240,20 @@ def test_the_readme_performance_paragraph_cites_the_stored_obstacles_benchmark()
             f"{float(ms['free'][head.index('planner-arm ms')]):.2f} ms") in readme
 
 
-def test_the_readme_cites_the_collision_causes_with_the_error_ladder():
+def _readme_and_causes(section: str) -> tuple[str, str, dict]:
+    """(the README, whitespace folded; docs/benchmarks.md's ``section``; its rows by (planner, scene))."""
     from pathlib import Path
     root = Path(__file__).resolve().parents[2]
     readme = " ".join((root / "README.md").read_text().split())
     text = (root / "docs/benchmarks.md").read_text()
-    sec = text[text.index("<!-- bench:collision_causes_error_ladder:begin -->"):
-               text.index("<!-- bench:collision_causes_error_ladder:end -->")]
+    sec = text[text.index(f"<!-- bench:{section}:begin -->"):text.index(f"<!-- bench:{section}:end -->")]
     rows = {tuple(r[:2]): r for r in ([c.strip() for c in line.strip("|").split("|")]
                                       for line in sec.splitlines() if line.startswith("| planner"))}
+    return readme, sec, rows
+
+
+def test_the_readme_cites_the_collision_causes_with_the_error_ladder():
+    readme, _, rows = _readme_and_causes("collision_causes_error_ladder")
     arm, hand = rows[("planner-arm", "all five")], rows[("planner", "all five")]
     # plans, collided, neurons, between, smoothing, tracking
     assert f"planner-arm {arm[3]} of {arm[2]} plans" in readme and arm[6] == arm[3] == rows[("planner-arm", "gap")][3]
@@ -300,15 +305,8 @@ def test_the_readme_cites_the_4800_run_with_the_error_ladder():
 
 def test_the_readme_cites_the_collisions_on_the_validation_pairs_no_choice_was_made_on():
     import re
-    from pathlib import Path
-    root = Path(__file__).resolve().parents[2]
-    readme = " ".join((root / "README.md").read_text().split())
-    text = (root / "docs/benchmarks.md").read_text()
-    sec = text[text.index("<!-- bench:collision_causes_error_ladder_more:begin -->"):
-               text.index("<!-- bench:collision_causes_error_ladder_more:end -->")]
+    readme, sec, rows = _readme_and_causes("collision_causes_error_ladder_more")
     assert "--pairs 400 --skip 60 --label error_ladder_more" in sec
-    rows = {tuple(r[:2]): r for r in ([c.strip() for c in line.strip("|").split("|")]
-                                      for line in sec.splitlines() if line.startswith("| planner"))}
 
     def plain(method, scenes):
         """(collided, plans) at the plain ladder's rungs (no 'x error') over these scenes."""
