@@ -58,7 +58,7 @@ ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
 # same validation reaches, with the ladders above, among tuning.ERROR_GRID: the fewest collided
 # within 1 % of the most successes (tuning.error_choice). planner-arm: successes 76.3 -> 77.0 %,
 # collided 3.8 -> 1.1 % of the executed reaches; planner: 62.3 -> 63.3 %, 12.8 -> 7.1 %
-# (docs/measurements/hand_clearance.md, section "body error").
+# (docs/measurements/hand_clearance.md, section "The body error").
 HAND_ERROR_LADDER = ARM_ERROR_LADDER = (0.35,)
 # Both planners' autoencoders train 4x longer than the default (3000 updates): on the validation
 # goals, with each body's own ladder, planner-arm's successes rose from 65.0 to 76.3 % and its

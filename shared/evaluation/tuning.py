@@ -185,7 +185,7 @@ def ladder_settings(ladder: Sequence[float]) -> list[str]:
 
 # plan.error_ladder candidates (multiples of each neuron's body error, tried largest first before 0;
 # shared/learning/body_error.py), shortest first: () is the planner without it. 0.35 and 0.75 joined
-# after a first look at the validation pairs (docs/measurements/hand_clearance.md, "body error")
+# after a first look at the validation pairs (docs/measurements/hand_clearance.md, "The body error")
 ERROR_GRID: tuple[tuple[float, ...], ...] = ((), (0.25,), (0.35,), (0.5,), (0.75,), (1.0,), (0.5, 0.25), (1.0, 0.5))
 SUCCESS_SLACK = 0.01  # error_choice: a ladder within this share of the best success counts as as good
 

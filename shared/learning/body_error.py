@@ -32,14 +32,20 @@ def seen_points(A: np.ndarray, vision: str) -> np.ndarray:
     return np.stack([arm.head_to_chest(A[:, s]) for s in parts], axis=1)
 
 
+def decoded_elbow_wrist(decoded: np.ndarray) -> np.ndarray:
+    """(k, 2, 3) float64 m, chest frame: the elbow and the wrist of decoded states (k, D) of the arm
+    layout (features.ELBOW, features.WRIST, seen from the head)."""
+    d = np.asarray(decoded, np.float64)
+    return np.stack([arm.head_to_chest(d[:, features.ELBOW]), arm.head_to_chest(d[:, features.WRIST])], axis=1)
+
+
 def predicted_points(decoded: np.ndarray, hand: np.ndarray, vision: str) -> np.ndarray:
     """(Nc, P, 3) float64 m, chest frame: the body each connected neuron predicts (as seen_points):
     decoded (Nc, D) states, hand (Nc, 3) their hands in the chest frame (Model.hand)."""
     hand = np.asarray(hand, np.float64)
     if vision != "arm":
         return hand[:, None, :]
-    d = np.asarray(decoded, np.float64)
-    return np.stack([arm.head_to_chest(d[:, features.ELBOW]), arm.head_to_chest(d[:, features.WRIST]), hand], axis=1)
+    return np.concatenate([decoded_elbow_wrist(decoded), hand[:, None, :]], axis=1)
 
 
 def body_error(A: np.ndarray, fired: np.ndarray, connected: np.ndarray, predicted: np.ndarray,

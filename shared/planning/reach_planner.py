@@ -36,6 +36,7 @@ from reach.shared.body import arm, features, kinematics
 from reach.shared.body.scene import Scene, Sphere
 from reach.shared.config import PlanConf
 from reach.shared.errors import BadRequest
+from reach.shared.learning.body_error import decoded_elbow_wrist
 from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
 from reach.shared.planning import body_template, goals, inhibition
@@ -231,9 +232,7 @@ class ReachPlanner:
     @staticmethod
     def _elbow_wrist_of(decoded: np.ndarray) -> np.ndarray:
         """(k, 6) float32 m, chest frame: the elbow and wrist of decoded states (k, D) of the arm layout."""
-        return np.concatenate([arm.head_to_chest(decoded[:, features.ELBOW].astype(np.float64)),
-                               arm.head_to_chest(decoded[:, features.WRIST].astype(np.float64))],
-                              axis=1).astype(np.float32)
+        return decoded_elbow_wrist(decoded).reshape(len(decoded), 6).astype(np.float32)
 
     # -- start and goal -----------------------------------------------------------------------
     def neuron_of_state(self, a: np.ndarray) -> int:

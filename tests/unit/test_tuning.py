@@ -129,6 +129,9 @@ def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_sha
     from reach.shared.evaluation import obstacle_scenes as o
     *_, H, A = clearance_page.load()  # the last two: the error tunes (planner, planner-arm)
     readme = " ".join((Path(__file__).resolve().parents[2] / "README.md").read_text().split())
+    # obstacle_scenes' comment on the choice, its "# " folded away
+    comment = " ".join(" ".join(line.strip().lstrip("#").split()) for line in Path(o.__file__).read_text().splitlines()
+                       if line.strip().startswith("#"))
     for r, ladder, error in ((H, [*o.HAND_LADDER_M, o.HAND_CLEARANCE_M], o.HAND_ERROR_LADDER),
                              (A, [*o.ARM_LADDER_M, o.ARM_CLEARANCE_M], o.ARM_ERROR_LADDER)):
         e = r["error_ladder"]
@@ -142,3 +145,5 @@ def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_sha
                   f"{100 * t['collided']:.1f}")
         assert ("successes rose from {} to {} % and its collisions fell from {} to {} %".format(*shares) in readme
                 or "{} -> {} % and {} -> {} %".format(*shares) in readme), shares
+        assert ("successes {} -> {} %, collided {} -> {} %".format(*shares) in comment
+                or "{} -> {} %, {} -> {} %".format(*shares) in comment), shares
