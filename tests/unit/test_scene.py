@@ -222,3 +222,23 @@ def test_collision_checker(cfg: Config, sweep_box: Scene) -> None:
     clear = np.array([cc.clearance(q) for q in qs])
     np.testing.assert_array_equal(valid, clear >= cc.margin)
     assert CollisionChecker(cfg.robot, None).is_valid(mid_q(cfg))
+
+
+def test_the_example_scene_file_parses_and_keeps_clear_of_the_readme_s_target() -> None:
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    s = scene_from_toml((root / "examples/scene.toml").read_text())
+    assert len(s.obstacles) == 1 and s.margin == 0.01
+    assert "--scene examples/scene.toml" in (root / "README.md").read_text()
+    target = np.array([0.45, 0.35, 0.084])
+    assert not s.inside(target[None], s.margin)[0]  # the README's target is outside it
+    from reach.shared import config
+    from reach.shared.babbling import babble
+    from reach.shared.body import kinematics
+    from reach.shared.body.collision import CollisionChecker
+    cfg = config.load()
+    q0 = babble.start_poses(cfg, 1)[0]
+    hand = kinematics.fk_hand(q0)
+    assert CollisionChecker(cfg.robot, s).is_valid(q0)  # the arm at the start pose is clear of it
+    line = hand + np.linspace(0, 1, 50)[:, None] * (target - hand)
+    assert s.inside(line, 0.0).any()  # it stands on the straight way to the target
