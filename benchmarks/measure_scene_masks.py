@@ -12,7 +12,12 @@ emptied before each measurement, in turns:
 - a pass per rung: ReachPlanner.inhibited for each rung alone (no upto, the caches emptied
   before each rung), the baseline.
 The masks of the two ways are compared neuron by neuron. Median over --reps of the time for all
-rungs, ms. On a checkout before the distances (ReachPlanner.inhibited without upto) only the pass
+rungs, ms. Then, with E8's error ladder (plan.error_ladder): every mask a plan asks of a new scene
+in the order it asks (each multiple, largest first, then 0, each rung with upto the largest), the
+caches emptied before each measurement, against the same masks from one pass with every neuron's
+cap grown by the largest body error (what ReachPlanner.inhibited did before each neuron got its
+own cap), in turns; the digest (sha1 of the masks) shows the masks are the same, here and in a
+run on another checkout. On a checkout before the distances (ReachPlanner.inhibited without upto) only the pass
 per rung runs: run the script there too, in the same hour, to compare. Writes the section
 scene_masks (scene_masks_LABEL with --label) of docs/benchmarks.md. Not collected by pytest.
 """
@@ -20,6 +25,7 @@ scene_masks (scene_masks_LABEL with --label) of docs/benchmarks.md. Not collecte
 from __future__ import annotations
 
 import argparse
+import hashlib
 import inspect
 import sys
 import time
@@ -47,7 +53,9 @@ def main() -> None:
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning.reach_planner import ReachPlanner
 
+    from reach.shared.planning import inhibition
     one_pass = "upto" in inspect.signature(ReachPlanner.inhibited).parameters
+    own_caps = "kappa" in inspect.signature(ReachPlanner.scene_distances).parameters  # each neuron its cap
     cfg = config.load(None)
     exp = experiments()["E8"]
     rows = []
@@ -57,6 +65,7 @@ def main() -> None:
         rp = ReachPlanner(store.load_model(a.home, version), cfg.task.dt)
         conf = mcfg.plan
         rungs = sorted({*map(float, conf.clearance_ladder), float(conf.hand_clearance)}, reverse=True)
+        kappas = [*sorted({float(k) for k in conf.error_ladder} - {0.0}, reverse=True), 0.0]
 
         def fresh() -> None:
             rp._inhibited.clear()
@@ -74,10 +83,38 @@ def main() -> None:
                 ms += time.perf_counter() - t0
             return 1e3 * ms, out
 
+        def ladder_masks() -> tuple[float, str]:
+            fresh()
+            t0 = time.perf_counter()
+            out = [rp.inhibited(scene, c, conf.body, upto=rungs[0], kappa=k) for k in kappas for c in rungs]
+            ms = 1e3 * (time.perf_counter() - t0)
+            return ms, digest(out)
+
+        def uniform_masks() -> tuple[float, str]:
+            fresh()
+            err = rp.model.body_error.astype(np.float64)
+            t0 = time.perf_counter()
+            reach = float(scene.margin) + rungs[0]
+            d = rp.scene_distances(scene, conf.body, reach + kappas[0] * float(err.max()))
+            out = [inhibition.mask_of(d, rp.model.connected, rp.graph.n, float(scene.margin) + c + k * err)
+                   for k in kappas for c in rungs]
+            return 1e3 * (time.perf_counter() - t0), digest(out)
+
+        def digest(masks: list[np.ndarray]) -> str:
+            return hashlib.sha1(b"".join(np.packbits(m).tobytes() for m in masks)).hexdigest()[:12]
+
         for spec in obstacle_scenes.SCENES:
             scene = spec.scene(cfg)
-            t_one, t_each, same = [], [], True
+            t_one, t_each, same, t_err, t_uni, digests = [], [], True, [], [], set()
             for _ in range(a.reps):
+                if len(kappas) > 1:
+                    ms, dig = ladder_masks()
+                    t_err.append(ms)
+                    digests.add(dig)
+                    if own_caps:
+                        ms, dig = uniform_masks()
+                        t_uni.append(ms)
+                        digests.add(dig)
                 ms, each = masks(None)
                 t_each.append(ms)
                 if one_pass:
@@ -89,10 +126,16 @@ def main() -> None:
             rows.append([method, spec.name, " / ".join(f"{c:g}" for c in rungs),
                          " / ".join(str(int(m.sum())) for m in each), f"{e:.1f}",
                          f"{o:.1f}" if one_pass else "-", f"{o / e:.2f}" if one_pass else "-",
-                         ("yes" if same else "NO") if one_pass else "-"])
+                         ("yes" if same else "NO") if one_pass else "-",
+                         " / ".join(f"{k:g}" for k in kappas), f"{np.median(t_err):.1f}" if t_err else "-",
+                         f"{np.median(t_uni):.1f}" if t_uni else "-",
+                         f"{np.median(t_err) / np.median(t_uni):.2f}" if t_uni else "-",
+                         " ".join(sorted(digests)) or "-"])
             print(rows[-1], flush=True)
     body = table(["planner", "scene", "rungs (m)", "inhibited neurons per rung", "a pass per rung, ms",
-                  "one pass, ms", "one / per rung", "same masks"], rows)
+                  "one pass, ms", "one / per rung", "same masks", "error multiples", "with them, ms",
+                  "with them, the largest error's cap, ms", "own caps / largest error's", "their masks' digest"],
+                 rows)
     print("\n" + body)
     write_section("scene_masks" + (f"_{a.label}" if a.label else ""), body, dict(
         title="scene_masks (issue 13: what a new scene costs before the first plan around it)" +

@@ -50,6 +50,15 @@ def pack(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return kinds, params, bounds
 
 
+def caps_of(cap: float | np.ndarray, n: int) -> np.ndarray:
+    """(n,) float64 m, each neuron's cap for the kernels: ``cap`` a float (the same for all) or
+    (n,) per neuron (a clearance grown by each neuron's own body error, plan.error_ladder)."""
+    caps = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, np.float64), (int(n),)))
+    if np.isnan(caps).any():
+        raise ValueError("cap: NaN")
+    return caps
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def signed_distance(kinds, params, o, x, y, z):
     """Signed distance (m) of the point (x, y, z) to obstacle o (as Box / Sphere / Capsule do).
@@ -97,12 +106,12 @@ def _point_distance(x, y, z, kinds, params, bounds, cap, best):
 
 
 @numba.njit(cache=True, nogil=True)
-def points_distance(pts, kinds, params, bounds, cap, floor, out):
+def points_distance(pts, kinds, params, bounds, caps, floor, out):
     """out[i] = the smallest signed distance (m) of neuron i's points to an obstacle when it is
-    below ``cap``, else inf; it stops at the first below ``floor`` (the neuron is then inhibited
-    at every clearance asked of it). pts (Nc, K, 3) float32, chest frame m."""
+    below ``caps[i]``, else inf; it stops at the first below ``floor`` (the neuron is then inhibited
+    at every clearance asked of it). pts (Nc, K, 3) float32, chest frame m; caps (Nc,) float64 m."""
     for i in range(pts.shape[0]):
-        best = np.inf
+        best, cap = np.inf, caps[i]
         for k in range(pts.shape[1]):
             best = _point_distance(np.float64(pts[i, k, 0]), np.float64(pts[i, k, 1]), np.float64(pts[i, k, 2]),
                                    kinds, params, bounds, cap, best)
@@ -112,14 +121,15 @@ def points_distance(pts, kinds, params, bounds, cap, floor, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def chain_distance(chain, shoulder, counts, kinds, params, bounds, cap, floor, out):
+def chain_distance(chain, shoulder, counts, kinds, params, bounds, caps, floor, out):
     """points_distance of each neuron's chain (the points of inhibition.body_points), without them.
 
     chain (Nc, 3, 3) float32: elbow, wrist, hand per neuron (chest frame, m); shoulder (3,);
     counts (3,) int64: points per link (shoulder-elbow, elbow-wrist, wrist-hand), the points
-    a + (s / n)(b - a) for s < n, and the hand at the end (as inhibition.body_points)."""
+    a + (s / n)(b - a) for s < n, and the hand at the end (as inhibition.body_points); caps (Nc,)
+    float64 m, each neuron's cap."""
     for i in range(chain.shape[0]):
-        best = np.inf
+        best, cap = np.inf, caps[i]
         ax, ay, az = shoulder[0], shoulder[1], shoulder[2]
         for link in range(4):
             if link < 3:

@@ -111,10 +111,10 @@ def _part_near(x, y, z, R, bounds, cap):
 
 
 @numba.njit(cache=True, nogil=True)
-def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, cap, floor, out):
+def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bounds, caps, floor, out):
     """out[i] = the smallest signed distance - radius (m) of neuron i's template spheres
     (template_spheres, in the same order, float64, the same centres to the last bits) to an
-    obstacle when it is below ``cap``, else inf; it stops at the first below ``floor``.
+    obstacle when it is below ``caps[i]``, else inf; it stops at the first below ``floor``.
 
     Each part (upper arm, forearm, palm) is skipped whole when a sphere around all of it is
     farther than cap from every obstacle's bounding box: most of the map is far from a scene, and
@@ -123,14 +123,14 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
 
     ew (Nc, 6), hand (Nc, 3) float64 chest frame m; shoulder (3,); counts (3,) int64 points per
     link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
-    grid size; kinds, params, bounds as body_kernels.pack."""
+    grid size; kinds, params, bounds as body_kernels.pack; caps (Nc,) float64 m, each neuron's cap."""
     n0, n1 = counts[0], counts[1]
     g = int(palm[4])
     hx, hy, hz = palm[1], palm[2], palm[3]
     # the palm's spheres lie within this of its centre, whatever the box's roll (the in-line case too)
     r_palm = np.sqrt((hz - hx) ** 2 + (hy - hx) ** 2) + np.sqrt(hx * hx + hy * hy)
     for i in range(ew.shape[0]):
-        best = np.inf
+        best, cap = np.inf, caps[i]
         ex, ey, ez, wx, wy, wz = ew[i, 0], ew[i, 1], ew[i, 2], ew[i, 3], ew[i, 4], ew[i, 5]
         lx, ly, lz = ex - shoulder[0], ey - shoulder[1], ez - shoulder[2]
         if _part_near(shoulder[0] + 0.5 * lx, shoulder[1] + 0.5 * ly, shoulder[2] + 0.5 * lz,
@@ -181,23 +181,24 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
         out[i] = best if best < cap else np.inf
 
 
-def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, cap: float, floor: float | None = None,
-                       spacing: float = SPACING_M) -> np.ndarray:
+def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, cap: float | np.ndarray,
+                       floor: float | None = None, spacing: float = SPACING_M) -> np.ndarray:
     """(Nc,) float64 m: per connected neuron the smallest distance of its template (template_spheres)
-    to an obstacle of ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap)
-    may be any below it (the pass stops there). So the neurons within grow m of an obstacle are
-    ``template_distances(...) < grow`` for any grow in [floor, cap]. hand (Nc, 3), elbow_wrist
-    (Nc, 6), chest frame, m."""
+    to an obstacle of ``scene`` when below ``cap`` m (a float, or (Nc,): each neuron's own), else
+    inf; a value below ``floor`` (None: the smallest cap) may be any below it (the pass stops
+    there). So the neurons within grow m of an obstacle are ``template_distances(...) < grow`` for
+    any grow in [floor, cap] (per neuron). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
     out = np.full(len(hand), np.inf)
     if not scene or len(hand) == 0:
         return out
     kinds, params, bounds = body_kernels.pack(scene)
+    caps = body_kernels.caps_of(cap, len(hand))
     hx, hy, hz = robot.PALM_HALF_M
     template_distance(np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64),
                       np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing),
                       np.asarray(robot.LINK_RADII_M, np.float64),
                       np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64), kinds, params, bounds,
-                      float(cap), float(cap if floor is None else floor), out)
+                      caps, float(caps.min() if floor is None else floor), out)
     return out
 
 

@@ -59,29 +59,30 @@ def link_counts(spacing: float = SPACING_M) -> np.ndarray:
     return np.array([max(1, int(np.ceil(length / spacing))) for length in _LINKS_M], np.int64)
 
 
-def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, cap: float,
+def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, cap: float | np.ndarray,
               floor: float | None = None, spacing: float = SPACING_M) -> np.ndarray:
     """(Nc,) float64 m: per connected neuron the smallest signed distance of its predicted body
     (``body_points(hand, elbow_wrist)``: the hand alone without elbow_wrist) to an obstacle of
-    ``scene`` when below ``cap`` m, else inf; a value below ``floor`` (None: cap) may be any below
-    it (the pass stops there). The neurons within grow m (margin + clearance) of an obstacle are
-    ``distances(...) < grow`` for any grow in [floor, cap] (shared/planning/body_kernels.py,
+    ``scene`` when below ``cap`` m (a float, or (Nc,): each neuron's own), else inf; a value below
+    ``floor`` (None: the smallest cap) may be any below it (the pass stops there). The neurons
+    within grow m (margin + clearance) of an obstacle are ``distances(...) < grow`` for any grow
+    in [floor, cap] (per neuron; shared/planning/body_kernels.py,
     compiled; no (Nc, K, 3) points). hand (Nc, 3), elbow_wrist (Nc, 6), chest frame, m."""
     from reach.shared.planning import body_kernels
     out = np.full(len(hand), np.inf)
     if not scene or len(hand) == 0:
         return out
     kinds, params, bounds = body_kernels.pack(scene)
-    cap = float(cap)
-    floor = cap if floor is None else float(floor)
+    caps = body_kernels.caps_of(cap, len(hand))
+    floor = float(caps.min()) if floor is None else float(floor)
     if elbow_wrist is None:
         body_kernels.points_distance(np.ascontiguousarray(hand, np.float32)[:, None, :], kinds, params, bounds,
-                                     cap, floor, out)
+                                     caps, floor, out)
         return out
     chain = np.concatenate([np.asarray(elbow_wrist, np.float32).reshape(-1, 2, 3),
                             np.asarray(hand, np.float32)[:, None, :]], axis=1)
     shoulder = np.asarray(arm.ORIGINS[0], np.float32).astype(np.float64)
-    body_kernels.chain_distance(chain, shoulder, link_counts(spacing), kinds, params, bounds, cap, floor, out)
+    body_kernels.chain_distance(chain, shoulder, link_counts(spacing), kinds, params, bounds, caps, floor, out)
     return out
 
 

@@ -111,7 +111,7 @@ class ReachPlanner:
         self._tree_lock = threading.Lock()  # concurrent plans build it once
         # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple)
         self._inhibited: dict[tuple[Scene, float, str, float], np.ndarray] = {}
-        self._distances: dict[tuple[Scene, str], tuple[float, np.ndarray]] = {}  # their bodies' distances, with the cap
+        self._distances: dict[tuple[Scene, str], tuple[float, float, np.ndarray]] = {}  # their bodies' distances, with cap and kappa
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
@@ -165,11 +165,10 @@ class ReachPlanner:
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
-            if err is not None:  # each neuron's own grow: the distances must be measured that far
+            d = self.scene_distances(scene, body, reach, kappa if err is not None else 0.0)
+            if err is not None:  # each neuron's own grow, measured as far (scene_distances' caps)
                 grow = grow + float(kappa) * err
-                reach += float(kappa) * float(err.max(initial=0.0))
-            mask = inhibition.mask_of(self.scene_distances(scene, body, reach), self.model.connected, self.graph.n,
-                                      grow)
+            mask = inhibition.mask_of(d, self.model.connected, self.graph.n, grow)
             mask.flags.writeable = False  # shared by every plan of the scene (and their gathered copy)
             self._inhibited[key] = mask
         return mask
@@ -183,29 +182,33 @@ class ReachPlanner:
                              field="plan.error_ladder")
         return np.asarray(err, np.float64)
 
-    def scene_distances(self, scene: Scene, body: str, cap: float) -> np.ndarray:
+    def scene_distances(self, scene: Scene, body: str, cap: float, kappa: float = 0.0) -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
-        predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below the cap it was
-        measured with (``cap`` or, kept from an earlier call, a larger one), else inf; below the
-        scene's margin, any value below it (a neuron there is inhibited at every clearance >= 0).
-        So ``d < margin + clearance`` is the mask of any clearance in [0, cap - margin]. Kept per
-        scene and body; a larger cap measures again."""
-        key = (scene, body)
+        predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below its cap, ``cap``
+        + ``kappa`` times its body error (m; kappa > 0 needs Model.body_error), or, kept from an
+        earlier call, a larger one; else inf; below the scene's margin, any value below it (a
+        neuron there is inhibited at every clearance >= 0). So ``d < margin + clearance + k * err``
+        is the mask of any clearance in [0, cap - margin] and k in [0, kappa]. Each neuron measured
+        only as far as its own cap: a cap grown by the largest body error for every neuron measured
+        most of the map 1.4-1.7x as long (docs/benchmarks.md, scene_masks). Kept per scene and body;
+        a cap or kappa the kept one does not cover measures again."""
+        key, cap, kappa = (scene, body), float(cap), float(kappa)
         got = self._distances.get(key)
-        if got is not None and got[0] >= cap:
-            return got[1]
+        if got is not None and got[0] >= cap and got[1] >= kappa:
+            return got[2]
         if len(self._distances) >= 8:  # 8 bytes per connected neuron each
             self._distances.clear()
-        m, floor = self.model, min(float(scene.margin), float(cap))
+        m, floor = self.model, min(float(scene.margin), cap)
+        caps = cap + kappa * self._body_error() if kappa > 0 else cap
         if body == "template":
             self._check_body(body)
-            d = body_template.template_distances(m.hand, self.elbow_wrist(), scene, cap, floor)
+            d = body_template.template_distances(m.hand, self.elbow_wrist(), scene, caps, floor)
         else:
-            d = inhibition.distances(m.hand, self.elbow_wrist() if self.vision == "arm" else None, scene, cap, floor)
+            d = inhibition.distances(m.hand, self.elbow_wrist() if self.vision == "arm" else None, scene, caps, floor)
         d.flags.writeable = False
         kept = self._distances.get(key)
-        if kept is None or kept[0] < cap:  # a concurrent plan's larger cap stays
-            self._distances[key] = (float(cap), d)
+        if kept is None or not (kept[0] >= cap and kept[1] >= kappa):  # a concurrent plan's wider one stays
+            self._distances[key] = (cap, kappa, d)
         return d
 
     def _check_body(self, body: str) -> None:
