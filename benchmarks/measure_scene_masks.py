@@ -14,7 +14,8 @@ emptied before each measurement, in turns:
 The masks of the two ways are compared neuron by neuron. Median over --reps of the time for all
 rungs, ms. Then, with E8's error ladder (plan.error_ladder): every mask a plan asks of a new scene
 in the order it asks (each multiple, largest first, then 0, each rung with upto the largest), the
-caches emptied before each measurement, against the same masks from one pass with every neuron's
+caches emptied before each measurement, in the threads body_kernels.split_rows uses and in one, and
+against the same masks from one pass with every neuron's
 cap grown by the largest body error (what ReachPlanner.inhibited did before each neuron got its
 own cap), in turns; the digest (sha1 of the masks) shows the masks are the same, here and in a
 run on another checkout. On a checkout before the distances (ReachPlanner.inhibited without upto) only the pass
@@ -53,7 +54,8 @@ def main() -> None:
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning.reach_planner import ReachPlanner
 
-    from reach.shared.planning import inhibition
+    from reach.shared.planning import body_kernels, inhibition
+    threads = getattr(body_kernels, "THREADS", None)  # the pass split over threads (split_rows)
     one_pass = "upto" in inspect.signature(ReachPlanner.inhibited).parameters
     own_caps = "kappa" in inspect.signature(ReachPlanner.scene_distances).parameters  # each neuron its cap
     cfg = config.load(None)
@@ -105,12 +107,20 @@ def main() -> None:
 
         for spec in obstacle_scenes.SCENES:
             scene = spec.scene(cfg)
-            t_one, t_each, same, t_err, t_uni, digests = [], [], True, [], [], set()
+            t_one, t_each, same, t_err, t_uni, t_1, digests = [], [], True, [], [], [], set()
             for _ in range(a.reps):
                 if len(kappas) > 1:
                     ms, dig = ladder_masks()
                     t_err.append(ms)
                     digests.add(dig)
+                    if threads is not None:  # the same pass in one thread
+                        threads_were, body_kernels.THREADS = body_kernels.THREADS, 1
+                        try:
+                            ms, dig = ladder_masks()
+                        finally:
+                            body_kernels.THREADS = threads_were
+                        t_1.append(ms)
+                        digests.add(dig)
                     if own_caps:
                         ms, dig = uniform_masks()
                         t_uni.append(ms)
@@ -130,11 +140,13 @@ def main() -> None:
                          " / ".join(f"{k:g}" for k in kappas), f"{np.median(t_err):.1f}" if t_err else "-",
                          f"{np.median(t_uni):.1f}" if t_uni else "-",
                          f"{np.median(t_err) / np.median(t_uni):.2f}" if t_uni else "-",
+                         f"{np.median(t_1):.1f}" if t_1 else "-",
+                         f"{np.median(t_err) / np.median(t_1):.2f}" if t_1 else "-",
                          " ".join(sorted(digests)) or "-"])
             print(rows[-1], flush=True)
     body = table(["planner", "scene", "rungs (m)", "inhibited neurons per rung", "a pass per rung, ms",
                   "one pass, ms", "one / per rung", "same masks", "error multiples", "with them, ms",
-                  "with them, the largest error's cap, ms", "own caps / largest error's", "their masks' digest"],
+                  "with them, the largest error's cap, ms", "own caps / largest error's", "one thread, ms", "threads / one", "their masks' digest"],
                  rows)
     print("\n" + body)
     write_section("scene_masks" + (f"_{a.label}" if a.label else ""), body, dict(

@@ -20,6 +20,11 @@ below the cap always is inside), for the price of one. It tests the same points 
 
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
+
 import numba
 import numpy as np
 
@@ -48,6 +53,32 @@ def pack(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         else:
             raise TypeError(f"unknown obstacle {type(o).__name__}")
     return kinds, params, bounds
+
+
+# A scene's pass over the rows, split over the cores: the kernels hold no GIL, so threads run the
+# row ranges at once (on this 2-core machine 0.55-0.62 of the time for E8's arm template,
+# docs/measurements/planning.md). Small maps run in the caller's thread.
+THREADS = max(1, min(4, os.cpu_count() or 1))
+MIN_SPLIT = 20_000  # rows below which a pass stays in one thread
+_pool: tuple[int, ThreadPoolExecutor] | None = None  # (the pid that made it, the pool)
+_pool_lock = threading.Lock()
+
+
+def split_rows(n: int, run: Callable[[int, int], None]) -> None:
+    """run(lo, hi) over row ranges covering 0..n: on THREADS threads in 2 x THREADS ranges (an
+    even share per core when the ranges cost unevenly) when n >= MIN_SPLIT, else at once here.
+    Each range writes its own rows only, so the result is the same however it is split."""
+    global _pool
+    if THREADS == 1 or n < MIN_SPLIT:
+        run(0, n)
+        return
+    with _pool_lock:  # a forked child has the pool object but not its threads: a pool of its own
+        if _pool is None or _pool[0] != os.getpid():
+            _pool = (os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="reach-scene"))
+        pool = _pool[1]
+    cuts = np.linspace(0, n, 2 * THREADS + 1).astype(np.int64)
+    for f in [pool.submit(run, int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:]) if hi > lo]:
+        f.result()
 
 
 def caps_of(cap: float | np.ndarray, n: int) -> np.ndarray:

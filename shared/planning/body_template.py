@@ -194,11 +194,13 @@ def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, 
     kinds, params, bounds = body_kernels.pack(scene)
     caps = body_kernels.caps_of(cap, len(hand))
     hx, hy, hz = robot.PALM_HALF_M
-    template_distance(np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64),
-                      np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing),
-                      np.asarray(robot.LINK_RADII_M, np.float64),
-                      np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64), kinds, params, bounds,
-                      caps, float(caps.min() if floor is None else floor), out)
+    ew, hand = np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64)
+    shoulder, counts = np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing)
+    radii = np.asarray(robot.LINK_RADII_M, np.float64)
+    palm = np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64)
+    floor = float(caps.min() if floor is None else floor)
+    body_kernels.split_rows(len(hand), lambda lo, hi: template_distance(
+        ew[lo:hi], hand[lo:hi], shoulder, counts, radii, palm, kinds, params, bounds, caps[lo:hi], floor, out[lo:hi]))
     return out
 
 

@@ -76,13 +76,16 @@ def distances(hand: np.ndarray, elbow_wrist: np.ndarray | None, scene: Scene, ca
     caps = body_kernels.caps_of(cap, len(hand))
     floor = float(caps.min()) if floor is None else float(floor)
     if elbow_wrist is None:
+        # one thread: the hand's pass (5-10 ms on E8's map) split over two measured 0.96-1.15 of it
         body_kernels.points_distance(np.ascontiguousarray(hand, np.float32)[:, None, :], kinds, params, bounds,
                                      caps, floor, out)
         return out
     chain = np.concatenate([np.asarray(elbow_wrist, np.float32).reshape(-1, 2, 3),
                             np.asarray(hand, np.float32)[:, None, :]], axis=1)
     shoulder = np.asarray(arm.ORIGINS[0], np.float32).astype(np.float64)
-    body_kernels.chain_distance(chain, shoulder, link_counts(spacing), kinds, params, bounds, caps, floor, out)
+    counts = link_counts(spacing)
+    body_kernels.split_rows(len(hand), lambda lo, hi: body_kernels.chain_distance(
+        chain[lo:hi], shoulder, counts, kinds, params, bounds, caps[lo:hi], floor, out[lo:hi]))
     return out
 
 

@@ -119,3 +119,38 @@ def test_a_sphere_at_the_palms_side_is_seen_only_by_the_template():
         template = body_template.template_mask(hand, ew, np.array([0]), 1, scene)
         assert not points[0]
         assert template[0] == want
+
+
+def test_a_pass_split_over_threads_is_the_pass_in_one_and_survives_a_fork(monkeypatch):
+    """body_kernels.split_rows: the template's and the chain's distances (the hand's stay in one thread) of a map above
+    MIN_SPLIT rows, split over threads, equal one thread's to the bit; a forked child, which has
+    the pool object but not its threads, gets a pool of its own and the same answer."""
+    import multiprocessing
+    from reach.shared.planning import body_kernels
+    q = RNG.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(2500, 5))
+    ew, hand = _points(q)
+    ew, hand = np.tile(ew, (10, 1)), np.tile(hand, (10, 1))  # 25,000 rows: above MIN_SPLIT
+    assert len(hand) >= body_kernels.MIN_SPLIT
+    scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.0], "half_size": [0.03, 0.1, 0.02]}}], margin=0.01)
+    caps = 0.06 + 0.1 * RNG.uniform(size=len(hand))  # each row its own cap
+
+    def passes() -> list[np.ndarray]:
+        return [body_template.template_distances(hand, ew, scene, caps, 0.01),
+                inhibition.distances(hand, ew, scene, caps, 0.01), inhibition.distances(hand, None, scene, caps, 0.01)]
+
+    monkeypatch.setattr(body_kernels, "THREADS", 2)
+    split = passes()
+    calls = []
+    real = body_kernels.split_rows
+    monkeypatch.setattr(body_kernels, "split_rows", lambda n, run: (calls.append(n), real(n, run)))
+    passes()
+    assert calls == [len(hand)] * 2
+    monkeypatch.setattr(body_kernels, "THREADS", 1)
+    for a, b in zip(split, passes()):
+        np.testing.assert_array_equal(a, b)
+        assert np.isfinite(a).any() and np.isinf(a).any()
+    monkeypatch.setattr(body_kernels, "THREADS", 2)
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:  # the parent's pool exists (made above); the child must not wait on its threads
+        got = pool.apply_async(body_template.template_distances, (hand, ew, scene, caps, 0.01)).get(timeout=120)
+    np.testing.assert_array_equal(got, split[0])
