@@ -1,7 +1,7 @@
 """The learned planners against the classical pipeline on the same start/goal pairs, in one run:
 free space and E8's five scenes (issues 13 and 14: "side by side with RRTConnect").
 
-    .venv/bin/python benchmarks/bench_obstacles.py --home HOME [--pairs 50] [--set test]
+    .venv/bin/python benchmarks/bench_obstacles.py --home HOME [--pairs 50] [--set test] [--label L]
 
 HOME is a REACH_HOME where E8 ran (`REACH_HOME=HOME reach experiment E8 --local`): its training
 set and its two models, found by their settings (planner: the paper's layout; planner-arm:
@@ -13,7 +13,8 @@ the clearance ladder's retries included) and the pipeline's stages (IK, RRTConne
 shortcutting, ruckig time law; rrtconnect.plan_rrtconnect, E8's seed per pair). A scene's first
 plan builds its masks; that time is reported apart ("masks", the first plan's time) and the
 pair is planned again for the medians. Prints and writes to docs/benchmarks.md (section
-obstacles) the medians and the ratios rrtconnect solve / planner and pipeline / planner.
+obstacles, obstacles_LABEL with --label) the medians and the ratios rrtconnect solve / planner and
+pipeline / planner.
 Not collected by pytest.
 """
 
@@ -35,6 +36,7 @@ def main() -> None:
     ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
     ap.add_argument("--pairs", type=int, default=50, help="pairs per scene (the first N of E8's)")
     ap.add_argument("--set", choices=("test", "validation"), default="test")
+    ap.add_argument("--label", default="", help="section suffix (keeps an earlier run's section)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -91,8 +93,9 @@ def main() -> None:
               + [f"solve / {m}, pipeline / {m}" for m in planners])
     body = table(header, rows)
     print("\n" + body)
-    write_section("obstacles", body, dict(
-        title="obstacles (issues 13, 14: the learned planners and IK + RRTConnect on the same pairs)",
+    write_section("obstacles" + (f"_{a.label}" if a.label else ""), body, dict(
+        title="obstacles (issues 13, 14: the learned planners and IK + RRTConnect on the same pairs)" +
+              (f", {a.label}" if a.label else ""),
         note=(f"ms, wall-clock medians over E8's first {a.pairs} pairs per scene of the {a.set} goals (seed {seed}); "
               "free = the box scene's pairs without obstacles. planner / planner-arm: ReachPlanner.plan with E8's "
               "settings (clearance ladder retries included), the scene's first plan apart (it builds the masks); "
