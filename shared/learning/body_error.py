@@ -35,8 +35,11 @@ def seen_points(A: np.ndarray, vision: str) -> np.ndarray:
 def decoded_elbow_wrist(decoded: np.ndarray) -> np.ndarray:
     """(k, 2, 3) float64 m, chest frame: the elbow and the wrist of decoded states (k, D) of the arm
     layout (features.ELBOW, features.WRIST, seen from the head)."""
-    d = np.asarray(decoded, np.float64)
-    return np.stack([arm.head_to_chest(d[:, features.ELBOW]), arm.head_to_chest(d[:, features.WRIST])], axis=1)
+    d = np.asarray(decoded)
+    # the columns first, then float64: the whole (k, 29) array cast first took 0.28 s on E8's arm map
+    # (362,000 rows), every value the same either way
+    return np.stack([arm.head_to_chest(np.asarray(d[:, features.ELBOW], np.float64)),
+                     arm.head_to_chest(np.asarray(d[:, features.WRIST], np.float64))], axis=1)
 
 
 def predicted_points(decoded: np.ndarray, hand: np.ndarray, vision: str) -> np.ndarray:
