@@ -60,8 +60,18 @@ def pack(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 # docs/measurements/planning.md). Small maps run in the caller's thread.
 THREADS = max(1, min(4, os.cpu_count() or 1))
 MIN_SPLIT = 20_000  # rows below which a pass stays in one thread
-_pool: tuple[int, ThreadPoolExecutor] | None = None  # (the pid that made it, the pool)
+_pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
+
+
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool object without its threads, and perhaps its lock held
+    by a thread that is not there; a pool and a lock of the child's own, made on first use."""
+    global _pool, _pool_lock
+    _pool, _pool_lock = None, threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def split_rows(n: int, run: Callable[[int, int], None]) -> None:
@@ -72,10 +82,10 @@ def split_rows(n: int, run: Callable[[int, int], None]) -> None:
     if THREADS == 1 or n < MIN_SPLIT:
         run(0, n)
         return
-    with _pool_lock:  # a forked child has the pool object but not its threads: a pool of its own
-        if _pool is None or _pool[0] != os.getpid():
-            _pool = (os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="reach-scene"))
-        pool = _pool[1]
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="reach-scene")
+        pool = _pool
     cuts = np.linspace(0, n, 2 * THREADS + 1).astype(np.int64)
     for f in [pool.submit(run, int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:]) if hi > lo]:
         f.result()
