@@ -146,7 +146,8 @@ def main() -> None:
             print(rows[-1], flush=True)
     body = table(["planner", "scene", "rungs (m)", "inhibited neurons per rung", "a pass per rung, ms",
                   "one pass, ms", "one / per rung", "same masks", "error multiples", "with them, ms",
-                  "with them, the largest error's cap, ms", "own caps / largest error's", "one thread, ms", "threads / one", "their masks' digest"],
+                  "with them, the largest error's cap, ms", "own caps / largest error's", "one thread, ms",
+                  "threads / one", "their masks' digest"],
                  rows)
     print("\n" + body)
     write_section("scene_masks" + (f"_{a.label}" if a.label else ""), body, dict(

@@ -56,8 +56,9 @@ def pack(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 # A scene's pass over the rows, split over the cores: the kernels hold no GIL, so threads run the
-# row ranges at once (on this 2-core machine 0.55-0.62 of the time for E8's arm template,
-# docs/measurements/planning.md). Small maps run in the caller's thread.
+# row ranges at once (on this 2-core machine every mask of a new scene on E8's arm map in 0.59-0.75
+# of one thread's time, docs/benchmarks.md section scene_masks_threads). Small maps run in the
+# caller's thread.
 THREADS = max(1, min(4, os.cpu_count() or 1))
 MIN_SPLIT = 20_000  # rows below which a pass stays in one thread
 _pool: ThreadPoolExecutor | None = None

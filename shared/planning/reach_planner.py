@@ -111,7 +111,8 @@ class ReachPlanner:
         self._tree_lock = threading.Lock()  # concurrent plans build it once
         # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple)
         self._inhibited: dict[tuple[Scene, float, str, float], np.ndarray] = {}
-        self._distances: dict[tuple[Scene, str], tuple[float, float, np.ndarray]] = {}  # their bodies' distances, with cap and kappa
+        # their bodies' distances, with the cap and the error multiple they were measured to
+        self._distances: dict[tuple[Scene, str], tuple[float, float, np.ndarray]] = {}
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
