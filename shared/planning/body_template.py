@@ -84,10 +84,12 @@ def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _sphere_distance(x, y, z, r, kinds, params, bounds, cap, best):
-    """min(best, signed distance - r of the sphere (x, y, z, r) to each obstacle whose bounding
-    box grown by min(cap, best) + r holds its centre): the others are farther than cap or best."""
-    for o in range(kinds.shape[0]):
+def _sphere_distance(x, y, z, r, kinds, params, bounds, cap, best, near, k):
+    """min(best, signed distance - r of the sphere (x, y, z, r) to each obstacle of near[:k] whose
+    bounding box grown by min(cap, best) + r holds its centre): the others are farther than cap
+    or best (near: the obstacles its part can come near, _near_obstacles)."""
+    for j in range(k):
+        o = near[j]
         lim = min(cap, best) + r  # best so far: a sphere that cannot beat it need not be measured
         if (x < bounds[o, 0] - lim or x > bounds[o, 3] + lim or y < bounds[o, 1] - lim
                 or y > bounds[o, 4] + lim or z < bounds[o, 2] - lim or z > bounds[o, 5] + lim):
@@ -99,15 +101,21 @@ def _sphere_distance(x, y, z, r, kinds, params, bounds, cap, best):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _part_near(x, y, z, R, bounds, cap):
-    """Whether a part of the template within R m of (x, y, z) can come within cap m of an obstacle
-    (its distance to some obstacle's bounding box below cap + R). Called with max(min(cap, best), 0):
-    the distance to a bounding box bounds the distance to the obstacle from below only outside the
-    box, which every sphere of a part this skips is (cap < 0 comes of a negative margin)."""
+def _near_obstacles(x, y, z, R, bounds, cap, near):
+    """How many obstacles a part of the template within R m of (x, y, z) can come within cap m of
+    (its distance to the obstacle's bounding box below cap + R); their indices, in order, go to
+    near[:k], and the part's spheres are measured against those alone. Called with max(min(cap,
+    best), 0): the distance to a bounding box bounds the distance to the obstacle from below only
+    outside the box, which every sphere of a part is for an obstacle left out (cap < 0 comes of a
+    negative margin). An obstacle left out could only have given its spheres values of at least
+    that, which change neither best nor the result (tests/unit/test_body_template.py compares a
+    scene of many obstacles with the numpy spheres)."""
+    k = 0
     for o in range(bounds.shape[0]):
         if body_kernels.bbox_gap(bounds, o, x, y, z) - R < cap:
-            return True
-    return False
+            near[k] = o
+            k += 1
+    return k
 
 
 @numba.njit(cache=True, nogil=True)
@@ -129,26 +137,31 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
     hx, hy, hz = palm[1], palm[2], palm[3]
     # the palm's spheres lie within this of its centre, whatever the box's roll (the in-line case too)
     r_palm = np.sqrt((hz - hx) ** 2 + (hy - hx) ** 2) + np.sqrt(hx * hx + hy * hy)
+    near = np.empty(kinds.shape[0], np.int64)
     for i in range(ew.shape[0]):
         best, cap = np.inf, caps[i]
         ex, ey, ez, wx, wy, wz = ew[i, 0], ew[i, 1], ew[i, 2], ew[i, 3], ew[i, 4], ew[i, 5]
         lx, ly, lz = ex - shoulder[0], ey - shoulder[1], ez - shoulder[2]
-        if _part_near(shoulder[0] + 0.5 * lx, shoulder[1] + 0.5 * ly, shoulder[2] + 0.5 * lz,
-                      0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[0], bounds, max(min(cap, best), 0.0)):
+        k = _near_obstacles(shoulder[0] + 0.5 * lx, shoulder[1] + 0.5 * ly, shoulder[2] + 0.5 * lz,
+                            0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[0], bounds, max(min(cap, best), 0.0),
+                            near)
+        if k > 0:
             for s in range(n0):
                 t = s / n0
                 best = _sphere_distance(shoulder[0] + t * (ex - shoulder[0]), shoulder[1] + t * (ey - shoulder[1]),
                                         shoulder[2] + t * (ez - shoulder[2]), radii[0], kinds, params, bounds,
-                                        cap, best)
+                                        cap, best, near, k)
                 if best < floor:
                     break
         lx, ly, lz = wx - ex, wy - ey, wz - ez
-        if best >= floor and _part_near(ex + 0.5 * lx, ey + 0.5 * ly, ez + 0.5 * lz,
-                                        0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[1], bounds, max(min(cap, best), 0.0)):
+        k = 0 if best < floor else _near_obstacles(ex + 0.5 * lx, ey + 0.5 * ly, ez + 0.5 * lz,
+                                                   0.5 * np.sqrt(lx * lx + ly * ly + lz * lz) + radii[1], bounds,
+                                                   max(min(cap, best), 0.0), near)
+        if k > 0:
             for s in range(n1 + 1):
                 t = s / n1
                 best = _sphere_distance(ex + t * (wx - ex), ey + t * (wy - ey), ez + t * (wz - ez), radii[1],
-                                        kinds, params, bounds, cap, best)
+                                        kinds, params, bounds, cap, best, near, k)
                 if best < floor:
                     break
         if best >= floor:
@@ -156,7 +169,8 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
             nu = np.sqrt(ux * ux + uy * uy + uz * uz)
             ux, uy, uz = ux / nu, uy / nu, uz / nu
             cx, cy, cz = wx + palm[0] * ux, wy + palm[0] * uy, wz + palm[0] * uz
-            if _part_near(cx, cy, cz, r_palm, bounds, max(min(cap, best), 0.0)):
+            k = _near_obstacles(cx, cy, cz, r_palm, bounds, max(min(cap, best), 0.0), near)
+            if k > 0:
                 ax, ay, az = wx - ex, wy - ey, wz - ez
                 yx, yy, yz = ay * uz - az * uy, az * ux - ax * uz, ax * uy - ay * ux
                 ny = np.sqrt(yx * yx + yy * yy + yz * yz)
@@ -168,14 +182,15 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
                         for b in range(g):
                             tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
                             best = _sphere_distance(cx + sa * ux + tb * yx, cy + sa * uy + tb * yy,
-                                                    cz + sa * uz + tb * yz, hx, kinds, params, bounds, cap, best)
+                                                    cz + sa * uz + tb * yz, hx, kinds, params, bounds, cap, best,
+                                                    near, k)
                             if best < floor:
                                 break
                     # forearm and hand in line: the palm's width has no direction; a sphere on each axis
                     # point as large as the box's half diagonal across it covers every roll of the box
                     else:
                         best = _sphere_distance(cx + sa * ux, cy + sa * uy, cz + sa * uz, np.sqrt(hx * hx + hy * hy),
-                                                kinds, params, bounds, cap, best)
+                                                kinds, params, bounds, cap, best, near, k)
                     if best < floor:
                         break
         out[i] = best if best < cap else np.inf

@@ -154,3 +154,30 @@ def test_a_pass_split_over_threads_is_the_pass_in_one_and_survives_a_fork(monkey
     with ctx.Pool(1) as pool:  # the parent's pool exists (made above); the child must not wait on its threads
         got = pool.apply_async(body_template.template_distances, (hand, ew, scene, caps, 0.01)).get(timeout=120)
     np.testing.assert_array_equal(got, split[0])
+
+
+def test_a_scene_of_many_obstacles_gets_the_spheres_distances():
+    """With many obstacles each part's spheres are measured against the obstacles the part can come
+    near (_near_obstacles) alone: the distances are still the numpy spheres' smallest, below the
+    cap, for boxes, spheres and capsules all over the arm's space."""
+    rng = np.random.default_rng(5)
+    q = rng.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(1500, 5))
+    ew, hand = _points(q)
+    lo, hi = hand.min(axis=0), hand.max(axis=0)
+    obstacles = []
+    for i in range(48):
+        c = rng.uniform(lo, hi).tolist()
+        kind = i % 3
+        obstacles.append({"box": {"centre": c, "half_size": rng.uniform(0.005, 0.03, 3).tolist()}} if kind == 0 else
+                         {"sphere": {"centre": c, "radius": float(rng.uniform(0.005, 0.03))}} if kind == 1 else
+                         {"capsule": {"from": c, "to": (np.asarray(c) + rng.uniform(-0.05, 0.05, 3)).tolist(),
+                                      "radius": float(rng.uniform(0.005, 0.02))}})
+    scene = scene_from_obstacles(obstacles, margin=0.005)
+    spheres, radii = body_template.template_spheres(ew, hand)
+    gap = (scene.signed_distance(spheres.reshape(-1, 3)).reshape(spheres.shape[:2]) - radii).min(axis=1)
+    cap = scene.margin + 0.04
+    d = body_template.template_distances(hand, ew, scene, cap, -1.0)  # floor -1: no early stop, every distance
+    below = gap < cap
+    assert 100 < below.sum() < len(q) - 100
+    np.testing.assert_allclose(d[below], gap[below], rtol=0, atol=1e-12)
+    assert np.isinf(d[~below]).all()
