@@ -1,7 +1,12 @@
 """Ask the reach planner for a reach over Zenoh, with nothing but zenoh and msgpack.
 
     python examples/plan_client.py 0.45 0.35 0.084 [--router tcp/127.0.0.1:7447] [--execute]
+    python examples/plan_client.py 0.45 0.35 0.084 --box 0.40 0.445 0.084 0.02 0.02 0.02 --execute
     python examples/plan_client.py --request '{"goal": {"target": [0.4, 0.2]}}'   # any request
+
+--box CX CY CZ HX HY HZ and --sphere CX CY CZ R (chest frame, m; each may repeat) put obstacles in
+the request: the planner plans around them and, with --execute, the sim executes in a scene that
+has them and the reply counts the control steps with an arm-obstacle contact.
 """
 
 import argparse
@@ -28,6 +33,10 @@ def main():
     p.add_argument("--request", help="send this JSON request as it is (to see the error replies)")
     p.add_argument("--router", default="tcp/127.0.0.1:7447")
     p.add_argument("--execute", action="store_true")
+    p.add_argument("--box", type=float, nargs=6, action="append", default=[],
+                   metavar=("CX", "CY", "CZ", "HX", "HY", "HZ"), help="an obstacle box: centre and half size, m")
+    p.add_argument("--sphere", type=float, nargs=4, action="append", default=[], metavar=("CX", "CY", "CZ", "R"),
+                   help="an obstacle sphere: centre and radius, m")
     args = p.parse_args()
 
     conf = zenoh.Config()
@@ -38,6 +47,10 @@ def main():
         request = {"v": 1, **json.loads(args.request)}
     else:
         request = {"v": 1, "goal": {"target": args.target}, "execute": args.execute}
+        obstacles = ([{"box": {"centre": b[:3], "half_size": b[3:]}} for b in args.box]
+                     + [{"sphere": {"centre": s[:3], "radius": s[3]}} for s in args.sphere])
+        if obstacles:
+            request["obstacles"] = obstacles
     with zenoh.open(conf) as session:
         for reply in session.get("reach/planner/plan", payload=msgpack.packb(request), timeout=30.0):
             if reply.ok is not None:
@@ -45,8 +58,12 @@ def main():
                 hand = array(plan["predicted_hand"])
                 print(f"reached={plan['reached']} steps={plan['steps']} model={plan['model']} "
                       f"commands={plan['commands']['shape']} predicted final hand={[round(x, 4) for x in hand[-1]]}")
+                if "n_inhibited" in plan:  # planned around obstacles
+                    print(f"obstacles: {plan['n_inhibited']} neurons inhibited at clearance {plan.get('clearance_m', 0.0)} m")
                 if "distance_m" in plan:
                     print(f"executed: {plan['distance_m'] * 100:.2f} cm from the target")
+                if "contacts" in plan:
+                    print(f"contacts: {plan['contacts']} control steps touching {plan['contact_links'] or 'nothing'}")
             else:
                 err = msgpack.unpackb(reply.err.payload.to_bytes())["error"]
                 print(f"error {err['code']}: {err['message']}")

@@ -150,3 +150,10 @@ def test_learn_announce_plan_execute_and_errors(procs, session, cfg):
     assert "error unreachable" in far.stdout, far.stdout + far.stderr
     bad = subprocess.run(ex + ["--request", '{"goal": {"target": [0.4, 0.2]}}'], capture_output=True, text=True, timeout=60)
     assert "error bad_request" in bad.stdout and "goal.target" in bad.stdout, bad.stdout + bad.stderr
+    # with obstacles: a box far from arm and target is planned around (and reported), one on the target refused
+    box = subprocess.run(ex + [str(x) for x in target] + ["--box", "0.0", "-0.6", "-0.6", "0.02", "0.02", "0.02"],
+                         capture_output=True, text=True, timeout=60)
+    assert box.returncode == 0 and "reached=" in box.stdout and "neurons inhibited" in box.stdout, box.stdout + box.stderr
+    on = subprocess.run(ex + [str(x) for x in target] + ["--sphere"] + [str(x) for x in target] + ["0.03"],
+                        capture_output=True, text=True, timeout=60)
+    assert "error bad_request" in on.stdout and "obstacles" in on.stdout, on.stdout + on.stderr
