@@ -42,6 +42,8 @@ def main() -> None:
     cfg, exp, _, _, _ = e8_goals(a.home, "validation")
     mcfg, rp = e8_planner(a.home, cfg, exp, "planner-arm")
     conf = mcfg.plan
+    # the tries' order as reach_planner.ladders gives it, written out: the script also runs on checkouts
+    # from before that function (to compare their code)
     rungs = sorted({*map(float, conf.clearance_ladder), float(conf.hand_clearance)}, reverse=True)
     kappas = [*sorted({float(k) for k in conf.error_ladder} - {0.0}, reverse=True), 0.0]
     hands = rp.model.hand.astype(np.float64)

@@ -66,6 +66,8 @@ def main() -> None:
         version = _model_for(a.home, mcfg, store)
         rp = ReachPlanner(store.load_model(a.home, version), cfg.task.dt)
         conf = mcfg.plan
+        # the tries' order as reach_planner.ladders gives it, written out: the script also runs on checkouts
+        # from before that function (to compare their code)
         rungs = sorted({*map(float, conf.clearance_ladder), float(conf.hand_clearance)}, reverse=True)
         kappas = [*sorted({float(k) for k in conf.error_ladder} - {0.0}, reverse=True), 0.0]
 

@@ -36,6 +36,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from reach.shared.env import Env
+from reach.shared.learning.model import connected_rows
 
 GRAY = (150, 150, 150, 120)
 PROXY_PORT = 9876
@@ -186,7 +187,7 @@ class Recorder:
                               n_points)
 
         def hands(neurons: np.ndarray) -> np.ndarray:  # decoded hands of connected neurons
-            rows, ok = _rows(m.connected, np.atleast_1d(np.asarray(neurons, np.int64)))
+            rows, ok = connected_rows(m.connected, np.atleast_1d(np.asarray(neurons, np.int64)))
             return np.asarray(m.hand[rows[ok]], np.float32)
 
         self._plan_time(k, frames[0][0] if frames else 0)
@@ -276,7 +277,7 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
         idx = np.concatenate([np.asarray(t[1], np.int64) for t in trace])
         beta = np.concatenate([np.asarray(t[2], np.float64) for t in trace])
         ends = np.cumsum([len(t[1]) for t in trace])
-        rows, ok = _rows(connected, idx)
+        rows, ok = connected_rows(connected, idx)
         ok &= np.isfinite(beta) & (beta > 0)
         if not ok.any():
             return []
@@ -295,7 +296,7 @@ def _beta_frames(trace: list, connected: np.ndarray, cumulative: bool, n_frames:
     frames = []
     for j in picks:
         idx, beta = np.asarray(trace[j][1], np.int64), np.asarray(trace[j][2], np.float64)
-        rows, ok = _rows(connected, idx)
+        rows, ok = connected_rows(connected, idx)
         ok &= np.isfinite(beta) & (beta > 0)  # explicit eq. 3 can diverge
         m = int(ok.sum())
         if m > n_points:
@@ -318,7 +319,7 @@ def sample_rows(connected: np.ndarray, neurons: np.ndarray, n_points: int) -> tu
     keep = np.ones(neurons.size, bool)
     if neurons.size > n_points:
         keep = _key(neurons) < n_points / neurons.size
-    rows, ok = _rows(connected, neurons)
+    rows, ok = connected_rows(connected, neurons)
     keep &= ok
     return rows[keep], keep
 
@@ -327,12 +328,6 @@ def unit(v: np.ndarray) -> np.ndarray:
     """v scaled to [0, 1] over its own range (all ones when it has none)."""
     v = np.asarray(v, np.float64)
     return _unit(v, float(v.min()), float(v.max())) if v.size else v
-
-
-def _rows(connected: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of neurons idx in model.connected, and whether each is there."""
-    rows = np.minimum(np.searchsorted(connected, idx), len(connected) - 1)
-    return rows, connected[rows] == idx
 
 
 def _key(idx: np.ndarray) -> np.ndarray:

@@ -207,7 +207,7 @@ class EvalRecording:
         """The spreading front of a default-mode plan: the neurons each wave activated (its beta
         trace), at their decoded hands (m), on ``plan`` / ``plan_step`` (the wave); at most
         PLAN_FRAMES waves, evenly spaced, PLAN_POINTS neurons each."""
-        from reach.services.common.viz import _rows
+        from reach.shared.learning.model import connected_rows
         result = getattr(rp, "result", None)
         trace = result.beta_trace if result is not None else []
         if not trace or str(rp.mode).startswith("faithful"):
@@ -215,7 +215,7 @@ class EvalRecording:
         picks = np.unique(np.linspace(0, len(trace) - 1, min(len(trace), PLAN_FRAMES)).round().astype(int))
         steps, strips = [], []
         for j in picks:
-            rows, ok = _rows(model.connected, np.asarray(trace[j][1], np.int64))
+            rows, ok = connected_rows(model.connected, np.asarray(trace[j][1], np.int64))
             rows = rows[ok][:: max(1, int(ok.sum()) // PLAN_POINTS + 1)]
             if rows.size:
                 steps.append(int(trace[j][0]))

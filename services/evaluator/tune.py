@@ -196,7 +196,7 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                            tuning.ERROR_GRID if error_grid is None else error_grid, progress)
     settings = tuning.ladder_settings(ladder["choice"])
     if errors is not None:
-        settings.append(f"plan.error_ladder=[{','.join(repr(k) for k in errors['choice'])}]")
+        settings.append(tuning.error_settings(errors["choice"]))
     version = handle.model.version if hasattr(handle, "model") else handle["version"]
     return dict(setup=dict(method=method, starts=starts, train=train, dataset=name, validation_set=val_name,
                            validation_goals=val.n_episodes, reaches_per_scene=reaches, model=version, fixed=fixed,

@@ -32,6 +32,7 @@ import numpy as np
 from reach.shared.babbling import task
 from reach.shared.body.scene import DEFAULT_MARGIN_M, Scene, scene_from_obstacles
 from reach.shared.config import Config
+from reach.shared.evaluation import tuning
 
 
 # The learned planners' clearances in the obstacle experiment (m): how far every obstacle is grown
@@ -71,9 +72,9 @@ HAND_ERROR_LADDER = ARM_ERROR_LADDER = (0.35,)
 AE_SETTING = "ae.max_updates=12000"
 
 
-def _settings(clearance: float, ladder: tuple[float, ...], error: tuple[float, ...]) -> tuple[str, str, str]:
-    return (f"plan.hand_clearance={clearance}", f"plan.clearance_ladder=[{','.join(map(str, ladder))}]",
-            f"plan.error_ladder=[{','.join(map(str, error))}]")
+def _settings(clearance: float, ladder: tuple[float, ...], error: tuple[float, ...]) -> tuple[str, ...]:
+    """The --set overrides of a clearance, the ladder above it and an error ladder (as tune writes them)."""
+    return (*tuning.ladder_settings([*ladder, clearance]), tuning.error_settings(error))
 
 
 HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M, HAND_ERROR_LADDER)  # among E8's fixed settings

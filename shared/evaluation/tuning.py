@@ -183,6 +183,11 @@ def ladder_settings(ladder: Sequence[float]) -> list[str]:
     return [f"plan.hand_clearance={lad[-1]}", f"plan.clearance_ladder=[{','.join(repr(c) for c in lad[:-1])}]"]
 
 
+def error_settings(error: Sequence[float]) -> str:
+    """The --set override of an error ladder (multiples of the body error): plan.error_ladder."""
+    return f"plan.error_ladder=[{','.join(repr(float(k)) for k in error)}]"
+
+
 # plan.error_ladder candidates (multiples of each neuron's body error, tried largest first before 0;
 # shared/learning/body_error.py), shortest first: () is the planner without it. 0.35 and 0.75 joined
 # after a first look at the validation pairs (docs/measurements/hand_clearance.md, "The body error")

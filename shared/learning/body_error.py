@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from reach.shared.body import arm, features
+from reach.shared.learning.model import connected_rows
 
 
 def seen_points(A: np.ndarray, vision: str) -> np.ndarray:
@@ -69,9 +70,7 @@ def body_error(A: np.ndarray, fired: np.ndarray, connected: np.ndarray, predicte
     if err.shape != (len(connected),):
         raise ValueError(f"prior must be ({len(connected)},), got {err.shape}")
     for j in range(fired.shape[1]):
-        rows = np.searchsorted(connected, fired[:, j])
-        ok = rows < len(connected)
-        ok[ok] = connected[rows[ok]] == fired[ok, j]  # a neuron with no synapse has no row
+        rows, ok = connected_rows(connected, fired[:, j])  # a neuron with no synapse has no row
         r = rows[ok]
         dist = np.linalg.norm(seen[ok] - predicted[r], axis=2).max(axis=1)
         np.maximum.at(err, r, dist)

@@ -37,7 +37,7 @@ from reach.shared.learning.bundles import accumulate, bundle_events, connected_n
 from reach.shared.config import Config, to_dict
 from reach.shared.learning.dataset import Dataset
 from reach.shared.learning.encoder import Encoder
-from reach.shared.learning.model import Model
+from reach.shared.learning.model import Model, connected_rows
 from reach.shared.learning.neural_map import (NeuralMap, augment, centres_of, default_scale, expand_cells, grid_cells, med_res, to_unit, unique_rows)
 
 Progress = Callable[[str, float], None]
@@ -160,8 +160,7 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
         # its old error with it; one that joins it fired in these samples (it has a synapse from them),
         # and what older samples it fired for is not kept
         prior = np.zeros(len(connected))
-        rows = np.minimum(np.searchsorted(connected, model.connected), len(connected) - 1)
-        kept = connected[rows] == model.connected
+        rows, kept = connected_rows(connected, model.connected)
         prior[rows[kept]] = model.body_error[kept]
         err = body_error(A, fired, connected, predicted_points(decoded, hand, vision), vision, prior)
     cfg_dict = dict(model.config)

@@ -18,6 +18,17 @@ import numpy as np
 import scipy.sparse as sp
 
 
+def connected_rows(connected: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows (k,) int64, present (k,) bool): the row of each neuron of idx (k,) in the sorted
+    ``connected`` (Model.connected) and whether it is there (a neuron with no synapse has no row;
+    its row is then any valid one, or 0 when connected is empty)."""
+    connected, idx = np.asarray(connected, np.int64), np.asarray(idx, np.int64)
+    if len(connected) == 0:
+        return np.zeros(idx.shape, np.int64), np.zeros(idx.shape, bool)
+    rows = np.minimum(np.searchsorted(connected, idx), len(connected) - 1)
+    return rows, connected[rows] == idx
+
+
 @dataclass
 class Model:
     version: str  # e.g. "m-20261213-091500-ab12cd"

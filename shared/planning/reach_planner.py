@@ -75,6 +75,15 @@ class ReachPlan:
     error_kappa: float | None = None  # with a scene: the body error's multiple it was grown by (plan.error_ladder)
 
 
+def ladders(conf: PlanConf) -> tuple[list[float], list[float]]:
+    """The clearances (m) and body-error multiples a plan around obstacles tries, in order:
+    plan.clearance_ladder largest first, then plan.hand_clearance; plan.error_ladder largest first,
+    then 0 (ReachPlanner.plan)."""
+    ladder = sorted({float(c) for c in conf.clearance_ladder} - {float(conf.hand_clearance)}, reverse=True)
+    return [*ladder, float(conf.hand_clearance)], [*sorted({float(k) for k in conf.error_ladder} - {0.0},
+                                                           reverse=True), 0.0]
+
+
 def rest_state(q: np.ndarray, vision: str = "hand") -> np.ndarray:
     """The motor-sensory state (23,) (29: vision arm) of the arm resting at joints q (5,):
     commanded = measured; what the camera sees is a stand-in for the sim's view of that pose."""
@@ -116,6 +125,7 @@ class ReachPlanner:
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
+        self._err: np.ndarray | None = None  # Model.body_error in float64 (_body_error), made on first use
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -161,27 +171,27 @@ class ReachPlanner:
         key = (scene, float(clearance), body, float(kappa))
         mask = self._inhibited.get(key)
         if mask is None:
-            err = self._body_error() if kappa > 0 else None
             if len(self._inhibited) >= 32:  # a client placing obstacles anew every call (E8: 6-8 masks a scene)
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
-            d = self.scene_distances(scene, body, reach, kappa if err is not None else 0.0)
-            if err is not None:  # each neuron's own grow, measured as far (scene_distances' caps)
-                grow = grow + float(kappa) * err
+            d = self.scene_distances(scene, body, reach, kappa)
+            if kappa > 0:  # each neuron's own grow, measured as far (scene_distances' caps)
+                grow = grow + float(kappa) * self._body_error()
             mask = inhibition.mask_of(d, self.model.connected, self.graph.n, grow)
             mask.flags.writeable = False  # shared by every plan of the scene (and their gathered copy)
             self._inhibited[key] = mask
         return mask
 
     def _body_error(self) -> np.ndarray:
-        """(Nc,) float64 m, the model's body error; BadRequest when it has none."""
-        err = self.model.body_error
-        if err is None:
-            raise BadRequest(f"plan.error_ladder: model {self.model.version} keeps no body error (learned before "
-                             "it was kept): learn it again, or plan with plan.error_ladder = []",
-                             field="plan.error_ladder")
-        return np.asarray(err, np.float64)
+        """(Nc,) float64 m, the model's body error (converted once); BadRequest when it has none."""
+        if self._err is None:
+            if self.model.body_error is None:
+                raise BadRequest(f"plan.error_ladder: model {self.model.version} keeps no body error (learned "
+                                 "before it was kept): learn it again, or plan with plan.error_ladder = []",
+                                 field="plan.error_ladder")
+            self._err = np.asarray(self.model.body_error, np.float64)
+        return self._err
 
     def scene_distances(self, scene: Scene, body: str, cap: float, kappa: float = 0.0) -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
@@ -191,7 +201,7 @@ class ReachPlanner:
         neuron there is inhibited at every clearance >= 0). So ``d < margin + clearance + k * err``
         is the mask of any clearance in [0, cap - margin] and k in [0, kappa]. Each neuron measured
         only as far as its own cap: a cap grown by the largest body error for every neuron measured
-        most of the map 1.4-1.7x as long (docs/benchmarks.md, scene_masks). Kept per scene and body;
+        E8's arm map 1.33-1.41x as long (docs/benchmarks.md, section scene_masks_own_caps). Kept per scene and body;
         a cap or kappa the kept one does not cover measures again."""
         key, cap, kappa = (scene, body), float(cap), float(kappa)
         got = self._distances.get(key)
@@ -320,16 +330,14 @@ class ReachPlanner:
         self._check_body(conf.body)  # with or without a scene: the same request gets the same answer
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)
-        ladder = sorted({float(c) for c in conf.clearance_ladder} - {float(conf.hand_clearance)}, reverse=True)
-        kappas = [*sorted({float(k) for k in conf.error_ladder} - {0.0}, reverse=True), 0.0]
-        if not scene or (not ladder and len(kappas) == 1):
+        rungs, kappas = ladders(conf)
+        if not scene or (len(rungs) == 1 and len(kappas) == 1):
             return self._plan_once(conf, **kw)
         t0 = time.perf_counter()
         if target is not None:  # refused whatever the clearance (it grows the map's obstacles, not the scene)
             inhibition.refuse_target(scene, target)
         if len(kappas) > 1:
             self._body_error()  # a model without one: the error before any try
-        rungs = [*ladder, float(conf.hand_clearance)]
         tries = [(c, "none") for c in rungs] + ([(c, conf.entry) for c in rungs] if conf.entry != "none" else [])
         tries = [(k, c, way) for k in kappas for c, way in tries]
 
@@ -389,7 +397,8 @@ class ReachPlanner:
                 raise ValueError("goal: give a target or a state")
         goal = memo["goal"] if mask is None else inhibition.goal_image(memo["goal"], mask)
         if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
-            goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body, kappa=kappa))
+            goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body,
+                                                                            kappa=kappa))
         t1 = time.perf_counter()
         with self.scratch.take() as scratch:
             res = mode.plan(self.graph, start, goal, conf, scratch, record)
