@@ -2,7 +2,7 @@
 do), unsmoothed, and smoothed unless the map sees the smoothed path leave clear territory, on the
 validation goals only (babble.validation_seed 1001).
 
-    .venv/bin/python benchmarks/measure_obstacle_smoothing.py --home HOME [--pairs 60]
+    .venv/bin/python benchmarks/measure_obstacle_smoothing.py --home HOME [--pairs 60] [--skip 0] [--label L]
 
 HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene each
 learned planner plans once with E8's settings, and the plan is executed in the sim with the scene
@@ -12,7 +12,9 @@ three ways:
               joints) timed by the same time law without smoothing;
   checked     smoothed, unless a straight step between two points of the smoothed path fails the
               entry move's check on the map (entry.move_is_clear against the plan's own inhibited
-              neurons: the nearest remembered posture every 0.02 rad), then unsmoothed.
+              neurons: the nearest remembered posture every 0.02 rad), then unsmoothed;
+  narrowed    as checked, but a flagged path is smoothed again with sigma / 2, then sigma / 4, and
+              the first the map finds clear is executed (none: unsmoothed).
 Per way: collided, successes (reached, no contact, within 2 cm: E8's tune rule) and the executed
 commands' norm jerk (median). Why: measure_collision_causes.py finds half of planner-arm's
 collisions in the smoothed commands alone. Prints and writes section obstacle_smoothing of
@@ -30,13 +32,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results import table, write_section  # noqa: E402
 
-WAYS = ("smoothed", "unsmoothed", "checked")
+WAYS = ("smoothed", "unsmoothed", "checked", "narrowed")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--home", type=Path, required=True, help="a REACH_HOME where E8 ran")
     ap.add_argument("--pairs", type=int, default=60)
+    ap.add_argument("--skip", type=int, default=0, help="leave out each scene's first SKIP pairs (pairs SKIP+1 .. PAIRS)")
+    ap.add_argument("--label", default="", help="section suffix (keeps an earlier run's section)")
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
@@ -45,11 +49,11 @@ def main() -> None:
     from reach.shared.body.sim import Sim
     from reach.shared.evaluation import metrics, obstacle_scenes
     from reach.shared.planning import entry
-    from reach.shared.planning.time_law import time_law
+    from reach.shared.planning.time_law import smooth_path, time_law
 
     sim, rows, cfg = None, [], None
     total: dict[str, dict] = {}  # per planner: way -> (plans, collided, successes), jerks, flagged
-    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs):
+    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs, a.skip):
         sim = sim or Sim(cfg)
         if method not in total:
             total[method] = dict(n={w: np.zeros(3, int) for w in WAYS}, jerk={w: [] for w in WAYS}, flagged=0)
@@ -65,7 +69,16 @@ def main() -> None:
             flagged = any(not entry.move_is_clear(x, y, rp.posture_neurons, p.inhibited)
                           for x, y in zip(q_s[:-1], q_s[1:]))
             flagged_n += flagged
-            for w, cmd in (("smoothed", p.commands), ("unsmoothed", raw), ("checked", raw if flagged else p.commands)):
+            narrowed = raw if flagged else p.commands  # the widest sigma whose path the map finds clear
+            if flagged:
+                q_path = np.vstack([q0[None], q_neurons])
+                for sig in (cfg.plan.smooth_sigma / 2, cfg.plan.smooth_sigma / 4):
+                    q_n = np.clip(smooth_path(q_path, sig), arm.LIMITS[:5, 0], arm.LIMITS[:5, 1])
+                    if all(entry.move_is_clear(x, y, rp.posture_neurons, p.inhibited) for x, y in zip(q_n[:-1], q_n[1:])):
+                        narrowed = time_law(q_n, rp.dt, rp.min_duration)[1]
+                        break
+            for w, cmd in (("smoothed", p.commands), ("unsmoothed", raw), ("checked", raw if flagged else p.commands),
+                           ("narrowed", narrowed)):
                 ex = sim.execute_in(scene, cmd, start=cmd[0, :5])
                 hit = ex.contacts > 0
                 n[w] += [1, hit, bool(p.reached) and not hit and np.linalg.norm(ex.final_hand - target) < 0.02]
@@ -82,12 +95,14 @@ def main() -> None:
                            f"({100 * tn[w][2] / tn[w][0]:.1f} %)" for w in WAYS],
                          " / ".join(f"{np.median(t['jerk'][w]):.3g}" for w in WAYS)])
     header = ["planner", "scene", "plans", "smoothed path flagged by the map",
-              *[f"{w}: collided / successes" for w in WAYS], "norm jerk median: smoothed / unsmoothed / checked"]
+              *[f"{w}: collided / successes" for w in WAYS], "norm jerk median: " + " / ".join(WAYS)]
     body = table(header, rows)
     print("\n" + body)
-    write_section("obstacle_smoothing", body, dict(
-        title="obstacle_smoothing (issue 13: executing the plans around obstacles smoothed, unsmoothed, checked)",
-        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, each learned "
+    which = f"first {a.pairs}" if not a.skip else f"pairs {a.skip + 1}-{a.pairs} (as many as there are)"
+    write_section("obstacle_smoothing" + (f"_{a.label}" if a.label else ""), body, dict(
+        title="obstacle_smoothing (issue 13: executing the plans around obstacles smoothed, unsmoothed, checked)"
+              + (f", {a.label}" if a.label else ""),
+        note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's {which} pairs per scene, each learned "
               "planner with E8's settings, one plan per pair executed in the sim with the scene three ways "
               "(benchmarks/measure_obstacle_smoothing.py); successes: reached, no contact, within 2 cm.")))
 
