@@ -247,6 +247,9 @@ class PlanConf:
     max_waves: int = field(default=400, metadata=bound(1, 100000))  # default mode: cap on spreading waves
     smooth: bool = True  # default mode: smooth the decoded joint path before execution
     smooth_sigma: float = field(default=2.0, metadata=bound(0.0, unit="neurons"))  # neurons, Gaussian smoothing width (default mode)
+    # around obstacles: a smoothed path the map sees leave clear territory is smoothed with sigma / 2,
+    # then sigma / 4, else not at all (shared/planning/clear_smoothing.py; chosen on validation pairs)
+    smooth_check: bool = True
     # Obstacles (inhibition.py): a neuron whose body (points or template) is within margin + clearance of one is inhibited;
     # clearance_ladder's larger first, down on no reach; each ladder grown by error_ladder x the body error first, 0 last.
     hand_clearance: float = field(default=0.0, metadata=bound(0.0, 0.2, unit="m"))

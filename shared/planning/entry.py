@@ -84,3 +84,19 @@ def move_is_clear(q_start: np.ndarray, q_end: np.ndarray, posture: Callable[[np.
     n = max(1, int(np.ceil(np.abs(q1 - q0).max() / step_rad)))
     t = np.arange(1, n + 1)[:, None] / n
     return not bool(blocked[posture(q0 + t * (q1 - q0))].any())
+
+
+def path_is_clear(q: np.ndarray, posture: Callable[[np.ndarray], np.ndarray], blocked: np.ndarray,
+                  step_rad: float = STEP_RAD) -> bool:
+    """Whether every straight step of the joint path q (L, 5) rad keeps clear of the inhibited
+    neurons as far as the map can tell: ``move_is_clear`` of each step q[i] -> q[i + 1], with one
+    posture query for the whole path (the same postures, the same answer)."""
+    q = np.asarray(q, np.float64)
+    if len(q) < 2:
+        return True
+    d = np.diff(q, axis=0)
+    n = np.maximum(1, np.ceil(np.abs(d).max(axis=1) / step_rad).astype(np.int64))  # points per step
+    step = np.repeat(np.arange(len(d)), n)
+    k = np.arange(step.size) - np.repeat(np.cumsum(n) - n, n) + 1  # 1 .. n within each step
+    t = (k / n[step])[:, None]
+    return not bool(blocked[posture(q[step] + t * d[step])].any())

@@ -39,7 +39,8 @@ from reach.shared.errors import BadRequest
 from reach.shared.learning.body_error import decoded_elbow_wrist
 from reach.shared.learning.encoder import Encoder
 from reach.shared.learning.model import Model
-from reach.shared.planning import body_template, goals, inhibition
+from reach.shared.planning import body_template, entry, goals, inhibition
+from reach.shared.planning.clear_smoothing import clear_smoothed
 from reach.shared.planning.graph import PlanGraph
 from reach.shared.planning.hand_grid import HandGrid
 from reach.shared.planning.images import GoalImage, StartImage
@@ -73,6 +74,7 @@ class ReachPlan:
     entry_rad: float | None = None  # entered the map by a direct move this large (rad, largest joint); None: no
     clearance: float | None = None  # with a scene: the clearance (m) of the plan returned (plan.clearance_ladder)
     error_kappa: float | None = None  # with a scene: the body error's multiple it was grown by (plan.error_ladder)
+    smooth_sigma: float = 0.0  # the width (neurons) planned_q was smoothed with, 0: not (plan.smooth_check narrows it)
 
 
 def ladders(conf: PlanConf) -> tuple[list[float], list[float]]:
@@ -412,8 +414,13 @@ class ReachPlanner:
             q_path = np.vstack([np.asarray(start_joints, np.float64)[None], q_path])
         elif start_state is not None:
             q_path = np.vstack([np.asarray(start_state, np.float64)[None, features.Q], q_path])
-        q_exec = smooth_path(q_path, conf.smooth_sigma) if (conf.smooth and mode.smooths) else q_path
-        q_exec = np.clip(q_exec, arm.LIMITS[:5, 0], arm.LIMITS[:5, 1])
+        lo, hi = arm.LIMITS[:5, 0], arm.LIMITS[:5, 1]
+        sigma = float(conf.smooth_sigma) if (conf.smooth and mode.smooths) else 0.0
+        if mask is not None and sigma > 0 and conf.smooth_check:  # no wider than the map finds clear
+            q_exec, sigma = clear_smoothed(q_path, sigma, lo, hi,
+                                           lambda q: entry.path_is_clear(q, self.posture_neurons, mask))
+        else:
+            q_exec = np.clip(smooth_path(q_path, sigma) if sigma > 0 else q_path, lo, hi)
         u, cmd = time_law(q_exec, self.dt, self.min_duration)
         # predicted sensation along the same time law (the start prefix maps to the first neuron)
         hand_path = self.model.hand[rows].astype(np.float64)
@@ -429,4 +436,5 @@ class ReachPlanner:
                                         total=1e3 * (t3 - t0)), result=res,
                          inhibited=mask, entry_rad=res.entry_rad,
                          clearance=float(conf.hand_clearance) if mask is not None else None,
-                         error_kappa=float(kappa) if mask is not None else None)
+                         error_kappa=float(kappa) if mask is not None else None,
+                         smooth_sigma=sigma if len(q_path) >= 3 else 0.0)

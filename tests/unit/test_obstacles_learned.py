@@ -295,3 +295,40 @@ def test_an_error_ladder_needs_a_model_that_keeps_its_body_error(learned):  # no
         old.plan(conf, target=g1, start_joints=learned.qs[s0], scene=scene)
     assert e.value.field == "plan.error_ladder"
     assert old.plan(conf, target=g1, start_joints=learned.qs[s0]).neurons.size  # no scene: nothing to grow
+
+
+def test_around_obstacles_the_smoothing_is_no_wider_than_the_map_finds_clear(learned, learned_arm):  # noqa: F811
+    """plan.smooth_check (the default): the same neurons as without it, and a path the map sees
+    leave clear territory when smoothed is smoothed less, or not at all; free space: no change.
+    Both maps, the box of the other tests and one twice its size, clearances 0 and 1 cm (when
+    written: 9 of 74 reached plans flagged, most at clearance 0)."""
+    from reach.shared.planning import entry
+    cfg, narrowed, n = learned.cfg, 0, 0
+    boxed = list(_boxed_pairs(learned, 40))
+    for rp, body in ((learned.rp, "points"), (learned_arm, "template")):
+        for clearance, half, (s0, q0, g1, small) in [(c, h, b) for c in (0.0, 0.01) for h in (HALF, 2 * HALF)
+                                                     for b in boxed]:
+            box = small.obstacles[0]
+            scene = scene_from_obstacles([{"box": {"centre": list(map(float, box.centre)), "half_size": [half] * 3}}],
+                                         margin=small.margin)
+            conf = dataclasses.replace(cfg.plan, hand_clearance=clearance, body=body)
+            off = dataclasses.replace(conf, smooth_check=False)
+            try:
+                on, was = (rp.plan(c, target=g1, start_joints=q0, scene=scene) for c in (conf, off))
+            except BadRequest:
+                continue
+            np.testing.assert_array_equal(on.neurons, was.neurons)
+            if not on.reached:  # a path of a neuron or two: nothing to smooth
+                continue
+            n += 1
+            clear = lambda q: entry.path_is_clear(q, rp.posture_neurons, on.inhibited)  # noqa: E731
+            assert was.smooth_sigma == conf.smooth_sigma
+            if clear(was.planned_q):
+                assert on.smooth_sigma == conf.smooth_sigma and np.array_equal(on.commands, was.commands)
+            else:
+                narrowed += 1
+                assert on.smooth_sigma < conf.smooth_sigma and (on.smooth_sigma == 0 or clear(on.planned_q))
+        free_on, free_off = (rp.plan(c, target=g1, start_joints=q0) for c in (conf, off))
+        assert np.array_equal(free_on.commands, free_off.commands) and free_on.smooth_sigma == conf.smooth_sigma
+    print(f"\n{n} reached plans around a box, {narrowed} smoothed less")
+    assert n >= 30 and narrowed >= 3

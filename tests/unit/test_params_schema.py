@@ -17,7 +17,7 @@ HAND_TYPED = codec.Schema(optional={
     "goal_seed_waves": codec.Scalar(int, lo=0, hi=1000), "reach_tolerance": codec.Scalar(float, lo=1e-4, hi=1.0),
     "start_group": codec.Scalar(int, lo=1, hi=1000), "start_fallback": codec.Scalar(int, lo=1, hi=1000),
     "max_waves": codec.Scalar(int, lo=1, hi=100000), "smooth": codec.Scalar(bool),
-    "smooth_sigma": codec.Scalar(float, lo=0.0)})
+    "smooth_sigma": codec.Scalar(float, lo=0.0), "smooth_check": codec.Scalar(bool)})
 # fields added since, with what the planner's wire accepts for them
 ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "mode": codec.Scalar(str, ("default", "faithful", "faithful-group", "weighted")),
