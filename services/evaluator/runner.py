@@ -65,6 +65,18 @@ def default_out(names: list[str], quick: bool) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{'-'.join(names)}{'-quick' if quick else ''}"
 
 
+def merge_extra(into: dict[str, Any], extra: dict[str, Any], seed: int | None) -> None:
+    """Add one babbling seed's ``extra`` of an experiment (Table I's rows by condition, or the
+    experiment's own tables under "_tables") to ``into``; with ``seed`` (several seeds) each row's
+    condition, or each table's caption, says which seed it is."""
+    for c, v in extra.items():
+        if c == "_tables":  # tables computed from this seed's rows: each kept, its caption naming the seed
+            into.setdefault("_tables", []).extend(
+                v if seed is None else [dict(t, caption=f"{t.get('caption', '')} (babbling seed {seed})") for t in v])
+        else:
+            into[c if seed is None else f"{c} (seed {seed})"] = v
+
+
 def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
         progress: Callable[[str, int, int], None] | None = None,
         publish: Callable[[dict], None] | None = None, sizes: dict | None = None,
@@ -110,8 +122,7 @@ def run(backend, cfg: Config, names: list[str], out: Path, quick: bool,
             if view is not None:
                 _log_babbling(view, backend, exp, cfg_s)
             rows_all += rows
-            extras[name].update(extra if len(seed_list) == 1 else
-                                {f"{c} (seed {seed})": v for c, v in extra.items()})
+            merge_extra(extras[name], extra, seed if len(seed_list) > 1 else None)
     results.close()
     run_info = dict(started=time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(time.time() - (time.monotonic() - t0))),
                     seconds=round(time.monotonic() - t0, 1), backend=backend.name, quick=quick,
