@@ -50,3 +50,25 @@ def test_box_and_shelf_are_the_scenes_met_in_every_run() -> None:
     every = [s for s in rerun_page.SCENES if all(rerun_page.met(rows[(s, "planner-arm")]) for rows in runs)]
     assert every == ["box", "shelf"] and "Box and shelf hold in every run" in readme
     assert "only around the box and on the shelf in every run" in readme
+
+
+def test_the_readme_cites_the_narrowed_smoothing_s_measurement_and_its_e8_run() -> None:
+    readme = " ".join((rerun_page.ROOT / "README.md").read_text().split())
+    text = (rerun_page.ROOT / "docs" / "benchmarks.md").read_text()
+    sec = text[text.index("<!-- bench:obstacle_smoothing_error_ladder:begin -->"):
+               text.index("<!-- bench:obstacle_smoothing_error_ladder:end -->")]
+    rows = {tuple(c.strip() for c in line.strip("|").split("|"))[:2]: [c.strip() for c in line.strip("|").split("|")]
+            for line in sec.splitlines() if line.startswith("| planner")}
+    figures = lambda cell: [int(x.split(" ")[0]) for x in cell.split(" / ")]  # noqa: E731 - "43 (2.6 %) / 1458 (88.5 %)"
+    for planner, want in (("planner-arm", "collides in {n2} of {plans} planner-arm plans against {n0} smoothed and "
+                                          "succeeds in {s2} against {s0}"),
+                          ("planner", "planner {n2} against {n0} of {plans}, {s2} against {s0} successes")):
+        r = rows[(planner, "all five")]
+        (n0, s0), (n2, s2) = figures(r[4]), figures(r[7])
+        assert want.format(n0=n0, s0=s0, n2=n2, s2=s2, plans=r[2]) in readme, planner
+    runs = {label: rows for label, _, rows in rerun_page.load_runs()}
+    here, sc = runs["here, seed 1"], runs["smooth_check, seed 1"]
+    c = lambda rows, s: float(rows[(s, "planner-arm")][5])  # noqa: E731
+    assert f"over the wall fell from {c(here, 'wall'):.2f} to {c(sc, 'wall'):.2f} % and through the gap from " \
+           f"{c(here, 'gap'):.2f} to {c(sc, 'gap'):.2f} %" in readme
+    assert all(c(here, s) == c(sc, s) for s in ("box", "pillar", "shelf"))
