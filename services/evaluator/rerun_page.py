@@ -38,7 +38,8 @@ RUNS: tuple[tuple[str, str, str], ...] = (
                        "per_seed.json, made from its results.jsonl)"),
     ("smooth_check", "smooth-check", "as `here` with plan.smooth_check (the default since; shared/planning/"
                                      "clear_smoothing.py)"),
-    ("smooth_check seeds", "smooth-check-seeds", "as `smooth_check`, babbling seeds 1, 2 and 3"),
+    ("smooth_check seeds", "smooth-check-seeds", "as `smooth_check`, babbling seeds 1, 2 and 3 (its seed 1 is "
+                                                 "`smooth_check` learned again)"),
 )
 
 

@@ -41,14 +41,27 @@ def test_the_readme_cites_the_reruns() -> None:
     assert f"babbling seeds 1, 2 and 3 here: {' / '.join(map(str, seeds))} scenes (planner: " \
            f"{' / '.join(map(str, hand))})" in readme
     assert f"planner: {n_met('stored, seed 1', 'planner')} stored, {n_met('here, seed 1', 'planner')} here" in readme
-    assert f"with plan.smooth_check {n_met('smooth_check, seed 1', 'planner-arm')} scenes" in readme
+    sc = [n_met(f"smooth_check seeds, seed {k}", "planner-arm") for k in (1, 2, 3)]
+    sch = [n_met(f"smooth_check seeds, seed {k}", "planner") for k in (1, 2, 3)]
+    assert f"planner-arm meets them in {' / '.join(map(str, sc))} scenes across the three seeds (planner: " \
+           f"{' / '.join(map(str, sch))})" in readme
+
+    def summed(label: str, planner: str) -> str:
+        return f"{sum(float(runs[label][(s, planner)][5]) for s in rerun_page.SCENES):.1f}"
+
+    arm = [f"{summed(f'seeds, seed {k}', 'planner-arm')} -> {summed(f'smooth_check seeds, seed {k}', 'planner-arm')}"
+           for k in (1, 2, 3)]
+    hand = [f"{summed(f'seeds, seed {k}', 'planner')} -> {summed(f'smooth_check seeds, seed {k}', 'planner')}"
+            for k in (1, 2, 3)]
+    assert f"collided % summed: {', '.join(arm)})" in readme
+    assert f"on seed 1 only ({hand[0]}; seeds 2 and 3: {hand[1]}, {hand[2]})" in readme
 
 
 def test_box_and_shelf_are_the_scenes_met_in_every_run() -> None:
     readme = " ".join((rerun_page.ROOT / "README.md").read_text().split())
     runs = [rows for _, _, rows in rerun_page.load_runs()]
     every = [s for s in rerun_page.SCENES if all(rerun_page.met(rows[(s, "planner-arm")]) for rows in runs)]
-    assert every == ["box", "shelf"] and "Box and shelf hold in every run" in readme
+    assert every == ["box", "shelf"] and "Box and shelf hold in every run of planner-arm" in readme
     assert "only around the box and on the shelf in every run" in readme
 
 
@@ -72,3 +85,12 @@ def test_the_readme_cites_the_narrowed_smoothing_s_measurement_and_its_e8_run() 
     assert f"over the wall fell from {c(here, 'wall'):.2f} to {c(sc, 'wall'):.2f} % and through the gap from " \
            f"{c(here, 'gap'):.2f} to {c(sc, 'gap'):.2f} %" in readme
     assert all(c(here, s) == c(sc, s) for s in ("box", "pillar", "shelf"))
+
+
+def test_the_readme_cites_the_tunes_run_again() -> None:
+    readme = " ".join((rerun_page.ROOT / "README.md").read_text().split())
+    rec = {m: json.loads((rerun_page.DOCS / f"tune-{m}-rerun.json").read_text()) for m in ("arm", "hand")}
+    ladder = lambda r: " -> ".join(f"{c:g}" for c in r["ladder"]["choice"]) + " m"  # noqa: E731
+    assert rec["arm"]["error_ladder"]["choice"] == [] and rec["hand"]["error_ladder"]["choice"] == [0.35]
+    assert (f"(planner-arm: {ladder(rec['arm'])} and no error ladder; planner: {ladder(rec['hand'])} with the error "
+            f"ladder [0.35]); E8 keeps the stored choices") in readme
