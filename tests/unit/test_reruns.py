@@ -94,3 +94,13 @@ def test_the_readme_cites_the_tunes_run_again() -> None:
     assert rec["arm"]["error_ladder"]["choice"] == [] and rec["hand"]["error_ladder"]["choice"] == [0.35]
     assert (f"(planner-arm: {ladder(rec['arm'])} and no error ladder; planner: {ladder(rec['hand'])} with the error "
             f"ladder [0.35]); E8 keeps the stored choices") in readme
+
+
+def test_the_readme_cites_what_the_path_check_costs() -> None:
+    readme = " ".join((rerun_page.ROOT / "README.md").read_text().split())
+    text = (rerun_page.ROOT / "docs" / "benchmarks.md").read_text()
+    sec = text[text.index("<!-- bench:smooth_check_cost:begin -->"):text.index("<!-- bench:smooth_check_cost:end -->")]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in sec.splitlines() if line.startswith("| planner")]
+    ratio = [float(r[5]) for r in rows if r[1] != "scene"]
+    assert len(ratio) == 10 and all(r[7] == "yes" for r in rows if r[1] != "scene")  # the same neurons
+    assert f"costs a plan around obstacles {min(ratio):.2f}-{max(ratio):.2f} times its time without" in readme
