@@ -220,6 +220,7 @@ class PlannerService(Service):
                 out["clearance_m"] = float(rp.clearance)
             if rp.error_kappa is not None:  # the multiple of each neuron's body error it was grown by (plan.error_ladder)
                 out["error_kappa"] = float(rp.error_kappa)
+            out["smooth_sigma"] = float(rp.smooth_sigma)  # the smoothing's width (neurons; plan.smooth_check narrows it)
         if req.get("execute"):
             q0 = rp.commands[0, :5]
             ex_req = {"cmd": rp.commands, "start": q0}

@@ -74,6 +74,7 @@ def test_a_client_places_a_box_and_the_services_go_around_it(procs, session):
         assert np.array_equal(p["neurons"], mine.neurons), "the service planned otherwise than the core"
         assert p["n_inhibited"] == int(mine.inhibited.sum()) > 0 and p["clearance_m"] == CLEARANCE
         assert isinstance(p["contacts"], int) and isinstance(p["contact_links"], list)
+        assert p["smooth_sigma"] == mine.smooth_sigma  # plan.smooth_check's width, as the core's
         # with an error ladder (each neuron's clearance grown by half its body error first): as the core
         grown = call(session, keys.PLANNER_PLAN, {**obstacle_req, "execute": False,
                                                   "params": {"hand_clearance": CLEARANCE, "error_ladder": [0.5]}})
