@@ -137,18 +137,18 @@ def e8_scene_pairs(cfg, exp, spec, goal_set, q_starts: np.ndarray, limit: int | 
                                         exp.starts, limit)
 
 
-def e8_validation_plans(home: Path, pairs: int, skip: int = 0):
+def e8_validation_plans(home: Path, pairs: int, skip: int = 0, sets: list[str] | tuple = ()):
     """E8's learned planners on the validation goals, scene by scene: yields (cfg, method, the
     ReachPlanner, the scene's spec, the scene, [(target (3,), start joints (5,), ReachPlan)] of
-    E8's pairs ``skip`` .. ``pairs`` - 1), each planned once with E8's settings; a refused plan (the
-    target inside an obstacle, or unreachable for the model) is left out."""
+    E8's pairs ``skip`` .. ``pairs`` - 1), each planned once with E8's settings (``sets`` after them);
+    a refused plan (the target inside an obstacle, or unreachable for the model) is left out."""
     from reach.services.evaluator import obstacles
     from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.planning import goals
     cfg, exp, _, val, q_starts = e8_goals(home, "validation")
     for method in obstacles.PLANNERS:
-        mcfg, rp = e8_planner(home, cfg, exp, method)
+        mcfg, rp = e8_planner(home, cfg, exp, method, sets)
         for spec in obstacle_scenes.SCENES:
             scene, idx = e8_scene_pairs(cfg, exp, spec, val, q_starts, pairs)
             idx = idx[skip:]

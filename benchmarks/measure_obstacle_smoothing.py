@@ -6,7 +6,7 @@ validation goals only (babble.validation_seed 1001).
 
 HOME: a REACH_HOME where E8 ran. On E8's first ``--pairs`` validation pairs per scene each
 learned planner plans once with E8's settings, and the plan is executed in the sim with the scene
-three ways:
+four ways (planned with plan.smooth_check off, which the fourth way is):
   smoothed    its commands (the path through the neurons smoothed, plan.smooth_sigma, then timed);
   unsmoothed  the path through the neurons (the start, then each neuron's decoded commanded
               joints) timed by the same time law without smoothing;
@@ -53,7 +53,7 @@ def main() -> None:
 
     sim, rows, cfg = None, [], None
     total: dict[str, dict] = {}  # per planner: way -> (plans, collided, successes), jerks, flagged
-    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs, a.skip):
+    for cfg, method, rp, spec, scene, plans in e8_validation_plans(a.home, a.pairs, a.skip, ["plan.smooth_check=false"]):
         sim = sim or Sim(cfg)
         if method not in total:
             total[method] = dict(n={w: np.zeros(3, int) for w in WAYS}, jerk={w: [] for w in WAYS}, flagged=0)
@@ -100,11 +100,13 @@ def main() -> None:
     print("\n" + body)
     which = f"first {a.pairs}" if not a.skip else f"pairs {a.skip + 1}-{a.pairs} (as many as there are)"
     write_section("obstacle_smoothing" + (f"_{a.label}" if a.label else ""), body, dict(
-        title="obstacle_smoothing (issue 13: executing the plans around obstacles smoothed, unsmoothed, checked)"
+        title="obstacle_smoothing (issue 13: executing the plans around obstacles smoothed, unsmoothed, checked, "
+              "narrowed)"
               + (f", {a.label}" if a.label else ""),
         note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's {which} pairs per scene, each learned "
-              "planner with E8's settings, one plan per pair executed in the sim with the scene three ways "
-              "(benchmarks/measure_obstacle_smoothing.py); successes: reached, no contact, within 2 cm.")))
+              "planner with E8's settings, one plan per pair (plan.smooth_check off) executed in the sim with the "
+              "scene four ways (benchmarks/measure_obstacle_smoothing.py); successes: reached, no contact, within "
+              "2 cm.")))
 
 
 if __name__ == "__main__":

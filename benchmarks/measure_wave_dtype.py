@@ -5,10 +5,11 @@ building it.
 
 Why: on the 8.6e6-neuron synthetic map the wavefront's random reads (the wave array of the
 compact map's 2.1e6 nodes, 8.4 MB as int32, beside their rows' bounds and predecessors) do not
-fit the 32 MB L3; as int16 (max_waves 400 fits) the wave array takes half. The compiled kernels take either dtype (numba compiles one per). The same plans
-(tests/synth_maps.py held-out tasks) run on the compact map with a Scratch whose wave arrays are
-int32 (today's) and one whose are int16, in turns, best of --reps each; the paths must be the
-same. Writes section wave_dtype of docs/benchmarks.md. Not collected by pytest.
+fit the 32 MB L3; as int16 (max_waves 400 fits) the wave array takes half. The compiled kernels
+take either dtype (numba compiles one per). The same plans (tests/synth_maps.py held-out tasks)
+run on the compact map with a Scratch whose wave arrays are int32 (today's) and one whose are
+int16, in turns, best of --reps each; the paths must be the same. Writes section wave_dtype of
+docs/benchmarks.md. Not collected by pytest.
 """
 
 from __future__ import annotations

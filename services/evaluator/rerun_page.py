@@ -53,7 +53,14 @@ def per_seed(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
                                                                   SCENES, PLANNERS) for s in seeds})
 
 
-def load_runs() -> list[tuple[str, str, dict[str, list]]]:
+def ratio_rows(report: dict[str, Any]) -> list[list]:
+    """The rows of an E8 report's table of the issue's goals (obstacle_table.RATIO_COLUMNS), its
+    first such table (a report of several seeds has one per seed)."""
+    from reach.shared.evaluation.obstacle_table import RATIO_COLUMNS
+    return next(t["rows"] for t in report["experiments"]["E8"]["tables"] if t["columns"] == RATIO_COLUMNS)
+
+
+def load_runs() -> list[tuple[str, str, dict[tuple[str, str], list]]]:
     """[(label (with the seed), what it is, {(scene, planner): ratio row})] for every stored run."""
     out = []
     for label, folder, what in RUNS:
@@ -63,7 +70,7 @@ def load_runs() -> list[tuple[str, str, dict[str, list]]]:
             for seed, rows in ps["seeds"].items():
                 out.append((f"{label}, seed {seed}", what, {(r[0], r[1]): r for r in rows}))
         elif (d / "report.json").exists():
-            rows = json.loads((d / "report.json").read_text())["experiments"]["E8"]["tables"][1]["rows"]
+            rows = ratio_rows(json.loads((d / "report.json").read_text()))
             seed = "1"  # E8's default babbling seed (babble.seed)
             out.append((f"{label}, seed {seed}", what, {(r[0], r[1]): r for r in rows}))
     return out
@@ -125,9 +132,10 @@ def page(runs: list | None = None) -> str:
         "on an earlier session's machine, whose CPU and package versions were not recorded. From a fresh "
         "REACH_HOME on this machine the same commit babbled the same episodes (the obstacle-blind methods, "
         "replay included, give the same figures to the last digit) but learned other models: the "
-        "learned planners' reaches differ (RRTConnect's too, slightly: its path length over the wall). Three "
-        "runs here, at commits f5fa72a, 4199be5 (the stored run's own) and 5e10118, gave the same report tables "
-        "but for plan times, so the learning is deterministic on one machine; across machines it is not. The "
+        "learned planners' reaches differ (RRTConnect's too, slightly: its path length over the wall). Two "
+        "runs here, at the stored run's own commit 4199be5 (docs/results/E8/rerun-here/at-4199be5/) and at "
+        "5e10118 (rerun-here), gave the same report tables but for plan times, and so did seed 1 of the seeds "
+        "run, learned again: the learning is deterministic on one machine; across machines it is not. The "
         "likely cause, not shown: the autoencoder's float arithmetic depends on the CPU's kernels and the "
         "libraries' versions, and 12,000 updates carry a difference in the last bit into other weights.",
         "",

@@ -3,8 +3,9 @@
 Default mode smooths the joint path through the fired neurons (a Gaussian along the path,
 time_law.smooth_path) because the decoder's and the grid's jitter dominate the jerk. Around an
 obstacle the smoothed path cuts the corners the neurons went around: on E8's validation pairs
-(seed 1001, 1648 plans of planner-arm on this code's models) the smoothed commands alone touched
-in part of the collisions. A smoothed path whose straight steps the map sees leave clear
+(seed 1001) 6 of planner-arm's 10 collisions in 1373 plans touched in the smoothed commands alone
+(docs/benchmarks.md, section collision_causes_error_ladder_more, an earlier machine's models). A
+smoothed path whose straight steps the map sees leave clear
 territory (entry.path_is_clear against the plan's own inhibited neurons) is smoothed again with
 half and a quarter of the width, and the first that passes is executed; none passing, the path
 through the neurons unsmoothed (docs/benchmarks.md, section obstacle_smoothing_error_ladder:

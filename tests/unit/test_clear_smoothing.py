@@ -15,14 +15,24 @@ LO, HI = np.full(5, -2.0), np.full(5, 2.0)
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_the_whole_path_check_is_every_step_s_check(seed: int) -> None:
+def test_the_whole_path_check_asks_for_every_step_s_postures(seed: int) -> None:
+    """The postures path_is_clear looks up are those of every step's move_is_clear, in order, and
+    so is its answer."""
     rng = np.random.default_rng(seed)
     tree = cKDTree(rng.uniform(-1, 1, (200, 5)))  # 200 remembered postures
-    posture = lambda q: tree.query(q)[1].astype(np.int64)  # noqa: E731
+    asked: list[np.ndarray] = []
+
+    def posture(q: np.ndarray) -> np.ndarray:
+        asked.append(np.array(q))
+        return tree.query(q)[1].astype(np.int64)
+
     blocked = rng.random(200) < rng.uniform(0.0, 0.2)
-    q = np.cumsum(rng.normal(0, rng.uniform(0.005, 0.1), (int(rng.integers(1, 30)), 5)), axis=0)
-    want = all(entry.move_is_clear(a, b, posture, blocked) for a, b in zip(q[:-1], q[1:]))
+    q = np.cumsum(rng.normal(0, rng.uniform(0.005, 0.1), (int(rng.integers(2, 30)), 5)), axis=0)
+    want = all([entry.move_is_clear(a, b, posture, blocked) for a, b in zip(q[:-1], q[1:])])  # every step asked
+    per_step = np.vstack(asked)
+    asked.clear()
     assert entry.path_is_clear(q, posture, blocked) == want
+    assert len(asked) == 1 and np.array_equal(asked[0], per_step)  # one query, the same postures
 
 
 def test_the_whole_path_check_passes_a_path_of_one_point_and_sees_a_short_step() -> None:
@@ -32,6 +42,10 @@ def test_the_whole_path_check_passes_a_path_of_one_point_and_sees_a_short_step()
     path = np.array([np.zeros(5), np.full(5, 0.3), np.full(5, 0.3) + [0.21, 0, 0, 0, 0]])
     assert not entry.path_is_clear(path, beyond, blocked)  # the last step's end
     assert entry.path_is_clear(path[:2], beyond, blocked)
+    middle = lambda q: (np.abs(q[:, 0] - 0.5) < 0.011).astype(np.int64)  # noqa: E731 - only postures near 0.5 rad
+    across = np.array([np.zeros(5), np.full(5, 1.0)])  # both ends clear, the middle of the step not
+    assert entry.path_is_clear(across[:1], middle, blocked) and not entry.path_is_clear(across, middle, blocked)
+    assert entry.path_is_clear(np.array([np.full(5, 0.5), np.full(5, 0.6)]), middle, blocked)  # the start is not checked
 
 
 def _zigzag() -> np.ndarray:

@@ -23,8 +23,15 @@ def test_the_obstacle_blind_methods_repeat_and_one_machine_repeats_itself() -> N
     learned = lambda t: [r[:cols.index("plan median (ms)")] for r in t[0]["rows"] if r[1].startswith("planner")]  # noqa: E731
     assert learned(stored) != learned(here)  # other models
     seeds = json.loads((rerun_page.RESULTS / "seeds" / "per_seed.json").read_text())["seeds"]
-    drop_time = lambda rows: sorted(r[:3] + r[4:] for r in rows)  # noqa: E731
-    assert drop_time(seeds["1"]) == drop_time(here[1]["rows"])  # seed 1 learned again in another run: the same
+    drop_time = lambda rows: sorted(r[:3] + r[4:] for r in rows)  # noqa: E731 - the ratio of plan times left out
+    here_rows = rerun_page.ratio_rows({"experiments": {"E8": {"tables": here}}})
+    assert drop_time(seeds["1"]) == drop_time(here_rows)  # seed 1 learned again in another run: the same
+    old = tables("rerun-here/at-4199be5")  # the stored run's own commit, here
+    assert learned(old) == learned(here) and blind(old) == blind(here)
+    assert drop_time(rerun_page.ratio_rows({"experiments": {"E8": {"tables": old}}})) == drop_time(here_rows)
+    readme = " ".join((rerun_page.ROOT / "README.md").read_text().split())
+    assert "Two runs here at two commits, the stored run's own (4199be5) and 5e10118, gave the same tables but " \
+           "for plan times" in readme
 
 
 def test_the_readme_cites_the_reruns() -> None:
@@ -36,8 +43,8 @@ def test_the_readme_cites_the_reruns() -> None:
 
     seeds = [n_met(f"seeds, seed {k}", "planner-arm") for k in (1, 2, 3)]
     hand = [n_met(f"seeds, seed {k}", "planner") for k in (1, 2, 3)]
-    assert (f"planner-arm meets the issue's goals in {n_met('stored, seed 1', 'planner-arm')} scenes in the stored "
-            f"run and in {n_met('here, seed 1', 'planner-arm')} here") in readme
+    assert (f"planner-arm meets the issue's collision, reach and accuracy goals in {n_met('stored, seed 1', 'planner-arm')} "
+            f"scenes in the stored run and in {n_met('here, seed 1', 'planner-arm')} here") in readme
     assert f"babbling seeds 1, 2 and 3 here: {' / '.join(map(str, seeds))} scenes (planner: " \
            f"{' / '.join(map(str, hand))})" in readme
     assert f"planner: {n_met('stored, seed 1', 'planner')} stored, {n_met('here, seed 1', 'planner')} here" in readme
@@ -85,6 +92,27 @@ def test_the_readme_cites_the_narrowed_smoothing_s_measurement_and_its_e8_run() 
     assert f"over the wall fell from {c(here, 'wall'):.2f} to {c(sc, 'wall'):.2f} % and through the gap from " \
            f"{c(here, 'gap'):.2f} to {c(sc, 'gap'):.2f} %" in readme
     assert all(c(here, s) == c(sc, s) for s in ("box", "pillar", "shelf"))
+    by_scene = lambda planner, col: {r[1]: figures(r[col])[0] for (m, _), r in rows.items()  # noqa: E731
+                                     if m == planner and r[1] not in ("all five", "scene")}
+    checked, narrowed = by_scene("planner-arm", 6), by_scene("planner-arm", 7)
+    fewer = {s: checked[s] - narrowed[s] for s in checked if checked[s] != narrowed[s]}
+    assert fewer == {"gap": 3} and by_scene("planner", 6) == by_scene("planner", 7)
+    assert (f'gives {figures(rows[("planner-arm", "all five")][6])[0]} and {figures(rows[("planner", "all five")][6])[0]}; '
+            "the narrowing takes 3 more of planner-arm's collisions, all through the gap") in readme
+    jerks = rows[("planner-arm", "all five")][8].split(" / ")  # smoothed / unsmoothed / checked / narrowed
+    assert jerks[2] == jerks[3] and f"at the same norm jerk (median {jerks[3]} against {jerks[0]} smoothed)" in readme
+
+    def spans(folder: str, planner: str, col: str) -> str:
+        rep = json.loads((rerun_page.RESULTS / folder / "report.json").read_text())["experiments"]["E8"]["tables"][0]
+        v = [float(r[rep["columns"].index(col)]) for r in rep["rows"] if r[1] == planner]
+        return f"{min(v):.{1 if 'jerk' in col else 2}f}-{max(v):.{1 if 'jerk' in col else 2}f}"
+
+    j, q = "phys. jerk median (rad/s³)", "path length q median (rad)"
+    assert (f"rose from {spans('rerun-here', 'planner-arm', j)} to {spans('smooth-check', 'planner-arm', j)} rad/s³ "
+            f"(planner-arm) and from {spans('rerun-here', 'planner', j)} to {spans('smooth-check', 'planner', j)} "
+            f"(planner), their joint path length from {spans('rerun-here', 'planner-arm', q)} to "
+            f"{spans('smooth-check', 'planner-arm', q)} rad and from {spans('rerun-here', 'planner', q)} to "
+            f"{spans('smooth-check', 'planner', q)}") in readme
 
 
 def test_the_readme_cites_the_tunes_run_again() -> None:
@@ -102,5 +130,7 @@ def test_the_readme_cites_what_the_path_check_costs() -> None:
     sec = text[text.index("<!-- bench:smooth_check_cost:begin -->"):text.index("<!-- bench:smooth_check_cost:end -->")]
     rows = [[c.strip() for c in line.strip("|").split("|")] for line in sec.splitlines() if line.startswith("| planner")]
     ratio = [float(r[5]) for r in rows if r[1] != "scene"]
-    assert len(ratio) == 10 and all(r[7] == "yes" for r in rows if r[1] != "scene")  # the same neurons
+    assert len(ratio) == 10 and all(r[8] == "yes" for r in rows if r[1] != "scene")  # the same neurons
     assert f"costs a plan around obstacles {min(ratio):.2f}-{max(ratio):.2f} times its time without" in readme
+    check = [float(r[6]) for r in rows if r[1] != "scene"]
+    assert f"takes {min(check):.2f}-{max(check):.2f} ms" in readme
