@@ -14,7 +14,7 @@
                               path_q (L, 5) the joint path commanded, one point per neuron, path_latent (L, d) the path in A'
                               [, executed_hand (T, 3), final_hand (3,), distance_m]
                               [, submovements, main_distance_m: with corrections]
-                              [, n_inhibited, clearance_m, error_kappa with obstacles; contacts, contact_links when also executed]
+                              [, n_inhibited, clearance_m, error_kappa, smooth_sigma with obstacles; contacts, contact_links when also executed]
                               [, entry_rad: the plan entered the map by a direct move this large (plan.entry)]}
     reach/planner/status  {} -> {model, n_neurons, n_connected, n_synapses}
 With ``corrections`` > 0 and ``execute``, the executed move is followed by up to that many corrective
