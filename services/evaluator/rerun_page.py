@@ -111,8 +111,8 @@ def _tune_summary(rec: dict[str, Any]) -> list[str]:
 def tune_table() -> str:
     head = ["record", "planner", "clearance ladder", "error ladder", "validation success %", "collided %", "model"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name, where in (("arm-error", "stored"), ("arm-rerun", "here"), ("hand-error", "stored"),
-                        ("hand-rerun", "here")):
+    for name, where in (("arm-error", "stored"), ("arm-rerun", "here"), ("arm-rerun-seed2", "here, babbling seed 2"),
+                        ("arm-rerun-seed3", "here, babbling seed 3"), ("hand-error", "stored"), ("hand-rerun", "here")):
         rec = json.loads((DOCS / f"tune-{name}.json").read_text())
         lines.append("| " + " | ".join([f"tune-{name}.json ({where})", *_tune_summary(rec)]) + " |")
     return "\n".join(lines)
@@ -160,7 +160,9 @@ def page(runs: list | None = None) -> str:
         "",
         "`reach tune --obstacles [--arm]` from a fresh REACH_HOME on this machine at main 5e10118 (the tune's "
         "procedure as when the stored records were made on the earlier machine; the records are trimmed of "
-        "their list of every reach). E8 keeps the stored choices: the runs above use them.",
+        "their list of every reach), and planner-arm's again on the models of babbling seeds 2 and 3 "
+        "(`reach --set babble.seed=N tune --obstacles --arm`, at e78d121, so with plan.smooth_check on; the same "
+        "validation goals). E8 keeps the stored choices: the runs above use them.",
         "",
         tune_table(),
         "",

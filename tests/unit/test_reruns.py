@@ -121,7 +121,14 @@ def test_the_readme_cites_the_tunes_run_again() -> None:
     ladder = lambda r: " -> ".join(f"{c:g}" for c in r["ladder"]["choice"]) + " m"  # noqa: E731
     assert rec["arm"]["error_ladder"]["choice"] == [] and rec["hand"]["error_ladder"]["choice"] == [0.35]
     assert (f"(planner-arm: {ladder(rec['arm'])} and no error ladder; planner: {ladder(rec['hand'])} with the error "
-            f"ladder [0.35]); E8 keeps the stored choices") in readme
+            f"ladder [0.35]);") in readme
+    s2, s3 = (json.loads((rerun_page.DOCS / f"tune-arm-rerun-seed{k}.json").read_text()) for k in (2, 3))
+    stored = json.loads((rerun_page.DOCS / "tune-arm-error.json").read_text())
+    assert ladder(s2) == ladder(s3) == ladder(stored) and s2["setup"]["dataset"].endswith("seed2")
+    err = lambda r: ", ".join(f"{k:g}" for k in r["error_ladder"]["choice"])  # noqa: E731
+    assert (f"on the models of babbling seeds 2 and 3 (with plan.smooth_check) planner-arm's tune chooses the stored "
+            f"ladder, {ladder(s2)}, "
+            f"with the error ladders [{err(s2)}] and [{err(s3)}]; E8 keeps the stored choices") in readme
 
 
 def test_the_readme_cites_what_the_path_check_costs() -> None:
