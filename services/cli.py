@@ -204,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
              "unless you pass those overrides. --obstacles instead chooses the obstacle experiment's "
              "plan.hand_clearance (m) on E8's scenes and pairs over validation goals, by the share of reaches that "
              "reach their goal group without an arm-obstacle contact and end within 2 cm.",
-             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan\n  reach tune --obstacles\n  reach tune --obstacles --arm")
+             "  reach tune --quick\n  reach tune --out runs/tune\n  reach tune --keep-plan\n  reach tune --obstacles\n  reach tune --obstacles --arm\n"
+             "  reach tune --obstacles --arm --seeds 1,2,3")
     c.add_argument("--quick", action="store_true",
                    help="small sizes (400 training trajectories, 16 goals; --obstacles: 200 goals, 4 reaches per scene)")
     c.add_argument("--out", help="run folder for tune.json (default: runs/tune-<time>)")
@@ -214,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="choose the obstacle experiment's clearance, clearance ladder and error ladder instead (E8's five scenes)")
     c.add_argument("--arm", action="store_true",
                    help="with --obstacles: the clearance of planner-arm (its model learned with ae.vision = arm)")
+    c.add_argument("--seeds", help="with --obstacles: babbling seeds, e.g. 1,2,3: one model per seed, every "
+                                   "choice on all their reaches pooled (default: babble.seed)")
     c.set_defaults(fn=experiment_commands.cmd_tune)
 
     c = _sub(sub, "view", "open a run's recording in the rerun viewer, or the live stream",

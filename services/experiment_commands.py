@@ -81,8 +81,11 @@ def cmd_tune(args, cfg) -> int:
     from reach.services.common.supervise import home_dir
     from reach.services.evaluator import tune
     out = Path(args.out or f"runs/tune-{time.strftime('%Y%m%d-%H%M%S')}{'-quick' if args.quick else ''}").resolve()
+    seeds = seeds_of(args)
+    if seeds and not getattr(args, "obstacles", False):
+        raise SystemExit("reach tune: --seeds goes with --obstacles (the obstacle tune pools its models' reaches)")
     rec = tune.run(cfg, home_dir(cfg), out, args.quick, args.keep_plan, getattr(args, "obstacles", False),
-                   getattr(args, "arm", False))
+                   getattr(args, "arm", False), seeds)
     print(tune.summary(rec, cfg, out))
     return 0
 

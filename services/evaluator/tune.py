@@ -34,7 +34,7 @@ import dataclasses
 import json
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -134,7 +134,8 @@ def _tune_corrections(backend, handle: Any, cfg: config.Config, plan_conf: confi
 def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 2400, validation: int = 1200,
                    reaches: int = 60, grid: tuple[float, ...] | None = None,
                    progress: Callable[[str], None] | None = None, method: str = "planner",
-                   error_grid: tuple[tuple[float, ...], ...] | None = None) -> dict[str, Any]:
+                   error_grid: tuple[tuple[float, ...], ...] | None = None,
+                   seeds: Sequence[int] | None = None) -> dict[str, Any]:
     """Choose the obstacle experiment's plan.hand_clearance (m), its clearance ladder and its
     plan.error_ladder on the validation goals (issue 13), for its learned planner ``method``
     (obstacles.PLANNERS: planner, or planner-arm on a model learned with ae.vision = arm).
@@ -154,8 +155,11 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     ``error_grid`` (default tuning.ERROR_GRID; () skips it) plans every reach again as E8 does
     (the entry move included) and executes it: the choice is the one that collides least among
     those within tuning.SUCCESS_SLACK of the most successes (tuning.error_choice). ``set`` applies
-    the ladder and the error ladder. No test goal is looked at. Returns the record (choices,
-    per-clearance and per-scene trials, every reach, seeds)."""
+    the ladder and the error ladder. No test goal is looked at. ``seeds``: babbling seeds (None:
+    babble.seed alone); with several, one model per seed's training babbling, every stage's reaches
+    of every model pooled before each choice (a choice that holds across the models the learning
+    may give, not one model's: docs/measurements/reruns.md). Returns the record (choices,
+    per-clearance and per-scene trials, every reach with its seed, seeds)."""
     from reach.services.evaluator import obstacles
     from reach.services.evaluator.experiments import experiments
     from reach.shared.body.collision import CollisionChecker
@@ -165,9 +169,10 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     fixed = [f for f in obstacles.planner_settings(experiments()["E8"], method)
              if not f.startswith(("plan.hand_clearance=", "plan.clearance_ladder=", "plan.error_ladder="))]
     mcfg = config.override(cfg, fixed)
-    name, _ = backend.dataset("train", train, starts, cfg.babble.seed)
+    seed_list = [int(s) for s in seeds] if seeds else [int(cfg.babble.seed)]
+    names = {s: backend.dataset("train", train, starts, s)[0] for s in seed_list}
     val_name, val = backend.dataset(test_sets.ON_ARC.kind, validation, starts, cfg.babble.validation_seed)
-    handle = backend.learn(mcfg, name)
+    handles = {s: backend.learn(mcfg, names[s]) for s in seed_list}
     q_starts = babble.start_poses(cfg, starts)
     records: list[dict] = []
     scene_pairs = []
@@ -179,9 +184,11 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
             # entry none: ReachPlanner.plan tries every rung of a ladder without the entry move
             # first, so these records are what that first pass returns (tuning.ladder_outcome)
             conf = dataclasses.replace(mcfg.plan, hand_clearance=float(c), entry="none")
-            for pair, k in enumerate(pairs):
-                records.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
-                                               dict(scene=spec.name, clearance=float(c), pair=pair, test=int(k))))
+            for s, handle in handles.items():
+                for pair, k in enumerate(pairs):
+                    records.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
+                                                   dict(scene=spec.name, clearance=float(c), pair=pair, test=int(k),
+                                                        seed=s)))
             if progress:
                 rs = [r for r in records if r["scene"] == spec.name and r["clearance"] == float(c)]
                 progress(f"obstacles {spec.name} clearance {c:g} m: {len(rs)} reaches, "
@@ -192,15 +199,17 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
     per_scene = [dict(scene=s.name, **t) for s in obstacle_scenes.SCENES
                  for t in tuning.clearance_choice([r for r in records if r["scene"] == s.name])["trials"]
                  if any(r["scene"] == s.name for r in records)]
-    errors = error_ladders(backend, handle, mcfg.plan, ladder["choice"], scene_pairs, val, q_starts,
+    errors = error_ladders(backend, handles, mcfg.plan, ladder["choice"], scene_pairs, val, q_starts,
                            tuning.ERROR_GRID if error_grid is None else error_grid, progress)
     settings = tuning.ladder_settings(ladder["choice"])
     if errors is not None:
         settings.append(tuning.error_settings(errors["choice"]))
-    version = handle.model.version if hasattr(handle, "model") else handle["version"]
-    return dict(setup=dict(method=method, starts=starts, train=train, dataset=name, validation_set=val_name,
-                           validation_goals=val.n_episodes, reaches_per_scene=reaches, model=version, fixed=fixed,
-                           scenes=[s.name for s in obstacle_scenes.SCENES]),
+    versions = [h.model.version if hasattr(h, "model") else h["version"] for h in handles.values()]
+    several = {} if len(seed_list) == 1 else dict(babble_seeds=seed_list, datasets=list(names.values()),
+                                                   models=versions)
+    return dict(setup=dict(method=method, starts=starts, train=train, dataset=names[seed_list[0]],
+                           validation_set=val_name, validation_goals=val.n_episodes, reaches_per_scene=reaches,
+                           model=versions[0], fixed=fixed, scenes=[s.name for s in obstacle_scenes.SCENES], **several),
                 seeds=tuning.seed_roles(cfg.babble.seed, cfg.babble.validation_seed, cfg.babble.test_seed),
                 clearance=dict(choice, grid=list(grid), per_scene=per_scene, configured=cfg.plan.hand_clearance,
                                score_unit="share of validation reaches that succeed (0..1)"),
@@ -210,13 +219,14 @@ def tune_obstacles(backend, cfg: config.Config, starts: int = 8, train: int = 24
                 reaches=records, set=settings, seconds=round(time.monotonic() - t0, 1))
 
 
-def error_ladders(backend, handle: Any, plan: config.PlanConf, ladder: list[float], scene_pairs: list, val: Any,
-                  q_starts: np.ndarray, grid: tuple[tuple[float, ...], ...],
+def error_ladders(backend, handles: dict[int, Any], plan: config.PlanConf, ladder: list[float], scene_pairs: list,
+                  val: Any, q_starts: np.ndarray, grid: tuple[tuple[float, ...], ...],
                   progress: Callable[[str], None] | None = None) -> dict[str, Any] | None:
     """tune_obstacles' last stage: every error ladder of ``grid`` with the chosen clearance
     ``ladder`` (descending, m) on every (spec, scene, pairs) of ``scene_pairs``, planned as E8
-    plans (plan.entry as configured) and executed; tuning.error_choice of them, with its reaches
-    (None for an empty grid)."""
+    plans (plan.entry as configured) on the model of every babbling seed of ``handles`` ({seed:
+    planner}) and executed; tuning.error_choice of them all, with its reaches (None for an empty
+    grid)."""
     if not grid:
         return None
     recs: list[dict] = []
@@ -225,15 +235,18 @@ def error_ladders(backend, handle: Any, plan: config.PlanConf, ladder: list[floa
                                    clearance_ladder=tuple(float(c) for c in ladder[:-1]),
                                    error_ladder=tuple(float(k) for k in cand))
         for spec, scene, pairs in scene_pairs:
-            for pair, k in enumerate(pairs):
-                recs.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
-                                            dict(scene=spec.name, error_ladder=list(cand), pair=pair, test=int(k))))
+            for s, handle in handles.items():
+                for pair, k in enumerate(pairs):
+                    recs.append(_obstacle_reach(backend, handle, conf, scene, val.goal[k], q_starts[val.start_id[k]],
+                                                dict(scene=spec.name, error_ladder=list(cand), pair=pair, test=int(k),
+                                                     seed=s)))
         if progress:
             t = tuning.error_choice([r for r in recs if r["error_ladder"] == list(cand)])["trials"][0]
             progress(f"obstacles error ladder {list(cand)}: {t['n']} reaches, {t['success']:.1%} success, "
                      f"{t['collided'] or 0:.1%} of the executed collided")
     out = tuning.error_choice(recs)
-    err = getattr(getattr(handle, "model", None), "body_error", None)  # in process: the model's own errors
+    first = next(iter(handles.values()))
+    err = getattr(getattr(first, "model", None), "body_error", None)  # in process: the (first) model's own errors
     spread = {} if err is None else dict(body_error_cm={q: round(100 * float(np.percentile(err, p)), 3)
                                                          for q, p in (("median", 50), ("p90", 90), ("p99", 99))})
     return dict(out, ladder=list(ladder), reaches=recs, **spread,
@@ -255,18 +268,19 @@ def _obstacle_reach(backend, handle: Any, conf: config.PlanConf, scene: Any, tar
 
 
 def run(cfg: config.Config, home: Path, out: Path, quick: bool, keep_plan: bool = False,
-        obstacles: bool = False, arm: bool = False) -> dict[str, Any]:
+        obstacles: bool = False, arm: bool = False, seeds: Sequence[int] | None = None) -> dict[str, Any]:
     """tune() in this process (LocalBackend); writes out/tune.json and returns its record.
     keep_plan: no plan grid (the configured settings), the corrections chosen on them.
     obstacles: tune_obstacles() instead (the obstacle experiment's plan.hand_clearance; with
-    ``arm`` planner-arm's, on a model learned with ae.vision = arm)."""
+    ``arm`` planner-arm's, on a model learned with ae.vision = arm; ``seeds``: pooled over the models
+    of these babbling seeds)."""
     from reach.services.evaluator.backends import LocalBackend
     say = lambda m: print("tune:", m, flush=True)  # noqa: E731
     if obstacles:
         # quick: enough validation goals that every scene has a few straddling pairs
         sizes = dict(train=400, validation=200, reaches=4) if quick else dict(train=2400, validation=1200, reaches=60)
         rec = tune_obstacles(LocalBackend(cfg, home), cfg, progress=say, method="planner-arm" if arm else "planner",
-                             **sizes)
+                             seeds=seeds, **sizes)
     else:
         sizes = dict(train=400, validation=16) if quick else dict(train=2400, validation=cfg.eval.validation_goals)
         grid = {k: (getattr(cfg.plan, k),) for k in tuning.PLAN_GRID} if keep_plan else None

@@ -144,15 +144,15 @@ def clearance_choice(records: Sequence[Mapping[str, Any]], end_m: float = SUCCES
 def ladder_outcome(records: Sequence[Mapping[str, Any]], ladder: Sequence[float]) -> list[Mapping[str, Any]]:
     """What plan.clearance_ladder = ladder[:-1] with plan.hand_clearance = ladder[-1] (descending,
     m) does on each (scene, pair) of ``records`` (one reach record per scene, pair and clearance
-    of the ladder, planned with plan.entry = none): the record of its first clearance whose plan
+    of the ladder, planned with plan.entry = none; with a "seed", per seed's model): the record of its first clearance whose plan
     reached, else the last one's. Exact for the ladder's first pass, not a model of it: plans and
     executions are deterministic, and ReachPlanner.plan returns the first plan of the ladder
     that reaches without the entry move; only where none does, it tries the rungs again with
     the entry (plan.entry = nearest), which these records leave out."""
-    by = {(r["scene"], r["pair"], float(r["clearance"])): r for r in records}
+    by = {(r.get("seed", 0), r["scene"], r["pair"], float(r["clearance"])): r for r in records}
     out = []
-    for scene, pair in sorted({(r["scene"], r["pair"]) for r in records}):
-        tries = [by[(scene, pair, float(c))] for c in ladder]
+    for seed, scene, pair in sorted({(r.get("seed", 0), r["scene"], r["pair"]) for r in records}):
+        tries = [by[(seed, scene, pair, float(c))] for c in ladder]
         out.append(next((r for r in tries if r.get("reached")), tries[-1]))
     return out
 

@@ -45,17 +45,21 @@ def test_tune_obstacles_flag_reaches_the_obstacle_choice(capsys, monkeypatch, tm
     from reach.services.evaluator import tune
     seen = {}
 
-    def fake_run(cfg, home, out, quick, keep_plan=False, obstacles=False, arm=False):
-        seen.update(quick=quick, keep_plan=keep_plan, obstacles=obstacles, arm=arm)
+    def fake_run(cfg, home, out, quick, keep_plan=False, obstacles=False, arm=False, seeds=None):
+        seen.update(quick=quick, keep_plan=keep_plan, obstacles=obstacles, arm=arm, seeds=seeds)
         return dict(setup=dict(validation_goals=1200, reaches_per_scene=60), set=["plan.hand_clearance=0.02"],
                     clearance=dict(choice=0.02, configured=0.0,
                                    trials=[dict(clearance=0.0, success=0.5), dict(clearance=0.02, success=0.6)]))
     monkeypatch.setattr(tune, "run", fake_run)
     rc, out, _ = run(capsys, "tune", "--obstacles", "--quick", "--out", str(tmp_path / "t"))
-    assert rc == 0 and seen == dict(quick=True, keep_plan=False, obstacles=True, arm=False)
+    assert rc == 0 and seen == dict(quick=True, keep_plan=False, obstacles=True, arm=False, seeds=None)
     assert "plan.hand_clearance=0.02 m" in out and "--set plan.hand_clearance=0.02" in out and "seed 1001" in out
     rc, out, _ = run(capsys, "tune", "--obstacles", "--arm", "--out", str(tmp_path / "t"))
-    assert rc == 0 and seen == dict(quick=False, keep_plan=False, obstacles=True, arm=True)
+    assert rc == 0 and seen == dict(quick=False, keep_plan=False, obstacles=True, arm=True, seeds=None)
+    rc, out, _ = run(capsys, "tune", "--obstacles", "--arm", "--seeds", "1,2,3", "--out", str(tmp_path / "t"))
+    assert rc == 0 and seen == dict(quick=False, keep_plan=False, obstacles=True, arm=True, seeds=[1, 2, 3])
+    rc, out, err = run(capsys, "tune", "--seeds", "1,2", "--out", str(tmp_path / "t"))  # the other tunes: one model
+    assert "--seeds goes with --obstacles" in str(rc) + out + err
 
 
 def test_a_margin_out_of_bounds_is_refused_naming_margin(capsys, tmp_path):

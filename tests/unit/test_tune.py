@@ -54,3 +54,23 @@ def test_tune_obstacles_scores_the_clearances_on_validation_pairs_of_every_scene
     assert rec["set"] == tuning.ladder_settings(lad["choice"]) + [f"plan.error_ladder=[{','.join(map(repr, e['choice']))}]"]
     config.override(cfg, rec["set"])  # what `set` says applies
     assert "plan.hand_clearance=" in summary(rec, cfg, tmp_path) and "error ladder" in summary(rec, cfg, tmp_path)
+
+
+def test_tune_obstacles_pools_the_reaches_of_every_babbling_seed_s_model(tmp_path):
+    """--seeds 1,2: one model per seed's babbling, each stage's reaches of both pooled before its choice."""
+    from reach.services.evaluator.tune import tune_obstacles
+    from reach.shared.evaluation import obstacle_scenes, tuning
+    cfg = config.load(None, ["ae.max_updates=300"])
+    rec = tune_obstacles(LocalBackend(cfg, tmp_path / "home"), cfg, train=120, validation=120, reaches=2,
+                         grid=(0.0, 0.05), error_grid=((), (0.5,)), seeds=(1, 2))
+    setup, scenes = rec["setup"], len(obstacle_scenes.SCENES)
+    assert setup["babble_seeds"] == [1, 2] and [d[-5:] for d in setup["datasets"]] == ["seed1", "seed2"]
+    assert len(set(setup["models"])) == 2 and setup["model"] == setup["models"][0]
+    for stage in (rec["reaches"], rec["error_ladder"]["reaches"]):
+        assert len(stage) == 2 * 2 * 2 * scenes  # seeds x (clearances | error ladders) x reaches x scenes
+        assert sorted({r["seed"] for r in stage}) == [1, 2]
+    assert rec["clearance"]["choice"] == tuning.clearance_choice(rec["reaches"])["choice"]  # on the pooled reaches
+    assert rec["ladder"]["choice"] == tuning.ladder_choice(rec["reaches"], (0.0, 0.05))["choice"]
+    assert rec["error_ladder"]["choice"] == tuning.error_choice(rec["error_ladder"]["reaches"])["choice"]
+    n = {t["error_ladder"][0] if t["error_ladder"] else None: t["n"] for t in rec["error_ladder"]["trials"]}
+    assert n[None] == n[0.5] == 2 * 2 * scenes  # each trial counts both models' reaches

@@ -90,6 +90,11 @@ def test_a_ladder_uses_the_first_clearance_that_reaches_and_the_best_ladder_wins
     assert [(r["pair"], r["clearance"]) for r in out] == [(0, 0.05), (1, 0.03)]
     out = tuning.ladder_outcome(recs, [0.05])  # nothing reaches: the last clearance's record stands
     assert out[1]["clearance"] == 0.05 and not out[1]["reached"]
+    # the same pairs on a second model (tune --seeds): each seed's pair is a reach of its own
+    two = [dict(r, seed=1) for r in recs] + [dict(r, seed=2, reached=not r["reached"]) for r in recs]
+    out = tuning.ladder_outcome(two, [0.05, 0.03])
+    assert [(r["seed"], r["pair"], r["clearance"]) for r in out] == [(1, 0, 0.05), (1, 1, 0.03), (2, 0, 0.03),
+                                                                        (2, 1, 0.05)]
     c = tuning.ladder_choice(recs, (0.01, 0.03, 0.05))
     assert c["choice"] == [0.05, 0.01] and c["score"] == 1.0  # both pairs clean; no single clearance does it
     singles = {t["ladder"][0]: t["success"] for t in c["trials"] if len(t["ladder"]) == 1}
