@@ -105,14 +105,16 @@ def _tune_summary(rec: dict[str, Any]) -> list[str]:
     t = next(x for x in err["trials"] if x["error_ladder"] == err["choice"])
     return [rec["setup"]["method"], " -> ".join(f"{c:g}" for c in lad["choice"]) + " m",
             "[" + ", ".join(f"{k:g}" for k in err["choice"]) + "]", f"{100 * t['success']:.1f}",
-            f"{100 * t['collided']:.1f}", rec["setup"]["model"]]
+            f"{100 * t['collided']:.1f}",
+            f"{len(rec['setup']['models'])} models, one per seed" if "models" in rec["setup"] else rec["setup"]["model"]]
 
 
 def tune_table() -> str:
     head = ["record", "planner", "clearance ladder", "error ladder", "validation success %", "collided %", "model"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, where in (("arm-error", "stored"), ("arm-rerun", "here"), ("arm-rerun-seed2", "here, babbling seed 2"),
-                        ("arm-rerun-seed3", "here, babbling seed 3"), ("hand-error", "stored"), ("hand-rerun", "here")):
+                        ("arm-rerun-seed3", "here, babbling seed 3"), ("arm-pooled", "here, seeds 1-3 pooled"),
+                        ("hand-error", "stored"), ("hand-rerun", "here"), ("hand-pooled", "here, seeds 1-3 pooled")):
         rec = json.loads((DOCS / f"tune-{name}.json").read_text())
         lines.append("| " + " | ".join([f"tune-{name}.json ({where})", *_tune_summary(rec)]) + " |")
     return "\n".join(lines)
@@ -162,7 +164,9 @@ def page(runs: list | None = None) -> str:
         "procedure as when the stored records were made on the earlier machine; the records are trimmed of "
         "their list of every reach), and planner-arm's again on the models of babbling seeds 2 and 3 "
         "(`reach --set babble.seed=N tune --obstacles --arm`, at e78d121, so with plan.smooth_check on; the same "
-        "validation goals). E8 keeps the stored choices: the runs above use them.",
+        "validation goals), and both pooled over the three seeds' models (`reach tune --obstacles [--arm] --seeds "
+        "1,2,3`, at 73833eb: every stage's reaches of the three models pooled before its choice). E8 keeps the "
+        "stored choices: the runs above use them.",
         "",
         tune_table(),
         "",

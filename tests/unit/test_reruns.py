@@ -128,7 +128,13 @@ def test_the_readme_cites_the_tunes_run_again() -> None:
     err = lambda r: ", ".join(f"{k:g}" for k in r["error_ladder"]["choice"])  # noqa: E731
     assert (f"on the models of babbling seeds 2 and 3 (with plan.smooth_check) planner-arm's tune chooses the stored "
             f"ladder, {ladder(s2)}, "
-            f"with the error ladders [{err(s2)}] and [{err(s3)}]; E8 keeps the stored choices") in readme
+            f"with the error ladders [{err(s2)}] and [{err(s3)}];") in readme
+    pa, ph = (json.loads((rerun_page.DOCS / f"tune-{m}-pooled.json").read_text()) for m in ("arm", "hand"))
+    assert pa["setup"]["babble_seeds"] == ph["setup"]["babble_seeds"] == [1, 2, 3]
+    coll = next(t["collided"] for t in ph["error_ladder"]["trials"] if t["error_ladder"] == ph["error_ladder"]["choice"])
+    assert (f"pooled over the three seeds' models (`--seeds 1,2,3`) it chooses {ladder(pa)} with [{err(pa)}] for "
+            f"planner-arm and {ladder(ph)} with [{err(ph)}] for planner, whose validation reaches then collide in "
+            f"{100 * coll:.1f} %. E8 keeps the stored choices") in readme
 
 
 def test_the_readme_cites_what_the_path_check_costs() -> None:
