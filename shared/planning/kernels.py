@@ -12,6 +12,10 @@ Compiled on first use (lazily, per argument dtypes) and cached on disk (``cache=
 __pycache__ next to this file), so only the first process after a change pays the compile
 (about a second per kernel). ``nogil=True``: concurrent plans on one graph run in parallel.
 
+``spread`` prefetches the rows of the neurons ``ahead`` and ``2 * ahead`` places further on in
+the frontier (shared/planning/prefetch.py; AHEAD, chosen on synthetic maps: 0.80-0.88 of the time
+per plan on the 8.6e6-neuron one, docs/measurements/planning.md); ``ahead = 0`` reads as before.
+
 Status codes of ``spread`` (see STATUS): 0 reached, 1 no_path, 2 max_waves, 3 waiting.
 Reason codes of ``walk`` (see REASON): 0 goal, 1 stuck, 2 max_step.
 """
@@ -21,8 +25,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from reach.shared.planning.prefetch import prefetch
+
 STATUS = ("reached", "no_path", "max_waves", "waiting")
 REASON = ("goal", "stuck", "max_step")
+AHEAD = 8  # frontier places: spread prefetches the row bounds 2 * AHEAD ahead, the row and its first target's wave AHEAD ahead
 
 
 @numba.njit(cache=True, nogil=True)
@@ -37,7 +44,7 @@ def _activate(c, w, wave, queue, tail, blocked):
 
 @numba.njit(cache=True, nogil=True)
 def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_seed, blocked,
-           targets, limit, max_new):
+           targets, limit, max_new, ahead=AHEAD):
     """Run waves until a stop condition, as Wavefront.run_until_any's loop did, checked in order
     before each wave: one of ``targets`` active (0), nothing left to activate (1), wave ``limit``
     reached (2), ``max_new`` waves run (3; max_new < 0: no such cap).
@@ -48,6 +55,7 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
     first). seed_idx, seed_w (k,) int64: goal neurons sorted by seed wave; next_seed: the first
     not yet seeded. blocked: (N,) bool inhibited neurons, indexed like wave (on the compact map:
     the mask gathered onto its nodes, Numbering.mask), or (0,) for none. targets (t,) int64.
+    ahead: frontier places to prefetch ahead (0: none; the values computed are the same).
     Returns (status, head, tail, w, next_seed, the first of targets in order that is active or -1).
     """
     done = 0
@@ -69,6 +77,15 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
         w += 1
         start = tail
         for p in range(head, start):
+            if ahead > 0:  # start the memory reads of the rows to come (a prefetch changes nothing)
+                if p + 2 * ahead < start:
+                    prefetch(indptr, queue[p + 2 * ahead])
+                if p + ahead < start:
+                    r_next = queue[p + ahead]
+                    a = indptr[r_next]
+                    prefetch(indices, a)
+                    if a < indptr[r_next + 1]:
+                        prefetch(wave, indices[a])
             r = queue[p]
             for q in range(indptr[r], indptr[r + 1]):
                 c = indices[q]

@@ -139,7 +139,7 @@ class Wavefront:
             w0 = self.w
             code, self._head, self._tail, self.w, self._next_seed, hit = k.spread(
                 P.indptr, P.indices, self.wave, self._queue, self._head, self._tail, self.w,
-                self._seed_idx, self._seed_w, self._next_seed, self._blocked, t_loc, limit, step)
+                self._seed_idx, self._seed_w, self._next_seed, self._blocked, t_loc, limit, step, k.AHEAD)
             hit = int(hit) if hit < 0 else int(self._neurons(np.array([hit]))[0])
             if not self.record:
                 return k.STATUS[code], hit

@@ -1,0 +1,71 @@
+"""The software prefetch (shared/planning/prefetch.py) changes no value: a kernel that prefetches
+reads and writes what it would without, and the wavefront's spreading gives the same waves, queue
+and status whatever ``ahead`` is (0: no prefetch), on random graphs with seeds, inhibited
+neurons, frontiers shorter than ``ahead`` and a wave limit."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from reach.shared.planning import kernels
+from reach.shared.planning.prefetch import prefetch
+
+
+@numba.njit
+def _sum_with_prefetch(a, idx):
+    s = 0.0
+    for i in idx:
+        prefetch(a, i)  # including one past the end: a prefetch is only a hint
+        if i < a.size:
+            s += a[i]
+    return s
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.int64, np.float64, np.bool_])
+def test_a_prefetch_changes_no_value(dtype):
+    rng = np.random.default_rng(3)
+    a = (rng.random(1000) * 100).astype(dtype)
+    before = a.copy()
+    idx = np.concatenate([rng.integers(0, a.size, 500), [a.size]])
+    want = 0.0
+    for i in idx[:-1]:  # in the kernel's order
+        want += float(a[i])
+    assert _sum_with_prefetch(a, idx) == want
+    assert np.array_equal(a, before)
+
+
+def _graph(rng: np.random.Generator, n: int, deg: float) -> sp.csr_matrix:
+    nnz = int(n * deg)
+    B = sp.coo_matrix((np.ones(nnz), (rng.integers(0, n, nnz), rng.integers(0, n, nnz))), shape=(n, n)).tocsr()
+    B.sum_duplicates()
+    return B.T.tocsr()  # rows: predecessors, as the kernel reads B.T
+
+
+def _run(P: sp.csr_matrix, seeds: np.ndarray, seed_w: np.ndarray, blocked: np.ndarray, targets: np.ndarray,
+         limit: int, ahead: int) -> tuple:
+    n = P.shape[0]
+    wave, queue = np.full(n, -1, np.int32), np.zeros(n, np.int32)
+    out = kernels.spread(P.indptr.astype(np.int64), P.indices.astype(np.int32), wave, queue, 0, 0, -1, seeds, seed_w,
+                         0, blocked, targets, limit, -1, ahead)
+    return tuple(int(x) for x in out), wave.tobytes(), queue[:out[2]].tobytes()
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_spreading_is_the_same_with_any_prefetch_distance(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(5, 3000))
+    P = _graph(rng, n, float(rng.uniform(0.5, 4.0)))
+    k = int(rng.integers(1, 6))
+    seeds = np.sort(rng.choice(n, size=min(k, n), replace=False)).astype(np.int64)
+    seed_w = np.sort(rng.integers(0, 4, seeds.size)).astype(np.int64)
+    blocked = (rng.random(n) < 0.2) if seed % 2 else np.zeros(0, np.bool_)
+    if blocked.size:
+        blocked[seeds] = False
+    targets = rng.choice(n, size=2).astype(np.int64) if seed % 3 else np.zeros(0, np.int64)
+    limit = int(rng.integers(1, 50))
+    want = _run(P, seeds, seed_w, blocked, targets, limit, 0)
+    for ahead in (1, 3, kernels.AHEAD, 64):
+        assert _run(P, seeds, seed_w, blocked, targets, limit, ahead) == want
