@@ -12,9 +12,10 @@ Compiled on first use (lazily, per argument dtypes) and cached on disk (``cache=
 __pycache__ next to this file), so only the first process after a change pays the compile
 (about a second per kernel). ``nogil=True``: concurrent plans on one graph run in parallel.
 
-``spread`` prefetches the rows of the neurons ``ahead`` and ``2 * ahead`` places further on in
-the frontier (shared/planning/prefetch.py; AHEAD, chosen on synthetic maps: 0.80-0.88 of the time
-per plan on the 8.6e6-neuron one, docs/measurements/planning.md); ``ahead = 0`` reads as before.
+``spread`` prefetches the row bounds of the neuron ``2 * ahead`` places further on in the frontier
+and the row and first predecessor's wave of the one ``ahead`` places on (shared/planning/prefetch.py;
+AHEAD chosen on synthetic maps: 0.83-0.91 of the time per plan on the 8.6e6-neuron one,
+docs/measurements/planning.md); ``ahead = 0`` reads as before.
 
 Status codes of ``spread`` (see STATUS): 0 reached, 1 no_path, 2 max_waves, 3 waiting.
 Reason codes of ``walk`` (see REASON): 0 goal, 1 stuck, 2 max_step.
@@ -29,7 +30,9 @@ from reach.shared.planning.prefetch import prefetch
 
 STATUS = ("reached", "no_path", "max_waves", "waiting")
 REASON = ("goal", "stuck", "max_step")
-AHEAD = 8  # frontier places: spread prefetches the row bounds 2 * AHEAD ahead, the row and its first target's wave AHEAD ahead
+# frontier places: spread prefetches the row bounds 2 * AHEAD ahead, the row and its first
+# predecessor's wave AHEAD ahead (read at every call by Wavefront, so a benchmark may set it to 0)
+AHEAD = 8
 
 
 @numba.njit(cache=True, nogil=True)

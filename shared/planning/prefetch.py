@@ -8,7 +8,9 @@ those trips overlap (kernels.spread; docs/measurements/planning.md, "Prefetching
 rows"). A prefetch changes no value and never faults, so the kernels compute exactly what they
 computed without it.
 
-Emitted as LLVM's ``llvm.prefetch`` intrinsic (read, high locality, data cache).
+Emitted as LLVM's ``llvm.prefetch`` intrinsic (read, high locality, data cache). numba's on-disk
+cache of a kernel that uses it is keyed on the kernel's own file: after editing this one, clear
+``shared/planning/__pycache__`` (or touch kernels.py) so that the kernels are compiled again.
 """
 
 from __future__ import annotations

@@ -1,7 +1,10 @@
 """The software prefetch (shared/planning/prefetch.py) changes no value: a kernel that prefetches
-reads and writes what it would without, and the wavefront's spreading gives the same waves, queue
-and status whatever ``ahead`` is (0: no prefetch), on random graphs with seeds, inhibited
-neurons, frontiers shorter than ``ahead`` and a wave limit."""
+reads and writes what it would without (and its machine code holds the prefetch), and the
+wavefront's spreading gives the same waves, queue and status whatever ``ahead`` is (0: no
+prefetch), on random graphs with seeds, inhibited neurons, empty rows, frontiers shorter than
+``ahead`` and a wave limit. The spreading runs compiled with bounds checks too: numba checks no
+bounds otherwise, and a prefetch never faults, so a read past an array's end in the prefetching
+code would go unnoticed by the values alone."""
 
 from __future__ import annotations
 
@@ -35,6 +38,11 @@ def test_a_prefetch_changes_no_value(dtype):
         want += float(a[i])
     assert _sum_with_prefetch(a, idx) == want
     assert np.array_equal(a, before)
+    llvm_ir = "".join(_sum_with_prefetch.inspect_llvm().values())
+    assert "llvm.prefetch" in llvm_ir  # the hint is emitted, not compiled away
+
+
+_SPREAD_CHECKED = numba.njit(boundscheck=True)(kernels.spread.py_func)
 
 
 def _graph(rng: np.random.Generator, n: int, deg: float) -> sp.csr_matrix:
@@ -45,11 +53,11 @@ def _graph(rng: np.random.Generator, n: int, deg: float) -> sp.csr_matrix:
 
 
 def _run(P: sp.csr_matrix, seeds: np.ndarray, seed_w: np.ndarray, blocked: np.ndarray, targets: np.ndarray,
-         limit: int, ahead: int) -> tuple:
+         limit: int, ahead: int, spread=kernels.spread) -> tuple:
     n = P.shape[0]
     wave, queue = np.full(n, -1, np.int32), np.zeros(n, np.int32)
-    out = kernels.spread(P.indptr.astype(np.int64), P.indices.astype(np.int32), wave, queue, 0, 0, -1, seeds, seed_w,
-                         0, blocked, targets, limit, -1, ahead)
+    out = spread(P.indptr.astype(np.int64), P.indices.astype(np.int32), wave, queue, 0, 0, -1, seeds, seed_w,
+                 0, blocked, targets, limit, -1, ahead)
     return tuple(int(x) for x in out), wave.tobytes(), queue[:out[2]].tobytes()
 
 
@@ -58,6 +66,7 @@ def test_spreading_is_the_same_with_any_prefetch_distance(seed):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(5, 3000))
     P = _graph(rng, n, float(rng.uniform(0.5, 4.0)))
+    assert (np.diff(P.indptr) == 0).any()  # neurons without predecessors: the prefetch's guard matters
     k = int(rng.integers(1, 6))
     seeds = np.sort(rng.choice(n, size=min(k, n), replace=False)).astype(np.int64)
     seed_w = np.sort(rng.integers(0, 4, seeds.size)).astype(np.int64)
@@ -69,3 +78,5 @@ def test_spreading_is_the_same_with_any_prefetch_distance(seed):
     want = _run(P, seeds, seed_w, blocked, targets, limit, 0)
     for ahead in (1, 3, kernels.AHEAD, 64):
         assert _run(P, seeds, seed_w, blocked, targets, limit, ahead) == want
+        # an IndexError here would be a read past an array's end
+        assert _run(P, seeds, seed_w, blocked, targets, limit, ahead, _SPREAD_CHECKED) == want
