@@ -30,9 +30,10 @@ from results import table, write_section  # noqa: E402
 
 def in_turns(plan, n: int, reps: int) -> tuple[np.ndarray, np.ndarray, bool]:
     """(times without (n,), with (n,), s; every plan the same both ways): plan(k) -> a comparable
-    answer, run under kernels.AHEAD as set."""
+    answer, run with kernels.AHEAD = 0 and as configured, in turns."""
     from reach.shared.planning import kernels
     ahead = kernels.AHEAD
+    assert ahead > 0, "kernels.AHEAD is 0: nothing to compare against"
     t = {0: [], ahead: []}
     same = True
     try:
@@ -120,7 +121,7 @@ def main() -> None:
         note=(f"`benchmarks/measure_prefetch.py --sizes {a.sizes} --plans {a.plans} --reps {a.reps}"
               f"{' --model HOME --tests ' + str(a.tests) if a.model is not None else ''}`: with = kernels.AHEAD = "
               f"{kernels.AHEAD} (the row bounds {2 * kernels.AHEAD} frontier places ahead, the row and its first "
-              "target's wave "
+              "predecessor's wave "
               f"{kernels.AHEAD} ahead), without = 0; best of {a.reps} per plan, the two ways in turns. Synthetic "
               "maps: the core (plan_default); the model: the whole ReachPlanner.plan. " + note)))
 
