@@ -43,9 +43,6 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
 from results import table, write_section  # noqa: E402
 
-REPLY = bytes(3000)
-
-
 def _echo_pipe(conn) -> None:
     while (m := conn.recv()) is not None:
         conn.send(m)
@@ -83,8 +80,13 @@ class ProcessEcho:
         self.conn.recv()
 
     def close(self) -> None:
-        self.conn.send(None)
-        self.p.join(5)
+        try:
+            self.conn.send(None)
+        finally:
+            self.p.join(5)
+            if self.p.is_alive():
+                self.p.kill()
+                self.p.join()
 
 
 class ZenohEcho:
@@ -104,11 +106,11 @@ class ZenohEcho:
             ready, _, _ = select.select([p.stdout], [], [], 30.0)
             if not ready or p.stdout.readline().strip() != "ready":
                 raise SystemExit(f"the zenoh {role} did not start within 30 s")
-        time.sleep(0.5)
-        self.route = Route("direct", pb, f"{KEY}/peer")
+        self.route = Route("direct", pb, f"{KEY}/peer")  # waits until the route answers
 
     def trip(self) -> None:
-        if self.route._one() is None:
+        r = self.route._one()
+        if r is None or r.ok is None:
             raise SystemExit("a zenoh query got no reply")
 
     def close(self) -> None:
@@ -116,12 +118,18 @@ class ZenohEcho:
 
 
 def idle_settings() -> str:
+    """The machine's idle settings as this Linux reports them: a virtual machine or not, the
+    cpuidle driver, haltpoll's guest_halt_poll_ns (what a KVM guest polls before it halts)."""
     def read(p: str) -> str:
         try:
             return Path(p).read_text().strip()
         except OSError:
             return "?"
-    return (f"cpuidle driver {read('/sys/devices/system/cpu/cpuidle/current_driver')}, guest_halt_poll_ns "
+    try:
+        vm = "a virtual machine" if " hypervisor" in Path("/proc/cpuinfo").read_text() else "no hypervisor flag"
+    except OSError:
+        vm = "?"
+    return (f"{vm}, cpuidle driver {read('/sys/devices/system/cpu/cpuidle/current_driver')}, guest_halt_poll_ns "
             f"{read('/sys/module/haltpoll/parameters/guest_halt_poll_ns')}")
 
 
@@ -138,7 +146,9 @@ def main() -> None:
     routes: dict = {}
     times: dict[tuple[str, float], list[float]] = {}
     try:
-        routes = {"thread": ThreadEcho(), "process": ProcessEcho(), "zenoh": ZenohEcho(procs)}
+        routes["thread"] = ThreadEcho()
+        routes["process"] = ProcessEcho()  # in routes at once: closed (killed if need be) whatever follows
+        routes["zenoh"] = ZenohEcho(procs)
         for r in routes.values():
             for _ in range(50):
                 r.trip()
@@ -177,7 +187,7 @@ def main() -> None:
               "(p90) of a round trip (500 B there; back the same, or 3 kB for zenoh) after the caller slept the "
               "gap, the other side blocked meanwhile; thread = two threads, a queue each way; process = a spawned "
               "process, a pipe each way (the planner worker processes' transport, branch plan-processes); zenoh = a query to a peer "
-              f"service on its own port (measure_zenoh_hop.py's). {os.cpu_count()} cores, KVM guest: "
+              f"service on its own port (measure_zenoh_hop.py's). {os.cpu_count()} cores; "
               f"{settings}.")))
 
 
