@@ -12,10 +12,12 @@ Compiled on first use (lazily, per argument dtypes) and cached on disk (``cache=
 __pycache__ next to this file), so only the first process after a change pays the compile
 (about a second per kernel). ``nogil=True``: concurrent plans on one graph run in parallel.
 
-``spread`` prefetches the row bounds of the neuron ``2 * ahead`` places further on in the frontier
-and the row and first predecessor's wave of the one ``ahead`` places on (shared/planning/prefetch.py;
-AHEAD chosen on synthetic maps: 0.83-0.91 of the time per plan on the 8.6e6-neuron one,
-docs/measurements/planning.md); ``ahead = 0`` reads as before.
+``spread`` prefetches in three stages along the frontier: the row bounds of the neuron ``3 * ahead``
+places further on, the row of the one ``2 * ahead`` on (its bounds fetched by then), and the first
+predecessor's wave of the one ``ahead`` on (its row fetched by then) (shared/planning/prefetch.py;
+chosen on the synthetic 8.6e6-neuron map: 0.66-0.77 of the time per plan of the two-stage prefetch
+before it, which took 0.83-0.91 of none; docs/measurements/planning.md); ``ahead = 0`` reads as
+before.
 
 Status codes of ``spread`` (see STATUS): 0 reached, 1 no_path, 2 max_waves, 3 waiting.
 Reason codes of ``walk`` (see REASON): 0 goal, 1 stuck, 2 max_step.
@@ -30,8 +32,8 @@ from reach.shared.planning.prefetch import prefetch
 
 STATUS = ("reached", "no_path", "max_waves", "waiting")
 REASON = ("goal", "stuck", "max_step")
-# frontier places: spread prefetches the row bounds 2 * AHEAD ahead, the row and its first
-# predecessor's wave AHEAD ahead (read at every call by Wavefront, so a benchmark may set it to 0)
+# frontier places: spread prefetches the row bounds 3 * AHEAD ahead, the row 2 * AHEAD ahead and its
+# first predecessor's wave AHEAD ahead (read at every call by Wavefront, so a benchmark may set it to 0)
 AHEAD = 8
 
 
@@ -81,12 +83,13 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
         start = tail
         for p in range(head, start):
             if ahead > 0:  # start the memory reads of the rows to come (a prefetch changes nothing)
-                if p + 2 * ahead < start:
-                    prefetch(indptr, queue[p + 2 * ahead])
-                if p + ahead < start:
+                if p + 3 * ahead < start:
+                    prefetch(indptr, queue[p + 3 * ahead])
+                if p + 2 * ahead < start:  # its bounds were asked for ahead places ago
+                    prefetch(indices, indptr[queue[p + 2 * ahead]])
+                if p + ahead < start:  # its row was asked for ahead places ago
                     r_next = queue[p + ahead]
                     a = indptr[r_next]
-                    prefetch(indices, a)
                     if a < indptr[r_next + 1]:
                         prefetch(wave, indices[a])
             r = queue[p]
