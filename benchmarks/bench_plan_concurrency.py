@@ -4,10 +4,12 @@ cores, answers identical to serial ones"), in process and over the services.
     .venv/bin/python benchmarks/bench_plan_concurrency.py --model HOME [--tests 300] [--rounds 5]
 
 The same held-out goals and starts (the first --tests of the home's test dataset, its CURRENT
-model), every client planning every goal, in rounds (the machine's speed drifts from minute to
-minute here, so each ratio is taken within a round):
+model), in rounds (the machine's speed drifts from minute to minute here, so each ratio is taken
+within a round; which of 1 and 4 clients goes first alternates by round). Both places send the
+goals in tests/load_plans.py's order: client i of c sends goal (i + j c) mod n for j < n, so each
+client sends n requests and 4 clients spread over all goals alike:
 
-- in process: ReachPlanner.plan from 1 thread, then from 4 (bench_plan_core.py's concurrency());
+- in process: ReachPlanner.plan from 1 thread, then from 4;
 - over the services: a router and a planner service (REACH_HOME = a copy of HOME's models, rerun
   off; its 4 worker threads share one ReachPlanner), 1 client, then 4, each a thread with its own
   Zenoh session (tests/load_plans.py's clients), all on the same cores.
@@ -66,14 +68,20 @@ class Phase:
         return self.plans / self.seconds
 
 
+def order(i: int, callers: int, n: int) -> list[int]:
+    """The goals caller i of ``callers`` sends, in order: tests/load_plans.run's (i + j callers) mod n."""
+    return [(i + j * callers) % n for j in range(n)]
+
+
 def throughput(fn, n: int, callers: int) -> tuple[float, list[list]]:
-    """(plans per second, each caller's answers): ``callers`` threads, each calling fn(k) for k < n."""
+    """(plans per second, each caller's (goal, answer) pairs): ``callers`` threads, each calling
+    fn(k) for its n goals k in :func:`order`."""
     out: list[list] = [[] for _ in range(callers)]
     barrier = threading.Barrier(callers + 1)
 
     def caller(i: int) -> None:
         barrier.wait()
-        out[i] = [fn(k) for k in range(n)]
+        out[i] = [(k, fn(k)) for k in order(i, callers, n)]
 
     ts = [threading.Thread(target=caller, args=(i,)) for i in range(callers)]
     for t in ts:
@@ -85,10 +93,9 @@ def throughput(fn, n: int, callers: int) -> tuple[float, list[list]]:
     return callers * n / (time.perf_counter() - t0), out
 
 
-MODEL: dict = {}  # the model and test dataset planned with, for the note
-
-
-def in_process(home: Path, n: int, rounds: int) -> tuple[dict, bool, list, np.ndarray, np.ndarray]:
+def in_process(home: Path, n: int, rounds: int) -> tuple[dict, bool, list, np.ndarray, np.ndarray, dict]:
+    """({"1", "4": Phase}, every answer the serial one's, the serial answers, goals (n, 3) m,
+    starts (n, 5) rad, {version, n, dataset} of the model): the in-process rounds."""
     from reach.services.common import store
     from reach.shared import config
     from reach.shared.planning.reach_planner import ReachPlanner
@@ -97,7 +104,7 @@ def in_process(home: Path, n: int, rounds: int) -> tuple[dict, bool, list, np.nd
     rp = ReachPlanner(store.load_model(home, None), cfg.task.dt)
     name, G, Q = load_tests(home, None, n)
     n = len(G)
-    MODEL.update(version=rp.model.version, n=rp.model.n_neurons, dataset=name)
+    info = dict(version=rp.model.version, n=rp.model.n_neurons, dataset=name)
 
     def plan(k: int) -> tuple:
         p = rp.plan(conf, target=G[k], start_joints=Q[k])
@@ -107,17 +114,19 @@ def in_process(home: Path, n: int, rounds: int) -> tuple[dict, bool, list, np.nd
     res = {"1": Phase(), "4": Phase()}
     same = True
     for r in range(rounds):
-        for callers in (1, 4):
+        for callers in ((1, 4) if r % 2 == 0 else (4, 1)):
             c0 = cpu_times()
             tp, out = throughput(plan, n, callers)
             res[str(callers)].add(callers * n, callers * n / tp, c0, cpu_times())
-            same &= all(o == serial for o in out)
+            same &= all(a == serial[k] for o in out for k, a in o)
         print(f"  in process, round {r}: 1 thread {res['1'].rates[-1]:.0f}/s, 4 threads {res['4'].rates[-1]:.0f}/s",
               flush=True)
-    return res, same, serial, G, Q
+    return res, same, serial, G, Q, info
 
 
 def over_services(home: Path, G: np.ndarray, Q: np.ndarray, serial: list, rounds: int) -> tuple[dict, bool]:
+    """({"1", "4": Phase}, every reply the serial in-process answer's): the rounds over a router
+    and a planner service started here (killed by process group at the end)."""
     import load_plans as L
     from conftest import Procs, free_port
     from reach.services.common.zenoh_io import open_session, wait_alive
@@ -143,7 +152,7 @@ def over_services(home: Path, G: np.ndarray, Q: np.ndarray, serial: list, rounds
             want.append(w)
             same &= w[0] not in ("none", "error") and (w[2], w[3]) == (serial[k][0], serial[k][2])
         for r in range(rounds):
-            for clients in (1, 4):
+            for clients in ((1, 4) if r % 2 == 0 else (4, 1)):
                 c0 = cpu_times()
                 load = L.run(sessions, reqs, want, clients=clients, per_client=len(reqs), planner_pid=planner.pid)
                 res[str(clients)].add(load.plans, load.seconds, c0, cpu_times())
@@ -170,7 +179,7 @@ def main() -> None:
     torch.set_num_threads(1)  # as the planner service does
     home = Path(a.model).resolve()
     note = machine_note()
-    inp, same_in, serial, G, Q = in_process(home, a.tests, a.rounds)
+    inp, same_in, serial, G, Q, info = in_process(home, a.tests, a.rounds)
     svc, same_svc = over_services(home, G, Q, serial, a.rounds)
 
     def pct(x: int, tot: int) -> str:
@@ -192,9 +201,10 @@ def main() -> None:
     write_section("plan_concurrency", table(hdr, rows), dict(
         title="plan_concurrency (issue 14: four concurrent clients against one)",
         note=(f"`benchmarks/bench_plan_concurrency.py --model HOME --tests {a.tests} --rounds {a.rounds}`: the "
-              f"first {len(G)} held-out goals of {MODEL['dataset']} from their starts, model {MODEL['version']} "
-              f"({MODEL['n']:,} neurons), every client planning "
-              "every goal; plans/s are all rounds' plans over all their time (pooled), per round the ratio of "
+              f"first {len(G)} held-out goals of {info['dataset']} from their starts, model {info['version']} "
+              f"({info['n']:,} neurons), each client sending "
+              f"{len(G)} requests in tests/load_plans.py's order (client i of c: goal (i + j c) mod n), 1 and 4 "
+              "clients first in alternate rounds; plans/s are all rounds' plans over all their time (pooled), per round the ratio of "
               "the round's 4 clients to its 1; CPU idle and steal (the hypervisor's share) are of both cores' "
               "time meanwhile (/proc/stat). In "
               "process the clients are threads on one ReachPlanner; over the services each is a thread with its "
