@@ -23,7 +23,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from reach.shared.planning.prefetch import prefetch
 from reach.shared.planning.scratch import UNREACHED  # dist of a neuron no activity has reached
+
+# bucket places: spread prefetches the row bounds of the neuron 3 * AHEAD pops ahead in the bucket,
+# its row and delays 2 * AHEAD ahead, its own and its first predecessor's time AHEAD ahead (as
+# kernels.spread does along the frontier; read at every call by modes/weighted.py, 0: none)
+AHEAD = 8
 
 STATUS = ("reached", "no_path", "max_waves")
 TICKS = 12  # ticks per time unit (one unweighted wave): delays in thirds of F_max are exact
@@ -60,7 +66,8 @@ def _push(buf, cnt, b, n):
 
 
 @numba.njit(cache=True, nogil=True)
-def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit, ring):
+def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, blocked, is_target, limit, ring,
+           ahead=AHEAD):
     """Arrival times from the goal group backwards through B, until a target's is final.
 
     Time runs in integer ticks; a synapse delays activity by ``delay[q]`` ticks (>= TICKS, see
@@ -77,7 +84,8 @@ def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, bloc
     neurons given a time, in that order (written). seed_idx (k,) int64, seed_tick (k,) int64,
     sorted by tick: goal neurons and the tick each starts firing. blocked: (N,) bool inhibited
     neurons, indexed like dist (on the compact map: gathered onto its nodes, Numbering.mask), or
-    (0,). is_target (N,) bool: the start image. limit: the latest arrival tick kept. Returns
+    (0,). is_target (N,) bool: the start image. limit: the latest arrival tick kept. ahead: bucket
+    places to prefetch ahead (0: none; the values computed are the same). Returns
     (status: 0 reached / 1 no_path / 2 max_waves (an arrival that would have improved a neuron's
     time, or a goal neuron's seed, fell beyond limit), the target reached or -1, touched count).
     """
@@ -112,6 +120,19 @@ def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, bloc
         pending -= k
         while k > 0:
             k -= 1
+            if ahead > 0:  # the bucket pops from its end: the neurons to come lie below k
+                if k >= 3 * ahead:
+                    prefetch(indptr, buf[b, k - 3 * ahead])
+                if k >= 2 * ahead:
+                    a = indptr[buf[b, k - 2 * ahead]]
+                    prefetch(indices, a)
+                    prefetch(delay, a)
+                if k >= ahead:
+                    u = buf[b, k - ahead]
+                    prefetch(dist, u)
+                    a = indptr[u]
+                    if a < indptr[u + 1]:
+                        prefetch(dist, indices[a])
             v = buf[b, k]
             if dist[v] != cur:
                 continue  # stale: v arrived earlier by another path

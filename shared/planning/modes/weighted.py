@@ -96,7 +96,7 @@ def plan_weighted(g: PlanGraph, start: StartImage, goal: GoalImage, conf: PlanCo
 
     try:
         code, hit, nt = k.spread(P.indptr, P.indices, delay, dist, via, sc.queue, seed_idx, seed_tick,
-                                 blocked, mark, limit, k.ring_size(kappa))
+                                 blocked, mark, limit, k.ring_size(kappa), k.AHEAD)
         status = k.STATUS[code]
         r0 = neuron(hit)
         if status != "reached":
