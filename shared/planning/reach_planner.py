@@ -347,7 +347,7 @@ class ReachPlanner:
 
         def once(k: float, c: float, way: str, last: bool = False) -> ReachPlan:
             return self._plan_once(dataclasses.replace(conf, hand_clearance=c, entry=way), entry_clearance=rungs[0],
-                                   memo=memo, kappa=k, returned=None if last else "reached", **kw)
+                                   memo=memo, kappa=k, final=last, **kw)
 
         for k, c, way in tries[:-1]:
             try:
@@ -367,13 +367,13 @@ class ReachPlanner:
                    start_joints: np.ndarray | None = None, start_state: np.ndarray | None = None,
                    record: bool = False, scene: Scene | None = None,
                    entry_clearance: float | None = None, memo: dict | None = None, kappa: float = 0.0,
-                   returned: str | None = None) -> ReachPlan:
+                   final: bool = True) -> ReachPlan:
         """plan() at one clearance (conf.hand_clearance), each neuron's grown by kappa times its body
         error; a direct move into the map is checked at ``entry_clearance`` (m; None or smaller:
         conf.hand_clearance). memo: the start and goal images before the mask, kept across the
-        tries of one plan (filled here when empty). returned: None, this plan is returned; "reached",
-        a ladder's try, returned only if it reaches, so plan.smooth_check's path check is left out
-        when it does not (its smoothing is then the plain one; the plan is thrown away)."""
+        tries of one plan (filled here when empty). final: this plan is returned whatever it reaches;
+        False: a ladder's try, returned only if it reaches, so plan.smooth_check's path check is
+        left out when it does not (its smoothing is then the plain one; the plan is thrown away)."""
         t0 = time.perf_counter()
         mode = mode_of(conf.mode)
         for a in (start_state, goal_state):
@@ -419,7 +419,7 @@ class ReachPlanner:
             q_path = np.vstack([np.asarray(start_state, np.float64)[None, features.Q], q_path])
         lo, hi = arm.LIMITS[:5, 0], arm.LIMITS[:5, 1]
         sigma = float(conf.smooth_sigma) if (conf.smooth and mode.smooths) else 0.0
-        if mask is not None and sigma > 0 and conf.smooth_check and (returned is None or res.reached):
+        if mask is not None and sigma > 0 and conf.smooth_check and (final or res.reached):
             q_exec, sigma = clear_smoothed(q_path, sigma, lo, hi,
                                            lambda q: entry.path_is_clear(q, self.posture_neurons, mask))
         else:
