@@ -56,12 +56,17 @@ COLUMNS = ("map", "N", "connected", "synapses", "floor", "core med", "core p99",
 
 def best_time(fn, reps: int = 20) -> float:
     """Fastest of reps calls, s."""
-    t = np.inf
+    return best_and_last(fn, reps)[0]
+
+
+def best_and_last(fn, reps: int):
+    """(the fastest of reps calls of fn(), s; the last call's result)."""
+    t, out = np.inf, None
     for _ in range(reps):
         t0 = time.perf_counter()
-        fn()
+        out = fn()
         t = min(t, time.perf_counter() - t0)
-    return t
+    return t, out
 
 
 def ms(x: float) -> str:

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
-from bench_plan import load_tests, machine_note  # noqa: E402
+from bench_plan import best_and_last, load_tests, machine_note  # noqa: E402
 from results import table, write_section  # noqa: E402
 
 
@@ -45,11 +44,7 @@ def in_turns(plan, n: int, reps: int, kernels=None) -> tuple[np.ndarray, np.ndar
             outs = []
             for a in ((0, ahead) if k % 2 == 0 else (ahead, 0)):
                 kernels.AHEAD = a
-                best = np.inf
-                for _ in range(reps):
-                    t0 = time.perf_counter()
-                    out = plan(k)
-                    best = min(best, time.perf_counter() - t0)
+                best, out = best_and_last(lambda: plan(k), reps)
                 t[a].append(best)
                 outs.append(out)
             same &= outs[0] == outs[1]

@@ -18,12 +18,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_plan import best_and_last, best_time  # noqa: E402
 from results import table, write_section  # noqa: E402
 
 
@@ -56,24 +56,17 @@ def main() -> None:
                 got, ms = {}, {}
                 for way in (("on", "off") if i % 2 == 0 else ("off", "on")):
                     conf = on if way == "on" else off
-                    best = np.inf
                     try:
                         rp.plan(conf, target=target, start_joints=q0, scene=scene)  # the scene's caches
-                        for _ in range(a.reps):
-                            t0 = time.perf_counter()
-                            got[way] = rp.plan(conf, target=target, start_joints=q0, scene=scene)
-                            best = min(best, time.perf_counter() - t0)
+                        best, got[way] = best_and_last(
+                            lambda: rp.plan(conf, target=target, start_joints=q0, scene=scene), a.reps)
                     except (ReachError, goals.Unreachable):
                         break
                     ms[way] = 1e3 * best
                 if len(got) < 2:  # refused either way: neither time counts
                     continue
                 p = got["off"]  # the path check alone, on the plan's smoothed path and its own mask
-                best = np.inf
-                for _ in range(a.reps):
-                    t0 = time.perf_counter()
-                    entry.path_is_clear(p.planned_q, rp.posture_neurons, p.inhibited)
-                    best = min(best, time.perf_counter() - t0)
+                best = best_time(lambda: entry.path_is_clear(p.planned_q, rp.posture_neurons, p.inhibited), a.reps)
                 for key, v in (("on", ms["on"]), ("off", ms["off"]), ("check", 1e3 * best)):
                     t[key].append(v)
                 n += 1

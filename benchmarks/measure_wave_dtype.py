@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from bench_plan import best_and_last  # noqa: E402
 from results import table, write_section  # noqa: E402
 
 
@@ -57,11 +57,7 @@ def main() -> None:
     for i, (s, q) in enumerate(work):
         got = {}
         for k in (("int32", "int16") if i % 2 == 0 else ("int16", "int32")):
-            best = np.inf
-            for _ in range(a.reps):
-                t0 = time.perf_counter()
-                got[k] = plan_default(g, s, q, conf, scratch[k])
-                best = min(best, time.perf_counter() - t0)
+            best, got[k] = best_and_last(lambda: plan_default(g, s, q, conf, scratch[k]), a.reps)
             t[k].append(1e3 * best)
         same += np.array_equal(got["int32"].neurons, got["int16"].neurons)
     a32, a16 = np.array(t["int32"]), np.array(t["int16"])
