@@ -28,7 +28,6 @@ import argparse
 import multiprocessing as mp
 import os
 import queue
-import select
 import signal
 import subprocess
 import sys
@@ -94,18 +93,12 @@ class ZenohEcho:
 
     def __init__(self, procs: list[subprocess.Popen]) -> None:
         from conftest import free_port
-        from measure_zenoh_hop import KEY, Route
+        from measure_zenoh_hop import KEY, Route, start
         pa, pb = free_port(), free_port()
         while pb == pa:
             pb = free_port()
-        hop = str(HERE / "measure_zenoh_hop.py")
         for role in ("router", "peer"):  # the peer connects to a router, as in measure_zenoh_hop
-            p = subprocess.Popen([sys.executable, hop, "--serve", role, str(pa), str(pb)], stdout=subprocess.PIPE,
-                                 text=True)
-            procs.append(p)
-            ready, _, _ = select.select([p.stdout], [], [], 30.0)
-            if not ready or p.stdout.readline().strip() != "ready":
-                raise SystemExit(f"the zenoh {role} did not start within 30 s")
+            start(role, pa, pb, procs)
         self.route = Route("direct", pb, f"{KEY}/peer")  # waits until the route answers
 
     def trip(self) -> None:

@@ -76,6 +76,16 @@ def serve(role: str, a: int, b: int) -> None:
         s.close()
 
 
+def start(role: str, a: int, b: int, procs: list[subprocess.Popen]) -> None:
+    """Start ``serve(role, a, b)`` as a process of its own (appended to ``procs``, for the caller
+    to kill by PID) and wait until it says it is ready."""
+    p = subprocess.Popen([sys.executable, __file__, "--serve", role, str(a), str(b)], stdout=subprocess.PIPE, text=True)
+    procs.append(p)
+    ready, _, _ = select.select([p.stdout], [], [], 30.0)
+    if not ready or p.stdout.readline().strip() != "ready":
+        raise SystemExit(f"the zenoh {role} did not start within 30 s")
+
+
 class Route:
     """A client session on one route: the port it connects to, the service's key."""
 
@@ -135,18 +145,10 @@ def main() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda *_: sys.exit(1))
 
-    def start(role: str) -> None:
-        p = subprocess.Popen([sys.executable, __file__, "--serve", role, str(pa), str(pb)], stdout=subprocess.PIPE,
-                             text=True)
-        procs.append(p)
-        ready, _, _ = select.select([p.stdout], [], [], 30.0)
-        if not ready or p.stdout.readline().strip() != "ready":
-            raise SystemExit(f"{role} did not start within 30 s")
-
     rows = []
     try:
         for role in ("router", "client", "peer"):
-            start(role)
+            start(role, pa, pb, procs)
         time.sleep(0.5)
         routes = [Route("via router, service a client", pa, f"{KEY}/client"),
                   Route("via router, service a peer", pa, f"{KEY}/peer"),
