@@ -82,7 +82,10 @@ def spread(indptr, indices, wave, queue, head, tail, w, seed_idx, seed_w, next_s
         w += 1
         start = tail
         for p in range(head, start):
-            if ahead > 0:  # start the memory reads of the rows to come (a prefetch changes nothing)
+            # start the memory reads of the rows to come (a prefetch changes nothing); written out here
+            # and in weighted_kernels.spread: one inlined helper for both measured 2.67x slower per
+            # plan on the 1e6 map (docs/measurements/planning.md, "Three stages")
+            if ahead > 0:
                 if p + 3 * ahead < start:
                     prefetch(indptr, queue[p + 3 * ahead])
                 if p + 2 * ahead < start:  # its bounds were asked for ahead places ago

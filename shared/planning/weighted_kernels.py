@@ -120,7 +120,9 @@ def spread(indptr, indices, delay, dist, via, touched, seed_idx, seed_tick, bloc
         pending -= k
         while k > 0:
             k -= 1
-            if ahead > 0:  # the bucket pops from its end: the neurons to come lie below k
+            # the bucket pops from its end: the neurons to come lie below k (written out, as in
+            # kernels.spread: a shared inlined helper measured far slower)
+            if ahead > 0:
                 if k >= 3 * ahead:
                     prefetch(indptr, buf[b, k - 3 * ahead])
                 if k >= 2 * ahead:
