@@ -149,12 +149,13 @@ def run_obstacles(backend, cfg: Config, exp: Any, progress: Callable[[str, int, 
     if progress:
         progress(exp.name, len(exp.conditions), len(exp.conditions))
     scenes = list(exp.conditions)
+    G = obstacle_table.GOALS
     tables = [dict(caption="Obstacles: per scene and method (collided: executions with an arm-obstacle contact; "
                            "reached: the plan says so, rrtconnect: found a path; oracle, replay, nn and lwlr are obstacle-blind)",
                    columns=obstacle_table.COLUMNS, rows=obstacle_table.table(rows, scenes, METHODS)),
               dict(caption="Obstacles: planning time and the planner's goals on the pairs rrtconnect solved without "
-                           "contact (goals: collided <= 2 %, reached >= 90 %, median end distance <= 1.5 cm; "
-                           "time ratio >= 10)",
+                           f"contact (goals: collided <= {G['collided']:g} %, reached >= {G['reached']:g} %, median end "
+                           f"distance <= {G['end_cm']:g} cm; time ratio >= {G['time_ratio']:g})",
                    columns=obstacle_table.RATIO_COLUMNS, rows=obstacle_table.ratio_table(rows, scenes, PLANNERS)),
               dict(caption="Obstacles: which arm bodies touched, per scene and method",
                    columns=obstacle_table.LINKS_COLUMNS, rows=obstacle_table.links_table(rows, scenes, METHODS)),

@@ -21,12 +21,13 @@ import json
 from pathlib import Path
 from typing import Any, Sequence
 
+from reach.shared.evaluation import obstacle_scenes, obstacle_table
+
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS, DOCS = ROOT / "docs" / "results" / "E8", ROOT / "docs" / "measurements"
-SCENES = ("box", "wall", "pillar", "shelf", "gap")
-PLANNERS = ("planner-arm", "planner")
-# the goals on the pairs RRTConnect solved without contact
-GOALS = dict(collided=2.0, reached=90.0, end_cm=1.5)
+SCENES = tuple(s.name for s in obstacle_scenes.SCENES)  # box, wall, pillar, shelf, gap
+PLANNERS = ("planner-arm", "planner")  # the order of the page's rows
+GOALS = obstacle_table.GOALS  # the goals on the pairs RRTConnect solved without contact
 
 # (label, the run's folder under docs/results/E8 ("" = the stored run), which babbling seeds, what it is)
 RUNS: tuple[tuple[str, str, str], ...] = (

@@ -57,6 +57,11 @@ def cell(rows: list[dict]) -> dict:
                 physical_jerk=_median(ran, "physical_jerk"), plan_ms=_median(rows, "plan_ms"))
 
 
+# the issue's planner goals on those pairs: collided % at most, reached % at least, median end
+# distance (cm) at most; and the planning-time ratio against rrtconnect's whole pipeline
+GOALS = dict(collided=2.0, reached=90.0, end_cm=1.5, time_ratio=10.0)
+
+
 def goals_check(rows: list[dict], method: str = "planner") -> dict:
     """The issue's planner goals on the pairs for which rrtconnect found a path (and executed it
     without contact): ``method``'s collided % and reached % there, its median end distance
