@@ -127,6 +127,12 @@ class AutoencoderConf:
     threads: int = 1  # torch threads; 1 on a 2-core machine (with a sim busy on the other core, 2 threads ran 2x slower)
     # what of the camera's view joins a(t): the hand (the paper), or hand, elbow and wrist (shared/body/features.py)
     vision: Literal["hand", "arm"] = field(default="hand", metadata=meta(label="vision"))
+    # what the model keeps as each neuron's predicted body besides the decoder's: "forward" also learns
+    # joints -> the seen body from the babbled samples (shared/learning/forward_model.py) and keeps it
+    # at each neuron's decoded joints (Model.forward_body; planned on with plan.body_source = forward)
+    body_model: Literal["decoder", "forward"] = field(default="decoder", metadata=meta(label="body model"))
+    forward_hidden: int = field(default=128, metadata=bound(4, 4096))  # the forward model's two tanh layers
+    forward_updates: int = field(default=10000, metadata=bound(1, 10_000_000))  # its Adam steps
 
 
 @dataclass

@@ -257,6 +257,9 @@ def model_arrays(m: Model) -> dict[str, np.ndarray]:
                clock=np.array(m.clock), connected=m.connected, decoded=m.decoded, hand=m.hand)
     if m.body_error is not None:
         out["body_error"] = m.body_error
+    if m.forward_state is not None:
+        out["forward_body"] = m.forward_body
+        out.update({f"fm/{k}": v for k, v in m.forward_state.items()})
     for k, v in m.ae_state.items():
         out[f"ae/{k}"] = v
     return out
@@ -339,8 +342,9 @@ def load_model(home: Path, version: str | None = None) -> Model:
         a = {k: z[k] for k in z.files}
     B = sp.csr_matrix((a["B_data"], a["B_indices"], a["B_indptr"]), shape=tuple(a["B_shape"]))
     ae_state = {k[3:]: v for k, v in a.items() if k.startswith("ae/")}
+    fm_state = {k[3:]: v for k, v in a.items() if k.startswith("fm/")} or None
     return Model(version=man["version"], config=man["config"], dataset_checksum=man["dataset_checksum"],
                  norm_lo=a["norm_lo"], norm_hi=a["norm_hi"], ae_arch=man["ae_arch"], ae_state=ae_state,
                  W=a["W"], res=a["res"], scale=float(a["scale"]), B=B, clock=float(a["clock"]),
                  connected=a["connected"], decoded=a["decoded"], hand=a["hand"], metrics=man["metrics"],
-                 body_error=a.get("body_error"))
+                 body_error=a.get("body_error"), forward_state=fm_state, forward_body=a.get("forward_body"))

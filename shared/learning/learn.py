@@ -37,6 +37,7 @@ from reach.shared.learning.bundles import accumulate, bundle_events, connected_n
 from reach.shared.config import Config, to_dict
 from reach.shared.learning.dataset import Dataset
 from reach.shared.learning.encoder import Encoder
+from reach.shared.learning import forward_model
 from reach.shared.learning.model import Model, connected_rows
 from reach.shared.learning.neural_map import (NeuralMap, augment, centres_of, default_scale, expand_cells, grid_cells, med_res, to_unit, unique_rows)
 
@@ -118,6 +119,10 @@ def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: 
     err = body_error(A, fired, connected, predicted_points(decoded, hand, cfg.ae.vision), cfg.ae.vision)
     metrics["seconds_decode"] = time.perf_counter() - tic
     prog("decode", 1.0)
+    fm_state = fm_body = None
+    if cfg.ae.body_model == "forward":  # joints -> the seen body, then that body at each neuron's joints
+        fm_state, metrics["forward_model"] = forward_model.fit(A, ep, cfg.ae.vision, forward_conf(cfg))
+        fm_body = forward_model.neuron_bodies(fm_state, decoded)
 
     cfg_dict = to_dict(cfg)
     metrics.update(
@@ -133,9 +138,15 @@ def learn(ds: Dataset, cfg: Config, progress: Progress | None = None, checksum: 
         norm_lo=mm.lo.astype(np.float64), norm_hi=mm.hi.astype(np.float64), ae_arch=ae.arch,
         ae_state=state_to_numpy(ae), W=nmap.W, res=np.asarray(res, np.float64), scale=float(scale),
         B=B, clock=float(clock), connected=connected, decoded=decoded, hand=hand, metrics=metrics,
-        body_error=err)
+        body_error=err, forward_state=fm_state, forward_body=fm_body)
     _remember(model, ae, mm, nmap)
     return model
+
+
+def forward_conf(cfg: Config) -> forward_model.ForwardConf:
+    """The forward model's training from the ae section (its seed and threads are the autoencoder's)."""
+    return forward_model.ForwardConf(hidden=cfg.ae.forward_hidden, updates=cfg.ae.forward_updates,
+                                     seed=cfg.ae.seed, threads=max(1, cfg.ae.threads))
 
 
 def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = "") -> Model:
@@ -163,6 +174,8 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
         rows, kept = connected_rows(connected, model.connected)
         prior[rows[kept]] = model.body_error[kept]
         err = body_error(A, fired, connected, predicted_points(decoded, hand, vision), vision, prior)
+    # the forward model is kept, as the autoencoder is; its body is predicted at the new rows' joints
+    fm_body = None if model.forward_state is None else forward_model.neuron_bodies(model.forward_state, decoded)
     cfg_dict = dict(model.config)
     cfg_dict["bundle"] = to_dict(cfg)["bundle"]
     metrics = dict(model.metrics)
@@ -176,7 +189,7 @@ def online_update(model: Model, ds_new: Dataset, cfg: Config, checksum: str = ""
     ck = f"{model.dataset_checksum}+{checksum}" if checksum else model.dataset_checksum
     new = dataclasses.replace(model, version=_version(ck, cfg_dict, f"{model.version}|{B.nnz}"), config=cfg_dict,
                               dataset_checksum=ck, B=B, clock=float(clock), connected=connected,
-                              decoded=decoded, hand=hand, metrics=metrics, body_error=err)
+                              decoded=decoded, hand=hand, metrics=metrics, body_error=err, forward_body=fm_body)
     _remember(new, ae, mm, nmap)
     return new
 

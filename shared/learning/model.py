@@ -54,6 +54,11 @@ class Model:
     # (Nc,) float32 m, each connected neuron's body error (shared/learning/body_error.py); None: a
     # model learned before it was kept
     body_error: np.ndarray | None = None
+    # ae.body_model = "forward" (shared/learning/forward_model.py): the forward model's weights and input
+    # range, and its body at each connected neuron's decoded joints, (Nc, P, 3) float32 m, chest frame
+    # (P = 3: elbow, wrist, hand; 1 in the paper's layout); None otherwise
+    forward_state: dict[str, np.ndarray] | None = None
+    forward_body: np.ndarray | None = None
 
     @property
     def n_neurons(self) -> int:
