@@ -188,6 +188,9 @@ class PlanConf:
     clearance_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 0.2, unit="m"))
     error_ladder: tuple[float, ...] = field(default=(), metadata=bound(0.0, 10.0))  # multiples of Model.body_error (m)
     body: Literal["points", "template"] = field(default="points", metadata=meta(label="body"))
+    # whose body prediction the obstacles are checked on: the decoder's (the map's own, the default) or the
+    # learned forward model's at each neuron's decoded joints (a model learned with ae.body_model = forward)
+    body_source: Literal["decoded", "forward"] = field(default="decoded", metadata=meta(label="body source"))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 

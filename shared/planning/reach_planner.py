@@ -120,14 +120,15 @@ class ReachPlanner:
         self.tree_movers = cKDTree((q_movers - lo) / self._q_scale[1])
         self._tree_postures: cKDTree | None = None  # every connected neuron's decoded joints (posture_neurons)
         self._tree_lock = threading.Lock()  # concurrent plans build it once
-        # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple)
-        self._inhibited: dict[tuple[Scene, float, str, float], np.ndarray] = {}
+        # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple, body source)
+        self._inhibited: dict[tuple[Scene, float, str, float, str], np.ndarray] = {}
         # their bodies' distances, with the cap and the error multiple they were measured to
-        self._distances: dict[tuple[Scene, str], tuple[float, float, np.ndarray]] = {}
+        self._distances: dict[tuple[Scene, str, str], tuple[float, float, np.ndarray]] = {}
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
         self._err: np.ndarray | None = None  # Model.body_error in float64 (_body_error), made on first use
+        self._fm: tuple[np.ndarray, np.ndarray | None] | None = None  # bodies("forward"), made on first use
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -158,11 +159,11 @@ class ReachPlanner:
                 inhibition.distances(m.hand[:1], None, probe, 0.05)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
-                  upto: float | None = None, kappa: float = 0.0) -> np.ndarray:
+                  upto: float | None = None, kappa: float = 0.0, source: str = "decoded") -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their predicted body within the margin and
         ``clearance`` m of an obstacle; body: plan.body, "points" the decoded points, "template"
-        the arm's shape on them, shared/planning/body_template.py); once per scene, clearance, body
-        and kappa. kappa > 0: each neuron's clearance grows by kappa times its body error
+        the arm's shape on them, shared/planning/body_template.py; source: plan.body_source, whose
+        prediction of the body, ``bodies``); once per scene, clearance, body, kappa and source. kappa > 0: each neuron's clearance grows by kappa times its body error
         (Model.body_error, shared/learning/body_error.py; plan.error_ladder), BadRequest naming
         plan.error_ladder for a model without one.
         upto: the largest clearance (m) the plan will ask of this scene (the ladder's first rung):
@@ -170,14 +171,14 @@ class ReachPlanner:
         comparison of them (``scene_distances``)."""
         if float(clearance) < 0.0:  # the distances stop below the margin: a smaller grow would miss neurons
             raise ValueError(f"clearance: must be >= 0 m, got {clearance}")
-        key = (scene, float(clearance), body, float(kappa))
+        key = (scene, float(clearance), body, float(kappa), source)
         mask = self._inhibited.get(key)
         if mask is None:
             if len(self._inhibited) >= 32:  # a client placing obstacles anew every call (E8: 6-8 masks a scene)
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
-            d = self.scene_distances(scene, body, reach, kappa)
+            d = self.scene_distances(scene, body, reach, kappa, source)
             if kappa > 0:  # each neuron's own grow, measured as far (scene_distances' caps)
                 grow = grow + float(kappa) * self._body_error()
             mask = inhibition.mask_of(d, self.model.connected, self.graph.n, grow)
@@ -195,7 +196,8 @@ class ReachPlanner:
             self._err = np.asarray(self.model.body_error, np.float64)
         return self._err
 
-    def scene_distances(self, scene: Scene, body: str, cap: float, kappa: float = 0.0) -> np.ndarray:
+    def scene_distances(self, scene: Scene, body: str, cap: float, kappa: float = 0.0,
+                        source: str = "decoded") -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
         predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below its cap, ``cap``
         + ``kappa`` times its body error (m; kappa > 0 needs Model.body_error), or, kept from an
@@ -203,9 +205,9 @@ class ReachPlanner:
         neuron there is inhibited at every clearance >= 0). So ``d < margin + clearance + k * err``
         is the mask of any clearance in [0, cap - margin] and k in [0, kappa]. Each neuron measured
         only as far as its own cap: a cap grown by the largest body error for every neuron measured
-        E8's arm map 1.33-1.41x as long (docs/benchmarks.md, section scene_masks_own_caps). Kept per scene and body;
-        a cap or kappa the kept one does not cover measures again."""
-        key, cap, kappa = (scene, body), float(cap), float(kappa)
+        E8's arm map 1.33-1.41x as long (docs/benchmarks.md, section scene_masks_own_caps). Kept per scene, body
+        and source (``bodies``); a cap or kappa the kept one does not cover measures again."""
+        key, cap, kappa = (scene, body, source), float(cap), float(kappa)
         got = self._distances.get(key)
         if got is not None and got[0] >= cap and got[1] >= kappa:
             return got[2]
@@ -213,23 +215,45 @@ class ReachPlanner:
             self._distances.clear()
         m, floor = self.model, min(float(scene.margin), cap)
         caps = cap + kappa * self._body_error() if kappa > 0 else cap
+        self._check_body(body, source)
+        hand, ew = self.bodies(source)
         if body == "template":
-            self._check_body(body)
-            d = body_template.template_distances(m.hand, self.elbow_wrist(), scene, caps, floor)
+            d = body_template.template_distances(hand, ew, scene, caps, floor)
         else:
-            d = inhibition.distances(m.hand, self.elbow_wrist() if self.vision == "arm" else None, scene, caps, floor)
+            d = inhibition.distances(hand, ew, scene, caps, floor)
         d.flags.writeable = False
         kept = self._distances.get(key)
         if kept is None or not (kept[0] >= cap and kept[1] >= kappa):  # a concurrent plan's wider one stays
             self._distances[key] = (cap, kappa, d)
         return d
 
-    def _check_body(self, body: str) -> None:
-        """BadRequest (field plan.body) for the template on a map that does not know the forearm."""
+    def _check_body(self, body: str, source: str = "decoded") -> None:
+        """BadRequest (field plan.body) for the template on a map that does not know the forearm,
+        (field plan.body_source) for the forward model's body on a model learned without one."""
         if body == "template" and self.vision != "arm":
             raise BadRequest("plan.body: the template needs a map that knows elbow and wrist "
                              f"(a model learned with ae.vision = arm); this one learned {self.vision!r}",
                              field="plan.body")
+        if source == "forward" and self.model.forward_body is None:
+            raise BadRequest(f"plan.body_source: model {self.model.version} keeps no forward model's body "
+                             "(learn with ae.body_model = forward, or plan with plan.body_source = decoded)",
+                             field="plan.body_source")
+        if source not in ("decoded", "forward"):
+            raise BadRequest(f"plan.body_source: {source!r} is not one of decoded, forward", field="plan.body_source")
+
+    def bodies(self, source: str = "decoded") -> tuple[np.ndarray, np.ndarray | None]:
+        """(hand (Nc, 3), elbow and wrist (Nc, 6) or None for the paper's layout), float32 m, chest
+        frame, per connected neuron: the body obstacles are checked on. source "decoded": the
+        decoder's (Model.hand, elbow_wrist); "forward": the learned forward model's at the neuron's
+        decoded joints (Model.forward_body, shared/learning/forward_model.py). Built once."""
+        if source == "decoded":
+            return self.model.hand, self.elbow_wrist()
+        if self._fm is None:
+            self._check_body("points", source)
+            fb = np.asarray(self.model.forward_body, np.float32)
+            self._fm = (np.ascontiguousarray(fb[:, -1]),
+                        np.ascontiguousarray(fb[:, :2].reshape(len(fb), 6)) if fb.shape[1] == 3 else None)
+        return self._fm
 
     def check_state(self, a: np.ndarray) -> None:
         """BadRequest (field state) unless a has the model's width (23, or 29 with vision arm)."""
@@ -329,7 +353,7 @@ class ReachPlanner:
         without (Model.body_error: where the map's prediction was off in babbling, it keeps
         further away; docs/measurements/hand_clearance.md). timing_ms["total"] counts every try;
         ReachPlan.clearance and .error_kappa say which try it is."""
-        self._check_body(conf.body)  # with or without a scene: the same request gets the same answer
+        self._check_body(conf.body, conf.body_source)  # with or without a scene: the same request gets the same answer
         kw = dict(target=target, goal_state=goal_state, start_joints=start_joints, start_state=start_state,
                   record=record, scene=scene)
         rungs, kappas = ladders(conf)
@@ -387,7 +411,8 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
-            mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance, kappa=kappa)
+            mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance, kappa=kappa,
+                                  source=conf.body_source)
         # the images before the mask depend on neither the clearance nor the entry: a ladder's tries share them
         memo = {} if memo is None else memo
         if "start" not in memo:
@@ -403,7 +428,7 @@ class ReachPlanner:
         goal = memo["goal"] if mask is None else inhibition.goal_image(memo["goal"], mask)
         if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
             goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body,
-                                                                            kappa=kappa))
+                                                                            kappa=kappa, source=conf.body_source))
         t1 = time.perf_counter()
         with self.scratch.take() as scratch:
             res = mode.plan(self.graph, start, goal, conf, scratch, record)

@@ -8,13 +8,19 @@ as the sim does; the model and the planner never call it."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from reach.services.common import store
 from reach.shared.body import arm, features, kinematics
+from reach.shared.body.scene import Scene, Sphere
+from reach.shared.errors import BadRequest
 from reach.shared.learning import forward_model
 from reach.shared.learning.learn import learn, online_update
+from reach.shared.planning import inhibition
+from reach.shared.planning.reach_planner import ReachPlanner
 
 from test_learner import _small_cfg, synthetic_dataset
 
@@ -100,3 +106,25 @@ def test_the_learner_keeps_the_forward_body_and_the_store_and_an_update_keep_it(
     assert plain.forward_state is None and plain.forward_body is None
     store.save_model(tmp_path, plain)
     assert store.load_model(tmp_path, plain.version).forward_body is None
+
+
+def test_the_planner_inhibits_on_the_forward_body_only_when_asked(forward_learned):
+    _, cfg, m1, _ = forward_learned
+    rp = ReachPlanner(m1, cfg.task.dt)
+    hand_fm = m1.forward_body[:, 0]
+    far = np.linalg.norm(hand_fm - m1.hand, axis=1)
+    k = int(np.argmax(far))  # the neuron whose two bodies disagree most: a sphere on its forward hand
+    assert far[k] > 0.02
+    scene = Scene(obstacles=(Sphere(centre=tuple(map(float, hand_fm[k])), radius=0.5 * float(far[k])),), margin=0.0)
+    fwd = rp.inhibited(scene, 0.0, "points", source="forward")
+    dec = rp.inhibited(scene, 0.0, "points")
+    row = int(m1.connected[k])
+    assert fwd[row] and not dec[row]
+    for source, hand in (("forward", hand_fm), ("decoded", m1.hand)):
+        want = inhibition.mask_of(inhibition.distances(hand, None, scene, 0.0, 0.0), m1.connected, rp.graph.n, 0.0)
+        np.testing.assert_array_equal(rp.inhibited(scene, 0.0, "points", source=source), want)
+    plain = ReachPlanner(dataclasses.replace(m1, forward_state=None, forward_body=None), cfg.task.dt)
+    conf = dataclasses.replace(cfg.plan, body_source="forward")
+    with pytest.raises(BadRequest, match="ae.body_model = forward") as e:
+        plain.plan(conf, target=m1.hand[0], start_joints=m1.decoded[0, features.Q])
+    assert e.value.field == "plan.body_source"
