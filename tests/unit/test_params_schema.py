@@ -25,7 +25,8 @@ ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "entry": codec.Scalar(str, ("none", "nearest")), "entry_max_rad": codec.Scalar(float, lo=0.0, hi=10.0),
          "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2)),
          "error_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=10.0)),
-         "body": codec.Scalar(str, ("points", "template"))}
+         "body": codec.Scalar(str, ("points", "template")),
+         "body_source": codec.Scalar(str, ("decoded", "forward"))}
 
 
 def test_derived_schema_is_the_hand_typed_one():
