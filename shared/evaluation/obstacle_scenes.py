@@ -79,7 +79,19 @@ def _settings(clearance: float, ladder: tuple[float, ...], error: tuple[float, .
 
 HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M, HAND_ERROR_LADDER)  # among E8's fixed settings
 # planner-arm (services/evaluator/obstacles.py): its model learned with ae.vision = arm, after E8's
-ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *_settings(ARM_CLEARANCE_M, ARM_LADDER_M, ARM_ERROR_LADDER))
+# planner-arm plans on the body of a forward model learned from the babbled samples
+# (shared/learning/forward_model.py) instead of the decoder's: on the validation pairs (E8's first 100
+# per scene, the ladders above) its executed reaches collided in 5 of 456 plans instead of 14 of 445 and
+# succeeded in 400 of 500 instead of 385 (benchmarks/measure_forward_model.py, section forward_model of
+# docs/benchmarks.md). With that body the tune pooled over babbling seeds 1-3 (`reach tune --obstacles
+# --arm --seeds 1,2,3`, docs/measurements/tune-arm-forward-pooled.json) chose 0.01 -> 0 m with the error
+# ladder [0.35]: 76.7 % of its 900 validation reaches succeeded and 1.5 % of the executed collided, where
+# the same tune on the decoder's body chose 0.05 -> 0.01 -> 0 m with [0.5] at 73.6 % and 3.0 %
+# (tune-arm-pooled.json).
+FORWARD_SETTINGS = ("ae.body_model=forward", "plan.body_source=forward")
+ARM_FORWARD_LADDER_M = (0.01,)
+ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *FORWARD_SETTINGS,
+                *_settings(ARM_CLEARANCE_M, ARM_FORWARD_LADDER_M, ARM_ERROR_LADDER))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -152,3 +152,38 @@ def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_sha
                 or "{} -> {} % and {} -> {} %".format(*shares) in readme), shares
         assert ("successes {} -> {} %, collided {} -> {} %".format(*shares) in comment
                 or "{} -> {} %, {} -> {} %".format(*shares) in comment), shares
+
+
+def test_e8_planner_arm_runs_what_the_tune_on_the_forward_body_chose_and_the_page_cites_it():
+    """obstacle_scenes.ARM_SETTINGS: the forward body and the ladders of tune-arm-forward-pooled.json,
+    whose fixed settings held that body; the shares its comment and docs/measurements/forward_model.md
+    give are the record's."""
+    import json
+    from pathlib import Path
+    from reach.shared.evaluation import obstacle_scenes as o
+    root = Path(__file__).resolve().parents[2]
+    rec = json.loads((root / "docs" / "measurements" / "tune-arm-forward-pooled.json").read_text())
+    assert set(o.FORWARD_SETTINGS) <= set(rec["setup"]["fixed"]) and rec["setup"]["babble_seeds"] == [1, 2, 3]
+    assert rec["ladder"]["choice"] == [*o.ARM_FORWARD_LADDER_M, o.ARM_CLEARANCE_M]
+    assert rec["error_ladder"]["choice"] == list(o.ARM_ERROR_LADDER)
+    assert set(rec["set"]) <= set(o.ARM_SETTINGS) and set(o.FORWARD_SETTINGS) <= set(o.ARM_SETTINGS)
+    e = rec["error_ladder"]
+    top = max(t["success"] for t in e["trials"])
+    near = [t for t in e["trials"] if t["success"] >= top - tuning.SUCCESS_SLACK - 1e-9]
+    assert min(near, key=lambda t: t["collided"])["error_ladder"] == e["choice"]  # the rule gives the choice
+    t = next(x for x in e["trials"] if x["error_ladder"] == e["choice"])
+    shares = f"{100 * t['success']:.1f} % of its 900 validation reaches succeeded and {100 * t['collided']:.1f} %"
+    comment = " ".join(" ".join(line.strip().lstrip("#").split()) for line in Path(o.__file__).read_text().splitlines()
+                       if line.strip().startswith("#"))
+    assert shares in comment and t["n"] == 900, shares
+    page = " ".join((root / "docs" / "measurements" / "forward_model.md").read_text().split())
+    assert f"[{', '.join(f'{k:g}' for k in e['choice'])}]: {100 * t['success']:.1f} % success, " \
+           f"{100 * t['collided']:.1f} % collided" in page
+    decoder = json.loads((root / "docs" / "measurements" / "tune-arm-pooled.json").read_text())  # the column beside it
+    d = next(x for x in decoder["error_ladder"]["trials"] if x["error_ladder"] == decoder["error_ladder"]["choice"])
+    assert f"[{', '.join(f'{k:g}' for k in d['error_ladder'])}]: {100 * d['success']:.1f} %, " \
+           f"{100 * d['collided']:.1f} %" in page
+    for r in (rec, decoder):
+        for c in r["clearance"]["trials"]:
+            if c["clearance"] in (0.0, 0.01):
+                assert f"{100 * c['success']:.1f} / {100 * c['collided']:.1f} |" in page, c
