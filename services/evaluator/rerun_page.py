@@ -41,6 +41,10 @@ RUNS: tuple[tuple[str, str, str], ...] = (
                                      "clear_smoothing.py)"),
     ("smooth_check seeds", "smooth-check-seeds", "as `smooth_check`, babbling seeds 1, 2 and 3 (its seed 1 is "
                                                  "`smooth_check` learned again)"),
+    ("forward seeds", "forward-seeds", "as `smooth_check seeds` with planner-arm on the body of a learned forward "
+                                       "model (ae.body_model, plan.body_source = forward; shared/learning/"
+                                       "forward_model.py) and the ladders tune-arm-forward-pooled.json chose with "
+                                       "it (0.01 -> 0 m, [0.35]); planner unchanged"),
 )
 
 
@@ -115,6 +119,7 @@ def tune_table() -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, where in (("arm-error", "stored"), ("arm-rerun", "here"), ("arm-rerun-seed2", "here, babbling seed 2"),
                         ("arm-rerun-seed3", "here, babbling seed 3"), ("arm-pooled", "here, seeds 1-3 pooled"),
+                        ("arm-forward-pooled", "here, seeds 1-3 pooled, the forward body"),
                         ("hand-error", "stored"), ("hand-rerun", "here"), ("hand-pooled", "here, seeds 1-3 pooled")):
         rec = json.loads((DOCS / f"tune-{name}.json").read_text())
         lines.append("| " + " | ".join([f"tune-{name}.json ({where})", *_tune_summary(rec)]) + " |")
@@ -167,7 +172,10 @@ def page(runs: list | None = None) -> str:
         "(`reach --set babble.seed=N tune --obstacles --arm`, at e78d121, so with plan.smooth_check on; the same "
         "validation goals), and both pooled over the three seeds' models (`reach tune --obstacles [--arm] --seeds "
         "1,2,3`, at 73833eb: every stage's reaches of the three models pooled before its choice). E8 keeps the "
-        "stored choices: the runs above use them.",
+        "stored choices: the runs above use them, but for `forward seeds`, whose planner-arm runs the choice "
+        "of the pooled tune with the forward body (`tune-arm-forward-pooled.json`: planner-arm's fixed settings "
+        "with ae.body_model and plan.body_source = forward, at the commit that added them; "
+        "docs/measurements/forward_model.md).",
         "",
         tune_table(),
         "",
