@@ -2,7 +2,7 @@
 seeds, generated from the records under docs/results/E8/ and docs/measurements/ (every number on
 the page comes from them).
 
-Why: the stored E8 run (docs/results/E8/report.json) and the tunes that chose its settings ran on
+Why: the stored E8 run of the decoder's body (docs/results/E8/decoder-body/report.json) and the tunes that chose its settings ran on
 an earlier session's machine. The same commit run from a fresh REACH_HOME on the next machine
 learned other models (three runs there, at three commits, gave one result): the verdicts per
 scene depend on which models the learning happens to give, as a babbling seed does. The page
@@ -29,9 +29,10 @@ SCENES = tuple(s.name for s in obstacle_scenes.SCENES)  # box, wall, pillar, she
 PLANNERS = ("planner-arm", "planner")  # the order of the page's rows
 GOALS = obstacle_table.GOALS  # the goals on the pairs RRTConnect solved without contact
 
-# (label, the run's folder under docs/results/E8 ("" = the stored run), which babbling seeds, what it is)
+# (label, the run's folder under docs/results/E8, what it is)
 RUNS: tuple[tuple[str, str, str], ...] = (
-    ("stored", "", "the stored E8 run: an earlier session's machine, 2026-12-21 07:56 UTC, commit 4199be5"),
+    ("stored", "decoder-body", "the stored E8 run of the decoder's body: an earlier session's machine, 2026-12-21 "
+                               "07:56 UTC, commit 4199be5 (docs/results/E8/decoder-body/)"),
     ("here", "rerun-here", "the same settings and code (main at 5e10118; commit 4199be5 gave the same reaches) "
                            "from a fresh REACH_HOME on this machine"),
     ("seeds", "seeds", "as `here`, babbling seeds 1, 2 and 3 (`--seeds 1,2,3`; the settings were chosen on "

@@ -60,23 +60,59 @@ def test_E8_is_registered_with_quick_and_full_sizes():
     assert "E8" not in runner.resolve(["all"], True)  # all: the paper's protocol and E6, as before
 
 
-def test_the_readme_holds_the_e8_table_of_the_committed_report():
+def test_the_readme_holds_the_e8_tables_of_the_committed_reports():
+    """The current run's table (docs/results/E8/report.json) and the stored run's before the forward
+    body (decoder-body/)."""
     import json
     from pathlib import Path
     from reach.services.evaluator.obstacles import readme_table
     root = Path(__file__).resolve().parents[2]
-    report = json.loads((root / "docs/results/E8/report.json").read_text())
-    table = readme_table(report)
-    assert "planner-arm" in table and table in (root / "README.md").read_text()
+    for run in ("", "decoder-body/"):
+        report = json.loads((root / f"docs/results/E8/{run}report.json").read_text())
+        table = readme_table(report)
+        assert "planner-arm" in table and table in (root / "README.md").read_text(), run
 
 
 def test_the_readme_e8_prose_cites_the_committed_report():
-    """The README's E8 bullets are hand-written; their figures are checked against report.json."""
+    """The README's E8 bullets about the current run are hand-written; their figures are checked
+    against report.json, and the seeds' counts against forward-seeds/ and smooth-check-seeds/."""
+    import json
+    from pathlib import Path
+    from reach.services.evaluator import rerun_page
+    root = Path(__file__).resolve().parents[2]
+    readme = " ".join((root / "README.md").read_text().split())  # line breaks folded
+    tables = json.loads((root / "docs/results/E8/report.json").read_text())["experiments"]["E8"]["tables"]
+    cols, rows = tables[1]["columns"], tables[1]["rows"]
+    arm = [r for r in rows if r[1] == "planner-arm"]
+    assert all(rerun_page.met(r) for r in arm) and "in all five scenes" in readme
+    for r in arm:  # the goals table: collided / reached / end distance on the pairs RRTConnect solved
+        want = " | ".join(f"{float(v):.3g}" if float(v) else "0" for v in r[5:8])
+        assert f"| {r[0]} | {want} |" in readme, (r[0], want)
+    hand_met = [r[0] for r in rows if r[1] == "planner" and rerun_page.met(r)]
+    assert hand_met == ["box", "shelf"] and "around the box and on the shelf only" in readme
+    for p, name in (("planner-arm", "planner-arm"), ("planner", "planner")):
+        ratios = [float(r[3]) for r in rows if r[1] == p]
+        assert f"{min(ratios):.3g}-{max(ratios):.3g}" in readme, (name, min(ratios), max(ratios))
+    per_seed = {run: json.loads((root / f"docs/results/E8/{run}/per_seed.json").read_text())["seeds"]
+                for run in ("forward-seeds", "smooth-check-seeds")}
+    counts = {run: " / ".join(str(sum(rerun_page.met(r) for r in rows if r[1] == "planner-arm"))
+                              for _, rows in sorted(ps.items())) for run, ps in per_seed.items()}
+    assert f"meets them in {counts['forward-seeds']} scenes, against {counts['smooth-check-seeds']} with the " \
+           "decoder's body" in readme, counts
+    main = tables[0]
+    cell = {(r[0], r[1]): r for r in main["rows"]}
+    blind = [float(cell[(s, m)][main["columns"].index("collided %")]) for s in ("box", "wall", "pillar", "gap")
+             for m in ("oracle", "nn", "lwlr")]
+    assert f"{min(blind):g}-{max(blind):g} % of the reaches in four of the five scenes" in readme
+
+
+def test_the_readme_e8_prose_cites_the_stored_decoder_body_report():
+    """The README's bullets on the stored run before the forward body, against decoder-body/report.json."""
     import json
     from pathlib import Path
     root = Path(__file__).resolve().parents[2]
     readme = " ".join((root / "README.md").read_text().split())  # line breaks folded
-    tables = json.loads((root / "docs/results/E8/report.json").read_text())["experiments"]["E8"]["tables"]
+    tables = json.loads((root / "docs/results/E8/decoder-body/report.json").read_text())["experiments"]["E8"]["tables"]
     cols = tables[0]["columns"]
     cell = {(r[0], r[1]): r for r in tables[0]["rows"]}
     col = lambda s, m, c: float(cell[(s, m)][cols.index(c)])  # noqa: E731
@@ -164,14 +200,14 @@ def test_the_readme_e8_paragraph_on_more_babbling_cites_its_reports():
 
 
 def test_the_readme_e8_error_ladder_figures_cite_the_run_and_the_run_before():
-    """The README's comparison of E8 with the error ladder (docs/results/E8/) against the run before
+    """The README's comparison of E8 with the error ladder (docs/results/E8/decoder-body/) against the run before
     it (no-error-ladder/), and its bullet on the issue's goals, figure by figure."""
     import json
     from pathlib import Path
     root = Path(__file__).resolve().parents[2]
     readme = " ".join((root / "README.md").read_text().split())
     new, old = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())["experiments"]["E8"]["tables"]
-                for d in ("", "no-error-ladder/"))
+                for d in ("decoder-body/", "no-error-ladder/"))
 
     def main(tables, scene, method, col):
         t = tables[0]
@@ -269,7 +305,7 @@ def test_the_readme_cites_the_4800_run_with_the_error_ladder():
     text = readme[readme.index("Twice the babbling with the error ladder"):]
     text = text[:text.index("with 2400).")]
     new, old, cur = (json.loads((root / f"docs/results/E8/{d}report.json").read_text())
-                     for d in ("train-4800-error-ladder/", "train-4800/", ""))
+                     for d in ("train-4800-error-ladder/", "train-4800/", "decoder-body/"))
     assert "4800 training trajectories" in new["meta"]["experiments"]["E8"]["notes"]
     assert "plan.error_ladder=[0.35]" in new["meta"]["experiments"]["E8"]["notes"]
     assert f"{new['meta']['run']['seconds']:.0f} s" in text

@@ -134,7 +134,7 @@ def test_the_readme_cites_the_tunes_run_again() -> None:
     coll = next(t["collided"] for t in ph["error_ladder"]["trials"] if t["error_ladder"] == ph["error_ladder"]["choice"])
     assert (f"pooled over the three seeds' models (`--seeds 1,2,3`) it chooses {ladder(pa)} with [{err(pa)}] for "
             f"planner-arm and {ladder(ph)} with [{err(ph)}] for planner, whose validation reaches then collide in "
-            f"{100 * coll:.1f} %. E8 keeps the stored choices") in readme
+            f"{100 * coll:.1f} %. Until the forward body, E8 kept the stored choices") in readme
 
 
 def test_the_readme_cites_what_the_path_check_costs() -> None:
