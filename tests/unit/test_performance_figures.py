@@ -1,5 +1,5 @@
 """The README's performance figures of 2026-12-21 afternoon are the stored sections of
-docs/benchmarks.md: plan_core (the performance table), prefetch, plan_concurrency, obstacles_here
+docs/benchmarks.md: plan_core (the performance table), prefetch, plan_concurrency, obstacles_here, obstacles_forward
 (the side-by-side run) and wakeup (the Zenoh limit)."""
 
 from __future__ import annotations
@@ -88,6 +88,19 @@ def test_the_side_by_side_sentence_is_the_stored_obstacles_here_run() -> None:
             f"planner-arm {span(1, 1)} (free space {ratio['free'][0][1]:.2f} and {ratio['free'][1][1]:.2f}), solve / "
             f"planner {span(0, 0)} and solve / planner-arm {span(1, 0)}, the pipeline {min(pipeline):.2f}-"
             f"{max(pipeline):.2f} ms") in readme
+
+
+def test_the_e8_side_by_side_with_the_forward_body_is_the_stored_runs() -> None:
+    """E8's sentence: pipeline / planner-arm over the five scenes, obstacles_forward against obstacles_here."""
+    readme = _readme()
+    spans = []
+    for name in ("obstacles_forward", "obstacles_here"):
+        sec, head, rows = _section(name)
+        r = [float(row[len(head) - 1].split(" / ")[1]) for s, row in rows.items() if s != "free"]
+        spans.append(f"{min(r):.2f}-{max(r):.2f}")
+    assert "2026-12-21 16:57 UTC" in _section("obstacles_forward")[0]
+    assert (f"pipeline / planner-arm is {spans[0]} over the five scenes. The same benchmark with the decoder's body, "
+            f"at 15:26 UTC on the same code otherwise, gave {spans[1]} (section obstacles_here)") in readme
 
 
 def test_the_zenoh_wakeups_the_readme_gives_hold_the_stored_run() -> None:
