@@ -257,8 +257,9 @@ def model_arrays(m: Model) -> dict[str, np.ndarray]:
                clock=np.array(m.clock), connected=m.connected, decoded=m.decoded, hand=m.hand)
     if m.body_error is not None:
         out["body_error"] = m.body_error
-    if m.forward_state is not None:
+    if m.forward_body is not None:
         out["forward_body"] = m.forward_body
+    if m.forward_state is not None:
         out.update({f"fm/{k}": v for k, v in m.forward_state.items()})
     for k, v in m.ae_state.items():
         out[f"ae/{k}"] = v

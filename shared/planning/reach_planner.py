@@ -250,9 +250,11 @@ class ReachPlanner:
             return self.model.hand, self.elbow_wrist()
         if self._fm is None:
             self._check_body("points", source)
-            fb = np.asarray(self.model.forward_body, np.float32)
-            self._fm = (np.ascontiguousarray(fb[:, -1]),
-                        np.ascontiguousarray(fb[:, :2].reshape(len(fb), 6)) if fb.shape[1] == 3 else None)
+            with self._tree_lock:  # concurrent plans build it once
+                if self._fm is None:
+                    fb = np.asarray(self.model.forward_body, np.float32)  # (Nc, P, 3): elbow, wrist, hand or hand
+                    self._fm = (np.ascontiguousarray(fb[:, -1]),
+                                np.ascontiguousarray(fb[:, :2].reshape(len(fb), 6)) if fb.shape[1] == 3 else None)
         return self._fm
 
     def check_state(self, a: np.ndarray) -> None:

@@ -332,3 +332,49 @@ def test_around_obstacles_the_smoothing_is_no_wider_than_the_map_finds_clear(lea
         assert np.array_equal(free_on.commands, free_off.commands) and free_on.smooth_sigma == conf.smooth_sigma
     print(f"\n{n} reached plans around a box, {narrowed} smoothed less")
     assert n >= 30 and narrowed >= 3
+
+
+def test_a_plan_with_plan_body_source_forward_inhibits_on_the_forward_body_of_an_arm_map(learned, learned_arm):  # noqa: F811
+    """The arm layout's forward body (Model.forward_body (Nc, 3, 3): elbow, wrist, hand) is what a
+    plan with plan.body_source = forward inhibits on, with the template on it; the decoder's body
+    stays what a plan without it inhibits on. The forward body here is the decoder's with the wrist
+    moved 3 cm (a stand-in that differs from it where it matters: the forearm and the palm)."""
+    from reach.shared.planning import body_template
+    m = learned_arm.model
+    ew = learned_arm.elbow_wrist().astype(np.float64).reshape(-1, 2, 3)
+    fb = np.concatenate([ew, m.hand.astype(np.float64)[:, None]], axis=1)
+    fb[:, 1] += [0.0, 0.0, 0.03]
+    rp = ReachPlanner(dataclasses.replace(m, forward_body=fb.astype(np.float32)), learned.cfg.task.dt)
+    hand, ew_f = rp.bodies("forward")
+    np.testing.assert_array_equal(hand, fb[:, 2].astype(np.float32))
+    np.testing.assert_array_equal(ew_f, fb[:, :2].reshape(-1, 6).astype(np.float32))
+    conf = dataclasses.replace(learned.cfg.plan, body="template", hand_clearance=0.01)
+    for s0, g1, _, _ in learned.pairs:
+        q0 = learned.qs[s0]
+        free = rp.plan(conf, target=g1, start_joints=q0)
+        if not free.reached or len(free.neurons) < 6:
+            continue
+        # a sphere on the forward wrist of a neuron half way along the free plan
+        row = int(rp.row(free.neurons[len(free.neurons) // 2:][:1])[0])
+        scene = scene_from_obstacles([{"sphere": {"centre": fb[row, 1].tolist(), "radius": 0.02}}], margin=0.01)
+        if scene.inside(np.asarray(g1)[None], scene.margin + 0.05)[0]:
+            continue
+        break
+    else:
+        pytest.fail("no free plan to put the sphere on")
+    checked = []
+    for source, (h, e) in (("forward", (fb[:, 2], fb[:, :2].reshape(-1, 6))), ("decoded", (m.hand, learned_arm.elbow_wrist()))):
+        d = body_template.template_distances(np.asarray(h, np.float64), np.asarray(e, np.float64), scene, 1.0, 0.0)
+        want = np.zeros(rp.graph.n, bool)
+        want[m.connected[d < scene.margin + 0.01]] = True
+        try:
+            p = rp.plan(dataclasses.replace(conf, body_source=source), target=g1, start_joints=q0, scene=scene)
+        except BadRequest:
+            continue  # every start or goal neuron inhibited: the mask is checked below all the same
+        np.testing.assert_array_equal(p.inhibited, want)
+        assert not p.inhibited[p.neurons].any()
+        checked.append(source)
+    assert checked == ["forward", "decoded"]  # both planned (when written)
+    masks = {s: rp.inhibited(scene, 0.01, "template", source=s) for s in ("forward", "decoded")}
+    assert masks["forward"][int(m.connected[row])]  # the neuron the sphere sits on, by its forward wrist
+    assert (masks["forward"] != masks["decoded"]).any()
