@@ -168,7 +168,10 @@ def _model_for(home: Path, mcfg, store) -> str:
     want = {s: config.to_dict(mcfg)[s] for s in ("ae", "map", "bundle")}
     for d in sorted((home / "models").glob("m-*"), reverse=True):
         # defaults filled in: a model learned before a setting existed was learned with its default
-        got = config.to_dict(config.from_dict(store.model_manifest(home, d.name)["config"]))
+        try:
+            got = config.to_dict(config.from_dict(store.model_manifest(home, d.name)["config"]))
+        except config.ConfigError:  # a setting this code no longer knows: not a model of these settings
+            continue
         if all(got.get(s) == v for s, v in want.items()):
             return d.name
     raise SystemExit(f"{home}: no model learned with {want}; run `REACH_HOME={home} reach experiment E8 --local`")

@@ -66,7 +66,8 @@ def main() -> None:
             rp._inhibited.clear()
             rp._distances.clear()
             t0 = time.perf_counter()
-            masks = [rp.inhibited(scene, c, conf.body, upto=rungs[0], kappa=k) for k in kappas for c in rungs]
+            masks = [rp.inhibited(scene, c, conf.body, upto=rungs[0], kappa=k, source=conf.body_source)
+                     for k in kappas for c in rungs]
             t.append(1e3 * (time.perf_counter() - t0))
             digests.add(hashlib.sha1(b"".join(np.packbits(m).tobytes() for m in masks)).hexdigest()[:12])
             inhibited = int(masks[0].sum())

@@ -58,6 +58,8 @@ def main() -> None:
     threads = getattr(body_kernels, "THREADS", None)  # the pass split over threads (split_rows)
     one_pass = "upto" in inspect.signature(ReachPlanner.inhibited).parameters
     own_caps = "kappa" in inspect.signature(ReachPlanner.scene_distances).parameters  # each neuron its cap
+    # the body the plans inhibit on (plan.body_source), where the code has a choice of it
+    has_source = "source" in inspect.signature(ReachPlanner.inhibited).parameters
     cfg = config.load(None)
     exp = experiments()["E8"]
     rows = []
@@ -66,6 +68,7 @@ def main() -> None:
         version = _model_for(a.home, mcfg, store)
         rp = ReachPlanner(store.load_model(a.home, version), cfg.task.dt)
         conf = mcfg.plan
+        kw = {"source": conf.body_source} if has_source else {}
         # the tries' order as reach_planner.ladders gives it, written out: the script also runs on checkouts
         # from before that function (to compare their code)
         rungs = sorted({*map(float, conf.clearance_ladder), float(conf.hand_clearance)}, reverse=True)
@@ -82,15 +85,15 @@ def main() -> None:
                 if upto is None:
                     fresh()  # each rung its own pass
                 t0 = time.perf_counter()
-                out.append(rp.inhibited(scene, c, conf.body) if upto is None
-                           else rp.inhibited(scene, c, conf.body, upto=upto))
+                out.append(rp.inhibited(scene, c, conf.body, **kw) if upto is None
+                           else rp.inhibited(scene, c, conf.body, upto=upto, **kw))
                 ms += time.perf_counter() - t0
             return 1e3 * ms, out
 
         def ladder_masks() -> tuple[float, str]:
             fresh()
             t0 = time.perf_counter()
-            out = [rp.inhibited(scene, c, conf.body, upto=rungs[0], kappa=k) for k in kappas for c in rungs]
+            out = [rp.inhibited(scene, c, conf.body, upto=rungs[0], kappa=k, **kw) for k in kappas for c in rungs]
             ms = 1e3 * (time.perf_counter() - t0)
             return ms, digest(out)
 
@@ -99,7 +102,7 @@ def main() -> None:
             err = rp.model.body_error.astype(np.float64)
             t0 = time.perf_counter()
             reach = float(scene.margin) + rungs[0]
-            d = rp.scene_distances(scene, conf.body, reach + kappas[0] * float(err.max()))
+            d = rp.scene_distances(scene, conf.body, reach + kappas[0] * float(err.max()), **kw)
             out = [inhibition.mask_of(d, rp.model.connected, rp.graph.n, float(scene.margin) + c + k * err)
                    for k in kappas for c in rungs]
             return 1e3 * (time.perf_counter() - t0), digest(out)
