@@ -8,7 +8,7 @@ the decoded joints, and that error is most of what made planner-arm touch obstac
 (docs/benchmarks.md, section collision_causes_smooth_check: 37 of 43 reaches at a path neuron whose
 decoded joints touch). A small network learned from the babbled samples alone (the measured joints
 ``q`` in, the body the camera saw out: no kinematics, no model of the arm) predicts the body at the
-neuron's decoded commanded joints 0.105 cm from FK (median; p90 0.25, p99 0.57) on the same map
+neuron's decoded commanded joints 0.105 cm from FK (median; p90 0.25, p99 0.59) on the same map
 (docs/measurements/forward_model.md). ``ae.body_model = "forward"`` learns it and keeps its
 prediction per connected neuron (Model.forward_body); ``plan.body_source = "forward"`` inhibits on
 it (shared/planning/reach_planner.py). The decoder's body stays the default (the paper's map).
