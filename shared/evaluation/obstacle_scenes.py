@@ -52,7 +52,7 @@ from reach.shared.evaluation import tuning
 # 0.01 m, 67.0 %, but 17.7 % collided: the template is planner-arm's body because the first
 # goal is the collisions.
 HAND_CLEARANCE_M, HAND_LADDER_M = 0.03, (0.08, 0.05)
-ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)
+ARM_CLEARANCE_M, ARM_LADDER_M = 0.0, (0.08, 0.01)  # ARM_LADDER_M: the decoder's body (planner-arm until the forward body)
 # Then each ladder runs first with every neuron's clearance grown by 0.35 x its body error (the
 # largest miss between the body seen while it fired in babbling and the body it predicts,
 # shared/learning/body_error.py), then as above (plan.error_ladder). Chosen by the same tune on the

@@ -84,21 +84,25 @@ def test_the_readme_e8_prose_cites_the_committed_report():
     tables = json.loads((root / "docs/results/E8/report.json").read_text())["experiments"]["E8"]["tables"]
     cols, rows = tables[1]["columns"], tables[1]["rows"]
     arm = [r for r in rows if r[1] == "planner-arm"]
-    assert all(rerun_page.met(r) for r in arm) and "in all five scenes" in readme
+    assert all(rerun_page.met(r) for r in arm)
+    assert ("`planner-arm` now meets the issue's collision, reach and accuracy goals (collided <= 2 %, reached >= 90 %, "
+            "median end distance <= 1.5 cm) in all five scenes") in readme
     for r in arm:  # the goals table: collided / reached / end distance on the pairs RRTConnect solved
         want = " | ".join(f"{float(v):.3g}" if float(v) else "0" for v in r[5:8])
         assert f"| {r[0]} | {want} |" in readme, (r[0], want)
     hand_met = [r[0] for r in rows if r[1] == "planner" and rerun_page.met(r)]
     assert hand_met == ["box", "shelf"] and "around the box and on the shelf only" in readme
-    for p, name in (("planner-arm", "planner-arm"), ("planner", "planner")):
-        ratios = [float(r[3]) for r in rows if r[1] == p]
-        assert f"{min(ratios):.3g}-{max(ratios):.3g}" in readme, (name, min(ratios), max(ratios))
+    span = {p: "{:.2f}-{:.2f}".format(min(v), max(v)) for p in ("planner-arm", "planner")
+            for v in [[float(r[3]) for r in rows if r[1] == p]]}
+    assert (f"RRTConnect's whole pipeline over planner-arm is {span['planner-arm']} at the median in this run, and "
+            f"over planner {span['planner']}.") in readme, span
+    assert f"pipeline / planner-arm {span['planner-arm']}, / planner {span['planner']};" in readme, span
     per_seed = {run: json.loads((root / f"docs/results/E8/{run}/per_seed.json").read_text())["seeds"]
                 for run in ("forward-seeds", "smooth-check-seeds")}
     counts = {run: " / ".join(str(sum(rerun_page.met(r) for r in rows if r[1] == "planner-arm"))
                               for _, rows in sorted(ps.items())) for run, ps in per_seed.items()}
     assert f"meets them in {counts['forward-seeds']} scenes, against {counts['smooth-check-seeds']} with the " \
-           "decoder's body" in readme, counts
+           "decoder's body and its ladder" in readme, counts
     main = tables[0]
     cell = {(r[0], r[1]): r for r in main["rows"]}
     blind = [float(cell[(s, m)][main["columns"].index("collided %")]) for s in ("box", "wall", "pillar", "gap")

@@ -99,8 +99,12 @@ def test_the_e8_side_by_side_with_the_forward_body_is_the_stored_runs() -> None:
         r = [float(row[len(head) - 1].split(" / ")[1]) for s, row in rows.items() if s != "free"]
         spans.append(f"{min(r):.2f}-{max(r):.2f}")
     assert "2026-12-21 16:57 UTC" in _section("obstacles_forward")[0]
-    assert (f"pipeline / planner-arm is {spans[0]} over the five scenes. The same benchmark with the decoder's body, "
-            f"at 15:26 UTC on the same code otherwise, gave {spans[1]} (section obstacles_here)") in readme
+    assert (f"pipeline / planner-arm is {spans[0]} over the five scenes. The same benchmark with the decoder's body "
+            f"and its ladder, at 15:26 UTC, gave {spans[1]} (section obstacles_here)") in readme
+    # the speeds the sentence gives for the two runs: the unchanged planner's and the pipeline's, around the pillar
+    (_, hf, rf), (_, hh, rh) = _section("obstacles_forward"), _section("obstacles_here")
+    for col, name in (("planner ms", "the unchanged planner's pillar plans"), ("pipeline ms", "the pipeline's")):
+        assert f"{name} {rh['pillar'][hh.index(col)]} -> {rf['pillar'][hf.index(col)]} ms" in readme, col
 
 
 def test_the_zenoh_wakeups_the_readme_gives_hold_the_stored_run() -> None:

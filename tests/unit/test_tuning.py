@@ -128,7 +128,9 @@ def test_the_error_ladder_that_collides_least_within_the_slack_of_the_most_succe
         tuning.error_choice([])
 
 
-def test_e8_runs_the_error_ladders_its_tune_chose_and_the_readme_cites_their_shares():
+def test_e8_s_decoder_body_ladders_are_the_stored_tunes_and_the_readme_cites_their_shares():
+    """The stored tunes on the decoder's body (planner: E8 runs them; planner-arm ran them until the
+    forward body, obstacle_scenes.ARM_LADDER_M), their choices by the rule and the shares cited."""
     from pathlib import Path
     from reach.services.evaluator import clearance_page
     from reach.shared.evaluation import obstacle_scenes as o
@@ -166,6 +168,10 @@ def test_e8_planner_arm_runs_what_the_tune_on_the_forward_body_chose_and_the_pag
     assert set(o.FORWARD_SETTINGS) <= set(rec["setup"]["fixed"]) and rec["setup"]["babble_seeds"] == [1, 2, 3]
     assert rec["ladder"]["choice"] == [*o.ARM_FORWARD_LADDER_M, o.ARM_CLEARANCE_M]
     assert rec["error_ladder"]["choice"] == list(o.ARM_ERROR_LADDER)
+    assert rec["error_ladder"]["ladder"] == rec["ladder"]["choice"]  # the error stage ran on the chosen ladder
+    lad = rec["ladder"]["trials"]  # the ladder stage's rule: the most successes, ties to the shorter, then the first
+    best = max(round(t["success"], 9) for t in lad)
+    assert next(t for t in lad if round(t["success"], 9) == best)["ladder"] == rec["ladder"]["choice"]
     assert set(rec["set"]) <= set(o.ARM_SETTINGS) and set(o.FORWARD_SETTINGS) <= set(o.ARM_SETTINGS)
     e = rec["error_ladder"]
     top = max(t["success"] for t in e["trials"])
