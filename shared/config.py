@@ -191,6 +191,10 @@ class PlanConf:
     # whose body prediction the obstacles are checked on: the decoder's (the map's own, the default) or the
     # learned forward model's at each neuron's decoded joints (a model learned with ae.body_model = forward)
     body_source: Literal["decoded", "forward"] = field(default="decoded", metadata=meta(label="body source"))
+    # plan.body = template: the palm box as palm_grid x palm_grid spheres per layer, palm_layers layers across
+    # its thickness (radius: the half thickness / layers; shared/planning/body_template.py)
+    palm_grid: int = field(default=5, metadata=bound(2, 15))
+    palm_layers: int = field(default=1, metadata=bound(1, 4))
     facility: float = field(default=1.0, metadata=bound(0.0, 100.0))  # weighted mode: kappa, delay 1 + kappa (1 - F / F_max)
 
 

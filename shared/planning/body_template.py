@@ -40,6 +40,7 @@ from reach.shared.planning import body_kernels
 from reach.shared.planning.inhibition import SPACING_M, link_counts
 
 PALM_GRID = 5  # spheres per side of the palm's mid-plane grid
+PALM_LAYERS = 1  # layers of them across its thickness (their radius: the half thickness / layers)
 
 
 def palm_frame(elbow_wrist: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,8 +59,8 @@ def palm_frame(elbow_wrist: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, n
     return w + robot.PALM_CENTRE_M * u, u, y
 
 
-def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
-                     spacing: float = SPACING_M) -> tuple[np.ndarray, np.ndarray]:
+def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray, spacing: float = SPACING_M,
+                     grid: int = PALM_GRID, layers: int = PALM_LAYERS) -> tuple[np.ndarray, np.ndarray]:
     """The template as spheres, for tests and drawing: centres (Nc, K, 3) m and radii (K,) m, K
     = the upper arm's and forearm's points (``link_counts``, the wrist included) + PALM_GRID^2.
     The reference the kernel is tested against (it skips the (Nc, K, 3) array). Where forearm and
@@ -74,12 +75,16 @@ def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray,
     upper = sh[:, None] + t0 * (ew[:, None, :3] - sh[:, None])
     fore = ew[:, None, :3] + t1 * (ew[:, None, 3:] - ew[:, None, :3])
     c, u, y = palm_frame(ew, hand)
+    nrm = np.cross(u, y)  # across the palm's thickness
     hx, hy, hz = robot.PALM_HALF_M
-    s = np.linspace(-(hz - hx), hz - hx, PALM_GRID)
-    t = np.linspace(-(hy - hx), hy - hx, PALM_GRID)
-    palm = (c[:, None, None] + s[None, :, None, None] * u[:, None, None] + t[None, None, :, None] * y[:, None, None])
+    rho = hx / layers
+    s = np.linspace(-(hz - rho), hz - rho, grid)
+    t = np.linspace(-(hy - rho), hy - rho, grid)
+    o = -hx + rho * (2 * np.arange(layers) + 1)
+    palm = (c[:, None, None, None] + s[None, :, None, None, None] * u[:, None, None, None]
+            + t[None, None, :, None, None] * y[:, None, None, None] + o[None, None, None, :, None] * nrm[:, None, None, None])
     radii = np.r_[np.full(n0, robot.LINK_RADII_M[0]), np.full(n1 + 1, robot.LINK_RADII_M[1]),
-                  np.full(PALM_GRID ** 2, hx)]
+                  np.full(grid * grid * layers, rho)]
     return np.concatenate([upper, fore, palm.reshape(len(ew), -1, 3)], axis=1), radii
 
 
@@ -133,10 +138,11 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
     link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
     grid size; kinds, params, bounds as body_kernels.pack; caps (Nc,) float64 m, each neuron's cap."""
     n0, n1 = counts[0], counts[1]
-    g = int(palm[4])
+    g, layers = int(palm[4]), int(palm[5])
     hx, hy, hz = palm[1], palm[2], palm[3]
+    rho = hx / layers  # the spheres' radius: layers of them across the palm's thickness fill it
     # the palm's spheres lie within this of its centre, whatever the box's roll (the in-line case too)
-    r_palm = np.sqrt((hz - hx) ** 2 + (hy - hx) ** 2) + np.sqrt(hx * hx + hy * hy)
+    r_palm = np.sqrt((hz - rho) ** 2 + (hy - rho) ** 2 + (hx - rho) ** 2) + np.sqrt(hx * hx + hy * hy)
     near = np.empty(kinds.shape[0], np.int64)
     for i in range(ew.shape[0]):
         best, cap = np.inf, caps[i]
@@ -176,14 +182,21 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
                 ny = np.sqrt(yx * yx + yy * yy + yz * yz)
                 if ny > 0.0:
                     yx, yy, yz = yx / ny, yy / ny, yz / ny
+                # the palm's normal (across its thickness): u x y, a unit vector (y is normal to u)
+                nx, nz_, nyy = uy * yz - uz * yy, ux * yy - uy * yx, uz * yx - ux * yz
                 for a in range(g):
-                    sa = -(hz - hx) + a * (2.0 * (hz - hx) / (g - 1))
+                    sa = -(hz - rho) + a * (2.0 * (hz - rho) / (g - 1))
                     if ny > 0.0:
                         for b in range(g):
-                            tb = -(hy - hx) + b * (2.0 * (hy - hx) / (g - 1))
-                            best = _sphere_distance(cx + sa * ux + tb * yx, cy + sa * uy + tb * yy,
-                                                    cz + sa * uz + tb * yz, hx, kinds, params, bounds, cap, best,
-                                                    near, k)
+                            tb = -(hy - rho) + b * (2.0 * (hy - rho) / (g - 1))
+                            for c in range(layers):
+                                off = -hx + rho * (2 * c + 1)
+                                best = _sphere_distance(cx + sa * ux + tb * yx + off * nx,
+                                                        cy + sa * uy + tb * yy + off * nyy,
+                                                        cz + sa * uz + tb * yz + off * nz_, rho, kinds, params,
+                                                        bounds, cap, best, near, k)
+                                if best < floor:
+                                    break
                             if best < floor:
                                 break
                     # forearm and hand in line: the palm's width has no direction; a sphere on each axis
@@ -197,7 +210,8 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
 
 
 def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, cap: float | np.ndarray,
-                       floor: float | None = None, spacing: float = SPACING_M) -> np.ndarray:
+                       floor: float | None = None, spacing: float = SPACING_M, grid: int = PALM_GRID,
+                       layers: int = PALM_LAYERS) -> np.ndarray:
     """(Nc,) float64 m: per connected neuron the smallest distance of its template (template_spheres)
     to an obstacle of ``scene`` when below ``cap`` m (a float, or (Nc,): each neuron's own), else
     inf; a value below ``floor`` (None: the smallest cap) may be any below it (the pass stops
@@ -212,7 +226,7 @@ def template_distances(hand: np.ndarray, elbow_wrist: np.ndarray, scene: Scene, 
     ew, hand = np.ascontiguousarray(elbow_wrist, np.float64), np.ascontiguousarray(hand, np.float64)
     shoulder, counts = np.asarray(arm.ORIGINS[0], np.float64), link_counts(spacing)
     radii = np.asarray(robot.LINK_RADII_M, np.float64)
-    palm = np.array([robot.PALM_CENTRE_M, hx, hy, hz, PALM_GRID], np.float64)
+    palm = np.array([robot.PALM_CENTRE_M, hx, hy, hz, grid, layers], np.float64)
     floor = float(caps.min() if floor is None else floor)
     body_kernels.split_rows(len(hand), lambda lo, hi: template_distance(
         ew[lo:hi], hand[lo:hi], shoulder, counts, radii, palm, kinds, params, bounds, caps[lo:hi], floor, out[lo:hi]))

@@ -50,6 +50,8 @@ from reach.shared.planning.scratch import ScratchPool
 from reach.shared.planning.time_law import along_path, smooth_path, time_law
 from reach.shared.planning.wavefront import seed_order
 
+PALM = (body_template.PALM_GRID, body_template.PALM_LAYERS)  # the template's palm spheres: (grid, layers)
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class ReachPlan:
@@ -121,9 +123,9 @@ class ReachPlanner:
         self._tree_postures: cKDTree | None = None  # every connected neuron's decoded joints (posture_neurons)
         self._tree_lock = threading.Lock()  # concurrent plans build it once
         # masks of the scenes seen (a few), by (scene, clearance, body, body error's multiple, body source)
-        self._inhibited: dict[tuple[Scene, float, str, float, str], np.ndarray] = {}
+        self._inhibited: dict[tuple[Scene, float, str, float, str, tuple[int, int]], np.ndarray] = {}
         # their bodies' distances, with the cap and the error multiple they were measured to
-        self._distances: dict[tuple[Scene, str, str], tuple[float, float, np.ndarray]] = {}
+        self._distances: dict[tuple[Scene, str, str, tuple[int, int]], tuple[float, float, np.ndarray]] = {}
         # the layout of a(t) the model learned (features.VISIONS): with "arm" it decodes elbow and wrist
         self.vision = features.vision_of(model.decoded.shape[1])
         self._ew: np.ndarray | None = None
@@ -159,11 +161,13 @@ class ReachPlanner:
                 inhibition.distances(m.hand[:1], None, probe, 0.05)
 
     def inhibited(self, scene: Scene, clearance: float = 0.0, body: str = "points",
-                  upto: float | None = None, kappa: float = 0.0, source: str = "decoded") -> np.ndarray:
+                  upto: float | None = None, kappa: float = 0.0, source: str = "decoded",
+                  palm: tuple[int, int] = PALM) -> np.ndarray:
         """(N,) bool: the neurons ``scene`` inhibits (their predicted body within the margin and
         ``clearance`` m of an obstacle; body: plan.body, "points" the decoded points, "template"
         the arm's shape on them, shared/planning/body_template.py; source: plan.body_source, whose
-        prediction of the body, ``bodies``); once per scene, clearance, body, kappa and source. kappa > 0: each neuron's clearance grows by kappa times its body error
+        prediction of the body, ``bodies``; palm: plan.palm_grid and plan.palm_layers, the template's palm
+        spheres); once per scene, clearance, body, kappa, source and palm. kappa > 0: each neuron's clearance grows by kappa times its body error
         (Model.body_error, shared/learning/body_error.py; plan.error_ladder), BadRequest naming
         plan.error_ladder for a model without one.
         upto: the largest clearance (m) the plan will ask of this scene (the ladder's first rung):
@@ -171,14 +175,15 @@ class ReachPlanner:
         comparison of them (``scene_distances``)."""
         if float(clearance) < 0.0:  # the distances stop below the margin: a smaller grow would miss neurons
             raise ValueError(f"clearance: must be >= 0 m, got {clearance}")
-        key = (scene, float(clearance), body, float(kappa), source)
+        palm = (int(palm[0]), int(palm[1])) if body == "template" else PALM  # the points body has no palm
+        key = (scene, float(clearance), body, float(kappa), source, palm)
         mask = self._inhibited.get(key)
         if mask is None:
             if len(self._inhibited) >= 32:  # a client placing obstacles anew every call (E8: 6-8 masks a scene)
                 self._inhibited.clear()
             grow = float(scene.margin + float(clearance))
             reach = grow if upto is None else max(grow, float(scene.margin + float(upto)))
-            d = self.scene_distances(scene, body, reach, kappa, source)
+            d = self.scene_distances(scene, body, reach, kappa, source, palm)
             if kappa > 0:  # each neuron's own grow, measured as far (scene_distances' caps)
                 grow = grow + float(kappa) * self._body_error()
             mask = inhibition.mask_of(d, self.model.connected, self.graph.n, grow)
@@ -197,7 +202,7 @@ class ReachPlanner:
         return self._err
 
     def scene_distances(self, scene: Scene, body: str, cap: float, kappa: float = 0.0,
-                        source: str = "decoded") -> np.ndarray:
+                        source: str = "decoded", palm: tuple[int, int] = PALM) -> np.ndarray:
         """(Nc,) float64 m, per row of model.connected: the smallest distance of the neuron's
         predicted body (``inhibited``'s body) to an obstacle of ``scene`` when below its cap, ``cap``
         + ``kappa`` times its body error (m; kappa > 0 needs Model.body_error), or, kept from an
@@ -206,8 +211,10 @@ class ReachPlanner:
         is the mask of any clearance in [0, cap - margin] and k in [0, kappa]. Each neuron measured
         only as far as its own cap: a cap grown by the largest body error for every neuron measured
         E8's arm map 1.33-1.41x as long (docs/benchmarks.md, section scene_masks_own_caps). Kept per scene, body
-        and source (``bodies``); a cap or kappa the kept one does not cover measures again."""
-        key, cap, kappa = (scene, body, source), float(cap), float(kappa)
+        source (``bodies``) and palm (the template's (grid, layers)); a cap or kappa the kept one does not
+        cover measures again."""
+        palm = (int(palm[0]), int(palm[1])) if body == "template" else PALM
+        key, cap, kappa = (scene, body, source, palm), float(cap), float(kappa)
         got = self._distances.get(key)
         if got is not None and got[0] >= cap and got[1] >= kappa:
             return got[2]
@@ -218,7 +225,7 @@ class ReachPlanner:
         self._check_body(body, source)
         hand, ew = self.bodies(source)
         if body == "template":
-            d = body_template.template_distances(hand, ew, scene, caps, floor)
+            d = body_template.template_distances(hand, ew, scene, caps, floor, grid=palm[0], layers=palm[1])
         else:
             d = inhibition.distances(hand, ew, scene, caps, floor)
         d.flags.writeable = False
@@ -413,8 +420,9 @@ class ReachPlanner:
                                  field="obstacles")
             if target is not None:
                 inhibition.refuse_target(scene, target)
+            palm = (conf.palm_grid, conf.palm_layers)
             mask = self.inhibited(scene, conf.hand_clearance, conf.body, upto=entry_clearance, kappa=kappa,
-                                  source=conf.body_source)
+                                  source=conf.body_source, palm=palm)
         # the images before the mask depend on neither the clearance nor the entry: a ladder's tries share them
         memo = {} if memo is None else memo
         if "start" not in memo:
@@ -430,7 +438,8 @@ class ReachPlanner:
         goal = memo["goal"] if mask is None else inhibition.goal_image(memo["goal"], mask)
         if mask is not None and entry_clearance is not None and entry_clearance > conf.hand_clearance:
             goal = dataclasses.replace(goal, entry_inhibited=self.inhibited(scene, entry_clearance, conf.body,
-                                                                            kappa=kappa, source=conf.body_source))
+                                                                            kappa=kappa, source=conf.body_source,
+                                                                            palm=palm))
         t1 = time.perf_counter()
         with self.scratch.take() as scratch:
             res = mode.plan(self.graph, start, goal, conf, scratch, record)

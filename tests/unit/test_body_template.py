@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 
 from reach.shared import config
 from reach.shared.body import kinematics, robot
@@ -22,9 +23,11 @@ def _points(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([p[:, 2], p[:, 3]], axis=1), p[:, 5]
 
 
-def test_the_template_palm_is_the_sims_palm_box():
+@pytest.mark.parametrize("grid,layers", [(body_template.PALM_GRID, body_template.PALM_LAYERS), (7, 2)])
+def test_the_template_palm_is_the_sims_palm_box(grid, layers):
     """From elbow, wrist and hand alone, the palm's centre and its width axis are those of the
-    MJCF's palm geom at the same joints, and every palm sphere lies inside the box."""
+    MJCF's palm geom at the same joints, and every palm sphere lies inside the box; with two
+    layers the spheres reach the box's faces across its thickness too."""
     cfg = config.Config()
     m = robot.load_model(cfg.robot)
     d = mujoco.MjData(m)
@@ -32,8 +35,8 @@ def test_the_template_palm_is_the_sims_palm_box():
     np.testing.assert_allclose(m.geom_size[g], robot.PALM_HALF_M)
     ew, hand = _points(QS)
     centre, _, width = body_template.palm_frame(ew, hand)
-    spheres, radii = body_template.template_spheres(ew, hand)
-    k = body_template.PALM_GRID ** 2
+    spheres, radii = body_template.template_spheres(ew, hand, grid=grid, layers=layers)
+    k = grid * grid * layers
     for i, q in enumerate(QS):
         d.qpos[:5] = q
         mujoco.mj_kinematics(m, d)
@@ -42,8 +45,8 @@ def test_the_template_palm_is_the_sims_palm_box():
         assert abs(abs(width[i] @ R[:, 1]) - 1.0) < 1e-9  # the box's y axis: its 9 cm width
         local = (spheres[i, -k:] - d.geom_xpos[g]) @ R  # palm spheres in the box's frame
         assert np.all(np.abs(local) + radii[-k:, None] <= np.asarray(robot.PALM_HALF_M) + 1e-9)
-        # and together they reach the box's width and length to within the half thickness
-        assert np.allclose(np.abs(local).max(axis=0)[1:] + radii[-1], robot.PALM_HALF_M[1:])
+        # and together they reach the box's faces: its width and length, and its thickness
+        assert np.allclose(np.abs(local).max(axis=0) + radii[-1], robot.PALM_HALF_M)
 
 
 def test_the_compiled_mask_is_the_spheres_mask():
@@ -66,19 +69,20 @@ def test_the_compiled_mask_is_the_spheres_mask():
         assert not got[::2].any()
 
 
-def test_the_distances_below_the_cap_are_the_spheres_distances():
+@pytest.mark.parametrize("grid,layers", [(body_template.PALM_GRID, body_template.PALM_LAYERS), (9, 2)])
+def test_the_distances_below_the_cap_are_the_spheres_distances(grid, layers):
     """template_distances with a cap: the template's smallest distance (of the numpy spheres) where
     it lies between floor and cap, inf above the cap, below the floor where the reference is; so
-    one pass gives every clearance's mask up to the cap."""
+    one pass gives every clearance's mask up to the cap. Also for a palm of two layers of spheres."""
     q = RNG.uniform([-0.3, -1.2, -0.8, 0.4, -1.0], [1.2, 0.2, 0.8, 2.0, 1.0], size=(3000, 5))
     ew, hand = _points(q)
     scene = scene_from_obstacles([{"box": {"centre": [0.35, 0.25, 0.0], "half_size": [0.03, 0.1, 0.02]}},
                                   {"capsule": {"from": [0.4, 0.0, 0.1], "to": [0.4, 0.4, 0.1], "radius": 0.02}}],
                                  margin=0.01)
-    spheres, radii = body_template.template_spheres(ew, hand)
+    spheres, radii = body_template.template_spheres(ew, hand, grid=grid, layers=layers)
     gap = (scene.signed_distance(spheres.reshape(-1, 3)).reshape(spheres.shape[:2]) - radii).min(axis=1)
     cap, floor = scene.margin + 0.05, scene.margin
-    d = body_template.template_distances(hand, ew, scene, cap, floor)
+    d = body_template.template_distances(hand, ew, scene, cap, floor, grid=grid, layers=layers)
     mid = (gap >= floor) & (gap < cap)
     assert 100 < mid.sum() and 100 < (gap < floor).sum() and 100 < (gap >= cap).sum()
     np.testing.assert_allclose(d[mid], gap[mid], rtol=0, atol=1e-12)
@@ -181,3 +185,24 @@ def test_a_scene_of_many_obstacles_gets_the_spheres_distances():
     assert 100 < below.sum() < len(q) - 100
     np.testing.assert_allclose(d[below], gap[below], rtol=0, atol=1e-12)
     assert np.isinf(d[~below]).all()
+
+
+def test_two_layers_of_palm_spheres_see_what_touches_the_palms_corner():
+    """An obstacle 2 mm off a corner of the palm box: one layer of spheres of the half thickness
+    rounds the corner off by 1.5 cm and leaves it clear at the 1 cm margin; two layers of half the
+    radius (7 x 7 each) come within the margin (why E8's planner-arm uses them: the palm touched
+    through the gap where the template said 1.0-1.9 cm, docs/measurements/forward_model.md)."""
+    from reach.shared.body.scene import Scene, Sphere
+    ew, hand = _points(QS[:1])
+    c, u, y = body_template.palm_frame(ew, hand)
+    n = np.cross(u, y)
+    hx, hy, hz = robot.PALM_HALF_M
+    corner = c[0] + hz * u[0] + hy * y[0] + hx * n[0]
+    out = (u[0] + y[0] + n[0]) / np.sqrt(3.0)
+    scene = Scene(obstacles=(Sphere(centre=tuple(map(float, corner + 0.003 * out)), radius=0.001),), margin=0.01)
+    one = body_template.template_distances(hand, ew, scene, 0.1, 0.0)[0]
+    two = body_template.template_distances(hand, ew, scene, 0.1, 0.0, grid=7, layers=2)[0]
+    assert one > scene.margin > two > 0.002  # the box itself is 2 mm away
+    # each rounds the corner off by (sqrt(3) - 1) x its spheres' radius (the corner sphere is the nearest)
+    assert one == pytest.approx(0.002 + (np.sqrt(3.0) - 1.0) * hx, abs=1e-9)
+    assert two == pytest.approx(0.002 + (np.sqrt(3.0) - 1.0) * hx / 2, abs=1e-9)

@@ -173,10 +173,10 @@ def test_one_pass_of_distances_gives_every_rung_its_mask(diamond):
     scene = scene_from_obstacles(BOX, margin=0.01)
     rungs = (0.035, 0.02, 0.0)
     first = diamond.inhibited(scene, rungs[-1], upto=rungs[0])  # the smallest first: upto sets the cap
-    cap, kappa, d = diamond._distances[(scene, "points", "decoded")]
+    cap, kappa, d = diamond._distances[(scene, "points", "decoded", (5, 1))]
     assert cap == scene.margin + rungs[0] and kappa == 0.0
     got = [diamond.inhibited(scene, c, upto=rungs[0]) for c in rungs[:-1]] + [first]
-    assert diamond._distances[(scene, "points", "decoded")][2] is d  # not measured again
+    assert diamond._distances[(scene, "points", "decoded", (5, 1))][2] is d  # not measured again
     assert diamond.scene_distances(scene, "points", scene.margin) is d  # a smaller cap reuses it
     for c, mask in zip(rungs, got):
         alone = ReachPlanner(diamond_model(), 0.05).inhibited(scene, c)

@@ -252,7 +252,7 @@ def test_the_error_ladder_grows_each_neuron_s_clearance_by_its_own_body_error(le
     assert masks[0.0].any() and masks[0.5].sum() > masks[0.0].sum() and not (masks[0.0] & ~masks[0.5]).any()
     # each neuron was measured as far as its own clearance grows (cap + kappa x its error), not the
     # largest error's: beyond it inf, below it the exact distance; kappa 0 then reuses that pass
-    cap, kappa, kept = rp._distances[(scene, "template", "decoded")]
+    cap, kappa, kept = rp._distances[(scene, "template", "decoded", (5, 1))]
     assert (cap, kappa) == (scene.margin + 0.01, 0.5)
     own = cap + kappa * err
     far = d >= own
@@ -262,7 +262,7 @@ def test_the_error_ladder_grows_each_neuron_s_clearance_by_its_own_body_error(le
     assert (d[far] < cap + kappa * err.max()).any()  # a cap grown by the largest error would have measured these
     rp._inhibited.clear()
     np.testing.assert_array_equal(rp.inhibited(scene, 0.01, "template", kappa=0.0), masks[0.0])
-    assert rp._distances[(scene, "template", "decoded")][2] is kept  # not measured again
+    assert rp._distances[(scene, "template", "decoded", (5, 1))][2] is kept  # not measured again
 
 
 def test_an_error_ladder_tries_the_grown_clearances_first_then_plans_as_without(learned):  # noqa: F811

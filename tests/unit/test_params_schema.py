@@ -26,7 +26,8 @@ ADDED = {"hand_clearance": codec.Scalar(float, lo=0.0, hi=0.2),
          "clearance_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=0.2)),
          "error_ladder": codec.Items(codec.Scalar(float, lo=0.0, hi=10.0)),
          "body": codec.Scalar(str, ("points", "template")),
-         "body_source": codec.Scalar(str, ("decoded", "forward"))}
+         "body_source": codec.Scalar(str, ("decoded", "forward")),
+         "palm_grid": codec.Scalar(int, lo=2, hi=15), "palm_layers": codec.Scalar(int, lo=1, hi=4)}
 
 
 def test_derived_schema_is_the_hand_typed_one():
