@@ -89,9 +89,20 @@ HAND_SETTINGS = _settings(HAND_CLEARANCE_M, HAND_LADDER_M, HAND_ERROR_LADDER)  #
 # the same tune on the decoder's body chose 0.05 -> 0.01 -> 0 m with [0.5] at 73.6 % and 3.0 %
 # (tune-arm-pooled.json).
 FORWARD_SETTINGS = ("ae.body_model=forward", "plan.body_source=forward")
-ARM_FORWARD_LADDER_M = (0.01,)
-ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *FORWARD_SETTINGS,
-                *_settings(ARM_CLEARANCE_M, ARM_FORWARD_LADDER_M, ARM_ERROR_LADDER))
+ARM_FORWARD_LADDER_M, ARM_FORWARD_ERROR_LADDER = (0.01,), (0.35,)  # E8's planner-arm then (one palm layer)
+# Its template's palm then became two layers of 7 x 7 spheres of a quarter of the palm's thickness
+# (plan.palm_layers, shared/planning/body_template.py): one layer of the half thickness rounds the box's
+# corners off by 1.5 cm, and the palm touched through the gap where the template said 1.0-1.9 cm. On the
+# validation pairs of babbling seeds 1-3 (benchmarks/measure_palm_layers.py, section palm_layers) the
+# executed reaches collided in 0 of 1320 plans instead of 18 of 1347, and succeeded in 1137 of 1500
+# instead of 1164. With it the pooled tune (docs/measurements/tune-arm-palm-pooled.json) chose the
+# plain margin, no ladder and no error ladder: 78.4 % of its 900 validation reaches succeeded and 0.4 %
+# of the executed collided.
+PALM_SETTINGS = ("plan.palm_grid=7", "plan.palm_layers=2")
+ARM_PALM_LADDER_M: tuple[float, ...] = ()
+ARM_PALM_ERROR_LADDER: tuple[float, ...] = ()
+ARM_SETTINGS = ("ae.vision=arm", "plan.body=template", *FORWARD_SETTINGS, *PALM_SETTINGS,
+                *_settings(ARM_CLEARANCE_M, ARM_PALM_LADDER_M, ARM_PALM_ERROR_LADDER))
 
 
 @dataclass(frozen=True, kw_only=True)

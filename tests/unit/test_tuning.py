@@ -156,23 +156,29 @@ def test_e8_s_decoder_body_ladders_are_the_stored_tunes_and_the_readme_cites_the
                 or "{} -> {} %, {} -> {} %".format(*shares) in comment), shares
 
 
-def test_e8_planner_arm_runs_what_the_tune_on_the_forward_body_chose_and_the_page_cites_it():
-    """obstacle_scenes.ARM_SETTINGS: the forward body and the ladders of tune-arm-forward-pooled.json,
-    whose fixed settings held that body; the shares its comment and docs/measurements/forward_model.md
-    give are the record's."""
+@pytest.mark.parametrize("record,current", [("tune-arm-forward-pooled.json", False), ("tune-arm-palm-pooled.json", True)])
+def test_e8_planner_arm_ran_what_the_tunes_on_the_forward_body_chose_and_the_pages_cite_them(record, current):
+    """obstacle_scenes: the ladders of the pooled tunes on the forward body, with one palm layer
+    (E8's planner-arm until the two layers) and with two (ARM_SETTINGS now), whose fixed settings held
+    that body (and palm); each choice is the rule's; the shares its comment and
+    docs/measurements/forward_model.md give are the record's."""
     import json
     from pathlib import Path
     from reach.shared.evaluation import obstacle_scenes as o
     root = Path(__file__).resolve().parents[2]
-    rec = json.loads((root / "docs" / "measurements" / "tune-arm-forward-pooled.json").read_text())
+    rec = json.loads((root / "docs" / "measurements" / record).read_text())
+    ladder, error = (o.ARM_PALM_LADDER_M, o.ARM_PALM_ERROR_LADDER) if current else \
+        (o.ARM_FORWARD_LADDER_M, o.ARM_FORWARD_ERROR_LADDER)
     assert set(o.FORWARD_SETTINGS) <= set(rec["setup"]["fixed"]) and rec["setup"]["babble_seeds"] == [1, 2, 3]
-    assert rec["ladder"]["choice"] == [*o.ARM_FORWARD_LADDER_M, o.ARM_CLEARANCE_M]
-    assert rec["error_ladder"]["choice"] == list(o.ARM_ERROR_LADDER)
+    assert (set(o.PALM_SETTINGS) <= set(rec["setup"]["fixed"])) == current
+    assert rec["ladder"]["choice"] == [*ladder, o.ARM_CLEARANCE_M]
+    assert rec["error_ladder"]["choice"] == list(error)
     assert rec["error_ladder"]["ladder"] == rec["ladder"]["choice"]  # the error stage ran on the chosen ladder
     lad = rec["ladder"]["trials"]  # the ladder stage's rule: the most successes, ties to the shorter, then the first
     best = max(round(t["success"], 9) for t in lad)
     assert next(t for t in lad if round(t["success"], 9) == best)["ladder"] == rec["ladder"]["choice"]
-    assert set(rec["set"]) <= set(o.ARM_SETTINGS) and set(o.FORWARD_SETTINGS) <= set(o.ARM_SETTINGS)
+    if current:
+        assert set(rec["set"]) | set(o.FORWARD_SETTINGS) | set(o.PALM_SETTINGS) <= set(o.ARM_SETTINGS)
     e = rec["error_ladder"]
     top = max(t["success"] for t in e["trials"])
     near = [t for t in e["trials"] if t["success"] >= top - tuning.SUCCESS_SLACK - 1e-9]
