@@ -46,6 +46,9 @@ RUNS: tuple[tuple[str, str, str], ...] = (
                                        "model (ae.body_model, plan.body_source = forward; shared/learning/"
                                        "forward_model.py) and the ladders tune-arm-forward-pooled.json chose with "
                                        "it (0.01 -> 0 m, [0.35]); planner unchanged"),
+    ("palm seeds", "palm-seeds", "as `forward seeds` with planner-arm's palm as two layers of spheres (plan.palm_grid 7, "
+                                 "plan.palm_layers 2) and what tune-arm-palm-pooled.json chose with them: the scene's "
+                                 "margin alone, no clearance ladder, no error ladder; planner unchanged"),
 )
 
 
@@ -121,6 +124,7 @@ def tune_table() -> str:
     for name, where in (("arm-error", "stored"), ("arm-rerun", "here"), ("arm-rerun-seed2", "here, babbling seed 2"),
                         ("arm-rerun-seed3", "here, babbling seed 3"), ("arm-pooled", "here, seeds 1-3 pooled"),
                         ("arm-forward-pooled", "here, seeds 1-3 pooled, the forward body"),
+                        ("arm-palm-pooled", "here, seeds 1-3 pooled, the forward body, two palm layers"),
                         ("hand-error", "stored"), ("hand-rerun", "here"), ("hand-pooled", "here, seeds 1-3 pooled")):
         rec = json.loads((DOCS / f"tune-{name}.json").read_text())
         lines.append("| " + " | ".join([f"tune-{name}.json ({where})", *_tune_summary(rec)]) + " |")
@@ -175,8 +179,9 @@ def page(runs: list | None = None) -> str:
         "1,2,3`, at 73833eb: every stage's reaches of the three models pooled before its choice). E8 keeps the "
         "stored choices: the runs above use them, but for `forward seeds`, whose planner-arm runs the choice "
         "of the pooled tune with the forward body (`tune-arm-forward-pooled.json`: planner-arm's fixed settings "
-        "with ae.body_model and plan.body_source = forward, at the commit that added them; "
-        "docs/measurements/forward_model.md).",
+        "with ae.body_model and plan.body_source = forward, at the commit that added them), and `palm seeds`, "
+        "whose planner-arm runs the choice of the pooled tune with two palm layers too "
+        "(`tune-arm-palm-pooled.json`; docs/measurements/forward_model.md).",
         "",
         tune_table(),
         "",
