@@ -75,18 +75,18 @@ def test_the_readme_holds_the_e8_tables_of_the_committed_reports():
 
 def test_the_readme_e8_prose_cites_the_committed_report():
     """The README's E8 bullets about the current run are hand-written; their figures are checked
-    against report.json, and the seeds' counts against forward-seeds/ and smooth-check-seeds/."""
+    against report.json, and the seeds' counts and sums against palm-seeds/, forward-seeds/ and
+    smooth-check-seeds/."""
     import json
     from pathlib import Path
     from reach.services.evaluator import rerun_page
     root = Path(__file__).resolve().parents[2]
     readme = " ".join((root / "README.md").read_text().split())  # line breaks folded
     tables = json.loads((root / "docs/results/E8/report.json").read_text())["experiments"]["E8"]["tables"]
-    cols, rows = tables[1]["columns"], tables[1]["rows"]
+    rows = tables[1]["rows"]
     arm = [r for r in rows if r[1] == "planner-arm"]
-    assert all(rerun_page.met(r) for r in arm)
-    assert ("`planner-arm` now meets the issue's collision, reach and accuracy goals (collided <= 2 %, reached >= 90 %, "
-            "median end distance <= 1.5 cm) in all five scenes") in readme
+    missed = [r[0] for r in arm if not rerun_page.met(r)]
+    assert missed == ["wall"] and "in four scenes; over the wall it collides in 3.78 %" in readme
     for r in arm:  # the goals table: collided / reached / end distance on the pairs RRTConnect solved
         want = " | ".join(f"{float(v):.3g}" if float(v) else "0" for v in r[5:8])
         assert f"| {r[0]} | {want} |" in readme, (r[0], want)
@@ -96,13 +96,19 @@ def test_the_readme_e8_prose_cites_the_committed_report():
             for v in [[float(r[3]) for r in rows if r[1] == p]]}
     assert (f"RRTConnect's whole pipeline over planner-arm is {span['planner-arm']} at the median in this run, and "
             f"over planner {span['planner']}.") in readme, span
-    assert f"pipeline / planner-arm {span['planner-arm']}, / planner {span['planner']};" in readme, span
-    per_seed = {run: json.loads((root / f"docs/results/E8/{run}/per_seed.json").read_text())["seeds"]
-                for run in ("forward-seeds", "smooth-check-seeds")}
-    counts = {run: " / ".join(str(sum(rerun_page.met(r) for r in rows if r[1] == "planner-arm"))
-                              for _, rows in sorted(ps.items())) for run, ps in per_seed.items()}
-    assert f"meets them in {counts['forward-seeds']} scenes, against {counts['smooth-check-seeds']} with the " \
-           "decoder's body and its ladder" in readme, counts
+    seeds = {run: json.loads((root / f"docs/results/E8/{run}/per_seed.json").read_text())["seeds"]
+             for run in ("palm-seeds", "forward-seeds", "smooth-check-seeds")}
+    arm_rows = {run: [[r for r in rows if r[1] == "planner-arm"] for _, rows in sorted(ps.items())]
+                for run, ps in seeds.items()}
+    counts = {run: " / ".join(str(sum(rerun_page.met(r) for r in rs)) for rs in per) for run, per in arm_rows.items()}
+    assert f"planner-arm meets them in {counts['palm-seeds']} scenes" in readme, counts
+    assert f"forward-seeds/): {counts['forward-seeds']} scenes" in readme, counts
+    assert f"[docs/measurements/reruns.md](docs/measurements/reruns.md)): {counts['smooth-check-seeds']} scenes" in readme
+    total = {run: f"{sum(float(r[5]) for rs in per for r in rs):.2f}" for run, per in arm_rows.items()}
+    assert (f"{total['smooth-check-seeds']} with the decoder's body, {total['forward-seeds']} with the forward body, "
+            f"{total['palm-seeds']} with two palm layers") in readme, total
+    cells = {run: sum(rerun_page.met(r) for rs in per for r in rs) for run, per in arm_rows.items()}
+    assert f"meet the goals in {cells['palm-seeds']} of the 15 scene-seed cells against {cells['forward-seeds']}" in readme
     main = tables[0]
     cell = {(r[0], r[1]): r for r in main["rows"]}
     blind = [float(cell[(s, m)][main["columns"].index("collided %")]) for s in ("box", "wall", "pillar", "gap")

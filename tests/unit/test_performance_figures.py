@@ -1,5 +1,5 @@
 """The README's performance figures of 2026-12-21 afternoon are the stored sections of
-docs/benchmarks.md: plan_core (the performance table), prefetch, plan_concurrency, obstacles_here, obstacles_forward
+docs/benchmarks.md: plan_core (the performance table), prefetch, plan_concurrency, obstacles_here, obstacles_forward, obstacles_palm
 (the side-by-side run) and wakeup (the Zenoh limit)."""
 
 from __future__ import annotations
@@ -90,21 +90,28 @@ def test_the_side_by_side_sentence_is_the_stored_obstacles_here_run() -> None:
             f"{max(pipeline):.2f} ms") in readme
 
 
-def test_the_e8_side_by_side_with_the_forward_body_is_the_stored_runs() -> None:
-    """E8's sentence: pipeline / planner-arm over the five scenes, obstacles_forward against obstacles_here."""
+def test_the_e8_side_by_side_sentence_is_the_stored_runs() -> None:
+    """E8's sentence: pipeline / planner-arm (and solve / planner-arm) over the five scenes in
+    obstacles_palm, obstacles_forward and obstacles_here, and the speeds it gives for them."""
     readme = _readme()
-    spans = []
-    for name in ("obstacles_forward", "obstacles_here"):
+    spans, solve, secs = {}, {}, {}
+    for name in ("obstacles_palm", "obstacles_forward", "obstacles_here"):
         sec, head, rows = _section(name)
-        r = [float(row[len(head) - 1].split(" / ")[1]) for s, row in rows.items() if s != "free"]
-        spans.append(f"{min(r):.2f}-{max(r):.2f}")
-    assert "2026-12-21 16:57 UTC" in _section("obstacles_forward")[0]
-    assert (f"pipeline / planner-arm is {spans[0]} over the five scenes. The same benchmark with the decoder's body "
-            f"and its ladder, at 15:26 UTC, gave {spans[1]} (section obstacles_here)") in readme
-    # the speeds the sentence gives for the two runs: the unchanged planner's and the pipeline's, around the pillar
-    (_, hf, rf), (_, hh, rh) = _section("obstacles_forward"), _section("obstacles_here")
-    for col, name in (("planner ms", "the unchanged planner's pillar plans"), ("pipeline ms", "the pipeline's")):
-        assert f"{name} {rh['pillar'][hh.index(col)]} -> {rf['pillar'][hf.index(col)]} ms" in readme, col
+        secs[name] = (head, rows)
+        pairs = [tuple(float(x) for x in row[len(head) - 1].split(" / ")) for s, row in rows.items() if s != "free"]
+        spans[name] = f"{min(p[1] for p in pairs):.2f}-{max(p[1] for p in pairs):.2f}"
+        solve[name] = f"{min(p[0] for p in pairs):.2f}-{max(p[0] for p in pairs):.2f}"
+    assert "2026-12-21 17:48 UTC" in _section("obstacles_palm")[0]
+    assert (f"pipeline / planner-arm is {spans['obstacles_palm']} over the five scenes, and RRTConnect's solve alone "
+            f"over planner-arm {solve['obstacles_palm']}. With one palm layer and its ladder (section obstacles_forward, "
+            f"16:57 UTC) it was {spans['obstacles_forward']}") in readme
+    assert (f"With the decoder's body and its ladder (section obstacles_here, 15:26 UTC) it was "
+            f"{spans['obstacles_here']}") in readme
+    at = {n: (rows["pillar"][head.index("planner ms")], rows["pillar"][head.index("pipeline ms")])
+          for n, (head, rows) in secs.items()}
+    assert (f"the unchanged planner's pillar plans {at['obstacles_forward'][0]} and {at['obstacles_palm'][0]} ms, the "
+            f"pipeline's {at['obstacles_forward'][1]} and {at['obstacles_palm'][1]} ms") in readme
+    assert f"slower ({at['obstacles_here'][0]} and {at['obstacles_here'][1]} ms)" in readme
 
 
 def test_the_zenoh_wakeups_the_readme_gives_hold_the_stored_run() -> None:
