@@ -137,6 +137,34 @@ def e8_scene_pairs(cfg, exp, spec, goal_set, q_starts: np.ndarray, limit: int | 
                                         exp.starts, limit)
 
 
+def reach_counts(rp, conf, sim, scene, pair_ids, goal_set, q_starts: np.ndarray) -> np.ndarray:
+    """(5,) int: E8's reaches ``pair_ids`` of ``goal_set`` (targets, from q_starts[start_id]) planned
+    by ReachPlanner ``rp`` with PlanConf ``conf`` around ``scene``, each executed in ``sim`` with the
+    scene: pairs, planned (not refused), reached, collided, successes (E8's tune rule: reached, no
+    contact, the hand within 2 cm of the target)."""
+    from reach.shared.errors import ReachError
+    from reach.shared.planning import goals
+    n = np.zeros(5, int)
+    for k in pair_ids:
+        target, q0 = goal_set.goal[k], q_starts[goal_set.start_id[k]]
+        n[0] += 1
+        try:
+            p = rp.plan(conf, target=target, start_joints=q0, scene=scene)
+        except (ReachError, goals.Unreachable):
+            continue
+        n[1] += 1
+        n[2] += bool(p.reached)
+        ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
+        n[3] += ex.contacts > 0
+        n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
+    return n
+
+
+def counts_cell(c: np.ndarray) -> str:
+    """collided / planned (%), reached, successes of reach_counts' c."""
+    return f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}, successes {c[4]} / {c[0]}"
+
+
 def e8_validation_plans(home: Path, pairs: int, skip: int = 0, sets: list[str] | tuple = ()):
     """E8's learned planners on the validation goals, scene by scene: yields (cfg, method, the
     ReachPlanner, the scene's spec, the scene, [(target (3,), start joints (5,), ReachPlan)] of

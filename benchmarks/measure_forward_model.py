@@ -40,16 +40,14 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs
+    from bench_obstacles import counts_cell, e8_goals, e8_planner, e8_scene_pairs, reach_counts
     from reach.services.common.store import DatasetStore
     from reach.shared.body import features, kinematics
     from reach.shared.body.sim import Sim
-    from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
     from reach.shared.learning import forward_model
     from reach.shared.learning.body_error import body_error
     from reach.shared.learning.learn import encode_states, forward_conf, neural_map
-    from reach.shared.planning import goals
     from reach.shared.planning.reach_planner import ReachPlanner
     from results import table, write_section
 
@@ -99,24 +97,12 @@ def main() -> None:
         for name, (who, src, el) in variants.items():
             rp = planners[who]
             conf = dataclasses.replace(mcfg.plan, body_source=src, error_ladder=mcfg.plan.error_ladder if el else ())
-            n = np.zeros(5, int)  # pairs, planned (not refused), reached, collided, successes (E8's tune rule)
-            for k in pairs:
-                target, q0 = val.goal[k], q_starts[val.start_id[k]]
-                n[0] += 1
-                try:
-                    p = rp.plan(conf, target=target, start_joints=q0, scene=scene)
-                except (ReachError, goals.Unreachable):
-                    continue
-                n[1] += 1
-                n[2] += bool(p.reached)
-                ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
-                n[3] += ex.contacts > 0
-                n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
+            n = reach_counts(rp, conf, sim, scene, pairs, val, q_starts)
             tot[name] += n
-            cells.append(_cell(n))
+            cells.append(counts_cell(n))
         rows.append([spec.name] + cells)
         print(rows[-1], flush=True)
-    rows.append(["all five"] + [_cell(tot[k]) for k in variants])
+    rows.append(["all five"] + [counts_cell(tot[k]) for k in variants])
     body = table(["scene"] + [f"{k}: collided / planned, reached, successes / pairs" for k in variants], rows)
     print("\n" + body)
     write_section("forward_model" + (f"_{a.label}" if a.label else ""), body, dict(
@@ -134,11 +120,6 @@ def main() -> None:
               f"a planner. The bodies against forward kinematics at each connected neuron's decoded joints, the "
               f"largest of elbow, wrist and hand: {err_text}. The body error: {spread} "
               f"(benchmarks/measure_forward_model.py).")))
-
-
-def _cell(c: np.ndarray) -> str:
-    """collided / planned (%), reached, successes of counts c (pairs, planned, reached, collided, successes)."""
-    return f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}, successes {c[4]} / {c[0]}"
 
 
 if __name__ == "__main__":

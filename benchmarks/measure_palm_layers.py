@@ -34,11 +34,9 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs
+    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs, reach_counts
     from reach.shared.body.sim import Sim
-    from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
-    from reach.shared.planning import goals
     from results import table, write_section
 
     palms = [tuple(int(x) for x in p.split("x")) for p in (a.palm or ["5x1", "7x2"])]
@@ -54,19 +52,7 @@ def main() -> None:
             tot, cells = np.zeros(5, int), []
             for spec in obstacle_scenes.SCENES:
                 scene, pairs = e8_scene_pairs(cfg, exp, spec, val, q_starts, a.pairs)
-                n = np.zeros(5, int)  # pairs, planned (not refused), reached, collided, successes (E8's tune rule)
-                for k in pairs:
-                    target, q0 = val.goal[k], q_starts[val.start_id[k]]
-                    n[0] += 1
-                    try:
-                        p = rp.plan(conf, target=target, start_joints=q0, scene=scene)
-                    except (ReachError, goals.Unreachable):
-                        continue
-                    n[1] += 1
-                    n[2] += bool(p.reached)
-                    ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
-                    n[3] += ex.contacts > 0
-                    n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
+                n = reach_counts(rp, conf, sim, scene, pairs, val, q_starts)
                 tot += n
                 cells.append(f"{n[3]} / {n[1]}, {n[4]}")
             rows.append([str(seed), f"{g} x {g} x {layers}", *cells, f"{tot[3]} / {tot[1]} ({100 * tot[3] / max(tot[1], 1):.1f} %)",

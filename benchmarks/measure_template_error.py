@@ -7,7 +7,8 @@ HOME: a REACH_HOME where E8 ran (its planner-arm model: ae.vision = arm; with --
 after planner-arm's, a model learned with them: `reach --set ... learn --local`). On E8's first
 ``--pairs`` validation pairs per scene, planner-arm plans with E8's settings (plan.body =
 template, its clearance ladder) twice, each plan executed in the sim with the scene:
-  learned  the template on the elbow, wrist and hand the map decodes (what the planner does)
+  learned  the template on the elbow, wrist and hand the planner inhibits on (E8's plan.body_source:
+           the decoder's points until the forward model's body, shared/learning/forward_model.py)
   exact    the template on the elbow, wrist and hand that forward kinematics gives at each
            neuron's decoded joints: a diagnostic bound, not a planner (the planner knows no FK)
 The gap between the two is what the map's prediction error costs. Also the error itself: per
@@ -36,13 +37,12 @@ def main() -> None:
     a = ap.parse_args()
     import torch
     torch.set_num_threads(1)
-    from bench_obstacles import e8_goals, e8_planner, e8_scene_pairs
+    from bench_obstacles import counts_cell, e8_goals, e8_planner, e8_scene_pairs, reach_counts
     from reach.shared.body import features, kinematics
     from reach.shared.body.sim import Sim
-    from reach.shared.errors import ReachError
     from reach.shared.evaluation import obstacle_scenes
-    from reach.shared.planning import body_template
-    from reach.shared.planning.reach_planner import ReachPlanner
+    from reach.shared.planning import body_template, inhibition
+    from reach.shared.planning.reach_planner import PALM, ReachPlanner
 
     cfg, exp, _, val, q_starts = e8_goals(a.home, "validation")
     mcfg, learned = e8_planner(a.home, cfg, exp, "planner-arm", a.sets)
@@ -64,12 +64,14 @@ def main() -> None:
     print(errors)
     masks: dict = {}
 
-    def exact_mask(scene, clearance=0.0, body="points", upto=None):
+    def exact_mask(scene, clearance=0.0, body="points", upto=None, kappa=0.0, source="decoded", palm=PALM):
         # ReachPlanner.inhibited's signature; upto (one pass of distances per scene) only saves
-        # time, and these masks are a pass per clearance, kept per clearance
-        key = (scene, float(clearance))
+        # time, and these masks are a pass per clearance, kept per clearance, error multiple and palm
+        key = (scene, float(clearance), float(kappa), tuple(palm))
         if key not in masks:
-            masks[key] = body_template.template_mask(hand_fk, ew_fk, model.connected, exact.graph.n, scene, clearance)
+            grow = scene.margin + float(clearance) + (float(kappa) * model.body_error.astype(np.float64) if kappa else 0.0)
+            d = body_template.template_distances(hand_fk, ew_fk, scene, grow, grid=palm[0], layers=palm[1])
+            masks[key] = inhibition.mask_of(d, model.connected, exact.graph.n, grow)
         return masks[key]
 
     exact.inhibited = exact_mask  # the diagnostic: the same planner, the template on FK points
@@ -78,24 +80,12 @@ def main() -> None:
         scene, pairs = e8_scene_pairs(cfg, exp, spec, val, q_starts, a.pairs)
         cell = {}
         for name, rp in (("learned", learned), ("exact", exact)):
-            n = np.zeros(5, int)  # pairs, planned (not refused), reached, collided, successes (E8's tune rule)
-            for k in pairs:
-                target, q0 = val.goal[k], q_starts[val.start_id[k]]
-                n[0] += 1
-                try:
-                    p = rp.plan(mcfg.plan, target=target, start_joints=q0, scene=scene)
-                except ReachError:
-                    continue
-                n[1] += 1
-                n[2] += bool(p.reached)
-                ex = sim.execute_in(scene, p.commands, start=p.commands[0, :5])
-                n[3] += ex.contacts > 0
-                n[4] += bool(p.reached) and ex.contacts == 0 and np.linalg.norm(ex.final_hand - target) < 0.02
+            n = reach_counts(rp, mcfg.plan, sim, scene, pairs, val, q_starts)
             cell[name] = n
             tot[name] += n
-        rows.append([spec.name] + [_cell(c) for c in (cell["learned"], cell["exact"])])
+        rows.append([spec.name] + [counts_cell(c) for c in (cell["learned"], cell["exact"])])
         print(rows[-1], flush=True)
-    rows.append(["all"] + [_cell(c) for c in (tot["learned"], tot["exact"])])
+    rows.append(["all"] + [counts_cell(c) for c in (tot["learned"], tot["exact"])])
     from results import table, write_section
     body = table(["scene", "collided / planned, reached, successes: the learned points", "the FK points (bound)"], rows)
     print("\n" + body)
@@ -106,11 +96,6 @@ def main() -> None:
               f"the sim with the scene; successes: reached, no contact, within 2 cm (E8's tune rule). Left: the template on "
               f"the decoded points (the planner); right: on the FK points at each neuron's decoded joints (a bound, not a "
               f"planner). {errors}.")))
-
-
-def _cell(c: np.ndarray) -> str:
-    """collided / planned (%), reached, successes of counts c (pairs, planned, reached, collided, successes)."""
-    return f"{c[3]} / {c[1]} ({100 * c[3] / max(c[1], 1):.1f} %), reached {c[2]}, successes {c[4]} / {c[0]}"
 
 
 if __name__ == "__main__":
