@@ -10,15 +10,17 @@ template, its clearance ladder) twice, each plan executed in the sim with the sc
   learned  the template on the elbow, wrist and hand the planner inhibits on (E8's plan.body_source:
            the decoder's points until the forward model's body, shared/learning/forward_model.py)
   exact    the template on the elbow, wrist and hand that forward kinematics gives at each
-           neuron's decoded joints: a diagnostic bound, not a planner (the planner knows no FK)
+           neuron's decoded joints, put in Model.forward_body's place (plan.body_source =
+           forward): a diagnostic bound, not a planner (the planner knows no FK)
 The gap between the two is what the map's prediction error costs. Also the error itself: per
-connected neuron, the largest distance between a decoded point and the FK point (cm). Prints a
+connected neuron, the largest distance between a point the planner uses and the FK point (cm). Prints a
 markdown table; not collected by pytest, writes nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -41,46 +43,36 @@ def main() -> None:
     from reach.shared.body import features, kinematics
     from reach.shared.body.sim import Sim
     from reach.shared.evaluation import obstacle_scenes
-    from reach.shared.planning import body_template, inhibition
-    from reach.shared.planning.reach_planner import PALM, ReachPlanner
+    from reach.shared.planning import body_template
+    from reach.shared.planning.reach_planner import ReachPlanner
 
     cfg, exp, _, val, q_starts = e8_goals(a.home, "validation")
     mcfg, learned = e8_planner(a.home, cfg, exp, "planner-arm", a.sets)
     model = learned.model
     sim = Sim(cfg)
-    exact = ReachPlanner(model, cfg.task.dt)
     fk = kinematics.joint_positions(model.decoded[:, features.CMD_Q].astype(np.float64))  # shoulder, j2, elbow, wrist, palm, hand
     ew_fk, hand_fk = np.concatenate([fk[:, 2], fk[:, 3]], axis=1), fk[:, 5]
-    ew, hand = learned.elbow_wrist().astype(np.float64), model.hand.astype(np.float64)
+    # the diagnostic: the same planner and settings, the FK points in the forward body's place
+    exact = ReachPlanner(dataclasses.replace(model, forward_body=np.stack([fk[:, 2], fk[:, 3], fk[:, 5]], axis=1)
+                                             .astype(np.float32)), cfg.task.dt)
+    confs = {"learned": mcfg.plan, "exact": dataclasses.replace(mcfg.plan, body_source="forward")}
+    hand, ew = (np.asarray(x, np.float64) for x in learned.bodies(mcfg.plan.body_source))
     err = np.max(np.linalg.norm(np.stack([ew[:, :3] - ew_fk[:, :3], ew[:, 3:] - ew_fk[:, 3:], hand - hand_fk], 1), axis=2),
                  axis=1)
     _, _, y_dec = body_template.palm_frame(ew, hand)
     _, _, y_fk = body_template.palm_frame(ew_fk, hand_fk)
     ang = np.degrees(np.arccos(np.clip(np.abs(np.sum(y_dec * y_fk, axis=1)), 0.0, 1.0)))
-    errors = (f"decoded elbow / wrist / hand against FK at the decoded joints, the largest of the three per neuron: "
-              f"median {100 * np.median(err):.2f} cm, p90 {100 * np.percentile(err, 90):.2f}, p99 "
-              f"{100 * np.percentile(err, 99):.2f}; the palm's width axis from the decoded points against the FK "
-              f"points: median {np.nanmedian(ang):.1f} deg, p90 {np.nanpercentile(ang, 90):.1f}")
+    errors = (f"the planner's elbow / wrist / hand (plan.body_source {mcfg.plan.body_source}) against FK at the decoded "
+              f"joints, the largest of the three per neuron: median {100 * np.median(err):.2f} cm, p90 "
+              f"{100 * np.percentile(err, 90):.2f}, p99 {100 * np.percentile(err, 99):.2f}; the palm's width axis from "
+              f"those points against the FK points: median {np.nanmedian(ang):.1f} deg, p90 {np.nanpercentile(ang, 90):.1f}")
     print(errors)
-    masks: dict = {}
-
-    def exact_mask(scene, clearance=0.0, body="points", upto=None, kappa=0.0, source="decoded", palm=PALM):
-        # ReachPlanner.inhibited's signature; upto (one pass of distances per scene) only saves
-        # time, and these masks are a pass per clearance, kept per clearance, error multiple and palm
-        key = (scene, float(clearance), float(kappa), tuple(palm))
-        if key not in masks:
-            grow = scene.margin + float(clearance) + (float(kappa) * model.body_error.astype(np.float64) if kappa else 0.0)
-            d = body_template.template_distances(hand_fk, ew_fk, scene, grow, grid=palm[0], layers=palm[1])
-            masks[key] = inhibition.mask_of(d, model.connected, exact.graph.n, grow)
-        return masks[key]
-
-    exact.inhibited = exact_mask  # the diagnostic: the same planner, the template on FK points
     rows, tot = [], {k: np.zeros(5, int) for k in ("learned", "exact")}
     for spec in obstacle_scenes.SCENES:
         scene, pairs = e8_scene_pairs(cfg, exp, spec, val, q_starts, a.pairs)
         cell = {}
         for name, rp in (("learned", learned), ("exact", exact)):
-            n = reach_counts(rp, mcfg.plan, sim, scene, pairs, val, q_starts)
+            n = reach_counts(rp, confs[name], sim, scene, pairs, val, q_starts)
             cell[name] = n
             tot[name] += n
         rows.append([spec.name] + [counts_cell(c) for c in (cell["learned"], cell["exact"])])
@@ -94,8 +86,8 @@ def main() -> None:
         note=(f"Validation goals (seed {cfg.babble.validation_seed}), E8's first {a.pairs} pairs per scene, planner-arm with "
               f"E8's settings{' and ' + ', '.join(a.sets) if a.sets else ''} (model {model.version}), each plan executed in "
               f"the sim with the scene; successes: reached, no contact, within 2 cm (E8's tune rule). Left: the template on "
-              f"the decoded points (the planner); right: on the FK points at each neuron's decoded joints (a bound, not a "
-              f"planner). {errors}.")))
+              f"the planner's points (plan.body_source {mcfg.plan.body_source}); right: on the FK points at each neuron's "
+              f"decoded joints (a bound, not a planner). {errors}.")))
 
 
 if __name__ == "__main__":
