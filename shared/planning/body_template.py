@@ -62,7 +62,8 @@ def palm_frame(elbow_wrist: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, n
 def template_spheres(elbow_wrist: np.ndarray, hand: np.ndarray, spacing: float = SPACING_M,
                      grid: int = PALM_GRID, layers: int = PALM_LAYERS) -> tuple[np.ndarray, np.ndarray]:
     """The template as spheres, for tests and drawing: centres (Nc, K, 3) m and radii (K,) m, K
-    = the upper arm's and forearm's points (``link_counts``, the wrist included) + PALM_GRID^2.
+    = the upper arm's and forearm's points (``link_counts``, the wrist included) + grid^2 x layers
+    (the palm: ``layers`` layers of ``grid`` x ``grid`` spheres of radius half thickness / layers).
     The reference the kernel is tested against (it skips the (Nc, K, 3) array). Where forearm and
     hand lie in line (palm_frame's nan width axis) the palm spheres here are nan and meet nothing;
     the kernel puts a sphere of the box's half diagonal across it on each axis point there instead (decoded
@@ -135,8 +136,8 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
     with the test per sphere alone).
 
     ew (Nc, 6), hand (Nc, 3) float64 chest frame m; shoulder (3,); counts (3,) int64 points per
-    link (link_counts); radii (2,) upper arm, forearm; palm (5,) centre offset, half sizes x, y, z,
-    grid size; kinds, params, bounds as body_kernels.pack; caps (Nc,) float64 m, each neuron's cap."""
+    link (link_counts); radii (2,) upper arm, forearm; palm (6,) centre offset, half sizes x, y, z,
+    grid size, layers; kinds, params, bounds as body_kernels.pack; caps (Nc,) float64 m, each neuron's cap."""
     n0, n1 = counts[0], counts[1]
     g, layers = int(palm[4]), int(palm[5])
     hx, hy, hz = palm[1], palm[2], palm[3]
@@ -183,7 +184,7 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
                 if ny > 0.0:
                     yx, yy, yz = yx / ny, yy / ny, yz / ny
                 # the palm's normal (across its thickness): u x y, a unit vector (y is normal to u)
-                nx, nz_, nyy = uy * yz - uz * yy, ux * yy - uy * yx, uz * yx - ux * yz
+                px, py, pz = uy * yz - uz * yy, uz * yx - ux * yz, ux * yy - uy * yx
                 for a in range(g):
                     sa = -(hz - rho) + a * (2.0 * (hz - rho) / (g - 1))
                     if ny > 0.0:
@@ -191,9 +192,9 @@ def template_distance(ew, hand, shoulder, counts, radii, palm, kinds, params, bo
                             tb = -(hy - rho) + b * (2.0 * (hy - rho) / (g - 1))
                             for c in range(layers):
                                 off = -hx + rho * (2 * c + 1)
-                                best = _sphere_distance(cx + sa * ux + tb * yx + off * nx,
-                                                        cy + sa * uy + tb * yy + off * nyy,
-                                                        cz + sa * uz + tb * yz + off * nz_, rho, kinds, params,
+                                best = _sphere_distance(cx + sa * ux + tb * yx + off * px,
+                                                        cy + sa * uy + tb * yy + off * py,
+                                                        cz + sa * uz + tb * yz + off * pz, rho, kinds, params,
                                                         bounds, cap, best, near, k)
                                 if best < floor:
                                     break

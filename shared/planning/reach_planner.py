@@ -220,7 +220,7 @@ class ReachPlanner:
             return got[2]
         if len(self._distances) >= 8:  # 8 bytes per connected neuron each
             self._distances.clear()
-        m, floor = self.model, min(float(scene.margin), cap)
+        floor = min(float(scene.margin), cap)
         caps = cap + kappa * self._body_error() if kappa > 0 else cap
         self._check_body(body, source)
         hand, ew = self.bodies(source)
